@@ -1,0 +1,74 @@
+#pragma once
+/// The partitioned point cloud with its bonds: what every physics module reads.
+///
+/// Local numbering: owned points 0..n_owned-1 in the partition's numbering order (global PETSc
+/// index rstart + l), then ghosts n_owned..n_owned+n_ghost-1 sorted by global index. Ghosts are
+/// exactly the off-rank partners of owned points. Bonds are stored once per owned point in CSR
+/// form (directed: a pair of owned points appears in both rows) with, per bond, the partner's
+/// local index, the stencil entry (which gives xi, |xi| and beta), a flag byte (class, MECH,
+/// FLOW, BROKEN) and the two surface-correction factors.
+///
+/// Stored bonds: MECH = both ends non-shell; FLOW = no aggregate end and at least one paste end.
+#include <cstdint>
+#include <vector>
+
+#include <petscvec.h>
+
+#include "pdshrink/lattice.h"
+#include "pdshrink/partition.h"
+
+namespace pdshrink {
+
+enum BondClass : uint8_t { BOND_PASTE = 0, BOND_AGGREGATE = 1, BOND_ITZ = 2 };
+enum BondFlag : uint8_t { BOND_CLASS_MASK = 3, BOND_MECH = 4, BOND_FLOW = 8, BOND_BROKEN = 128 };
+
+class Domain {
+public:
+  /// Build lattice, partition, phases, bonds, ghosts and surface corrections. Collective.
+  /// phases may be null (homogeneous paste).
+  PetscErrorCode Build(MPI_Comm comm, const GeomOptions &geom, const PartitionOptions &part, const PhaseFunction *phases);
+  ~Domain();
+
+  /// A ghosted Vec of block size bs (1 or 3) over all points. Collective. Caller destroys it.
+  PetscErrorCode CreateGhostVec(PetscInt bs, Vec *v) const;
+
+  /// Print counts, partition quality and memory. Collective.
+  PetscErrorCode PrintSummary() const;
+
+  MPI_Comm    comm = MPI_COMM_NULL;
+  PetscMPIInt rank = 0, size = 1;
+  GeomOptions geom;
+  Lattice     lattice;
+  Stencil     stencil;
+  Partition   partition;
+
+  PetscInt n_owned = 0, n_ghost = 0, n_global = 0, rstart = 0;
+  double   dx = 0, delta = 0, volume = 0; // point volume dx^3 [mm^3]
+  double   calibration = 1;               // pi delta^4 / sum_j beta_j |xi_j| V_j (1 when off)
+
+  // Per local point (owned, then ghosts).
+  std::vector<double>   x;        // reference coordinates, interleaved xyz [mm]
+  std::vector<int64_t>  natural;  // natural lattice id
+  std::vector<uint8_t>  phase;    // PointPhase
+  std::vector<int32_t>  particle; // aggregate particle id or -1
+  std::vector<PetscInt> ghosts;   // global index of ghost l - n_owned
+
+  // CSR bonds of owned points.
+  std::vector<int32_t> bond_start; // n_owned + 1
+  std::vector<int32_t> bond_partner;
+  std::vector<uint8_t> bond_stencil;
+  std::vector<uint8_t> bond_flags;
+  std::vector<float>   g_mech; // mechanical surface correction per bond (1 without correction)
+  std::vector<float>   g_flow; // flow surface correction per bond
+
+  // Counts (global, for reports and tests).
+  int64_t n_specimen_points = 0, n_shell_points = 0, n_shell_without_bond = 0;
+  int64_t n_bonds_mech = 0, n_bonds_flow = 0; // pairs, each counted once
+  int64_t cut_pairs = 0;                      // bond pairs with ends on different ranks
+
+private:
+  PetscErrorCode BuildBonds(const PhaseFunction *phases);
+  PetscErrorCode SurfaceCorrection();
+};
+
+} // namespace pdshrink

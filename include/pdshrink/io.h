@@ -1,0 +1,74 @@
+#pragma once
+/// Output (options prefix -out_): parallel HDF5 written collectively in natural lattice order,
+/// with an XDMF file (Polyvertex topology) that ParaView opens.
+///
+/// Layout of <dir>/<prefix>.h5:
+///   /lattice/coordinates (N x 3), /lattice/phase, /lattice/particle_id, /lattice/owner_rank,
+///   /lattice/neighbours       static fields, written once
+///   /steps/000000/<field>      time series; attribute "time" [s] on each step group
+/// Each rank scatters its owned values to a contiguous natural-order slab and writes that slab.
+/// The XDMF file is rewritten (temporary name, then rename) after every step, so a killed run
+/// leaves a readable time series up to its last completed step.
+#include <hdf5.h>
+
+#include <string>
+#include <vector>
+
+#include "pdshrink/domain.h"
+
+namespace pdshrink {
+
+struct OutputOptions {
+  char      dir[PETSC_MAX_PATH_LEN] = "pdshrink_out";
+  char      prefix[256]             = "pdshrink";
+  PetscBool enable                  = PETSC_TRUE;
+};
+
+/// Read -out_* options; create the folder and check that it is writable. Collective.
+PetscErrorCode OutputProcessOptions(MPI_Comm comm, OutputOptions *opt);
+
+class Output {
+public:
+  ~Output();
+  /// Create the file and write the static lattice fields. Collective.
+  PetscErrorCode Open(const Domain &dom, const OutputOptions &opt);
+  /// Write a static per-point field (owned values in local order, ncomp per point). Collective.
+  PetscErrorCode WriteStatic(const char *name, const double *owned, PetscInt ncomp, bool as_int);
+  /// Start a time step group. Collective.
+  PetscErrorCode BeginStep(double time);
+  /// Write a field of the current step. Collective.
+  PetscErrorCode WriteStepField(const char *name, const double *owned, PetscInt ncomp, bool as_int);
+  /// Flush the file and rewrite the XDMF index. Collective.
+  PetscErrorCode EndStep();
+  /// Write the XDMF index and close the file. Collective.
+  PetscErrorCode Close();
+  hid_t          File() const { return file_; }
+  std::string    H5Path() const { return h5_path_; }
+  std::string    XdmfPath() const { return xdmf_path_; }
+
+private:
+  struct FieldRecord {
+    std::string name, path;
+    PetscInt    ncomp;
+    bool        as_int;
+  };
+  struct StepRecord {
+    double                   time;
+    std::string              group;
+    std::vector<FieldRecord> fields;
+  };
+  PetscErrorCode Write(const std::string &path, const double *owned, PetscInt ncomp, bool as_int);
+  PetscErrorCode WriteXdmf();
+  PetscErrorCode ScatterFor(PetscInt ncomp, Vec *from, Vec *to, VecScatter *sc);
+
+  const Domain            *dom_ = nullptr;
+  hid_t                    file_ = -1;
+  std::string              h5_path_, h5_name_, xdmf_path_;
+  std::vector<FieldRecord> static_;
+  std::vector<StepRecord>  steps_;
+  // Natural-order scatter per component count (index = ncomp).
+  Vec        from_[4] = {nullptr, nullptr, nullptr, nullptr}, to_[4] = {nullptr, nullptr, nullptr, nullptr};
+  VecScatter sc_[4]   = {nullptr, nullptr, nullptr, nullptr};
+};
+
+} // namespace pdshrink

@@ -1,0 +1,294 @@
+#include "pdshrink/domain.h"
+
+#include <algorithm>
+#include <cmath>
+#include <unordered_map>
+
+#include "pdshrink/log.h"
+
+namespace pdshrink {
+
+Domain::~Domain() = default;
+
+PetscErrorCode Domain::Build(MPI_Comm c, const GeomOptions &g, const PartitionOptions &part, const PhaseFunction *phases)
+{
+  PetscFunctionBeginUser;
+  comm = c;
+  PetscCallMPI(MPI_Comm_rank(comm, &rank));
+  PetscCallMPI(MPI_Comm_size(comm, &size));
+  geom   = g;
+  dx     = g.dx;
+  delta  = g.Delta();
+  volume = dx * dx * dx;
+  PetscCall(PetscLogEventBegin(g_log.lattice_build, 0, 0, 0, 0));
+  PetscCall(lattice.Build(g));
+  stencil = Stencil::Build(g);
+  PetscCall(PetscLogEventEnd(g_log.lattice_build, 0, 0, 0, 0));
+  calibration = g.calibrate ? M_PI * std::pow(delta, 4) / stencil.bulk_sum_xi : 1.0;
+  PetscCall(partition.Build(comm, part, lattice, stencil));
+  n_owned  = partition.NumOwned();
+  rstart   = partition.RankStart(rank);
+  n_global = (PetscInt)lattice.NumPoints();
+  PetscCall(BuildBonds(phases));
+  PetscCall(SurfaceCorrection());
+  PetscFunctionReturn(0);
+}
+
+namespace {
+inline uint8_t PhaseAt(const Lattice &lat, const PhaseFunction *phases, int i, int j, int k, int32_t *pid)
+{
+  *pid = -1;
+  if (!lat.IsSpecimen(i, j, k)) return PHASE_SHELL;
+  if (!phases) return PHASE_PASTE;
+  double x[3];
+  lat.Coordinates(i, j, k, x);
+  *pid = phases->ParticleAt(x);
+  return *pid >= 0 ? PHASE_AGGREGATE : PHASE_PASTE;
+}
+} // namespace
+
+PetscErrorCode Domain::BuildBonds(const PhaseFunction *phases)
+{
+  PetscFunctionBeginUser;
+  PetscCall(PetscLogEventBegin(g_log.bond_build, 0, 0, 0, 0));
+  struct Cell {
+    int i, j, k;
+  };
+  std::vector<Cell> cells;
+  cells.reserve(n_owned);
+  natural.clear();
+  for (int64_t b : partition.OwnedBlocks())
+    partition.ForEachInBlock(b, [&](int i, int j, int k, int64_t id) {
+      cells.push_back({i, j, k});
+      natural.push_back(id);
+    });
+  PetscCheck((PetscInt)cells.size() == n_owned, PETSC_COMM_SELF, PETSC_ERR_PLIB, "owned point count mismatch");
+  phase.resize(n_owned);
+  particle.resize(n_owned);
+  for (PetscInt l = 0; l < n_owned; ++l) phase[l] = PhaseAt(lattice, phases, cells[l].i, cells[l].j, cells[l].k, &particle[l]);
+
+  const int                        ns = (int)stencil.entries.size();
+  std::unordered_map<PetscInt, int> ghost_slot; // global index -> provisional slot
+  std::vector<Cell>                ghost_cells;
+  std::vector<PetscInt>            ghost_global;
+  int64_t                          missing = 0;
+  int64_t                          missing_example[3] = {0, 0, 0};
+  bond_start.assign(n_owned + 1, 0);
+  bond_partner.clear();
+  bond_stencil.clear();
+  bond_flags.clear();
+  bond_partner.reserve((size_t)n_owned * ns);
+  bond_stencil.reserve((size_t)n_owned * ns);
+  bond_flags.reserve((size_t)n_owned * ns);
+  for (PetscInt l = 0; l < n_owned; ++l) {
+    const Cell   &c  = cells[l];
+    const uint8_t pi = phase[l];
+    for (int s = 0; s < ns; ++s) {
+      const int *d  = stencil.entries[s].d;
+      const int  qi = c.i + d[0], qj = c.j + d[1], qk = c.k + d[2];
+      if (lattice.NaturalId(qi, qj, qk) < 0) {
+        if (pi == PHASE_PASTE && lattice.BeyondDryingFacesOnly(qi, qj, qk)) {
+          if (!missing) missing_example[0] = qi, missing_example[1] = qj, missing_example[2] = qk;
+          ++missing;
+        }
+        continue;
+      }
+      int32_t       qpid;
+      const uint8_t pq   = PhaseAt(lattice, phases, qi, qj, qk, &qpid);
+      uint8_t       flag = 0;
+      if (pi != PHASE_SHELL && pq != PHASE_SHELL) flag |= BOND_MECH;
+      if (pi != PHASE_AGGREGATE && pq != PHASE_AGGREGATE && (pi == PHASE_PASTE || pq == PHASE_PASTE)) flag |= BOND_FLOW;
+      if (!flag) continue;
+      uint8_t cls = BOND_PASTE;
+      if (pi == PHASE_AGGREGATE && pq == PHASE_AGGREGATE && particle[l] == qpid) cls = BOND_AGGREGATE;
+      else if (pi == PHASE_AGGREGATE || pq == PHASE_AGGREGATE) cls = BOND_ITZ;
+      flag |= cls;
+      const PetscInt gq = partition.GlobalIndex(qi, qj, qk);
+      int32_t        local;
+      if (partition.Owner(qi, qj, qk) == rank) local = (int32_t)(gq - rstart);
+      else {
+        auto it = ghost_slot.find(gq);
+        if (it == ghost_slot.end()) {
+          it = ghost_slot.emplace(gq, (int)ghost_global.size()).first;
+          ghost_global.push_back(gq);
+          ghost_cells.push_back({qi, qj, qk});
+        }
+        local = -1 - it->second;
+      }
+      bond_partner.push_back(local);
+      bond_stencil.push_back((uint8_t)s);
+      bond_flags.push_back(flag);
+    }
+    bond_start[l + 1] = (int32_t)bond_partner.size();
+  }
+
+  // Shell check (MODEL.md): every flow partner of a paste point must exist. Collective.
+  int64_t missing_all = 0;
+  PetscCallMPI(MPI_Allreduce(&missing, &missing_all, 1, MPI_INT64_T, MPI_SUM, comm));
+  PetscCheck(missing_all == 0, comm, PETSC_ERR_USER_INPUT,
+             "-geom_shell_layers %" PetscInt_FMT " is too thin for the horizon %g mm: %" PetscInt64_FMT " flow partners of paste points lie outside the drying shell; use at least %d layers",
+             geom.shell_layers, delta, (PetscInt64)missing_all, stencil.reach_cells);
+  (void)missing_example;
+
+  // Ghosts sorted by global index; remap provisional slots.
+  n_ghost = (PetscInt)ghost_global.size();
+  std::vector<int> order(n_ghost);
+  for (PetscInt g = 0; g < n_ghost; ++g) order[g] = (int)g;
+  std::sort(order.begin(), order.end(), [&](int a, int b) { return ghost_global[a] < ghost_global[b]; });
+  std::vector<int32_t> slot_to_local(n_ghost);
+  ghosts.resize(n_ghost);
+  for (PetscInt r = 0; r < n_ghost; ++r) {
+    slot_to_local[order[r]] = (int32_t)(n_owned + r);
+    ghosts[r]               = ghost_global[order[r]];
+  }
+  for (auto &p : bond_partner)
+    if (p < 0) p = slot_to_local[-1 - p];
+
+  const PetscInt nloc = n_owned + n_ghost;
+  natural.resize(nloc);
+  phase.resize(nloc);
+  particle.resize(nloc);
+  x.resize(3 * (size_t)nloc);
+  for (PetscInt l = 0; l < n_owned; ++l) lattice.Coordinates(cells[l].i, cells[l].j, cells[l].k, &x[3 * l]);
+  for (PetscInt r = 0; r < n_ghost; ++r) {
+    const Cell &c = ghost_cells[order[r]];
+    const PetscInt l = n_owned + r;
+    natural[l]     = lattice.NaturalId(c.i, c.j, c.k);
+    phase[l]       = PhaseAt(lattice, phases, c.i, c.j, c.k, &particle[l]);
+    lattice.Coordinates(c.i, c.j, c.k, &x[3 * l]);
+  }
+
+  // Global counts.
+  int64_t loc[6] = {0, 0, 0, 0, 0, 0}; // specimen, shell, shell without bond, mech directed, flow directed, cut directed
+  for (PetscInt l = 0; l < n_owned; ++l) {
+    if (phase[l] == PHASE_SHELL) {
+      ++loc[1];
+      if (bond_start[l + 1] == bond_start[l]) ++loc[2];
+    } else ++loc[0];
+    for (int32_t b = bond_start[l]; b < bond_start[l + 1]; ++b) {
+      if (bond_flags[b] & BOND_MECH) ++loc[3];
+      if (bond_flags[b] & BOND_FLOW) ++loc[4];
+      if (bond_partner[b] >= n_owned) ++loc[5];
+    }
+  }
+  int64_t glob[6];
+  PetscCallMPI(MPI_Allreduce(loc, glob, 6, MPI_INT64_T, MPI_SUM, comm));
+  n_specimen_points    = glob[0];
+  n_shell_points       = glob[1];
+  n_shell_without_bond = glob[2];
+  n_bonds_mech         = glob[3] / 2;
+  n_bonds_flow         = glob[4] / 2;
+  cut_pairs            = glob[5] / 2;
+  g_mech.assign(bond_partner.size(), 1.0f);
+  g_flow.assign(bond_partner.size(), 1.0f);
+  PetscCall(PetscLogEventEnd(g_log.bond_build, 0, 0, 0, 0));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Domain::CreateGhostVec(PetscInt bs, Vec *v) const
+{
+  PetscFunctionBeginUser;
+  PetscCall(VecCreateGhostBlock(comm, bs, bs * n_owned, PETSC_DECIDE, n_ghost, ghosts.data(), v));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Domain::SurfaceCorrection()
+{
+  PetscFunctionBeginUser;
+  if (!geom.surface_corr) PetscFunctionReturn(0);
+  PetscCall(PetscLogEventBegin(g_log.surface_correction, 0, 0, 0, 0));
+  // Energy method (Madenci & Oterkus): mechanics under u = eps x_a e_a gives a bond energy
+  // proportional to beta V xi_a^4/|xi|^3; flow under P = x_a gives beta V xi_a^2/|xi|. The
+  // reference is the same discrete sum of a bulk point, so g = 1 in the bulk.
+  const int ns = (int)stencil.entries.size();
+  double    bulk_m[3] = {0, 0, 0}, bulk_f[3] = {0, 0, 0};
+  for (int s = 0; s < ns; ++s) {
+    const auto &e = stencil.entries[s];
+    for (int a = 0; a < 3; ++a) {
+      const double xa = e.d[a] * dx;
+      bulk_m[a] += e.beta * volume * std::pow(xa, 4) / std::pow(e.length, 3);
+      bulk_f[a] += e.beta * volume * xa * xa / e.length;
+    }
+  }
+  Vec gm, gf;
+  PetscCall(CreateGhostVec(3, &gm));
+  PetscCall(CreateGhostVec(3, &gf));
+  {
+    PetscScalar *am, *af;
+    PetscCall(VecGetArray(gm, &am));
+    PetscCall(VecGetArray(gf, &af));
+    for (PetscInt l = 0; l < n_owned; ++l) {
+      double sm[3] = {0, 0, 0}, sf[3] = {0, 0, 0};
+      for (int32_t b = bond_start[l]; b < bond_start[l + 1]; ++b) {
+        const auto &e = stencil.entries[bond_stencil[b]];
+        for (int a = 0; a < 3; ++a) {
+          const double xa = e.d[a] * dx;
+          if (bond_flags[b] & BOND_MECH) sm[a] += e.beta * volume * xa * xa * xa * xa / (e.length * e.length * e.length);
+          if (bond_flags[b] & BOND_FLOW) sf[a] += e.beta * volume * xa * xa / e.length;
+        }
+      }
+      for (int a = 0; a < 3; ++a) {
+        am[3 * l + a] = (phase[l] != PHASE_SHELL && sm[a] > 0) ? bulk_m[a] / sm[a] : 1.0;
+        // Shell points are the environment: g = 1, so bonds next to a drying face keep g = 1.
+        af[3 * l + a] = (phase[l] == PHASE_PASTE && sf[a] > 0) ? bulk_f[a] / sf[a] : 1.0;
+      }
+    }
+    PetscCall(VecRestoreArray(gm, &am));
+    PetscCall(VecRestoreArray(gf, &af));
+  }
+  PetscCall(VecGhostUpdateBegin(gm, INSERT_VALUES, SCATTER_FORWARD));
+  PetscCall(VecGhostUpdateEnd(gm, INSERT_VALUES, SCATTER_FORWARD));
+  PetscCall(VecGhostUpdateBegin(gf, INSERT_VALUES, SCATTER_FORWARD));
+  PetscCall(VecGhostUpdateEnd(gf, INSERT_VALUES, SCATTER_FORWARD));
+  Vec lm, lf;
+  PetscCall(VecGhostGetLocalForm(gm, &lm));
+  PetscCall(VecGhostGetLocalForm(gf, &lf));
+  const PetscScalar *am, *af;
+  PetscCall(VecGetArrayRead(lm, &am));
+  PetscCall(VecGetArrayRead(lf, &af));
+  for (PetscInt l = 0; l < n_owned; ++l)
+    for (int32_t b = bond_start[l]; b < bond_start[l + 1]; ++b) {
+      const int32_t q = bond_partner[b];
+      const auto   &e = stencil.entries[bond_stencil[b]];
+      double        sm = 0, sf = 0;
+      for (int a = 0; a < 3; ++a) {
+        const double n  = e.d[a] * dx / e.length;
+        const double bm = 0.5 * (am[3 * l + a] + am[3 * q + a]);
+        const double bf = 0.5 * (af[3 * l + a] + af[3 * q + a]);
+        sm += (n / bm) * (n / bm);
+        sf += (n / bf) * (n / bf);
+      }
+      g_mech[b] = (bond_flags[b] & BOND_MECH) ? (float)(1.0 / std::sqrt(sm)) : 1.0f;
+      g_flow[b] = (bond_flags[b] & BOND_FLOW) ? (float)(1.0 / std::sqrt(sf)) : 1.0f;
+    }
+  PetscCall(VecRestoreArrayRead(lm, &am));
+  PetscCall(VecRestoreArrayRead(lf, &af));
+  PetscCall(VecGhostRestoreLocalForm(gm, &lm));
+  PetscCall(VecGhostRestoreLocalForm(gf, &lf));
+  PetscCall(VecDestroy(&gm));
+  PetscCall(VecDestroy(&gf));
+  PetscCall(PetscLogEventEnd(g_log.surface_correction, 0, 0, 0, 0));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Domain::PrintSummary() const
+{
+  PetscFunctionBeginUser;
+  PetscInt64 owned = n_owned, gh = n_ghost, bonds = (PetscInt64)bond_partner.size();
+  PetscInt64 mx[3], mn[3], sm[3];
+  PetscInt64 v[3] = {owned, gh, bonds};
+  PetscCallMPI(MPI_Allreduce(v, mx, 3, MPIU_INT64, MPI_MAX, comm));
+  PetscCallMPI(MPI_Allreduce(v, mn, 3, MPIU_INT64, MPI_MIN, comm));
+  PetscCallMPI(MPI_Allreduce(v, sm, 3, MPIU_INT64, MPI_SUM, comm));
+  PetscCall(PetscPrintf(comm, "Lattice: dx %g mm, horizon %g mm (m = %g), %d bonds per bulk point, partial volume %s, calibration %.6f (bulk sum %.4f dx^4)\n", dx, delta, geom.m,
+                        (int)stencil.entries.size(), PartialVolumes[geom.volume], calibration, stencil.bulk_sum_xi / std::pow(dx, 4)));
+  PetscCall(PetscPrintf(comm, "Points: %" PetscInt64_FMT " specimen + %" PetscInt64_FMT " shell (%" PetscInt_FMT " layers) = %" PetscInt_FMT " total; %" PetscInt64_FMT " shell points carry no bond\n",
+                        (PetscInt64)n_specimen_points, (PetscInt64)n_shell_points, geom.shell_layers, n_global, (PetscInt64)n_shell_without_bond));
+  PetscCall(PetscPrintf(comm, "Bonds: %" PetscInt64_FMT " mechanical, %" PetscInt64_FMT " flow (pairs)\n", (PetscInt64)n_bonds_mech, (PetscInt64)n_bonds_flow));
+  const double mean_owned = (double)sm[0] / size, mean_bonds = (double)sm[2] / size;
+  PetscCall(PetscPrintf(comm, "Partition: %d ranks, load imbalance %.3f (points) %.3f (bonds), edge cut %" PetscInt64_FMT " bond pairs (%.2f %%), ghosts per rank %" PetscInt64_FMT "..%" PetscInt64_FMT "\n", size,
+                        mx[0] / mean_owned, mx[2] / mean_bonds, (PetscInt64)cut_pairs, 100.0 * (double)cut_pairs / std::max<double>(1.0, (double)(n_bonds_mech + n_bonds_flow)), mn[1], mx[1]));
+  PetscFunctionReturn(0);
+}
+
+} // namespace pdshrink

@@ -1,0 +1,282 @@
+#include "pdshrink/io.h"
+
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+
+#include "pdshrink/log.h"
+
+namespace pdshrink {
+
+namespace {
+/// mkdir -p; returns 0 on success.
+int MakeDirs(const char *path)
+{
+  char buf[PETSC_MAX_PATH_LEN];
+  std::snprintf(buf, sizeof buf, "%s", path);
+  for (char *p = buf + 1; *p; ++p)
+    if (*p == '/') {
+      *p = 0;
+      if (mkdir(buf, 0755) && errno != EEXIST) return -1;
+      *p = '/';
+    }
+  if (mkdir(buf, 0755) && errno != EEXIST) return -1;
+  return 0;
+}
+} // namespace
+
+PetscErrorCode OutputProcessOptions(MPI_Comm comm, OutputOptions *opt)
+{
+  PetscMPIInt rank;
+  PetscFunctionBeginUser;
+  PetscOptionsBegin(comm, "out_", "Output (HDF5 + XDMF for ParaView)", "");
+  PetscCall(PetscOptionsString("-dir", "Output folder (created if missing)", "", opt->dir, opt->dir, sizeof opt->dir, nullptr));
+  PetscCall(PetscOptionsString("-prefix", "Base name of the .h5 and .xmf files", "", opt->prefix, opt->prefix, sizeof opt->prefix, nullptr));
+  PetscCall(PetscOptionsBool("-enable", "Write output files", "", opt->enable, &opt->enable, nullptr));
+  PetscOptionsEnd();
+  PetscCheck(std::strlen(opt->prefix) > 0 && !std::strchr(opt->prefix, '/'), comm, PETSC_ERR_USER_INPUT, "-out_prefix must be a plain file name, got '%s'", opt->prefix);
+  if (!opt->enable) PetscFunctionReturn(0);
+  // Rank 0 creates the folder and probes it with a file; every rank learns the verdict.
+  PetscCallMPI(MPI_Comm_rank(comm, &rank));
+  int ok = 1;
+  if (!rank) {
+    if (MakeDirs(opt->dir)) ok = 0;
+    else {
+      char probe[PETSC_MAX_PATH_LEN + 32];
+      std::snprintf(probe, sizeof probe, "%s/.pdshrink_probe", opt->dir);
+      FILE *f = std::fopen(probe, "w");
+      if (!f) ok = 0;
+      else {
+        std::fclose(f);
+        std::remove(probe);
+      }
+    }
+  }
+  PetscCallMPI(MPI_Bcast(&ok, 1, MPI_INT, 0, comm));
+  PetscCheck(ok, comm, PETSC_ERR_USER_INPUT, "-out_dir '%s' cannot be created or written", opt->dir);
+  PetscFunctionReturn(0);
+}
+
+Output::~Output()
+{
+  if (file_ >= 0) H5Fclose(file_);
+  for (int c = 0; c < 4; ++c) {
+    if (sc_[c]) VecScatterDestroy(&sc_[c]);
+    if (from_[c]) VecDestroy(&from_[c]);
+    if (to_[c]) VecDestroy(&to_[c]);
+  }
+}
+
+PetscErrorCode Output::ScatterFor(PetscInt ncomp, Vec *from, Vec *to, VecScatter *sc)
+{
+  PetscFunctionBeginUser;
+  PetscCheck(ncomp >= 1 && ncomp <= 3, PETSC_COMM_SELF, PETSC_ERR_ARG_OUTOFRANGE, "fields have 1 to 3 components");
+  if (!sc_[ncomp]) {
+    const Domain &d = *dom_;
+    PetscCall(VecCreateMPI(d.comm, ncomp * d.n_owned, PETSC_DETERMINE, &from_[ncomp]));
+    PetscCall(VecSetBlockSize(from_[ncomp], ncomp));
+    PetscCall(VecCreateMPI(d.comm, PETSC_DECIDE, ncomp * d.n_global, &to_[ncomp]));
+    std::vector<PetscInt> ifrom(d.n_owned), ito(d.n_owned);
+    for (PetscInt l = 0; l < d.n_owned; ++l) {
+      ifrom[l] = d.rstart + l;
+      ito[l]   = (PetscInt)d.natural[l];
+    }
+    IS isf, ist;
+    PetscCall(ISCreateBlock(d.comm, ncomp, d.n_owned, ifrom.data(), PETSC_COPY_VALUES, &isf));
+    PetscCall(ISCreateBlock(d.comm, ncomp, d.n_owned, ito.data(), PETSC_COPY_VALUES, &ist));
+    PetscCall(VecScatterCreate(from_[ncomp], isf, to_[ncomp], ist, &sc_[ncomp]));
+    PetscCall(ISDestroy(&isf));
+    PetscCall(ISDestroy(&ist));
+  }
+  *from = from_[ncomp];
+  *to   = to_[ncomp];
+  *sc   = sc_[ncomp];
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Output::Open(const Domain &dom, const OutputOptions &opt)
+{
+  PetscFunctionBeginUser;
+  dom_       = &dom;
+  h5_name_   = std::string(opt.prefix) + ".h5";
+  h5_path_   = std::string(opt.dir) + "/" + h5_name_;
+  xdmf_path_ = std::string(opt.dir) + "/" + opt.prefix + ".xmf";
+  hid_t fapl = H5Pcreate(H5P_FILE_ACCESS);
+  PetscCheck(fapl >= 0, dom.comm, PETSC_ERR_LIB, "H5Pcreate failed");
+  PetscCheck(H5Pset_fapl_mpio(fapl, dom.comm, MPI_INFO_NULL) >= 0, dom.comm, PETSC_ERR_LIB, "H5Pset_fapl_mpio failed");
+  file_ = H5Fcreate(h5_path_.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl);
+  H5Pclose(fapl);
+  int ok = file_ >= 0, all = 0;
+  PetscCallMPI(MPI_Allreduce(&ok, &all, 1, MPI_INT, MPI_MIN, dom.comm));
+  PetscCheck(all, dom.comm, PETSC_ERR_FILE_OPEN, "cannot create HDF5 file %s", h5_path_.c_str());
+  hid_t g = H5Gcreate2(file_, "/lattice", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+  H5Gclose(g);
+  g = H5Gcreate2(file_, "/steps", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+  H5Gclose(g);
+
+  const PetscInt      n = dom.n_owned;
+  std::vector<double> buf(3 * n);
+  for (PetscInt l = 0; l < 3 * n; ++l) buf[l] = dom.x[l];
+  PetscCall(WriteStatic("coordinates", buf.data(), 3, false));
+  for (PetscInt l = 0; l < n; ++l) buf[l] = dom.phase[l];
+  PetscCall(WriteStatic("phase", buf.data(), 1, true));
+  for (PetscInt l = 0; l < n; ++l) buf[l] = dom.particle[l];
+  PetscCall(WriteStatic("particle_id", buf.data(), 1, true));
+  for (PetscInt l = 0; l < n; ++l) buf[l] = dom.rank;
+  PetscCall(WriteStatic("owner_rank", buf.data(), 1, true));
+  for (PetscInt l = 0; l < n; ++l) buf[l] = dom.bond_start[l + 1] - dom.bond_start[l];
+  PetscCall(WriteStatic("neighbours", buf.data(), 1, true));
+  PetscCall(WriteXdmf());
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Output::Write(const std::string &path, const double *owned, PetscInt ncomp, bool as_int)
+{
+  Vec        from, to;
+  VecScatter sc;
+  PetscFunctionBeginUser;
+  PetscCall(PetscLogEventBegin(g_log.output_write, 0, 0, 0, 0));
+  PetscCall(ScatterFor(ncomp, &from, &to, &sc));
+  PetscScalar *a;
+  PetscCall(VecGetArray(from, &a));
+  for (PetscInt i = 0; i < ncomp * dom_->n_owned; ++i) a[i] = owned[i];
+  PetscCall(VecRestoreArray(from, &a));
+  PetscCall(VecScatterBegin(sc, from, to, INSERT_VALUES, SCATTER_FORWARD));
+  PetscCall(VecScatterEnd(sc, from, to, INSERT_VALUES, SCATTER_FORWARD));
+  PetscInt lo, hi;
+  PetscCall(VecGetOwnershipRange(to, &lo, &hi));
+  PetscCheck(lo % ncomp == 0 && hi % ncomp == 0, PETSC_COMM_SELF, PETSC_ERR_PLIB, "natural layout splits a point");
+
+  const hsize_t      N = (hsize_t)dom_->n_global, nc = (hsize_t)ncomp;
+  const hsize_t      dims[2] = {N, nc}, start[2] = {(hsize_t)(lo / ncomp), 0}, count[2] = {(hsize_t)((hi - lo) / ncomp), nc};
+  const int          rankd = ncomp == 1 ? 1 : 2;
+  const hid_t        type  = as_int ? H5T_NATIVE_INT32 : H5T_NATIVE_DOUBLE;
+  hid_t              fs    = H5Screate_simple(rankd, dims, nullptr);
+  hid_t              ds    = H5Dcreate2(file_, path.c_str(), type, fs, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+  PetscCheck(ds >= 0, PETSC_COMM_SELF, PETSC_ERR_LIB, "H5Dcreate2 failed for %s", path.c_str());
+  hid_t ms = H5Screate_simple(rankd, count, nullptr);
+  H5Sselect_hyperslab(fs, H5S_SELECT_SET, start, nullptr, count, nullptr);
+  if (count[0] == 0) {
+    H5Sselect_none(fs);
+    H5Sselect_none(ms);
+  }
+  hid_t xfer = H5Pcreate(H5P_DATASET_XFER);
+  H5Pset_dxpl_mpio(xfer, H5FD_MPIO_COLLECTIVE);
+  const PetscScalar *b;
+  PetscCall(VecGetArrayRead(to, &b));
+  herr_t st;
+  if (as_int) {
+    std::vector<int32_t> ib(hi - lo);
+    for (PetscInt i = 0; i < hi - lo; ++i) ib[i] = (int32_t)b[i];
+    st = H5Dwrite(ds, type, ms, fs, xfer, ib.data());
+  } else st = H5Dwrite(ds, type, ms, fs, xfer, b);
+  PetscCall(VecRestoreArrayRead(to, &b));
+  H5Pclose(xfer);
+  H5Sclose(ms);
+  H5Sclose(fs);
+  H5Dclose(ds);
+  PetscCheck(st >= 0, PETSC_COMM_SELF, PETSC_ERR_LIB, "H5Dwrite failed for %s", path.c_str());
+  PetscCall(PetscLogEventEnd(g_log.output_write, 0, 0, 0, 0));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Output::WriteStatic(const char *name, const double *owned, PetscInt ncomp, bool as_int)
+{
+  PetscFunctionBeginUser;
+  const std::string path = std::string("/lattice/") + name;
+  PetscCall(Write(path, owned, ncomp, as_int));
+  if (std::strcmp(name, "coordinates")) static_.push_back({name, path, ncomp, as_int});
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Output::BeginStep(double time)
+{
+  PetscFunctionBeginUser;
+  char grp[64];
+  std::snprintf(grp, sizeof grp, "/steps/%06d", (int)steps_.size());
+  hid_t g   = H5Gcreate2(file_, grp, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+  hid_t sp  = H5Screate(H5S_SCALAR);
+  hid_t att = H5Acreate2(g, "time", H5T_NATIVE_DOUBLE, sp, H5P_DEFAULT, H5P_DEFAULT);
+  H5Awrite(att, H5T_NATIVE_DOUBLE, &time); // collective metadata write: every rank passes the same value
+  H5Aclose(att);
+  H5Sclose(sp);
+  H5Gclose(g);
+  steps_.push_back({time, grp, {}});
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Output::WriteStepField(const char *name, const double *owned, PetscInt ncomp, bool as_int)
+{
+  PetscFunctionBeginUser;
+  PetscCheck(!steps_.empty(), PETSC_COMM_SELF, PETSC_ERR_ORDER, "WriteStepField before BeginStep");
+  const std::string path = steps_.back().group + "/" + name;
+  PetscCall(Write(path, owned, ncomp, as_int));
+  steps_.back().fields.push_back({name, path, ncomp, as_int});
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Output::EndStep()
+{
+  PetscFunctionBeginUser;
+  H5Fflush(file_, H5F_SCOPE_GLOBAL);
+  PetscCall(WriteXdmf());
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Output::Close()
+{
+  PetscFunctionBeginUser;
+  if (file_ < 0) PetscFunctionReturn(0);
+  PetscCall(WriteXdmf());
+  H5Fclose(file_);
+  file_ = -1;
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Output::WriteXdmf()
+{
+  PetscFunctionBeginUser;
+  if (dom_->rank != 0) PetscFunctionReturn(0);
+  const long long N   = (long long)dom_->n_global;
+  std::string     tmp = xdmf_path_ + ".tmp";
+  FILE           *f   = std::fopen(tmp.c_str(), "w");
+  PetscCheck(f, PETSC_COMM_SELF, PETSC_ERR_FILE_OPEN, "cannot write %s", tmp.c_str());
+  auto item = [&](const FieldRecord &r) {
+    std::fprintf(f, "      <Attribute Name=\"%s\" AttributeType=\"%s\" Center=\"Node\">\n", r.name.c_str(), r.ncomp == 3 ? "Vector" : "Scalar");
+    std::fprintf(f, "        <DataItem Dimensions=\"%lld%s\" NumberType=\"%s\" Precision=\"%d\" Format=\"HDF\">%s:%s</DataItem>\n", N, r.ncomp == 3 ? " 3" : "", r.as_int ? "Int" : "Float",
+                 r.as_int ? 4 : 8, h5_name_.c_str(), r.path.c_str());
+    std::fprintf(f, "      </Attribute>\n");
+  };
+  auto grid_head = [&](const char *name) {
+    std::fprintf(f, "    <Grid Name=\"%s\" GridType=\"Uniform\">\n", name);
+    std::fprintf(f, "      <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"%lld\" NodesPerElement=\"1\"/>\n", N);
+    std::fprintf(f, "      <Geometry GeometryType=\"XYZ\">\n");
+    std::fprintf(f, "        <DataItem Dimensions=\"%lld 3\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">%s:/lattice/coordinates</DataItem>\n", N, h5_name_.c_str());
+    std::fprintf(f, "      </Geometry>\n");
+  };
+  std::fprintf(f, "<?xml version=\"1.0\" ?>\n<Xdmf Version=\"3.0\">\n  <Domain>\n");
+  if (steps_.empty()) {
+    grid_head("lattice");
+    for (const auto &r : static_) item(r);
+    std::fprintf(f, "    </Grid>\n");
+  } else {
+    std::fprintf(f, "    <Grid Name=\"time series\" GridType=\"Collection\" CollectionType=\"Temporal\">\n");
+    for (const auto &s : steps_) {
+      grid_head(s.group.c_str());
+      std::fprintf(f, "      <Time Value=\"%.17g\"/>\n", s.time);
+      for (const auto &r : static_) item(r);
+      for (const auto &r : s.fields) item(r);
+      std::fprintf(f, "    </Grid>\n");
+    }
+    std::fprintf(f, "    </Grid>\n");
+  }
+  std::fprintf(f, "  </Domain>\n</Xdmf>\n");
+  std::fclose(f);
+  PetscCheck(std::rename(tmp.c_str(), xdmf_path_.c_str()) == 0, PETSC_COMM_SELF, PETSC_ERR_FILE_WRITE, "cannot rename %s", tmp.c_str());
+  PetscFunctionReturn(0);
+}
+
+} // namespace pdshrink

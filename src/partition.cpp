@@ -1,0 +1,139 @@
+#include "pdshrink/partition.h"
+
+#include <metis.h>
+
+#include <algorithm>
+
+#include "pdshrink/log.h"
+
+namespace pdshrink {
+
+PetscErrorCode PartitionProcessOptions(MPI_Comm comm, PartitionOptions *opt)
+{
+  PetscFunctionBeginUser;
+  PetscOptionsBegin(comm, "part_", "Partition (METIS on the block-coarsened bond graph)", "");
+  PetscCall(PetscOptionsInt("-block", "Edge of the lattice blocks METIS partitions [cells], [1, 16]", "", opt->block, &opt->block, nullptr));
+  PetscCall(PetscOptionsInt("-seed", "METIS random seed [-], >= 0", "", opt->seed, &opt->seed, nullptr));
+  PetscCall(PetscOptionsBool("-contiguous", "Ask METIS for connected parts", "", opt->contiguous, &opt->contiguous, nullptr));
+  PetscOptionsEnd();
+  PetscCheck(opt->block >= 1 && opt->block <= 16, comm, PETSC_ERR_USER_INPUT, "-part_block must lie in [1, 16], got %" PetscInt_FMT, opt->block);
+  PetscCheck(opt->seed >= 0, comm, PETSC_ERR_USER_INPUT, "-part_seed must be >= 0, got %" PetscInt_FMT, opt->seed);
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Partition::Build(MPI_Comm comm, const PartitionOptions &opt, const Lattice &lat, const Stencil &st)
+{
+  PetscMPIInt rank, size;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscLogEventBegin(g_log.partition, 0, 0, 0, 0));
+  PetscCallMPI(MPI_Comm_rank(comm, &rank));
+  PetscCallMPI(MPI_Comm_size(comm, &size));
+  lat_ = &lat;
+  bs_  = (int)opt.block;
+  nbi_ = (lat.NI() + bs_ - 1) / bs_;
+  nbj_ = (lat.NJ() + bs_ - 1) / bs_;
+  nbk_ = (lat.NK() + bs_ - 1) / bs_;
+  const int64_t nb = NumBlocks();
+
+  // Active cells per block (every rank, O(N)).
+  std::vector<int32_t> count(nb, 0);
+  for (int64_t b = 0; b < nb; ++b) ForEachInBlock(b, [&](int, int, int, int64_t) { ++count[b]; });
+  std::vector<int64_t> vertex_block; // non-empty blocks = graph vertices
+  for (int64_t b = 0; b < nb; ++b)
+    if (count[b]) vertex_block.push_back(b);
+  const int64_t nv = (int64_t)vertex_block.size();
+  std::vector<int32_t> part(nv, 0);
+
+  if (size > 1) {
+    if (rank == 0) {
+      std::vector<int64_t> vertex_of(nb, -1);
+      for (int64_t v = 0; v < nv; ++v) vertex_of[vertex_block[v]] = v;
+      const int rb = (st.reach_cells + bs_ - 1) / bs_, w = 2 * rb + 1;
+      std::vector<idx_t> xadj(1, 0), adj, adjw, vw(nv, 0);
+      std::vector<int64_t> scratch((size_t)w * w * w, 0);
+      std::vector<int>     touched;
+      for (int64_t v = 0; v < nv; ++v) {
+        const int64_t b  = vertex_block[v];
+        const int     bi = (int)(b % nbi_), bj = (int)((b / nbi_) % nbj_), bk = (int)(b / ((int64_t)nbi_ * nbj_));
+        int64_t       weight = 0;
+        ForEachInBlock(b, [&](int i, int j, int k, int64_t) {
+          ++weight;
+          for (const auto &e : st.entries) {
+            const int pi = i + e.d[0], pj = j + e.d[1], pk = k + e.d[2];
+            if (lat.NaturalId(pi, pj, pk) < 0) continue;
+            ++weight;
+            const int64_t pb = BlockOf(pi, pj, pk);
+            if (pb == b) continue;
+            const int qi = (int)(pb % nbi_) - bi + rb, qj = (int)((pb / nbi_) % nbj_) - bj + rb, qk = (int)(pb / ((int64_t)nbi_ * nbj_)) - bk + rb;
+            const int slot = (qk * w + qj) * w + qi;
+            if (!scratch[slot]) touched.push_back(slot);
+            ++scratch[slot];
+          }
+        });
+        vw[v] = (idx_t)weight;
+        std::sort(touched.begin(), touched.end());
+        for (int slot : touched) {
+          const int qi = slot % w, qj = (slot / w) % w, qk = slot / (w * w);
+          const int64_t pb = ((int64_t)(bk + qk - rb) * nbj_ + (bj + qj - rb)) * nbi_ + (bi + qi - rb);
+          adj.push_back((idx_t)vertex_of[pb]);
+          adjw.push_back((idx_t)scratch[slot]);
+          scratch[slot] = 0;
+        }
+        touched.clear();
+        xadj.push_back((idx_t)adj.size());
+      }
+      idx_t nvtx = (idx_t)nv, ncon = 1, nparts = size, objval = 0;
+      idx_t options[METIS_NOPTIONS];
+      METIS_SetDefaultOptions(options);
+      options[METIS_OPTION_SEED]    = (idx_t)opt.seed;
+      options[METIS_OPTION_CONTIG]  = opt.contiguous ? 1 : 0;
+      options[METIS_OPTION_NUMBERING] = 0;
+      std::vector<idx_t> p(nv, 0);
+      int status = METIS_PartGraphKway(&nvtx, &ncon, xadj.data(), adj.data(), vw.data(), nullptr, adjw.data(), &nparts, nullptr, nullptr, options, &objval, p.data());
+      if (status != METIS_OK && opt.contiguous) { // a disconnected block graph cannot have connected parts
+        options[METIS_OPTION_CONTIG] = 0;
+        status = METIS_PartGraphKway(&nvtx, &ncon, xadj.data(), adj.data(), vw.data(), nullptr, adjw.data(), &nparts, nullptr, nullptr, options, &objval, p.data());
+      }
+      metis_cut_ = status == METIS_OK ? (int64_t)objval / 1 : -1;
+      for (int64_t v = 0; v < nv; ++v) part[v] = status == METIS_OK ? (int32_t)p[v] : (int32_t)((v * size) / nv);
+    }
+    PetscCallMPI(MPI_Bcast(part.data(), (int)nv, MPI_INT32_T, 0, comm));
+    PetscCallMPI(MPI_Bcast(&metis_cut_, 1, MPI_INT64_T, 0, comm));
+    PetscCheck(metis_cut_ >= 0, comm, PETSC_ERR_LIB, "METIS_PartGraphKway failed on the block graph (%" PetscInt64_FMT " vertices)", (PetscInt64)nv);
+  }
+
+  block_owner_.assign(nb, -1);
+  block_offset_.assign(nb, 0);
+  for (int64_t v = 0; v < nv; ++v) block_owner_[vertex_block[v]] = part[v];
+  std::vector<PetscInt> running(size, 0);
+  owned_blocks_.clear();
+  for (int64_t b = 0; b < nb; ++b) {
+    const int32_t o = block_owner_[b];
+    if (o < 0) continue;
+    block_offset_[b] = (int32_t)running[o];
+    running[o] += count[b];
+    if (o == rank) owned_blocks_.push_back(b);
+  }
+  rank_start_.assign(size + 1, 0);
+  for (PetscMPIInt r = 0; r < size; ++r) rank_start_[r + 1] = rank_start_[r] + running[r];
+  n_owned_ = running[rank];
+  PetscInt min_owned = 0;
+  PetscCallMPI(MPI_Allreduce(&n_owned_, &min_owned, 1, MPIU_INT, MPI_MIN, comm));
+  PetscCheck(min_owned > 0, comm, PETSC_ERR_USER_INPUT, "a rank owns no points: too many ranks (%d) for %" PetscInt64_FMT " points", size, (PetscInt64)lat.NumPoints());
+  PetscCall(PetscLogEventEnd(g_log.partition, 0, 0, 0, 0));
+  PetscFunctionReturn(0);
+}
+
+PetscInt Partition::GlobalIndex(int i, int j, int k) const
+{
+  const int64_t b = BlockOf(i, j, k);
+  PetscInt      local = 0, found = -1;
+  ForEachInBlock(b, [&](int ii, int jj, int kk, int64_t) {
+    if (ii == i && jj == j && kk == k) found = local;
+    ++local;
+  });
+  return rank_start_[block_owner_[b]] + block_offset_[b] + found;
+}
+
+} // namespace pdshrink
