@@ -5,6 +5,7 @@
 #include "pdshrink/domain.h"
 #include "pdshrink/io.h"
 #include "pdshrink/log.h"
+#include "pdshrink/materials.h"
 
 namespace pdshrink {
 
@@ -53,6 +54,7 @@ PetscErrorCode Run(MPI_Comm comm)
   GeomOptions      geom;
   PartitionOptions part;
   OutputOptions    out;
+  Materials        mat;
   PetscBool        help = PETSC_FALSE;
 
   PetscFunctionBeginUser;
@@ -61,6 +63,7 @@ PetscErrorCode Run(MPI_Comm comm)
   PetscCall(PetscLogStagePush(g_log.stage_setup));
   PetscCall(GeomProcessOptions(comm, &geom));
   PetscCall(PartitionProcessOptions(comm, &part));
+  PetscCall(MaterialsProcessOptions(comm, &mat));
   PetscCall(OutputProcessOptions(comm, &out));
   if (help) {
     PetscCall(PetscLogStagePop());
