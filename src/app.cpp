@@ -1,5 +1,7 @@
 #include "pdshrink/app.h"
 
+#include <sys/resource.h>
+
 #include <cstring>
 
 #include "pdshrink/domain.h"
@@ -49,6 +51,20 @@ PetscErrorCode CheckUnusedOptions(MPI_Comm comm)
   PetscFunctionReturn(0);
 }
 
+/// Wall time of a phase and the peak resident memory so far (max over ranks, and summed). Collective.
+static PetscErrorCode PrintResources(MPI_Comm comm, const char *what, PetscLogDouble seconds)
+{
+  struct rusage ru;
+  PetscFunctionBeginUser;
+  getrusage(RUSAGE_SELF, &ru);
+  double mb = ru.ru_maxrss / 1024.0, mx = 0, sum = 0, t = seconds, tmax = 0;
+  PetscCallMPI(MPI_Allreduce(&mb, &mx, 1, MPI_DOUBLE, MPI_MAX, comm));
+  PetscCallMPI(MPI_Allreduce(&mb, &sum, 1, MPI_DOUBLE, MPI_SUM, comm));
+  PetscCallMPI(MPI_Allreduce(&t, &tmax, 1, MPI_DOUBLE, MPI_MAX, comm));
+  PetscCall(PetscPrintf(comm, "%s: %.3f s wall, peak memory %.1f MB per rank (max), %.1f MB in all\n", what, tmax, mx, sum));
+  PetscFunctionReturn(0);
+}
+
 PetscErrorCode Run(MPI_Comm comm)
 {
   GeomOptions      geom;
@@ -71,9 +87,13 @@ PetscErrorCode Run(MPI_Comm comm)
   }
   PetscCall(CheckUnusedOptions(comm));
 
+  PetscLogDouble t0, t1;
+  PetscCall(PetscTime(&t0));
   Domain dom;
   PetscCall(dom.Build(comm, geom, part, nullptr));
+  PetscCall(PetscTime(&t1));
   PetscCall(dom.PrintSummary());
+  PetscCall(PrintResources(comm, "Setup", t1 - t0));
   PetscCall(PetscLogStagePop());
 
   if (out.enable) {

@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <unordered_map>
 
 #include "pdshrink/log.h"
 
@@ -67,12 +66,30 @@ PetscErrorCode Domain::BuildBonds(const PhaseFunction *phases)
   particle.resize(n_owned);
   for (PetscInt l = 0; l < n_owned; ++l) phase[l] = PhaseAt(lattice, phases, cells[l].i, cells[l].j, cells[l].k, &particle[l]);
 
-  const int                        ns = (int)stencil.entries.size();
-  std::unordered_map<PetscInt, int> ghost_slot; // global index -> provisional slot
-  std::vector<Cell>                ghost_cells;
-  std::vector<PetscInt>            ghost_global;
-  int64_t                          missing = 0;
-  int64_t                          missing_example[3] = {0, 0, 0};
+  // A local cell grid over the owned cells' bounding box plus the bond reach: -2 inactive cell,
+  // -1 active but not yet numbered, >= 0 local index (owned) or -3 - slot (ghost). Every bond
+  // partner is then one array lookup; each point's phase is computed once.
+  const int ns = (int)stencil.entries.size(), R = stencil.reach_cells;
+  int       lo[3] = {INT32_MAX, INT32_MAX, INT32_MAX}, hi[3] = {INT32_MIN, INT32_MIN, INT32_MIN};
+  for (const Cell &c : cells) {
+    lo[0] = std::min(lo[0], c.i), hi[0] = std::max(hi[0], c.i);
+    lo[1] = std::min(lo[1], c.j), hi[1] = std::max(hi[1], c.j);
+    lo[2] = std::min(lo[2], c.k), hi[2] = std::max(hi[2], c.k);
+  }
+  for (int a = 0; a < 3; ++a) lo[a] -= R, hi[a] += R;
+  const int64_t gi = hi[0] - lo[0] + 1, gj = hi[1] - lo[1] + 1, gk = hi[2] - lo[2] + 1;
+  std::vector<int32_t> grid((size_t)(gi * gj * gk));
+  auto                 at = [&](int i, int j, int k) -> int32_t & { return grid[((size_t)(k - lo[2]) * gj + (j - lo[1])) * gi + (i - lo[0])]; };
+  for (int k = lo[2]; k <= hi[2]; ++k)
+    for (int j = lo[1]; j <= hi[1]; ++j)
+      for (int i = lo[0]; i <= hi[0]; ++i) at(i, j, k) = lattice.NaturalId(i, j, k) < 0 ? -2 : -1;
+  for (PetscInt l = 0; l < n_owned; ++l) at(cells[l].i, cells[l].j, cells[l].k) = (int32_t)l;
+
+  std::vector<Cell>     ghost_cells;
+  std::vector<PetscInt> ghost_global;
+  std::vector<uint8_t>  ghost_phase;
+  std::vector<int32_t>  ghost_particle;
+  int64_t               missing = 0;
   bond_start.assign(n_owned + 1, 0);
   bond_partner.clear();
   bond_stencil.clear();
@@ -86,15 +103,22 @@ PetscErrorCode Domain::BuildBonds(const PhaseFunction *phases)
     for (int s = 0; s < ns; ++s) {
       const int *d  = stencil.entries[s].d;
       const int  qi = c.i + d[0], qj = c.j + d[1], qk = c.k + d[2];
-      if (lattice.NaturalId(qi, qj, qk) < 0) {
-        if (pi == PHASE_PASTE && lattice.BeyondDryingFacesOnly(qi, qj, qk)) {
-          if (!missing) missing_example[0] = qi, missing_example[1] = qj, missing_example[2] = qk;
-          ++missing;
-        }
+      int32_t   &slot = at(qi, qj, qk);
+      if (slot == -2) {
+        if (pi == PHASE_PASTE && lattice.BeyondDryingFacesOnly(qi, qj, qk)) ++missing;
         continue;
       }
-      int32_t       qpid;
-      const uint8_t pq   = PhaseAt(lattice, phases, qi, qj, qk, &qpid);
+      if (slot == -1) { // first sight of an off-rank point: classify it once
+        int32_t       qpid;
+        const uint8_t pq = PhaseAt(lattice, phases, qi, qj, qk, &qpid);
+        slot             = -3 - (int32_t)ghost_global.size();
+        ghost_global.push_back(partition.GlobalIndex(qi, qj, qk));
+        ghost_cells.push_back({qi, qj, qk});
+        ghost_phase.push_back(pq);
+        ghost_particle.push_back(qpid);
+      }
+      const uint8_t pq   = slot >= 0 ? phase[slot] : ghost_phase[-3 - slot];
+      const int32_t qpid = slot >= 0 ? particle[slot] : ghost_particle[-3 - slot];
       uint8_t       flag = 0;
       if (pi != PHASE_SHELL && pq != PHASE_SHELL) flag |= BOND_MECH;
       if (pi != PHASE_AGGREGATE && pq != PHASE_AGGREGATE && (pi == PHASE_PASTE || pq == PHASE_PASTE)) flag |= BOND_FLOW;
@@ -103,23 +127,34 @@ PetscErrorCode Domain::BuildBonds(const PhaseFunction *phases)
       if (pi == PHASE_AGGREGATE && pq == PHASE_AGGREGATE && particle[l] == qpid) cls = BOND_AGGREGATE;
       else if (pi == PHASE_AGGREGATE || pq == PHASE_AGGREGATE) cls = BOND_ITZ;
       flag |= cls;
-      const PetscInt gq = partition.GlobalIndex(qi, qj, qk);
-      int32_t        local;
-      if (partition.Owner(qi, qj, qk) == rank) local = (int32_t)(gq - rstart);
-      else {
-        auto it = ghost_slot.find(gq);
-        if (it == ghost_slot.end()) {
-          it = ghost_slot.emplace(gq, (int)ghost_global.size()).first;
-          ghost_global.push_back(gq);
-          ghost_cells.push_back({qi, qj, qk});
-        }
-        local = -1 - it->second;
-      }
-      bond_partner.push_back(local);
+      bond_partner.push_back(slot >= 0 ? slot : -1 - (-3 - slot));
       bond_stencil.push_back((uint8_t)s);
       bond_flags.push_back(flag);
     }
     bond_start[l + 1] = (int32_t)bond_partner.size();
+  }
+  // Off-rank points seen only through bonds that are not stored (shell-shell) are not ghosts.
+  {
+    std::vector<char> used(ghost_global.size(), 0);
+    for (int32_t p : bond_partner)
+      if (p < 0) used[-1 - p] = 1;
+    std::vector<int32_t> renum(ghost_global.size(), -1);
+    size_t               n = 0;
+    for (size_t g = 0; g < used.size(); ++g)
+      if (used[g]) {
+        renum[g]          = (int32_t)n;
+        ghost_global[n]   = ghost_global[g];
+        ghost_cells[n]    = ghost_cells[g];
+        ghost_phase[n]    = ghost_phase[g];
+        ghost_particle[n] = ghost_particle[g];
+        ++n;
+      }
+    ghost_global.resize(n);
+    ghost_cells.resize(n);
+    ghost_phase.resize(n);
+    ghost_particle.resize(n);
+    for (auto &p : bond_partner)
+      if (p < 0) p = -1 - renum[-1 - p];
   }
 
   // Shell check (MODEL.md): every flow partner of a paste point must exist. Collective.
@@ -128,7 +163,6 @@ PetscErrorCode Domain::BuildBonds(const PhaseFunction *phases)
   PetscCheck(missing_all == 0, comm, PETSC_ERR_USER_INPUT,
              "-geom_shell_layers %" PetscInt_FMT " is too thin for the horizon %g mm: %" PetscInt64_FMT " flow partners of paste points lie outside the drying shell; use at least %d layers",
              geom.shell_layers, delta, (PetscInt64)missing_all, stencil.reach_cells);
-  (void)missing_example;
 
   // Ghosts sorted by global index; remap provisional slots.
   n_ghost = (PetscInt)ghost_global.size();
@@ -154,7 +188,8 @@ PetscErrorCode Domain::BuildBonds(const PhaseFunction *phases)
     const Cell &c = ghost_cells[order[r]];
     const PetscInt l = n_owned + r;
     natural[l]     = lattice.NaturalId(c.i, c.j, c.k);
-    phase[l]       = PhaseAt(lattice, phases, c.i, c.j, c.k, &particle[l]);
+    phase[l]       = ghost_phase[order[r]];
+    particle[l]    = ghost_particle[order[r]];
     lattice.Coordinates(c.i, c.j, c.k, &x[3 * l]);
   }
 
@@ -210,6 +245,16 @@ PetscErrorCode Domain::SurfaceCorrection()
       bulk_f[a] += e.beta * volume * xa * xa / e.length;
     }
   }
+  std::vector<double> wm(3 * ns), wf(3 * ns), nrm(3 * ns);
+  for (int s = 0; s < ns; ++s) {
+    const auto &e = stencil.entries[s];
+    for (int a = 0; a < 3; ++a) {
+      const double xa = e.d[a] * dx;
+      wm[3 * s + a]   = e.beta * volume * xa * xa * xa * xa / (e.length * e.length * e.length);
+      wf[3 * s + a]   = e.beta * volume * xa * xa / e.length;
+      nrm[3 * s + a]  = xa / e.length;
+    }
+  }
   Vec gm, gf;
   PetscCall(CreateGhostVec(3, &gm));
   PetscCall(CreateGhostVec(3, &gf));
@@ -220,11 +265,11 @@ PetscErrorCode Domain::SurfaceCorrection()
     for (PetscInt l = 0; l < n_owned; ++l) {
       double sm[3] = {0, 0, 0}, sf[3] = {0, 0, 0};
       for (int32_t b = bond_start[l]; b < bond_start[l + 1]; ++b) {
-        const auto &e = stencil.entries[bond_stencil[b]];
+        const int    s  = bond_stencil[b];
+        const double fm = (bond_flags[b] & BOND_MECH) ? 1.0 : 0.0, ff = (bond_flags[b] & BOND_FLOW) ? 1.0 : 0.0;
         for (int a = 0; a < 3; ++a) {
-          const double xa = e.d[a] * dx;
-          if (bond_flags[b] & BOND_MECH) sm[a] += e.beta * volume * xa * xa * xa * xa / (e.length * e.length * e.length);
-          if (bond_flags[b] & BOND_FLOW) sf[a] += e.beta * volume * xa * xa / e.length;
+          sm[a] += fm * wm[3 * s + a];
+          sf[a] += ff * wf[3 * s + a];
         }
       }
       for (int a = 0; a < 3; ++a) {
@@ -249,10 +294,10 @@ PetscErrorCode Domain::SurfaceCorrection()
   for (PetscInt l = 0; l < n_owned; ++l)
     for (int32_t b = bond_start[l]; b < bond_start[l + 1]; ++b) {
       const int32_t q = bond_partner[b];
-      const auto   &e = stencil.entries[bond_stencil[b]];
+      const int     s = bond_stencil[b];
       double        sm = 0, sf = 0;
       for (int a = 0; a < 3; ++a) {
-        const double n  = e.d[a] * dx / e.length;
+        const double n  = nrm[3 * s + a];
         const double bm = 0.5 * (am[3 * l + a] + am[3 * q + a]);
         const double bf = 0.5 * (af[3 * l + a] + af[3 * q + a]);
         sm += (n / bm) * (n / bm);

@@ -53,20 +53,34 @@ PetscErrorCode Partition::Build(MPI_Comm comm, const PartitionOptions &opt, cons
       std::vector<idx_t> xadj(1, 0), adj, adjw, vw(nv, 0);
       std::vector<int64_t> scratch((size_t)w * w * w, 0);
       std::vector<int>     touched;
+      // slot_of[(local cell) * ns + s]: the neighbour-block slot that stencil entry s reaches from a
+      // cell at a given position inside its block (avoids divisions in the bond loop).
+      const int            ns = (int)st.entries.size();
+      std::vector<int32_t> slot_of((size_t)bs_ * bs_ * bs_ * ns);
+      auto                 fdiv = [](int a, int b) { return a >= 0 ? a / b : -((-a + b - 1) / b); };
+      for (int lk = 0; lk < bs_; ++lk)
+        for (int lj = 0; lj < bs_; ++lj)
+          for (int li = 0; li < bs_; ++li)
+            for (int s = 0; s < ns; ++s) {
+              const int *d = st.entries[s].d;
+              const int  qi = fdiv(li + d[0], bs_) + rb, qj = fdiv(lj + d[1], bs_) + rb, qk = fdiv(lk + d[2], bs_) + rb;
+              slot_of[((size_t)(lk * bs_ + lj) * bs_ + li) * ns + s] = (qk * w + qj) * w + qi;
+            }
+      const int self_slot = (rb * w + rb) * w + rb;
       for (int64_t v = 0; v < nv; ++v) {
         const int64_t b  = vertex_block[v];
         const int     bi = (int)(b % nbi_), bj = (int)((b / nbi_) % nbj_), bk = (int)(b / ((int64_t)nbi_ * nbj_));
+        const int     ilo = lat.I0() + bi * bs_, jlo = lat.J0() + bj * bs_, klo = lat.K0() + bk * bs_;
         int64_t       weight = 0;
         ForEachInBlock(b, [&](int i, int j, int k, int64_t) {
           ++weight;
-          for (const auto &e : st.entries) {
-            const int pi = i + e.d[0], pj = j + e.d[1], pk = k + e.d[2];
-            if (lat.NaturalId(pi, pj, pk) < 0) continue;
+          const int32_t *so = &slot_of[((size_t)((k - klo) * bs_ + (j - jlo)) * bs_ + (i - ilo)) * ns];
+          for (int s = 0; s < ns; ++s) {
+            const int *d = st.entries[s].d;
+            if (lat.NaturalId(i + d[0], j + d[1], k + d[2]) < 0) continue;
             ++weight;
-            const int64_t pb = BlockOf(pi, pj, pk);
-            if (pb == b) continue;
-            const int qi = (int)(pb % nbi_) - bi + rb, qj = (int)((pb / nbi_) % nbj_) - bj + rb, qk = (int)(pb / ((int64_t)nbi_ * nbj_)) - bk + rb;
-            const int slot = (qk * w + qj) * w + qi;
+            const int slot = so[s];
+            if (slot == self_slot) continue;
             if (!scratch[slot]) touched.push_back(slot);
             ++scratch[slot];
           }
