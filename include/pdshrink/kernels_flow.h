@@ -25,6 +25,10 @@ struct StorageParams {
   double phi = 0.35, alpha = 0.63, Ks = 27000, Kf = 2200;
 };
 
+/// Below this capillary pressure [MPa] the medium is saturated to double precision (x < 1e-190);
+/// slopes there are evaluated at this value, which keeps them finite (k_r slope ~ p_c^(nm-1)).
+constexpr double kPcTiny = 1e-100;
+
 /// x = (eps p_c)^n, 0 for p_c <= 0. Not collective.
 inline double VanGenuchtenX(const RetentionParams &rp, double pc)
 {
@@ -41,6 +45,7 @@ inline double Saturation(const RetentionParams &rp, double pc)
 inline double SaturationSlope(const RetentionParams &rp, double pc)
 {
   if (!(pc > 0)) return 0.0;
+  pc = std::fmax(pc, kPcTiny);
   const double x = VanGenuchtenX(rp, pc), S = std::exp(-rp.m * std::log1p(x));
   return rp.m * rp.n * S * (x / (1.0 + x)) / pc;
 }
@@ -60,10 +65,12 @@ inline double RelativePermeability(const RetentionParams &rp, double pc)
 
 /// |dk_r/dp_c| = (m n sqrt(S)/p_c) [B^2 y/2 + 2 B y^m/(1+x)], B = 1 - y^m, y = x/(1+x).
 /// Weakly singular at p_c -> 0+ (~ p_c^(nm-1)); the result is min(slope, cap) [1/MPa],
+/// evaluated at max(p_c, kPcTiny),
 /// cap <= 0 means no cap. The true k_r is decreasing in p_c, i.e. increasing in P.
 inline double RelativePermeabilitySlope(const RetentionParams &rp, double pc, double cap = 0.0)
 {
   if (!(pc > 0)) return 0.0;
+  pc = std::fmax(pc, kPcTiny);
   const double l = rp.n * std::log(rp.eps * pc), x = std::exp(l), S = std::exp(-rp.m * std::log1p(x));
   const double my = rp.m * LogY(l, x), ym = std::exp(my), B = -std::expm1(my), y = x / (1.0 + x);
   const double s  = rp.m * rp.n * std::sqrt(S) / pc * (0.5 * B * B * y + 2.0 * B * ym / (1.0 + x));
@@ -90,7 +97,7 @@ inline FlowPointState EvaluateFlowPoint(const RetentionParams &rp, const Storage
                                         double kr_slope_cap = 0.0)
 {
   FlowPointState st{1.0, 0.0, 1.0, 0.0, 0.0};
-  const double   pc = -P;
+  const double   pc = P < -kPcTiny ? -P : (P < 0 ? kPcTiny : 0.0);
   if (pc > 0) {
     const double l = rp.n * std::log(rp.eps * pc), x = std::exp(l), l1x = std::log1p(x);
     const double S = std::exp(-rp.m * l1x), y = x / (1.0 + x);
@@ -191,6 +198,10 @@ public:
   /// I_1(q) = int_0^q S, I_2(q) = int_0^q S^2 [MPa], q >= 0.
   void Integrals(double q, double *I1, double *I2) const
   {
+    if (!std::isfinite(q)) { // NaN stays NaN, +inf gives +inf (I_1 diverges like q^(1 - nm))
+      *I1 = *I2 = q;
+      return;
+    }
     if (q <= q0_) {
       Series(q, I1, I2);
       return;
