@@ -97,6 +97,13 @@ PetscErrorCode Output::ScatterFor(PetscInt ncomp, Vec *from, Vec *to, VecScatter
   PetscFunctionReturn(0);
 }
 
+PetscErrorCode Output::Attach(const Domain &dom)
+{
+  PetscFunctionBeginUser;
+  dom_ = &dom;
+  PetscFunctionReturn(0);
+}
+
 PetscErrorCode Output::Open(const Domain &dom, const OutputOptions &opt)
 {
   PetscFunctionBeginUser;
@@ -133,7 +140,7 @@ PetscErrorCode Output::Open(const Domain &dom, const OutputOptions &opt)
   PetscFunctionReturn(0);
 }
 
-PetscErrorCode Output::Write(const std::string &path, const double *owned, PetscInt ncomp, bool as_int)
+PetscErrorCode Output::WriteNatural(hid_t file, const std::string &path, const double *owned, PetscInt ncomp, bool as_int)
 {
   Vec        from, to;
   VecScatter sc;
@@ -155,7 +162,7 @@ PetscErrorCode Output::Write(const std::string &path, const double *owned, Petsc
   const int          rankd = ncomp == 1 ? 1 : 2;
   const hid_t        type  = as_int ? H5T_NATIVE_INT32 : H5T_NATIVE_DOUBLE;
   hid_t              fs    = H5Screate_simple(rankd, dims, nullptr);
-  hid_t              ds    = H5Dcreate2(file_, path.c_str(), type, fs, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+  hid_t              ds    = H5Dcreate2(file, path.c_str(), type, fs, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
   PetscCheck(ds >= 0, PETSC_COMM_SELF, PETSC_ERR_LIB, "H5Dcreate2 failed for %s", path.c_str());
   hid_t ms = H5Screate_simple(rankd, count, nullptr);
   H5Sselect_hyperslab(fs, H5S_SELECT_SET, start, nullptr, count, nullptr);
@@ -180,6 +187,55 @@ PetscErrorCode Output::Write(const std::string &path, const double *owned, Petsc
   H5Dclose(ds);
   PetscCheck(st >= 0, PETSC_COMM_SELF, PETSC_ERR_LIB, "H5Dwrite failed for %s", path.c_str());
   PetscCall(PetscLogEventEnd(g_log.output_write, 0, 0, 0, 0));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Output::ReadNatural(hid_t file, const std::string &path, PetscInt ncomp, double *owned)
+{
+  Vec        from, to;
+  VecScatter sc;
+  PetscFunctionBeginUser;
+  PetscCall(ScatterFor(ncomp, &from, &to, &sc));
+  PetscInt lo, hi;
+  PetscCall(VecGetOwnershipRange(to, &lo, &hi));
+  hid_t ds = H5Dopen2(file, path.c_str(), H5P_DEFAULT);
+  int   ok = ds >= 0, all = 0;
+  if (ok) {
+    hid_t         fs = H5Dget_space(ds);
+    const int     nd = H5Sget_simple_extent_ndims(fs);
+    hsize_t       dims[2] = {0, 1};
+    H5Sget_simple_extent_dims(fs, dims, nullptr);
+    ok = (hsize_t)dom_->n_global == dims[0] && (nd == 1 ? 1 : (PetscInt)dims[1]) == ncomp;
+    H5Sclose(fs);
+  }
+  PetscCallMPI(MPI_Allreduce(&ok, &all, 1, MPI_INT, MPI_MIN, dom_->comm));
+  if (ds >= 0 && !all) H5Dclose(ds);
+  PetscCheck(all, dom_->comm, PETSC_ERR_FILE_UNEXPECTED, "dataset %s is missing or was written for another lattice (%" PetscInt_FMT " points expected)", path.c_str(), dom_->n_global);
+  const hsize_t nc = (hsize_t)ncomp, start[2] = {(hsize_t)(lo / ncomp), 0}, count[2] = {(hsize_t)((hi - lo) / ncomp), nc};
+  const int     rankd = ncomp == 1 ? 1 : 2;
+  hid_t         fs = H5Dget_space(ds), ms = H5Screate_simple(rankd, count, nullptr);
+  H5Sselect_hyperslab(fs, H5S_SELECT_SET, start, nullptr, count, nullptr);
+  if (count[0] == 0) {
+    H5Sselect_none(fs);
+    H5Sselect_none(ms);
+  }
+  hid_t xfer = H5Pcreate(H5P_DATASET_XFER);
+  H5Pset_dxpl_mpio(xfer, H5FD_MPIO_COLLECTIVE);
+  PetscScalar *b;
+  PetscCall(VecGetArray(to, &b));
+  const herr_t st = H5Dread(ds, H5T_NATIVE_DOUBLE, ms, fs, xfer, b);
+  PetscCall(VecRestoreArray(to, &b));
+  H5Pclose(xfer);
+  H5Sclose(ms);
+  H5Sclose(fs);
+  H5Dclose(ds);
+  PetscCheck(st >= 0, PETSC_COMM_SELF, PETSC_ERR_FILE_READ, "H5Dread failed for %s", path.c_str());
+  PetscCall(VecScatterBegin(sc, to, from, INSERT_VALUES, SCATTER_REVERSE));
+  PetscCall(VecScatterEnd(sc, to, from, INSERT_VALUES, SCATTER_REVERSE));
+  const PetscScalar *a;
+  PetscCall(VecGetArrayRead(from, &a));
+  for (PetscInt i = 0; i < ncomp * dom_->n_owned; ++i) owned[i] = a[i];
+  PetscCall(VecRestoreArrayRead(from, &a));
   PetscFunctionReturn(0);
 }
 

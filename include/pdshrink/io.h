@@ -30,8 +30,14 @@ PetscErrorCode OutputProcessOptions(MPI_Comm comm, OutputOptions *opt);
 class Output {
 public:
   ~Output();
+  /// Bind to a Domain without creating a file (for checkpoint reading/writing). Collective.
+  PetscErrorCode Attach(const Domain &dom);
   /// Create the file and write the static lattice fields. Collective.
   PetscErrorCode Open(const Domain &dom, const OutputOptions &opt);
+  /// Write a per-point field to any open parallel HDF5 file, in natural order. Collective.
+  PetscErrorCode WriteNatural(hid_t file, const std::string &path, const double *owned, PetscInt ncomp, bool as_int);
+  /// Read a per-point field written by WriteNatural (any rank count) into owned values. Collective.
+  PetscErrorCode ReadNatural(hid_t file, const std::string &path, PetscInt ncomp, double *owned);
   /// Write a static per-point field (owned values in local order, ncomp per point). Collective.
   PetscErrorCode WriteStatic(const char *name, const double *owned, PetscInt ncomp, bool as_int);
   /// Start a time step group. Collective.
@@ -57,7 +63,7 @@ private:
     std::string              group;
     std::vector<FieldRecord> fields;
   };
-  PetscErrorCode Write(const std::string &path, const double *owned, PetscInt ncomp, bool as_int);
+  PetscErrorCode Write(const std::string &path, const double *owned, PetscInt ncomp, bool as_int) { return WriteNatural(file_, path, owned, ncomp, as_int); }
   PetscErrorCode WriteXdmf();
   PetscErrorCode ScatterFor(PetscInt ncomp, Vec *from, Vec *to, VecScatter *sc);
 

@@ -6,6 +6,7 @@
 /// lexicographic in (k, j, i) over active points (specimen and shell). Each (j,k) row of active
 /// points is one contiguous i interval, so a row table of O(n_j n_k) entries maps (i,j,k) to its
 /// natural id in O(1) without any per-point global array.
+#include <cmath>
 #include <cstdint>
 #include <vector>
 
@@ -74,6 +75,13 @@ public:
     x[0] = (i + off_[0]) * dx_;
     x[1] = (j + off_[1]) * dx_;
     x[2] = (k + off_[2]) * dx_;
+  }
+  /// Lattice cell of a lattice point's coordinates (rounded). Not collective.
+  void CellOf(const double x[3], int *i, int *j, int *k) const
+  {
+    *i = (int)std::lround(x[0] / dx_ - off_[0]);
+    *j = (int)std::lround(x[1] / dx_ - off_[1]);
+    *k = (int)std::lround(x[2] / dx_ - off_[2]);
   }
   /// True when (i,j,k) is a specimen (material) point, false for shell or inactive cells.
   bool IsSpecimen(int i, int j, int k) const;
