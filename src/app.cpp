@@ -29,7 +29,7 @@ PetscErrorCode ErrorHandler(MPI_Comm comm, int line, const char *fun, const char
   return n;
 }
 
-PetscErrorCode CheckUnusedOptions(MPI_Comm comm)
+PetscErrorCode CheckUnusedOptions(MPI_Comm comm, bool skip_solver_options)
 {
   PetscInt N;
   char   **names, **values;
@@ -42,6 +42,8 @@ PetscErrorCode CheckUnusedOptions(MPI_Comm comm)
     bool ok = false;
     for (int k = 0; late[k]; ++k)
       if (!std::strcmp(names[i], late[k])) ok = true;
+    // Solver options are read when the solvers are created, after this early check.
+    if (skip_solver_options && (!std::strncmp(names[i], "flow_ksp_", 9) || !std::strncmp(names[i], "flow_pc_", 8) || !std::strncmp(names[i], "flow_mg_", 8))) ok = true;
     if (!ok) unknown = names[i];
   }
   char name[256] = "";
@@ -85,7 +87,7 @@ PetscErrorCode Run(MPI_Comm comm)
     PetscCall(PetscLogStagePop());
     PetscFunctionReturn(0);
   }
-  PetscCall(CheckUnusedOptions(comm));
+  PetscCall(CheckUnusedOptions(comm, false));
 
   PetscLogDouble t0, t1;
   PetscCall(PetscTime(&t0));

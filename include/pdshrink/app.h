@@ -13,7 +13,7 @@ PetscErrorCode ErrorHandler(MPI_Comm comm, int line, const char *fun, const char
 
 /// Fail (collectively) on any option nobody read: a misspelled option is an error, not a silent
 /// default. Collective.
-PetscErrorCode CheckUnusedOptions(MPI_Comm comm);
+PetscErrorCode CheckUnusedOptions(MPI_Comm comm, bool skip_solver_options);
 
 /// Run pdshrink on the options database. Collective.
 PetscErrorCode Run(MPI_Comm comm);

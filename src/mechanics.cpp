@@ -1,0 +1,804 @@
+#include "pdshrink/mechanics.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+
+#include "pdshrink/kernels_mech.h"
+#include "pdshrink/log.h"
+
+namespace pdshrink {
+
+const char *const MechKernels[] = {"both_ends", "pair_once", "MechKernel", "MECH_KERNEL_", nullptr};
+
+const char *MechConvergedReasonName(MechConvergedReason r)
+{
+  switch (r) {
+  case MECH_CONVERGED_ITERATING: return "CONVERGED_ITERATING";
+  case MECH_CONVERGED_RTOL: return "CONVERGED_RTOL";
+  case MECH_CONVERGED_ZERO_LOAD: return "CONVERGED_ZERO_LOAD";
+  case MECH_DIVERGED_MAX_IT: return "DIVERGED_MAX_IT";
+  case MECH_DIVERGED_NANORINF: return "DIVERGED_NANORINF";
+  }
+  return "UNKNOWN";
+}
+
+PetscErrorCode MechProcessOptions(MPI_Comm comm, MechOptions *o)
+{
+  PetscFunctionBeginUser;
+  PetscOptionsBegin(comm, "mech_", "Mechanics: bond-based PD with hygral free stretch, adaptive dynamic relaxation", "");
+  // Default 1e-6: relative to the max-norm of the load at u = 0.
+  PetscCall(PetscOptionsReal("-rtol", "ADR relative residual, max norm of the force density over the load's [-], (0, 1)", "", o->rtol, &o->rtol, nullptr));
+  // Default 200000: a 9 x 18 mm cylinder at dx 0.2 needs a few thousand.
+  PetscCall(PetscOptionsInt("-max_it", "ADR iterations per relaxation [-], >= 1", "", o->max_it, &o->max_it, nullptr));
+  // Default 1.1 (MODEL.md): the Gershgorin bound of a bulk point is 1.02.
+  PetscCall(PetscOptionsReal("-sf", "Fictitious-mass safety factor SF in lambda = SF/4 sum c g beta V/|xi| [-], [1.02, 100]", "", o->sf, &o->sf, nullptr));
+  PetscCall(PetscOptionsBool("-monitor", "Print the ADR residual norm (max norm) [N/mm^3] and damping [-]", "", o->monitor, &o->monitor, nullptr));
+  PetscCall(PetscOptionsInt("-monitor_interval", "Print every n-th ADR iteration [-], >= 1", "", o->monitor_every, &o->monitor_every, nullptr));
+  PetscCall(PetscOptionsBool("-converged_reason", "Print why each relaxation stopped", "", o->converged_reason, &o->converged_reason, nullptr));
+  PetscCall(PetscOptionsBool("-error_if_not_converged", "Stop with an error when max_it is reached", "", o->error_if_not_converged, &o->error_if_not_converged, nullptr));
+  // Default 100 relax/break passes per equilibrium.
+  PetscCall(PetscOptionsInt("-max_passes", "Relax/break passes per RelaxAndBreak [-], >= 1", "", o->max_passes, &o->max_passes, nullptr));
+  // Default 1: break every over-stretched bond found at equilibrium.
+  PetscCall(PetscOptionsReal("-break_fraction", "Fraction of the over-stretched bond pairs broken per pass, most over-stretched first [-], (0, 1]", "", o->break_fraction, &o->break_fraction, nullptr));
+  PetscCall(PetscOptionsInt("-break_max", "At most this many bond pairs broken per pass, 0 = no limit [-], >= 0", "", o->break_max, &o->break_max, nullptr));
+  PetscCall(PetscOptionsBool("-remove_rigid", "Remove rigid translation and rotation when no displacement is prescribed (free specimen)", "", o->remove_rigid, &o->remove_rigid, nullptr));
+  PetscCall(PetscOptionsEnum("-kernel", "Force sweep: each bond from both ends (partition-independent bits) or each owned pair once", "", MechKernels, (PetscEnum)o->kernel, (PetscEnum *)&o->kernel, nullptr));
+  PetscOptionsEnd();
+  PetscCheck(std::isfinite(o->rtol) && o->rtol > 0 && o->rtol < 1, comm, PETSC_ERR_USER_INPUT, "-mech_rtol %g is out of range (0, 1)", o->rtol);
+  PetscCheck(o->max_it >= 1, comm, PETSC_ERR_USER_INPUT, "-mech_max_it %" PetscInt_FMT " is out of range [1, inf)", o->max_it);
+  PetscCheck(std::isfinite(o->sf) && o->sf >= 1.02 && o->sf <= 100, comm, PETSC_ERR_USER_INPUT, "-mech_sf %g is out of range [1.02, 100] (below 1.02 ADR is unstable)", o->sf);
+  PetscCheck(o->monitor_every >= 1, comm, PETSC_ERR_USER_INPUT, "-mech_monitor_interval %" PetscInt_FMT " is out of range [1, inf)", o->monitor_every);
+  PetscCheck(o->max_passes >= 1, comm, PETSC_ERR_USER_INPUT, "-mech_max_passes %" PetscInt_FMT " is out of range [1, inf)", o->max_passes);
+  PetscCheck(std::isfinite(o->break_fraction) && o->break_fraction > 0 && o->break_fraction <= 1, comm, PETSC_ERR_USER_INPUT, "-mech_break_fraction %g is out of range (0, 1]",
+             o->break_fraction);
+  PetscCheck(o->break_max >= 0, comm, PETSC_ERR_USER_INPUT, "-mech_break_max %" PetscInt_FMT " is out of range [0, inf)", o->break_max);
+  PetscFunctionReturn(0);
+}
+
+namespace {
+// MPI reduction of double-double pairs: the rounded sum does not depend on the reduction order.
+MPI_Datatype g_dd_type = MPI_DATATYPE_NULL;
+MPI_Op       g_dd_op   = MPI_OP_NULL;
+
+void DDReduce(void *in, void *inout, int *len, MPI_Datatype *)
+{
+  const double *a = (const double *)in;
+  double       *b = (double *)inout;
+  for (int i = 0; i < *len; ++i) DDCombine(&b[2 * i], &b[2 * i + 1], a[2 * i], a[2 * i + 1]);
+}
+
+PetscErrorCode DDSetup()
+{
+  PetscFunctionBeginUser;
+  if (g_dd_op != MPI_OP_NULL) PetscFunctionReturn(0);
+  PetscCallMPI(MPI_Type_contiguous(2, MPI_DOUBLE, &g_dd_type));
+  PetscCallMPI(MPI_Type_commit(&g_dd_type));
+  PetscCallMPI(MPI_Op_create(DDReduce, 1, &g_dd_op));
+  PetscFunctionReturn(0);
+}
+
+/// In-place global double-double sum of n (hi, lo) pairs; on return pairs[2i] holds the rounded sum.
+PetscErrorCode DDAllreduce(MPI_Comm comm, double *pairs, int n)
+{
+  PetscFunctionBeginUser;
+  PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, pairs, n, g_dd_type, g_dd_op, comm));
+  for (int i = 0; i < n; ++i) pairs[2 * i] += pairs[2 * i + 1], pairs[2 * i + 1] = 0;
+  PetscFunctionReturn(0);
+}
+
+bool Invert3(const double a[9], double inv[9])
+{
+  const double c0 = a[4] * a[8] - a[5] * a[7], c1 = a[5] * a[6] - a[3] * a[8], c2 = a[3] * a[7] - a[4] * a[6];
+  const double det = a[0] * c0 + a[1] * c1 + a[2] * c2;
+  const double scale = std::fabs(a[0]) + std::fabs(a[4]) + std::fabs(a[8]);
+  if (!(std::fabs(det) > 1e-12 * scale * scale * scale)) return false;
+  const double id = 1.0 / det;
+  inv[0] = c0 * id, inv[1] = (a[2] * a[7] - a[1] * a[8]) * id, inv[2] = (a[1] * a[5] - a[2] * a[4]) * id;
+  inv[3] = c1 * id, inv[4] = (a[0] * a[8] - a[2] * a[6]) * id, inv[5] = (a[2] * a[3] - a[0] * a[5]) * id;
+  inv[6] = c2 * id, inv[7] = (a[1] * a[6] - a[0] * a[7]) * id, inv[8] = (a[0] * a[4] - a[1] * a[3]) * id;
+  return true;
+}
+
+constexpr double kFlopsPerBond = 22; // y (6), r^2 (5), sqrt, t (4), f (3), lane sums (3)
+} // namespace
+
+Mechanics::~Mechanics()
+{
+  int finalized = 0;
+  MPI_Finalized(&finalized);
+  if (finalized) return;
+  VecDestroy(&state_);
+  VecDestroy(&damage_);
+  VecDestroy(&theta_);
+}
+
+PetscErrorCode Mechanics::Setup(const Domain &dom, const Materials &mat, const MechOptions &opt, const std::function<bool(const double *x)> &keep)
+{
+  PetscFunctionBeginUser;
+  PetscCall(DDSetup());
+  dom_     = &dom;
+  mat_     = &mat;
+  opt_     = opt;
+  comm_    = dom.comm;
+  bc_      = mat.Constants(dom.delta, dom.calibration);
+  n_       = dom.n_owned;
+  n_local_ = dom.n_owned + dom.n_ghost;
+  const double V  = dom.volume;
+  const auto  &st = dom.stencil.entries;
+  PetscCheck(st.size() <= 256, comm_, PETSC_ERR_SUP, "the stencil has %zu entries; the mechanics stores a one-byte stencil index per bond", st.size());
+  tab_.resize(4 * st.size());
+  for (size_t s = 0; s < st.size(); ++s) {
+    for (int a = 0; a < 3; ++a) tab_[4 * s + a] = st[s].d[a] * dom.dx;
+    tab_[4 * s + 3] = 1.0 / st[s].length;
+  }
+
+  // Points taking part (all local points, ghosts included) and, for a cut body, its own g.
+  std::vector<uint8_t> kept(n_local_, 1);
+  std::vector<double>  gkept;
+  if (keep) {
+    for (PetscInt l = 0; l < n_local_; ++l) kept[l] = dom.phase[l] != PHASE_SHELL && keep(&dom.x[3 * l]);
+    if (dom.geom.surface_corr) PetscCall(KeptSurfaceCorrection(kept, &gkept));
+  }
+
+  // Mechanical CSR: MECH bonds only (flow-only bonds to shell points drop out).
+  start_.assign(n_ + 1, 0);
+  partner_.clear(), stencil_.clear(), cls_.clear(), broken_.clear(), k_.clear(), g_.clear(), domain_bond_.clear();
+  lambda_.assign(n_, 0.0);
+  active_.assign(n_, 0);
+  int32_t max_row = 0;
+  for (PetscInt i = 0; i < n_; ++i) {
+    double lam = 0;
+    for (int32_t b = dom.bond_start[i]; b < dom.bond_start[i + 1]; ++b) {
+      const uint8_t fl = dom.bond_flags[b];
+      if (!(fl & BOND_MECH) || !kept[i] || !kept[dom.bond_partner[b]]) continue;
+      const int     s   = dom.bond_stencil[b];
+      const uint8_t cls = fl & BOND_CLASS_MASK;
+      const bool    brk = fl & BOND_BROKEN;
+      const double  g   = gkept.empty() ? (double)dom.g_mech[b] : gkept[b];
+      partner_.push_back(dom.bond_partner[b]);
+      stencil_.push_back((uint8_t)s);
+      cls_.push_back(cls);
+      broken_.push_back(brk ? 1 : 0);
+      g_.push_back((float)g);
+      k_.push_back(BondCoefficient(bc_.c[cls], g, V, st[s].beta, !brk));
+      domain_bond_.push_back(b);
+      lam += FictitiousMassTerm(bc_.c[cls], g, V, st[s].beta, st[s].length);
+    }
+    start_[i + 1] = (int32_t)partner_.size();
+    max_row       = std::max(max_row, start_[i + 1] - start_[i]);
+    lambda_[i]    = 0.25 * opt_.sf * lam;
+    active_[i]    = dom.phase[i] != PHASE_SHELL && start_[i + 1] > start_[i];
+  }
+  scratch_.assign(3 * (size_t)((max_row + kMechLanes - 1) / kMechLanes * kMechLanes + kMechLanes), 0.0);
+  if (opt_.kernel == MECH_KERNEL_PAIR_ONCE) RebuildHalf();
+
+  u4_.assign(4 * (size_t)n_local_, 0.0);
+  f_.assign(3 * (size_t)n_, 0.0);
+  f_prev_.assign(3 * (size_t)n_, 0.0);
+  v_.assign(3 * (size_t)n_, 0.0);
+  body_.assign(3 * (size_t)n_, 0.0);
+  u_bc_.assign(3 * (size_t)n_, 0.0);
+  u_save_.assign(3 * (size_t)n_, 0.0);
+  fixed_.assign(3 * (size_t)n_, 0);
+  for (PetscInt i = 0; i < n_; ++i)
+    if (!active_[i]) fixed_[3 * i] = fixed_[3 * i + 1] = fixed_[3 * i + 2] = 1;
+  if (opt_.kernel == MECH_KERNEL_PAIR_ONCE) f_local_.assign(3 * (size_t)n_local_, 0.0);
+  has_bc_ = false;
+
+  PetscCall(VecDestroy(&state_));
+  PetscCall(VecDestroy(&damage_));
+  PetscCall(VecDestroy(&theta_));
+  PetscCall(VecCreateGhostBlockWithArray(comm_, 4, 4 * n_, PETSC_DECIDE, dom.n_ghost, dom.ghosts.data(), u4_.data(), &state_));
+  PetscCall(VecCreateMPI(comm_, n_, PETSC_DETERMINE, &damage_));
+  PetscCall(VecDuplicate(damage_, &theta_));
+  PetscCall(PetscObjectSetName((PetscObject)damage_, "damage"));
+  PetscCall(PetscObjectSetName((PetscObject)theta_, "dilatation"));
+
+  // Rigid modes: centroid and inertia-like matrix J = sum (|r|^2 I - r r^T) of the active points.
+  double acc[2 * 10] = {0};
+  for (PetscInt i = 0; i < n_; ++i) {
+    if (!active_[i]) continue;
+    for (int a = 0; a < 3; ++a) DDAdd(&acc[2 * a], &acc[2 * a + 1], dom.x[3 * i + a]);
+    DDAdd(&acc[6], &acc[7], 1.0);
+  }
+  PetscCall(DDAllreduce(comm_, acc, 4));
+  n_active_ = (PetscInt64)std::llround(acc[6]);
+  for (int a = 0; a < 3; ++a) xbar_[a] = n_active_ ? acc[2 * a] / acc[6] : 0.0;
+  std::fill(acc, acc + 20, 0.0);
+  for (PetscInt i = 0; i < n_; ++i) {
+    if (!active_[i]) continue;
+    const double r[3] = {dom.x[3 * i] - xbar_[0], dom.x[3 * i + 1] - xbar_[1], dom.x[3 * i + 2] - xbar_[2]};
+    const double r2   = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
+    int          e    = 0;
+    for (int a = 0; a < 3; ++a)
+      for (int c = a; c < 3; ++c, ++e) DDAdd(&acc[2 * e], &acc[2 * e + 1], (a == c ? r2 : 0.0) - r[a] * r[c]);
+  }
+  PetscCall(DDAllreduce(comm_, acc, 6));
+  const double J[9] = {acc[0], acc[2], acc[4], acc[2], acc[6], acc[8], acc[4], acc[8], acc[10]};
+  if (!Invert3(J, jinv_)) std::fill(jinv_, jinv_ + 9, 0.0);
+
+  PetscInt64 loc[2] = {(PetscInt64)partner_.size(), 0}, glob[2];
+  for (uint8_t b : broken_) loc[1] += b;
+  PetscCallMPI(MPI_Allreduce(loc, glob, 2, MPIU_INT64, MPI_SUM, comm_));
+  n_pairs_        = glob[0] / 2;
+  n_broken_total_ = glob[1] / 2;
+  broken_energy_[0] = broken_energy_[1] = 0;
+  iterations_ = 0, reason_ = MECH_CONVERGED_ITERATING, sweeps_ = 0;
+  PetscCall(GhostUpdate());
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Mechanics::KeptSurfaceCorrection(const std::vector<uint8_t> &kept, std::vector<double> *g) const
+{
+  PetscFunctionBeginUser;
+  // Energy method (Madenci & Oterkus) under u = eps x_a e_a, bond energy ~ beta V xi_a^4/|xi|^3,
+  // over the kept bonds; reference = the same sum of a bulk point.
+  const Domain &d  = *dom_;
+  const auto   &st = d.stencil.entries;
+  double        bulk[3] = {0, 0, 0};
+  for (const auto &e : st)
+    for (int a = 0; a < 3; ++a) bulk[a] += e.beta * d.volume * std::pow(e.d[a] * d.dx, 4) / std::pow(e.length, 3);
+  Vec gv, lv;
+  PetscCall(d.CreateGhostVec(3, &gv));
+  PetscScalar *ga;
+  PetscCall(VecGetArray(gv, &ga));
+  for (PetscInt i = 0; i < n_; ++i) {
+    double sm[3] = {0, 0, 0};
+    for (int32_t b = d.bond_start[i]; b < d.bond_start[i + 1]; ++b) {
+      if (!(d.bond_flags[b] & BOND_MECH) || !kept[i] || !kept[d.bond_partner[b]]) continue;
+      const auto &e = st[d.bond_stencil[b]];
+      for (int a = 0; a < 3; ++a) sm[a] += e.beta * d.volume * std::pow(e.d[a] * d.dx, 4) / std::pow(e.length, 3);
+    }
+    for (int a = 0; a < 3; ++a) ga[3 * i + a] = sm[a] > 0 ? bulk[a] / sm[a] : 1.0;
+  }
+  PetscCall(VecRestoreArray(gv, &ga));
+  PetscCall(VecGhostUpdateBegin(gv, INSERT_VALUES, SCATTER_FORWARD));
+  PetscCall(VecGhostUpdateEnd(gv, INSERT_VALUES, SCATTER_FORWARD));
+  PetscCall(VecGhostGetLocalForm(gv, &lv));
+  const PetscScalar *la;
+  PetscCall(VecGetArrayRead(lv, &la));
+  g->assign(d.bond_partner.size(), 1.0);
+  for (PetscInt i = 0; i < n_; ++i)
+    for (int32_t b = d.bond_start[i]; b < d.bond_start[i + 1]; ++b) {
+      const int32_t q = d.bond_partner[b];
+      const auto   &e = st[d.bond_stencil[b]];
+      double        s = 0;
+      for (int a = 0; a < 3; ++a) {
+        const double n = e.d[a] * d.dx / e.length, gb = 0.5 * (la[3 * i + a] + la[3 * q + a]);
+        s += (n / gb) * (n / gb);
+      }
+      (*g)[b] = (float)(1.0 / std::sqrt(s)); // rounded like Domain::g_mech
+    }
+  PetscCall(VecRestoreArrayRead(lv, &la));
+  PetscCall(VecGhostRestoreLocalForm(gv, &lv));
+  PetscCall(VecDestroy(&gv));
+  PetscFunctionReturn(0);
+}
+
+void Mechanics::RebuildHalf()
+{
+  hstart_.assign(n_ + 1, 0);
+  hpartner_.clear(), hstencil_.clear(), hk_.clear(), hbond_.clear();
+  for (PetscInt i = 0; i < n_; ++i) {
+    for (int32_t b = start_[i]; b < start_[i + 1]; ++b)
+      if (partner_[b] > i) {
+        hpartner_.push_back(partner_[b]);
+        hstencil_.push_back(stencil_[b]);
+        hk_.push_back(k_[b]);
+        hbond_.push_back(b);
+      }
+    hstart_[i + 1] = (int32_t)hpartner_.size();
+  }
+}
+
+PetscErrorCode Mechanics::GhostUpdate()
+{
+  PetscFunctionBeginUser;
+  PetscCall(VecGhostUpdateBegin(state_, INSERT_VALUES, SCATTER_FORWARD));
+  PetscCall(VecGhostUpdateEnd(state_, INSERT_VALUES, SCATTER_FORWARD));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Mechanics::SetHygralInput(const double *sp)
+{
+  PetscFunctionBeginUser;
+  // s*_ij = alpha gamma (S_i P_i + S_j P_j)/2 = h_i + h_j, h = alpha gamma S P/2; S P = 0 at aggregates.
+  const double scale = 0.5 * mat_->paste.alpha * mat_->paste.Gamma();
+  int          bad = 0, bad_all = 0;
+  for (PetscInt i = 0; i < n_; ++i) {
+    if (!std::isfinite(sp[i])) bad = 1;
+    u4_[4 * i + 3] = dom_->phase[i] == PHASE_PASTE ? scale * sp[i] : 0.0;
+  }
+  PetscCallMPI(MPI_Allreduce(&bad, &bad_all, 1, MPI_INT, MPI_MAX, comm_));
+  PetscCheck(!bad_all, comm_, PETSC_ERR_FP, "Mechanics::SetHygralInput: the hygral input S P contains NaN or Inf");
+  PetscCall(GhostUpdate());
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Mechanics::SetFreeStretch(const double *s_star)
+{
+  PetscFunctionBeginUser;
+  int bad = 0, bad_all = 0;
+  for (PetscInt i = 0; i < n_; ++i) {
+    if (!std::isfinite(s_star[i])) bad = 1;
+    u4_[4 * i + 3] = 0.5 * s_star[i];
+  }
+  PetscCallMPI(MPI_Allreduce(&bad, &bad_all, 1, MPI_INT, MPI_MAX, comm_));
+  PetscCheck(!bad_all, comm_, PETSC_ERR_FP, "Mechanics::SetFreeStretch: the free stretch contains NaN or Inf");
+  PetscCall(GhostUpdate());
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Mechanics::SetFreeStretch(double s_star, const std::function<bool(const double *x, int phase)> &select)
+{
+  PetscFunctionBeginUser;
+  std::vector<double> s(n_);
+  for (PetscInt i = 0; i < n_; ++i) s[i] = (!select || select(&dom_->x[3 * i], dom_->phase[i])) ? s_star : 0.0;
+  PetscCall(SetFreeStretch(s.data()));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Mechanics::AddDisplacementBC(const MechRegion &region, unsigned components, const double value[3])
+{
+  PetscFunctionBeginUser;
+  for (PetscInt i = 0; i < n_; ++i) {
+    if (!active_[i] || !region.Contains(&dom_->x[3 * i])) continue;
+    for (int a = 0; a < 3; ++a)
+      if (components & (1u << a)) {
+        fixed_[3 * i + a] = 2;
+        u_bc_[3 * i + a]  = value[a];
+      }
+  }
+  has_bc_ = true;
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Mechanics::AddBodyForce(const MechRegion &region, const double b[3])
+{
+  PetscFunctionBeginUser;
+  for (PetscInt i = 0; i < n_; ++i)
+    if (active_[i] && region.Contains(&dom_->x[3 * i]))
+      for (int a = 0; a < 3; ++a) body_[3 * i + a] += b[a];
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Mechanics::ClearLoads()
+{
+  PetscFunctionBeginUser;
+  std::fill(body_.begin(), body_.end(), 0.0);
+  std::fill(u_bc_.begin(), u_bc_.end(), 0.0);
+  for (PetscInt i = 0; i < n_; ++i)
+    for (int a = 0; a < 3; ++a) fixed_[3 * i + a] = active_[i] ? 0 : 1;
+  has_bc_ = false;
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Mechanics::CountPoints(const MechRegion &region, PetscInt64 *n) const
+{
+  PetscFunctionBeginUser;
+  PetscInt64 loc = 0;
+  for (PetscInt i = 0; i < n_; ++i) loc += active_[i] && region.Contains(&dom_->x[3 * i]);
+  PetscCallMPI(MPI_Allreduce(&loc, n, 1, MPIU_INT64, MPI_SUM, comm_));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Mechanics::SetDisplacement(const double *u3)
+{
+  PetscFunctionBeginUser;
+  for (PetscInt i = 0; i < n_; ++i)
+    for (int a = 0; a < 3; ++a) u4_[4 * i + a] = (u3 && active_[i]) ? u3[3 * i + a] : 0.0;
+  PetscCall(GhostUpdate());
+  PetscFunctionReturn(0);
+}
+
+void Mechanics::ForceSweep()
+{
+  double *sx = scratch_.data(), *sy = sx + scratch_.size() / 3, *sz = sy + scratch_.size() / 3;
+  if (opt_.kernel == MECH_KERNEL_PAIR_ONCE) {
+    std::fill(f_local_.begin(), f_local_.end(), 0.0);
+    MechForcePairOnce(0, (int32_t)n_, hstart_.data(), hpartner_.data(), hstencil_.data(), hk_.data(), tab_.data(), u4_.data(), f_local_.data(), sx, sy, sz);
+    std::copy(f_local_.begin(), f_local_.begin() + 3 * n_, f_.begin());
+  } else {
+    MechForceBothEnds(0, (int32_t)n_, start_.data(), partner_.data(), stencil_.data(), k_.data(), tab_.data(), u4_.data(), f_.data(), sx, sy, sz);
+  }
+  ++sweeps_;
+}
+
+PetscErrorCode Mechanics::EvaluateForce()
+{
+  PetscFunctionBeginUser;
+  PetscCall(PetscLogEventBegin(g_log.mech_force, 0, 0, 0, 0));
+  ForceSweep();
+  for (size_t k = 0; k < f_.size(); ++k) f_[k] += body_[k];
+  PetscCall(PetscLogFlops(kFlopsPerBond * (opt_.kernel == MECH_KERNEL_PAIR_ONCE ? hpartner_.size() : partner_.size())));
+  PetscCall(PetscLogEventEnd(g_log.mech_force, 0, 0, 0, 0));
+  PetscFunctionReturn(0);
+}
+
+double Mechanics::LocalMaxNorm(const double *f, bool *bad) const
+{
+  double m = 0;
+  bool   b = false;
+  for (size_t k = 0; k < f_.size(); ++k) {
+    if (fixed_[k]) continue;
+    const double a = std::fabs(f[k]);
+    if (!(a < INFINITY)) b = true;
+    else if (a > m) m = a;
+  }
+  *bad = b;
+  return m;
+}
+
+PetscErrorCode Mechanics::ProjectRigid(double *v) const
+{
+  PetscFunctionBeginUser;
+  // Translation t = mean(v), rotation omega = J^-1 sum r x v (linearised), v -= t + omega x r.
+  double acc[12] = {0};
+  for (PetscInt i = 0; i < n_; ++i) {
+    if (!active_[i]) continue;
+    const double *w = &v[3 * i];
+    const double  r[3] = {dom_->x[3 * i] - xbar_[0], dom_->x[3 * i + 1] - xbar_[1], dom_->x[3 * i + 2] - xbar_[2]};
+    const double  m[3] = {r[1] * w[2] - r[2] * w[1], r[2] * w[0] - r[0] * w[2], r[0] * w[1] - r[1] * w[0]};
+    for (int a = 0; a < 3; ++a) {
+      DDAdd(&acc[2 * a], &acc[2 * a + 1], w[a]);
+      DDAdd(&acc[6 + 2 * a], &acc[7 + 2 * a], m[a]);
+    }
+  }
+  PetscCall(DDAllreduce(comm_, acc, 6));
+  if (!n_active_) PetscFunctionReturn(0);
+  const double t[3] = {acc[0] / n_active_, acc[2] / n_active_, acc[4] / n_active_};
+  const double M[3] = {acc[6], acc[8], acc[10]};
+  double       om[3];
+  for (int a = 0; a < 3; ++a) om[a] = jinv_[3 * a] * M[0] + jinv_[3 * a + 1] * M[1] + jinv_[3 * a + 2] * M[2];
+  for (PetscInt i = 0; i < n_; ++i) {
+    if (!active_[i]) continue;
+    const double r[3] = {dom_->x[3 * i] - xbar_[0], dom_->x[3 * i + 1] - xbar_[1], dom_->x[3 * i + 2] - xbar_[2]};
+    v[3 * i] -= t[0] + om[1] * r[2] - om[2] * r[1];
+    v[3 * i + 1] -= t[1] + om[2] * r[0] - om[0] * r[2];
+    v[3 * i + 2] -= t[2] + om[0] * r[1] - om[1] * r[0];
+  }
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Mechanics::ReferenceLoadNorm(double *norm)
+{
+  PetscFunctionBeginUser;
+  // The load at u_ref: prescribed values on constrained dofs, zero elsewhere.
+  for (PetscInt i = 0; i < n_; ++i)
+    for (int a = 0; a < 3; ++a) u4_[4 * i + a] = fixed_[3 * i + a] ? u_bc_[3 * i + a] : 0.0;
+  PetscCall(GhostUpdate());
+  PetscCall(EvaluateForce());
+  bool   bad;
+  double m = LocalMaxNorm(f_.data(), &bad);
+  if (bad) m = INFINITY;
+  PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, &m, 1, MPI_DOUBLE, MPI_MAX, comm_));
+  for (PetscInt i = 0; i < n_; ++i)
+    for (int a = 0; a < 3; ++a) u4_[4 * i + a] = u_save_[3 * i + a];
+  PetscCall(GhostUpdate());
+  *norm = m;
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Mechanics::Relax()
+{
+  PetscFunctionBeginUser;
+  PetscCheck(dom_, PETSC_COMM_SELF, PETSC_ERR_ORDER, "Mechanics::Setup() must come before Relax()");
+  PetscCall(PetscLogEventBegin(g_log.mech_relax, 0, 0, 0, 0));
+  const bool rigid = opt_.remove_rigid && !has_bc_;
+  const size_t nd = 3 * (size_t)n_;
+  for (size_t k = 0; k < nd; ++k) {
+    const size_t i = k / 3, a = k % 3;
+    if (fixed_[k]) u4_[4 * i + a] = u_bc_[k];
+    u_save_[k] = u4_[4 * i + a];
+  }
+  if (rigid) {
+    PetscCall(ProjectRigid(u_save_.data()));
+    for (size_t k = 0; k < nd; ++k) u4_[4 * (k / 3) + k % 3] = u_save_[k];
+  }
+  PetscCall(ReferenceLoadNorm(&load_norm_));
+  PetscCheck(std::isfinite(load_norm_), comm_, PETSC_ERR_FP, "Mechanics::Relax: the load at u = 0 is not finite (NaN or Inf in the free stretch or body force)");
+  iterations_ = 0;
+  reason_     = MECH_CONVERGED_ITERATING;
+  if (load_norm_ == 0) {
+    // No load: the equilibrium is u_ref.
+    for (PetscInt i = 0; i < n_; ++i)
+      for (int a = 0; a < 3; ++a) u4_[4 * i + a] = fixed_[3 * i + a] ? u_bc_[3 * i + a] : 0.0;
+    PetscCall(GhostUpdate());
+    PetscCall(EvaluateForce());
+    residual_ = 0;
+    reason_   = MECH_CONVERGED_ZERO_LOAD;
+  } else {
+    PetscCall(EvaluateForce());
+    const double tol = opt_.rtol * load_norm_;
+    double       c   = 0;
+    for (PetscInt it = 0;; ++it) {
+      bool   bad;
+      double red[4] = {0, 0, 0, 0}; // u K u, u u (double-double)
+      double r      = LocalMaxNorm(f_.data(), &bad);
+      if (bad) r = INFINITY;
+      if (it > 0) {
+        for (size_t k = 0; k < nd; ++k) {
+          if (fixed_[k] || v_[k] == 0) continue;
+          const double u  = u4_[4 * (k / 3) + k % 3];
+          const double Kk = -(f_[k] - f_prev_[k]) / (lambda_[k / 3] * v_[k]);
+          DDAdd(&red[0], &red[1], u * Kk * u);
+          DDAdd(&red[2], &red[3], u * u);
+        }
+        PetscCall(DDAllreduce(comm_, red, 2));
+      }
+      PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, &r, 1, MPI_DOUBLE, MPI_MAX, comm_));
+      residual_   = r;
+      iterations_ = it;
+      if (!std::isfinite(r) || !std::isfinite(red[0])) {
+        for (size_t k = 0; k < nd; ++k) u4_[4 * (k / 3) + k % 3] = u_save_[k];
+        PetscCall(GhostUpdate());
+        reason_ = MECH_DIVERGED_NANORINF;
+        SETERRQ(comm_, PETSC_ERR_FP, "Mechanics ADR diverged: non-finite force at iteration %" PetscInt_FMT " (load norm %g N/mm^3, -mech_sf %g); u restored to its value at entry", it, load_norm_, opt_.sf);
+      }
+      if (it > 0) c = AdrDamping(red[0], red[2]);
+      if (opt_.monitor && (it % opt_.monitor_every == 0)) PetscCall(PetscPrintf(comm_, "  %" PetscInt_FMT " ADR residual norm %14.12e, damping %g\n", it, r, c));
+      if (r <= tol) {
+        reason_ = MECH_CONVERGED_RTOL;
+        break;
+      }
+      if (it >= opt_.max_it) {
+        reason_ = MECH_DIVERGED_MAX_IT;
+        break;
+      }
+      // Velocity update (Kilic & Madenci 2010, Dt = 1); v^{1/2} = F^0/(2 lambda) at every start.
+      if (it == 0) {
+        for (size_t k = 0; k < nd; ++k) v_[k] = fixed_[k] ? 0.0 : f_[k] / (2 * lambda_[k / 3]);
+      } else {
+        const double a = (2 - c) / (2 + c), b = 2 / (2 + c);
+        for (size_t k = 0; k < nd; ++k) v_[k] = fixed_[k] ? 0.0 : a * v_[k] + b * f_[k] / lambda_[k / 3];
+      }
+      if (rigid) PetscCall(ProjectRigid(v_.data()));
+      for (size_t k = 0; k < nd; ++k) u4_[4 * (k / 3) + k % 3] += v_[k];
+      PetscCall(GhostUpdate());
+      std::swap(f_, f_prev_);
+      PetscCall(EvaluateForce());
+    }
+  }
+  PetscCall(PetscLogEventEnd(g_log.mech_relax, 0, 0, 0, 0));
+  if (opt_.converged_reason)
+    PetscCall(PetscPrintf(comm_, "Mechanics ADR %s due to %s iterations %" PetscInt_FMT " (residual %g, load %g N/mm^3)\n", reason_ > 0 ? "converged" : "diverged", MechConvergedReasonName(reason_),
+                          iterations_, residual_, load_norm_));
+  PetscCheck(reason_ != MECH_DIVERGED_MAX_IT || !opt_.error_if_not_converged, comm_, PETSC_ERR_NOT_CONVERGED,
+             "Mechanics ADR did not converge in -mech_max_it %" PetscInt_FMT " iterations: residual %g > -mech_rtol %g x load %g N/mm^3", opt_.max_it, residual_, opt_.rtol, load_norm_);
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Mechanics::Break(PetscInt64 *n_broken)
+{
+  PetscFunctionBeginUser;
+  PetscCall(PetscLogEventBegin(g_log.mech_break, 0, 0, 0, 0));
+  // Candidates: intact bonds with (s - s*)/s0 >= 1, ratio stored as its (monotone) bit pattern.
+  std::vector<std::pair<int32_t, int64_t>> cand;
+  for (PetscInt i = 0; i < n_; ++i)
+    for (int32_t b = start_[i]; b < start_[i + 1]; ++b) {
+      if (broken_[b]) continue;
+      double       r;
+      const double ms    = BondMechanicalStretch(&tab_[4 * stencil_[b]], &u4_[4 * i], &u4_[4 * (size_t)partner_[b]], &r);
+      const double ratio = ms / bc_.s0[cls_[b]];
+      if (ratio >= 1.0) {
+        int64_t bits;
+        std::memcpy(&bits, &ratio, sizeof bits);
+        cand.push_back({b, bits});
+      }
+    }
+  PetscInt64 nloc = (PetscInt64)cand.size(), ndir = 0;
+  PetscCallMPI(MPI_Allreduce(&nloc, &ndir, 1, MPIU_INT64, MPI_SUM, comm_));
+  const PetscInt64 ncand = ndir / 2;
+  PetscInt64       target = ncand;
+  if (opt_.break_fraction < 1) target = std::max<PetscInt64>(1, (PetscInt64)std::ceil(opt_.break_fraction * (double)ncand));
+  if (opt_.break_max > 0) target = std::min<PetscInt64>(target, opt_.break_max);
+  const double one       = 1.0;
+  int64_t      threshold = 0;
+  std::memcpy(&threshold, &one, sizeof threshold);
+  if (target < ncand) {
+    // Largest threshold with at least `target` pairs at or above it: bisection on the bit pattern
+    // (exact, about 60 global counts). Both copies of a pair carry identical bits.
+    int64_t lo = threshold, hi = 0;
+    for (auto &c : cand) hi = std::max(hi, c.second);
+    PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, &hi, 1, MPI_INT64_T, MPI_MAX, comm_));
+    auto count = [&](int64_t t, PetscInt64 *n) -> PetscErrorCode {
+      PetscInt64 l = 0;
+      PetscFunctionBeginUser;
+      for (auto &c : cand) l += c.second >= t;
+      PetscCallMPI(MPI_Allreduce(&l, n, 1, MPIU_INT64, MPI_SUM, comm_));
+      *n /= 2;
+      PetscFunctionReturn(0);
+    };
+    PetscInt64 nhi;
+    PetscCall(count(hi, &nhi));
+    if (nhi >= target) lo = hi;
+    while (hi - lo > 1) {
+      const int64_t mid = lo + (hi - lo) / 2;
+      PetscInt64    nm;
+      PetscCall(count(mid, &nm));
+      if (nm >= target) lo = mid;
+      else hi = mid;
+    }
+    threshold = lo;
+  }
+  const double V = dom_->volume;
+  PetscInt64   nb = 0;
+  for (auto &c : cand) {
+    if (c.second < threshold) continue;
+    const int32_t b = c.first;
+    const auto   &e = dom_->stencil.entries[stencil_[b]];
+    broken_[b]      = 1;
+    k_[b]           = 0.0f;
+    const double wg = CriticalBondEnergy(bc_.c[cls_[b]], g_[b], bc_.s0[cls_[b]], e.length) * V * V * e.beta;
+    broken_energy_[0] += wg;
+    broken_energy_[1] += wg / g_[b];
+    ++nb;
+  }
+  if (opt_.kernel == MECH_KERNEL_PAIR_ONCE)
+    for (size_t h = 0; h < hk_.size(); ++h) hk_[h] = k_[hbond_[h]];
+  PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, &nb, 1, MPIU_INT64, MPI_SUM, comm_));
+  *n_broken = nb / 2;
+  n_broken_total_ += nb / 2;
+  PetscCall(PetscLogEventEnd(g_log.mech_break, 0, 0, 0, 0));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Mechanics::RelaxAndBreak(PetscInt *passes, PetscInt64 *n_broken)
+{
+  PetscFunctionBeginUser;
+  PetscInt64 total = 0, nb = 0;
+  PetscInt   p     = 0;
+  for (p = 1; p <= opt_.max_passes; ++p) {
+    PetscCall(Relax());
+    PetscCall(Break(&nb));
+    total += nb;
+    if (!nb) break;
+  }
+  if (nb) {
+    PetscCall(Relax());
+    PetscCall(PetscPrintf(comm_, "WARNING: Mechanics::RelaxAndBreak hit -mech_max_passes %" PetscInt_FMT " with %" PetscInt64_FMT " bond pairs broken in the last pass; the state is relaxed but not crack-stable\n",
+                          opt_.max_passes, (PetscInt64)nb));
+    p = opt_.max_passes;
+  }
+  if (passes) *passes = p;
+  if (n_broken) *n_broken = total;
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Mechanics::BreakBondsIf(const std::function<bool(const double *xi, const double *xj)> &cut, PetscInt64 *n_broken)
+{
+  PetscFunctionBeginUser;
+  PetscInt64 nb = 0;
+  for (PetscInt i = 0; i < n_; ++i)
+    for (int32_t b = start_[i]; b < start_[i + 1]; ++b) {
+      const double *xi = &dom_->x[3 * i], *xj = &dom_->x[3 * (size_t)partner_[b]];
+      if (broken_[b] || !(cut(xi, xj) || cut(xj, xi))) continue;
+      broken_[b] = 1;
+      k_[b]      = 0.0f;
+      ++nb;
+    }
+  if (opt_.kernel == MECH_KERNEL_PAIR_ONCE)
+    for (size_t h = 0; h < hk_.size(); ++h) hk_[h] = k_[hbond_[h]];
+  PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, &nb, 1, MPIU_INT64, MPI_SUM, comm_));
+  if (n_broken) *n_broken = nb / 2;
+  n_broken_total_ += nb / 2;
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Mechanics::MaxBondForce(double *fmax) const
+{
+  PetscFunctionBeginUser;
+  double m = 0;
+  for (PetscInt i = 0; i < n_; ++i)
+    for (int32_t b = start_[i]; b < start_[i + 1]; ++b) {
+      double       r;
+      const double ms = BondMechanicalStretch(&tab_[4 * stencil_[b]], &u4_[4 * i], &u4_[4 * (size_t)partner_[b]], &r);
+      const double f  = std::fabs((double)k_[b] * ms);
+      if (!(f <= m)) m = std::isfinite(f) ? f : INFINITY;
+    }
+  PetscCallMPI(MPI_Allreduce(&m, fmax, 1, MPI_DOUBLE, MPI_MAX, comm_));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Mechanics::ComputeDamage()
+{
+  PetscFunctionBeginUser;
+  PetscScalar *d;
+  PetscCall(VecGetArray(damage_, &d));
+  for (PetscInt i = 0; i < n_; ++i) {
+    double intact = 0, total = 0;
+    for (int32_t b = start_[i]; b < start_[i + 1]; ++b) {
+      const double beta = dom_->stencil.entries[stencil_[b]].beta;
+      total += beta;
+      if (!broken_[b]) intact += beta;
+    }
+    d[i] = pdshrink::Damage(intact, total);
+  }
+  PetscCall(VecRestoreArray(damage_, &d));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Mechanics::ComputeDilatation()
+{
+  PetscFunctionBeginUser;
+  PetscScalar *t;
+  const double V = dom_->volume;
+  PetscCall(VecGetArray(theta_, &t));
+  for (PetscInt i = 0; i < n_; ++i) {
+    double num = 0, wsum = 0;
+    for (int32_t b = start_[i]; b < start_[i + 1]; ++b) {
+      const auto &e = dom_->stencil.entries[stencil_[b]];
+      double      r, nb, wb;
+      BondMechanicalStretch(&tab_[4 * stencil_[b]], &u4_[4 * i], &u4_[4 * (size_t)partner_[b]], &r);
+      DilatationTerms(r, e.length, V, e.beta, !broken_[b], &nb, &wb);
+      num += nb;
+      wsum += wb;
+    }
+    t[i] = wsum > 0 ? 3 * num / wsum : 0.0;
+  }
+  PetscCall(VecRestoreArray(theta_, &t));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Mechanics::StrainEnergy(double *W) const
+{
+  PetscFunctionBeginUser;
+  double       acc[2] = {0, 0};
+  const double V      = dom_->volume;
+  for (PetscInt i = 0; i < n_; ++i)
+    for (int32_t b = start_[i]; b < start_[i + 1]; ++b) {
+      const auto  &e = dom_->stencil.entries[stencil_[b]];
+      double       r;
+      const double ms = BondMechanicalStretch(&tab_[4 * stencil_[b]], &u4_[4 * i], &u4_[4 * (size_t)partner_[b]], &r);
+      DDAdd(&acc[0], &acc[1], 0.5 * BondEnergy(bc_.c[cls_[b]], g_[b], ms, e.length, !broken_[b]) * V * V * e.beta);
+    }
+  PetscCall(DDAllreduce(comm_, acc, 1));
+  *W = acc[0];
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Mechanics::BrokenBondEnergy(double *with_g, double *without_g) const
+{
+  PetscFunctionBeginUser;
+  double acc[4] = {broken_energy_[0], 0, broken_energy_[1], 0};
+  PetscCall(DDAllreduce(comm_, acc, 2));
+  if (with_g) *with_g = 0.5 * acc[0];
+  if (without_g) *without_g = 0.5 * acc[2];
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Mechanics::PlaneForce(int axis, double position, double force[3]) const
+{
+  PetscFunctionBeginUser;
+  double       acc[6] = {0};
+  const double V      = dom_->volume;
+  for (PetscInt i = 0; i < n_; ++i) {
+    if (!(dom_->x[3 * i + axis] < position)) continue;
+    for (int32_t b = start_[i]; b < start_[i + 1]; ++b) {
+      const int32_t j = partner_[b];
+      if (!(dom_->x[3 * (size_t)j + axis] > position)) continue;
+      double       y[3];
+      const double t = BondForceFactor(&tab_[4 * stencil_[b]], &u4_[4 * i], &u4_[4 * (size_t)j], (double)k_[b], y);
+      for (int a = 0; a < 3; ++a) DDAdd(&acc[2 * a], &acc[2 * a + 1], t * y[a] * V);
+    }
+  }
+  PetscCall(DDAllreduce(comm_, acc, 3));
+  for (int a = 0; a < 3; ++a) force[a] = acc[2 * a];
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Mechanics::GetDisplacement(Vec u) const
+{
+  PetscFunctionBeginUser;
+  PetscScalar *a;
+  PetscCall(VecGetArray(u, &a));
+  for (PetscInt i = 0; i < n_; ++i)
+    for (int c = 0; c < 3; ++c) a[3 * i + c] = u4_[4 * i + c];
+  PetscCall(VecRestoreArray(u, &a));
+  PetscCall(VecGhostUpdateBegin(u, INSERT_VALUES, SCATTER_FORWARD));
+  PetscCall(VecGhostUpdateEnd(u, INSERT_VALUES, SCATTER_FORWARD));
+  PetscFunctionReturn(0);
+}
+
+} // namespace pdshrink

@@ -1,0 +1,179 @@
+// Free hygral shrinkage of a box under a uniform free stretch s*: the exact solution is the
+// homogeneous contraction u = s* (x - xbar) with zero bond forces and dilatation 3 s* everywhere
+// (surfaces, aggregates and ITZ included), for any beta, g and bond class. ADR from u = 0 must find
+// it, with the same iteration count and the same field (bitwise) on 1, 2 and 3 ranks.
+#include <gtest/gtest.h>
+
+#include "mech_test_util.h"
+#include "pdshrink/materials.h"
+
+using namespace pdshrink;
+using mechtest::BuildBox;
+using mechtest::SpherePhase;
+
+namespace {
+
+constexpr double kStar = -1e-3;
+
+struct Case {
+  const char *name;
+  int         shell;
+  bool        surface;
+  bool        two_phase;
+};
+const Case kCases[] = {
+  {"paste, 3 shell layers, surface correction", 3, true, false},
+  {"paste + aggregate, no shell, surface correction", 0, true, true},
+  {"paste + aggregate, no shell, no correction", 0, false, true},
+};
+
+SpherePhase Sphere()
+{
+  SpherePhase s;
+  s.c[0] = 1.5, s.c[1] = 1.0, s.c[2] = 1.0, s.a = 0.65;
+  return s;
+}
+
+} // namespace
+
+TEST(MechHygral, ExactFieldHasZeroBondForceAndThetaThreeSstar)
+{
+  for (const Case &c : kCases) {
+    SCOPED_TRACE(c.name);
+    SpherePhase sph = Sphere();
+    Domain      d;
+    ASSERT_EQ(BuildBox(PETSC_COMM_WORLD, 3.0, 2.0, 2.0, 0.2, c.shell, c.surface, c.two_phase ? &sph : nullptr, &d), 0);
+    Materials   mat;
+    MechOptions opt;
+    Mechanics   mech;
+    ASSERT_EQ(mech.Setup(d, mat, opt), 0);
+    ASSERT_EQ(mech.SetFreeStretch(kStar), 0);
+    std::vector<double> u(3 * d.n_owned);
+    const double        x0[3] = {1.3, 0.7, 1.1}; // any centre: a rigid translation changes nothing
+    for (PetscInt i = 0; i < d.n_owned; ++i)
+      for (int a = 0; a < 3; ++a) u[3 * i + a] = kStar * (d.x[3 * i + a] - x0[a]);
+    ASSERT_EQ(mech.SetDisplacement(u.data()), 0);
+    const BondConstants bc = mat.Constants(d.delta, d.calibration);
+    const double        scale = bc.c[BOND_PASTE] * std::fabs(kStar) * d.volume;
+    double              fmax;
+    ASSERT_EQ(mech.MaxBondForce(&fmax), 0);
+    ASSERT_EQ(mech.EvaluateForce(), 0);
+    double floc = 0;
+    for (PetscInt i = 0; i < d.n_owned; ++i)
+      if (d.phase[i] != PHASE_SHELL)
+        for (int a = 0; a < 3; ++a) floc = std::max(floc, std::fabs(mech.Force()[3 * i + a]));
+    const double fpoint = mechtest::GlobalMax(d.comm, floc);
+    ASSERT_EQ(mech.ComputeDilatation(), 0);
+    const PetscScalar *th;
+    double             tloc = 0;
+    ASSERT_EQ(VecGetArrayRead(mech.Dilatation(), &th), 0);
+    for (PetscInt i = 0; i < d.n_owned; ++i)
+      if (d.phase[i] != PHASE_SHELL) tloc = std::max(tloc, std::fabs(th[i] - 3 * kStar));
+    ASSERT_EQ(VecRestoreArrayRead(mech.Dilatation(), &th), 0);
+    const double terr = mechtest::GlobalMax(d.comm, tloc);
+    PetscPrintf(PETSC_COMM_WORLD, "  [%s] max bond force %.3e c|s*|V, max point force %.3e c|s*|V, max |theta - 3s*| %.3e |s*|\n", c.name, fmax / scale, fpoint / scale, terr / std::fabs(kStar));
+    EXPECT_LE(fmax, 1e-12 * scale);
+    EXPECT_LE(fpoint, 1e-12 * scale * (double)d.stencil.entries.size());
+    EXPECT_LE(terr, 1e-12 * std::fabs(kStar));
+  }
+}
+
+namespace {
+struct AdrResult {
+  PetscInt            iterations = 0;
+  double              err        = 0; // max |u - u_exact| / max |u_exact|
+  std::vector<double> u_natural;      // on rank 0 of the communicator
+};
+
+PetscErrorCode SolveFromZero(MPI_Comm comm, const Case &c, double rtol, AdrResult *res)
+{
+  PetscFunctionBeginUser;
+  SpherePhase sph = Sphere();
+  Domain      d;
+  PetscCall(BuildBox(comm, 3.0, 2.0, 2.0, 0.2, c.shell, c.surface, c.two_phase ? &sph : nullptr, &d));
+  Materials   mat;
+  MechOptions opt;
+  opt.rtol = rtol;
+  Mechanics mech;
+  PetscCall(mech.Setup(d, mat, opt));
+  PetscCall(mech.SetFreeStretch(kStar));
+  PetscCall(mech.Relax());
+  res->iterations = mech.Iterations();
+  // Exact field about the centroid of the mechanical points (rigid modes removed).
+  double loc[4] = {0, 0, 0, 0}, glob[4];
+  for (PetscInt i = 0; i < d.n_owned; ++i)
+    if (d.phase[i] != PHASE_SHELL) {
+      for (int a = 0; a < 3; ++a) loc[a] += d.x[3 * i + a];
+      loc[3] += 1;
+    }
+  PetscCallMPI(MPI_Allreduce(loc, glob, 4, MPI_DOUBLE, MPI_SUM, comm));
+  double e = 0, m = 0;
+  for (PetscInt i = 0; i < d.n_owned; ++i)
+    if (d.phase[i] != PHASE_SHELL)
+      for (int a = 0; a < 3; ++a) {
+        const double ue = kStar * (d.x[3 * i + a] - glob[a] / glob[3]);
+        e               = std::max(e, std::fabs(mech.State()[4 * i + a] - ue));
+        m               = std::max(m, std::fabs(ue));
+      }
+  res->err = mechtest::GlobalMax(comm, e) / mechtest::GlobalMax(comm, m);
+  const std::vector<double> u = mechtest::OwnedDisplacement(d, mech);
+  PetscCall(mechtest::GatherNatural(d, u.data(), 3, &res->u_natural));
+  PetscFunctionReturn(0);
+}
+} // namespace
+
+TEST(MechHygral, AdrFromZeroReachesExactField)
+{
+  const double rtol = 1e-8;
+  for (const Case &c : kCases) {
+    SCOPED_TRACE(c.name);
+    AdrResult r;
+    ASSERT_EQ(SolveFromZero(PETSC_COMM_WORLD, c, rtol, &r), 0);
+    PetscPrintf(PETSC_COMM_WORLD, "  [%s] ADR iterations %d, max |u - u_exact|/max |u_exact| = %.3e (rtol %.0e)\n", c.name, (int)r.iterations, r.err, rtol);
+    EXPECT_LE(r.err, 10 * rtol);
+  }
+}
+
+// Runs the same problem on sub-communicators of 1 .. size ranks inside one program and compares
+// iteration counts and fields (natural order) with the 1-rank run.
+TEST(MechHygral, IterationsAndFieldIndependentOfRankCount)
+{
+  PetscMPIInt rank, size;
+  MPI_Comm_rank(PETSC_COMM_WORLD, &rank);
+  MPI_Comm_size(PETSC_COMM_WORLD, &size);
+  const Case &c = kCases[1];
+  AdrResult   ref;
+  int         ok = 1;
+  for (int k = 1; k <= size; ++k) {
+    MPI_Comm sub;
+    MPI_Comm_split(PETSC_COMM_WORLD, rank < k ? 0 : MPI_UNDEFINED, rank, &sub);
+    PetscInt its  = 0;
+    double   diff = 0;
+    if (sub != MPI_COMM_NULL) {
+      AdrResult r;
+      ASSERT_EQ(SolveFromZero(sub, c, 1e-6, &r), 0);
+      its = r.iterations;
+      if (rank == 0) {
+        if (k == 1) ref = r;
+        double m = 0;
+        for (size_t q = 0; q < r.u_natural.size(); ++q) {
+          diff = std::max(diff, std::fabs(r.u_natural[q] - ref.u_natural[q]));
+          m    = std::max(m, std::fabs(ref.u_natural[q]));
+        }
+        diff /= m;
+      }
+      MPI_Comm_free(&sub);
+    }
+    MPI_Bcast(&its, 1, MPIU_INT, 0, PETSC_COMM_WORLD);
+    MPI_Bcast(&diff, 1, MPI_DOUBLE, 0, PETSC_COMM_WORLD);
+    PetscInt ref_its = its;
+    if (k == 1) MPI_Bcast(&ref_its, 1, MPIU_INT, 0, PETSC_COMM_WORLD);
+    static PetscInt its1 = 0;
+    if (k == 1) its1 = ref_its;
+    PetscPrintf(PETSC_COMM_WORLD, "  %d rank(s): %d ADR iterations, max |u - u(1 rank)|/max|u| = %.3e\n", k, (int)its, diff);
+    EXPECT_EQ(its, its1);
+    EXPECT_LE(diff, 1e-12);
+    if (its != its1 || diff > 1e-12) ok = 0;
+  }
+  EXPECT_TRUE(ok);
+}
