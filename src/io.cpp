@@ -119,6 +119,7 @@ PetscErrorCode Output::Open(const Domain &dom, const OutputOptions &opt)
   int ok = file_ >= 0, all = 0;
   PetscCallMPI(MPI_Allreduce(&ok, &all, 1, MPI_INT, MPI_MIN, dom.comm));
   PetscCheck(all, dom.comm, PETSC_ERR_FILE_OPEN, "cannot create HDF5 file %s", h5_path_.c_str());
+  PetscCall(WriteOptionsAttribute(file_));
   hid_t g = H5Gcreate2(file_, "/lattice", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
   H5Gclose(g);
   g = H5Gcreate2(file_, "/steps", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
@@ -271,6 +272,61 @@ PetscErrorCode Output::WriteStepField(const char *name, const double *owned, Pet
   const std::string path = steps_.back().group + "/" + name;
   PetscCall(Write(path, owned, ncomp, as_int));
   steps_.back().fields.push_back({name, path, ncomp, as_int});
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Output::WriteStepPairs(const char *name, const std::vector<int64_t> &pairs)
+{
+  PetscFunctionBeginUser;
+  PetscCheck(!steps_.empty(), PETSC_COMM_SELF, PETSC_ERR_ORDER, "WriteStepPairs before BeginStep");
+  PetscCall(WritePairs(file_, steps_.back().group + "/" + name, pairs));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Output::WritePairs(hid_t file, const std::string &path, const std::vector<int64_t> &pairs)
+{
+  PetscFunctionBeginUser;
+  int64_t nloc = (int64_t)pairs.size() / 2, off = 0, ntot = 0;
+  PetscCallMPI(MPI_Exscan(&nloc, &off, 1, MPI_INT64_T, MPI_SUM, dom_->comm));
+  if (!dom_->rank) off = 0;
+  PetscCallMPI(MPI_Allreduce(&nloc, &ntot, 1, MPI_INT64_T, MPI_SUM, dom_->comm));
+  const hsize_t dims[2] = {(hsize_t)ntot, 2}, start[2] = {(hsize_t)off, 0}, count[2] = {(hsize_t)nloc, 2};
+  hid_t         fs = H5Screate_simple(2, dims, nullptr);
+  hid_t         ds = H5Dcreate2(file, path.c_str(), H5T_NATIVE_INT64, fs, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+  PetscCheck(ds >= 0, PETSC_COMM_SELF, PETSC_ERR_LIB, "H5Dcreate2 failed for %s", path.c_str());
+  hid_t ms = H5Screate_simple(2, count, nullptr);
+  if (nloc) H5Sselect_hyperslab(fs, H5S_SELECT_SET, start, nullptr, count, nullptr);
+  else {
+    H5Sselect_none(fs);
+    H5Sselect_none(ms);
+  }
+  hid_t xfer = H5Pcreate(H5P_DATASET_XFER);
+  H5Pset_dxpl_mpio(xfer, H5FD_MPIO_COLLECTIVE);
+  int64_t      dummy[2] = {0, 0};
+  const herr_t st       = H5Dwrite(ds, H5T_NATIVE_INT64, ms, fs, xfer, nloc ? pairs.data() : dummy);
+  H5Pclose(xfer);
+  H5Sclose(ms);
+  H5Sclose(fs);
+  H5Dclose(ds);
+  PetscCheck(st >= 0, PETSC_COMM_SELF, PETSC_ERR_LIB, "H5Dwrite failed for %s", path.c_str());
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Output::WriteOptionsAttribute(hid_t file)
+{
+  char *copts = nullptr;
+  PetscFunctionBeginUser;
+  PetscCall(PetscOptionsGetAll(nullptr, &copts));
+  const char *all = copts ? copts : "";
+  hid_t       type = H5Tcopy(H5T_C_S1);
+  H5Tset_size(type, std::strlen(all) + 1);
+  hid_t sp  = H5Screate(H5S_SCALAR);
+  hid_t att = H5Acreate2(file, "options", type, sp, H5P_DEFAULT, H5P_DEFAULT);
+  H5Awrite(att, type, all);
+  H5Aclose(att);
+  H5Sclose(sp);
+  H5Tclose(type);
+  PetscCall(PetscFree(copts));
   PetscFunctionReturn(0);
 }
 

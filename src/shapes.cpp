@@ -444,14 +444,14 @@ void ClosestOnSimplex(const Vec3 *w, int k, double lambda[4], unsigned *used)
 
 } // namespace
 
-DistanceResult GJKDistance(const Particle &a, const Particle &b, double stop_above, double stop_below)
+DistanceResult GJKDistance(const Particle &a, const Particle &b, double stop_above, double stop_below, Vec3 *warm)
 {
   DistanceResult res;
   const double   margin = a.Margin() + b.Margin();
   const double   size   = a.BoundingRadius() + b.BoundingRadius() + (a.center - b.center).norm();
   Vec3           W[4], A[4], B[4];
   int            k = 0;
-  Vec3           v = a.center - b.center;
+  Vec3           v = warm && warm->squaredNorm() > 0.0 ? *warm : Vec3(a.center - b.center);
   if (v.squaredNorm() == 0.0) v = Vec3(1.0, 0.0, 0.0);
   A[0] = a.CoreSupport(-v);
   B[0] = b.CoreSupport(v);
@@ -499,6 +499,7 @@ DistanceResult GJKDistance(const Particle &a, const Particle &b, double stop_abo
     if (nv.squaredNorm() >= vv) break; // no progress: converged to round-off
     v = nv;
   }
+  if (warm) *warm = v;
   if (res.intersect) {
     res.distance = 0.0;
     res.lower    = 0.0;

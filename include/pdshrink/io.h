@@ -11,6 +11,7 @@
 /// leaves a readable time series up to its last completed step.
 #include <hdf5.h>
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -36,6 +37,10 @@ public:
   PetscErrorCode Open(const Domain &dom, const OutputOptions &opt);
   /// Write a per-point field to any open parallel HDF5 file, in natural order. Collective.
   PetscErrorCode WriteNatural(hid_t file, const std::string &path, const double *owned, PetscInt ncomp, bool as_int);
+  /// Write rows of int64 pairs from every rank, concatenated in rank order. Collective.
+  PetscErrorCode WritePairs(hid_t file, const std::string &path, const std::vector<int64_t> &pairs);
+  /// Store the options database as the string attribute "options" of the file. Collective.
+  PetscErrorCode WriteOptionsAttribute(hid_t file);
   /// Read a per-point field written by WriteNatural (any rank count) into owned values. Collective.
   PetscErrorCode ReadNatural(hid_t file, const std::string &path, PetscInt ncomp, double *owned);
   /// Write a static per-point field (owned values in local order, ncomp per point). Collective.
@@ -44,6 +49,9 @@ public:
   PetscErrorCode BeginStep(double time);
   /// Write a field of the current step. Collective.
   PetscErrorCode WriteStepField(const char *name, const double *owned, PetscInt ncomp, bool as_int);
+  /// Write per-rank rows of int64 pairs (e.g. broken bonds as natural ids) into the current step,
+  /// concatenated in rank order. Collective.
+  PetscErrorCode WriteStepPairs(const char *name, const std::vector<int64_t> &pairs);
   /// Flush the file and rewrite the XDMF index. Collective.
   PetscErrorCode EndStep();
   /// Write the XDMF index and close the file. Collective.

@@ -105,8 +105,10 @@ struct DistanceResult {
 };
 
 /// GJK distance between two convex particles. Stops early (with a certified bound) when the
-/// lower bound exceeds stop_above, or the upper bound drops below stop_below.
-DistanceResult GJKDistance(const Particle &a, const Particle &b, double stop_above = INFINITY, double stop_below = -1.0);
+/// lower bound exceeds stop_above, or the upper bound drops below stop_below. warm, if given,
+/// holds a start direction (zero: none) and receives the final one (warm start for the same pair).
+DistanceResult GJKDistance(const Particle &a, const Particle &b, double stop_above = INFINITY, double stop_below = -1.0,
+                           Vec3 *warm = nullptr);
 
 /// Exact overlap (closed sets intersect): SAT for two polyhedra, GJK otherwise.
 bool Overlap(const Particle &a, const Particle &b);
