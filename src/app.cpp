@@ -4,6 +4,7 @@
 
 #include <cstring>
 
+#include "pdshrink/coupling.h"
 #include "pdshrink/domain.h"
 #include "pdshrink/io.h"
 #include "pdshrink/log.h"
@@ -11,7 +12,12 @@
 
 namespace pdshrink {
 
-const char *const kDefaultScene = "-geom_dx 0.3";
+const char *const kDefaultScene = "-geom_dx 0.4 -meso_shape sphere -meso_seed 1 -meso_gap_particles 0.1 -meso_gap_surface 0.1 -time_outputs 1800,3600,18000 -out_dir pdshrink_out";
+
+namespace {
+enum RunMode { RUN_SIMULATE, RUN_MESO, RUN_LATTICE };
+const char *const RunModes[] = {"simulate", "meso", "lattice", "RunMode", "RUN_", nullptr};
+} // namespace
 
 PetscErrorCode ErrorHandler(MPI_Comm comm, int line, const char *fun, const char *file, PetscErrorCode n, PetscErrorType p, const char *mess, void *ctx)
 {
@@ -73,39 +79,93 @@ PetscErrorCode Run(MPI_Comm comm)
   PartitionOptions part;
   OutputOptions    out;
   Materials        mat;
+  MesoOptions      meso;
+  FlowOptions      flow;
+  MechOptions      mech;
+  TimeOptions      time;
+  RunMode          mode = RUN_SIMULATE;
   PetscBool        help = PETSC_FALSE;
 
   PetscFunctionBeginUser;
   PetscCall(LogRegister());
   PetscCall(PetscOptionsHasHelp(nullptr, &help));
   PetscCall(PetscLogStagePush(g_log.stage_setup));
+  PetscOptionsBegin(comm, "run_", "What to run", "");
+  PetscCall(PetscOptionsEnum("-mode", "simulate (drying and cracking), meso (generate and write the meso-structure only), lattice (lattice, bonds, partition and output only)", "", RunModes,
+                             (PetscEnum)mode, (PetscEnum *)&mode, nullptr));
+  PetscOptionsEnd();
   PetscCall(GeomProcessOptions(comm, &geom));
   PetscCall(PartitionProcessOptions(comm, &part));
   PetscCall(MaterialsProcessOptions(comm, &mat));
+  PetscCall(MesoProcessOptions(comm, &meso, geom.dx));
+  PetscCall(FlowProcessOptions(comm, &flow));
+  PetscCall(MechProcessOptions(comm, &mech));
+  PetscCall(TimeProcessOptions(comm, &time));
   PetscCall(OutputProcessOptions(comm, &out));
   if (help) {
+    // The flow KSP reads its options only once created: show them too.
+    KSP ksp;
+    PetscCall(KSPCreate(comm, &ksp));
+    PetscCall(KSPSetOptionsPrefix(ksp, "flow_"));
+    PetscCall(KSPSetFromOptions(ksp));
+    PetscCall(KSPDestroy(&ksp));
     PetscCall(PetscLogStagePop());
     PetscFunctionReturn(0);
   }
-  PetscCall(CheckUnusedOptions(comm, false));
+  const bool with_meso = !meso.none;
+  if (with_meso) PetscCall(MesoCheckOptions(comm, meso, geom.specimen));
+  PetscCall(CheckUnusedOptions(comm, true));
 
-  PetscLogDouble t0, t1;
-  PetscCall(PetscTime(&t0));
-  Domain dom;
-  PetscCall(dom.Build(comm, geom, part, nullptr));
-  PetscCall(PetscTime(&t1));
-  PetscCall(dom.PrintSummary());
-  PetscCall(PrintResources(comm, "Setup", t1 - t0));
-  PetscCall(PetscLogStagePop());
-
-  if (out.enable) {
-    PetscCall(PetscLogStagePush(g_log.stage_output));
-    Output o;
-    PetscCall(o.Open(dom, out));
-    PetscCall(o.Close());
-    PetscCall(PetscPrintf(comm, "Output: %s (open %s in ParaView)\n", o.H5Path().c_str(), o.XdmfPath().c_str()));
+  if (mode == RUN_LATTICE || mode == RUN_MESO) {
+    PetscLogDouble t0, t1;
+    PetscCall(PetscTime(&t0));
+    Mesostructure m;
+    struct Adapter : PhaseFunction {
+      const Mesostructure *m;
+      int                  ParticleAt(const double x[3]) const override { return m->Locate(x); }
+    } ad;
+    ad.m = &m;
+    if (mode == RUN_MESO && with_meso) {
+      PetscCall(PetscLogEventBegin(g_log.meso_generate, 0, 0, 0, 0));
+      PetscCall(MesoGenerate(comm, meso, geom.specimen, &m));
+      PetscCall(PetscLogEventEnd(g_log.meso_generate, 0, 0, 0, 0));
+    }
+    Domain dom;
+    PetscCall(dom.Build(comm, geom, part, mode == RUN_MESO && with_meso ? &ad : nullptr));
+    PetscCall(PetscTime(&t1));
+    PetscCall(dom.PrintSummary());
+    PetscCall(PrintResources(comm, "Setup", t1 - t0));
+    if (mode == RUN_MESO && with_meso) {
+      int64_t nagg = 0, all = 0;
+      for (PetscInt l = 0; l < dom.n_owned; ++l) nagg += dom.phase[l] == PHASE_AGGREGATE;
+      PetscCallMPI(MPI_Allreduce(&nagg, &all, 1, MPI_INT64_T, MPI_SUM, comm));
+      PetscCall(MesoPrintSummary(comm, m, geom.specimen, (double)all * dom.volume / geom.specimen.Volume()));
+    }
     PetscCall(PetscLogStagePop());
+    if (out.enable) {
+      PetscCall(PetscLogStagePush(g_log.stage_output));
+      Output o;
+      PetscCall(o.Open(dom, out));
+      if (mode == RUN_MESO && with_meso) PetscCall(MesoWriteHDF5(o.File(), m));
+      PetscCall(o.Close());
+      PetscCall(PetscPrintf(comm, "Output: %s (open %s in ParaView)\n", o.H5Path().c_str(), o.XdmfPath().c_str()));
+      PetscCall(PetscLogStagePop());
+    }
+    PetscFunctionReturn(0);
   }
+
+  InstallStopHandlers();
+  Simulation sim;
+  PetscLogDouble t0, t1, t2;
+  PetscCall(PetscTime(&t0));
+  PetscCall(sim.Setup(comm, geom, part, mat, with_meso ? &meso : nullptr, flow, mech, time, out));
+  PetscCall(PetscTime(&t1));
+  PetscCall(PrintResources(comm, "Setup", t1 - t0));
+  PetscCall(CheckUnusedOptions(comm, false));
+  PetscCall(PetscLogStagePop());
+  PetscCall(sim.Run());
+  PetscCall(PetscTime(&t2));
+  PetscCall(PrintResources(comm, "Run", t2 - t1));
   PetscFunctionReturn(0);
 }
 

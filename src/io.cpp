@@ -78,7 +78,10 @@ PetscErrorCode Output::ScatterFor(PetscInt ncomp, Vec *from, Vec *to, VecScatter
     const Domain &d = *dom_;
     PetscCall(VecCreateMPI(d.comm, ncomp * d.n_owned, PETSC_DETERMINE, &from_[ncomp]));
     PetscCall(VecSetBlockSize(from_[ncomp], ncomp));
-    PetscCall(VecCreateMPI(d.comm, PETSC_DECIDE, ncomp * d.n_global, &to_[ncomp]));
+    // Whole points per rank: split the point count, not the value count.
+    PetscInt nat = PETSC_DECIDE, N = d.n_global;
+    PetscCall(PetscSplitOwnership(d.comm, &nat, &N));
+    PetscCall(VecCreateMPI(d.comm, ncomp * nat, ncomp * d.n_global, &to_[ncomp]));
     std::vector<PetscInt> ifrom(d.n_owned), ito(d.n_owned);
     for (PetscInt l = 0; l < d.n_owned; ++l) {
       ifrom[l] = d.rstart + l;
@@ -294,6 +297,11 @@ PetscErrorCode Output::WritePairs(hid_t file, const std::string &path, const std
   hid_t         fs = H5Screate_simple(2, dims, nullptr);
   hid_t         ds = H5Dcreate2(file, path.c_str(), H5T_NATIVE_INT64, fs, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
   PetscCheck(ds >= 0, PETSC_COMM_SELF, PETSC_ERR_LIB, "H5Dcreate2 failed for %s", path.c_str());
+  if (ntot == 0) { // an empty dataset: nothing to write
+    H5Sclose(fs);
+    H5Dclose(ds);
+    PetscFunctionReturn(0);
+  }
   hid_t ms = H5Screate_simple(2, count, nullptr);
   if (nloc) H5Sselect_hyperslab(fs, H5S_SELECT_SET, start, nullptr, count, nullptr);
   else {

@@ -9,7 +9,7 @@
 
 namespace pdshrink {
 
-const char *const MechKernels[] = {"both_ends", "pair_once", "MechKernel", "MECH_KERNEL_", nullptr};
+const char *const MechKernels[] = {"both_ends", "pair_once", "both_ends_portable", "MechKernel", "MECH_KERNEL_", nullptr};
 
 const char *MechConvergedReasonName(MechConvergedReason r)
 {
@@ -43,7 +43,7 @@ PetscErrorCode MechProcessOptions(MPI_Comm comm, MechOptions *o)
   PetscCall(PetscOptionsReal("-break_fraction", "Fraction of the over-stretched bond pairs broken per pass, most over-stretched first [-], (0, 1]", "", o->break_fraction, &o->break_fraction, nullptr));
   PetscCall(PetscOptionsInt("-break_max", "At most this many bond pairs broken per pass, 0 = no limit [-], >= 0", "", o->break_max, &o->break_max, nullptr));
   PetscCall(PetscOptionsBool("-remove_rigid", "Remove rigid translation and rotation when no displacement is prescribed (free specimen)", "", o->remove_rigid, &o->remove_rigid, nullptr));
-  PetscCall(PetscOptionsEnum("-kernel", "Force sweep: each bond from both ends (partition-independent bits) or each owned pair once", "", MechKernels, (PetscEnum)o->kernel, (PetscEnum *)&o->kernel, nullptr));
+  PetscCall(PetscOptionsEnum("-kernel", "Force sweep: each bond from both ends (partition-independent bits; AVX-512 when built for it), the same with the portable C kernel always, or each owned pair once", "", MechKernels, (PetscEnum)o->kernel, (PetscEnum *)&o->kernel, nullptr));
   PetscOptionsEnd();
   PetscCheck(std::isfinite(o->rtol) && o->rtol > 0 && o->rtol < 1, comm, PETSC_ERR_USER_INPUT, "-mech_rtol %g is out of range (0, 1)", o->rtol);
   PetscCheck(o->max_it >= 1, comm, PETSC_ERR_USER_INPUT, "-mech_max_it %" PetscInt_FMT " is out of range [1, inf)", o->max_it);
@@ -68,6 +68,23 @@ void DDReduce(void *in, void *inout, int *len, MPI_Datatype *)
   for (int i = 0; i < *len; ++i) DDCombine(&b[2 * i], &b[2 * i + 1], a[2 * i], a[2 * i + 1]);
 }
 
+// One ADR iteration's global reductions packed in one message: kAdrPairs double-double sums
+// (u K u, u u) and one max (the residual norm).
+constexpr int kAdrPairs = 2, kAdrLen = 2 * kAdrPairs + 1;
+MPI_Datatype  g_adr_type = MPI_DATATYPE_NULL;
+MPI_Op        g_adr_op   = MPI_OP_NULL;
+
+void AdrReduce(void *in, void *inout, int *len, MPI_Datatype *)
+{
+  for (int e = 0; e < *len; ++e) {
+    const double *a = (const double *)in + e * kAdrLen;
+    double       *b = (double *)inout + e * kAdrLen;
+    for (int i = 0; i < kAdrPairs; ++i) DDCombine(&b[2 * i], &b[2 * i + 1], a[2 * i], a[2 * i + 1]);
+    const double x = a[2 * kAdrPairs], y = b[2 * kAdrPairs];
+    b[2 * kAdrPairs] = (x > y || std::isnan(x)) ? x : y; // NaN propagates (the caller maps it to Inf anyway)
+  }
+}
+
 PetscErrorCode DDSetup()
 {
   PetscFunctionBeginUser;
@@ -75,6 +92,9 @@ PetscErrorCode DDSetup()
   PetscCallMPI(MPI_Type_contiguous(2, MPI_DOUBLE, &g_dd_type));
   PetscCallMPI(MPI_Type_commit(&g_dd_type));
   PetscCallMPI(MPI_Op_create(DDReduce, 1, &g_dd_op));
+  PetscCallMPI(MPI_Type_contiguous(kAdrLen, MPI_DOUBLE, &g_adr_type));
+  PetscCallMPI(MPI_Type_commit(&g_adr_type));
+  PetscCallMPI(MPI_Op_create(AdrReduce, 1, &g_adr_op));
   PetscFunctionReturn(0);
 }
 
@@ -171,6 +191,18 @@ PetscErrorCode Mechanics::Setup(const Domain &dom, const Materials &mat, const M
     active_[i]    = dom.phase[i] != PHASE_SHELL && start_[i + 1] > start_[i];
   }
   scratch_.assign(3 * (size_t)((max_row + kMechLanes - 1) / kMechLanes * kMechLanes + kMechLanes), 0.0);
+  // Full rows (every stencil entry present) in stencil order read the table contiguously.
+  {
+    const int32_t ns = (int32_t)st.size(), np = (ns + kMechLanes - 1) / kMechLanes * kMechLanes;
+    bool          ordered = true;
+    for (PetscInt i = 0; i < n_ && ordered; ++i)
+      if (start_[i + 1] - start_[i] == ns)
+        for (int32_t q = 0; q < ns; ++q) ordered = ordered && stencil_[start_[i] + q] == q;
+    rowtab_.assign(4 * (size_t)np, 0.0);
+    for (int32_t q = 0; q < np; ++q)
+      for (int a = 0; a < 4; ++a) rowtab_[(size_t)a * np + q] = tab_[4 * (q < ns ? q : 0) + a];
+    rowtab_n_ = ordered ? ns : -1;
+  }
   if (opt_.kernel == MECH_KERNEL_PAIR_ONCE) RebuildHalf();
 
   u4_.assign(4 * (size_t)n_local_, 0.0);
@@ -400,9 +432,29 @@ void Mechanics::ForceSweep()
     MechForcePairOnce(0, (int32_t)n_, hstart_.data(), hpartner_.data(), hstencil_.data(), hk_.data(), tab_.data(), u4_.data(), f_local_.data(), sx, sy, sz);
     std::copy(f_local_.begin(), f_local_.begin() + 3 * n_, f_.begin());
   } else {
-    MechForceBothEnds(0, (int32_t)n_, start_.data(), partner_.data(), stencil_.data(), k_.data(), tab_.data(), u4_.data(), f_.data(), sx, sy, sz);
+    const size_t np = rowtab_.size() / 4;
+    MechRowTable rt;
+    rt.x = rowtab_.data(), rt.y = rt.x + np, rt.z = rt.y + np, rt.inv_len = rt.z + np, rt.n = rowtab_n_;
+#ifdef __AVX512F__
+    if (opt_.kernel == MECH_KERNEL_BOTH_ENDS && rowtab_n_ > 0) {
+      MechForceBothEndsAvx512(0, (int32_t)n_, start_.data(), partner_.data(), stencil_.data(), k_.data(), rt, u4_.data(), f_.data());
+      ++sweeps_;
+      return;
+    }
+#endif
+    MechForceBothEndsRows(0, (int32_t)n_, start_.data(), partner_.data(), stencil_.data(), k_.data(), tab_.data(), rt, u4_.data(), f_.data(), sx, sy, sz);
   }
   ++sweeps_;
+}
+
+bool Mechanics::SweepUsesAvx512() const { return kMechHaveAvx512 && opt_.kernel == MECH_KERNEL_BOTH_ENDS && rowtab_n_ > 0; }
+
+PetscErrorCode Mechanics::AdrAllreduce(double *red) const
+{
+  PetscFunctionBeginUser;
+  PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, red, 1, g_adr_type, g_adr_op, comm_));
+  for (int i = 0; i < kAdrPairs; ++i) red[2 * i] += red[2 * i + 1], red[2 * i + 1] = 0;
+  PetscFunctionReturn(0);
 }
 
 PetscErrorCode Mechanics::EvaluateForce()
@@ -510,24 +562,43 @@ PetscErrorCode Mechanics::Relax()
     reason_   = MECH_CONVERGED_ZERO_LOAD;
   } else {
     PetscCall(EvaluateForce());
-    const double tol = opt_.rtol * load_norm_;
-    double       c   = 0;
+    const double  tol = opt_.rtol * load_norm_;
+    const double *X   = dom_->x.data();
+    double        c   = 0;
     for (PetscInt it = 0;; ++it) {
-      bool   bad;
-      double red[4] = {0, 0, 0, 0}; // u K u, u u (double-double)
-      double r      = LocalMaxNorm(f_.data(), &bad);
-      if (bad) r = INFINITY;
-      if (it > 0) {
-        for (size_t k = 0; k < nd; ++k) {
-          if (fixed_[k] || v_[k] == 0) continue;
-          const double u  = u4_[4 * (k / 3) + k % 3];
-          const double Kk = -(f_[k] - f_prev_[k]) / (lambda_[k / 3] * v_[k]);
-          DDAdd(&red[0], &red[1], u * Kk * u);
-          DDAdd(&red[2], &red[3], u * u);
+      // One fused pass over the owned dofs: residual max norm and u K u, u u (double-double, from
+      // the second iteration on); then a single packed MPI reduction.
+      double red[kAdrLen] = {0};
+      double r            = 0;
+      bool   bad          = false;
+      // 8 double-double lanes: 0-2 u K u of the 3 components, 4-6 u u (3 and 7 stay 0).
+      alignas(64) double hi8[8] = {0, 0, 0, 0, 0, 0, 0, 0}, lo8[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+      for (PetscInt i = 0; i < n_; ++i) {
+        const double   il = lambda_[i];
+        const double  *fi = &f_[3 * i], *fp = &f_prev_[3 * i], *vi = &v_[3 * i], *ui = &u4_[4 * i];
+        const uint8_t *fx = &fixed_[3 * i];
+        alignas(64) double t8[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+        for (int a = 0; a < 3; ++a) {
+          if (fx[a]) continue;
+          const double fa = std::fabs(fi[a]);
+          if (!(fa < INFINITY)) bad = true;
+          else if (fa > r) r = fa;
+          if (it > 0 && vi[a] != 0) {
+            const double u  = ui[a];
+            const double Kk = -(fi[a] - fp[a]) / (il * vi[a]);
+            t8[a]           = u * Kk * u;
+            t8[4 + a]       = u * u;
+          }
         }
-        PetscCall(DDAllreduce(comm_, red, 2));
+        DDAddLanes<8>(hi8, lo8, t8);
       }
-      PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, &r, 1, MPI_DOUBLE, MPI_MAX, comm_));
+      for (int a = 0; a < 3; ++a) {
+        DDCombine(&red[0], &red[1], hi8[a], lo8[a]);
+        DDCombine(&red[2], &red[3], hi8[4 + a], lo8[4 + a]);
+      }
+      red[2 * kAdrPairs] = bad ? INFINITY : r;
+      PetscCall(AdrAllreduce(red));
+      r           = red[2 * kAdrPairs];
       residual_   = r;
       iterations_ = it;
       if (!std::isfinite(r) || !std::isfinite(red[0])) {
@@ -547,14 +618,51 @@ PetscErrorCode Mechanics::Relax()
         break;
       }
       // Velocity update (Kilic & Madenci 2010, Dt = 1); v^{1/2} = F^0/(2 lambda) at every start.
-      if (it == 0) {
-        for (size_t k = 0; k < nd; ++k) v_[k] = fixed_[k] ? 0.0 : f_[k] / (2 * lambda_[k / 3]);
-      } else {
-        const double a = (2 - c) / (2 + c), b = 2 / (2 + c);
-        for (size_t k = 0; k < nd; ++k) v_[k] = fixed_[k] ? 0.0 : a * v_[k] + b * f_[k] / lambda_[k / 3];
+      // Free specimen: the rigid moments of the new v are summed in the same pass, and removing
+      // them is fused with u += v (the same arithmetic as ProjectRigid, so the same bits).
+      const double a = it == 0 ? 0.0 : (2 - c) / (2 + c), b = it == 0 ? 0.0 : 2 / (2 + c);
+      double       acc[12] = {0};
+      // 8 double-double lanes: 0-2 sum v, 3-5 sum r x v (6, 7 stay 0).
+      alignas(64) double mh8[8] = {0, 0, 0, 0, 0, 0, 0, 0}, ml8[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+      for (PetscInt i = 0; i < n_; ++i) {
+        double        *vi = &v_[3 * i];
+        const double  *fi = &f_[3 * i];
+        const uint8_t *fx = &fixed_[3 * i];
+        if (it == 0)
+          for (int q = 0; q < 3; ++q) vi[q] = fx[q] ? 0.0 : fi[q] / (2 * lambda_[i]);
+        else
+          for (int q = 0; q < 3; ++q) vi[q] = fx[q] ? 0.0 : a * vi[q] + b * fi[q] / lambda_[i];
+        if (rigid && active_[i]) {
+          const double x[3] = {X[3 * i] - xbar_[0], X[3 * i + 1] - xbar_[1], X[3 * i + 2] - xbar_[2]};
+          alignas(64) double t8[8] = {vi[0], vi[1], vi[2], x[1] * vi[2] - x[2] * vi[1], x[2] * vi[0] - x[0] * vi[2], x[0] * vi[1] - x[1] * vi[0], 0, 0};
+          DDAddLanes<8>(mh8, ml8, t8);
+        } else if (!rigid) {
+          double *ui = &u4_[4 * i];
+          for (int q = 0; q < 3; ++q) ui[q] += vi[q];
+        }
       }
-      if (rigid) PetscCall(ProjectRigid(v_.data()));
-      for (size_t k = 0; k < nd; ++k) u4_[4 * (k / 3) + k % 3] += v_[k];
+      for (int q = 0; q < 6; ++q) acc[2 * q] = mh8[q], acc[2 * q + 1] = ml8[q];
+      if (rigid) {
+        PetscCall(DDAllreduce(comm_, acc, 6));
+        double t[3] = {0, 0, 0}, om[3] = {0, 0, 0};
+        if (n_active_) {
+          const double M[3] = {acc[6], acc[8], acc[10]};
+          for (int q = 0; q < 3; ++q) {
+            t[q]  = acc[2 * q] / n_active_;
+            om[q] = jinv_[3 * q] * M[0] + jinv_[3 * q + 1] * M[1] + jinv_[3 * q + 2] * M[2];
+          }
+        }
+        for (PetscInt i = 0; i < n_; ++i) {
+          double *vi = &v_[3 * i], *ui = &u4_[4 * i];
+          if (active_[i] && n_active_) {
+            const double x[3] = {X[3 * i] - xbar_[0], X[3 * i + 1] - xbar_[1], X[3 * i + 2] - xbar_[2]};
+            vi[0] -= t[0] + om[1] * x[2] - om[2] * x[1];
+            vi[1] -= t[1] + om[2] * x[0] - om[0] * x[2];
+            vi[2] -= t[2] + om[0] * x[1] - om[1] * x[0];
+          }
+          for (int q = 0; q < 3; ++q) ui[q] += vi[q];
+        }
+      }
       PetscCall(GhostUpdate());
       std::swap(f_, f_prev_);
       PetscCall(EvaluateForce());

@@ -1,9 +1,11 @@
 static const char help[] = "Force-sweep throughput of the mechanics (directed bond evaluations per second per core) on the paper's lattice,\n"
                            "beside a STREAM-like triad, at 1 .. size ranks (sub-communicators of one run), and one ADR relaxation.\n"
+                           "Kernels: both_ends (AVX-512 when built with it), both_ends_portable, pair_once, alternated sweep by sweep.\n"
                            "  f_ij = c g psi (s - s*) V beta e_ij,  one sqrt + one division per directed bond.\n"
                            "Run: mpirun -n 2 ./bench_force [-bench_sweeps 7] [-bench_adr 1] [-geom_dx 0.2] [-mech_monitor]\n";
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <vector>
 
 #include <petscsys.h>
@@ -46,14 +48,46 @@ PetscErrorCode Triad(MPI_Comm comm, size_t n, int reps, double *gbs)
   PetscFunctionReturn(0);
 }
 
+constexpr int kNumKernels = 3; // MECH_KERNEL_BOTH_ENDS, MECH_KERNEL_BOTH_ENDS_PORTABLE, MECH_KERNEL_PAIR_ONCE
+const MechKernel kKernels[kNumKernels] = {MECH_KERNEL_BOTH_ENDS, MECH_KERNEL_BOTH_ENDS_PORTABLE, MECH_KERNEL_PAIR_ONCE};
+
 struct Row {
   int    ranks;
-  double ms[2], rate[2], triad, adr_s, adr_ms_it;
+  double ms[kNumKernels], rate[kNumKernels], triad, adr_s, adr_ms_it, adr_sweep_ms_it, maxrel;
   PetscInt adr_its;
-  PetscInt64 bonds;
+  PetscInt64 bonds, adr_sweeps;
+  int    avx512;
 };
 
-PetscErrorCode RunOn(MPI_Comm comm, const GeomOptions &geom, const PartitionOptions &part, const Materials &mat, const MechOptions &mopt, PetscInt sweeps, PetscBool adr, Row *row)
+/// LAMMPS data file (atom_style peri, SI units) of the specimen points of a 1-rank Domain:
+/// id type volume density x y z, coordinates in m.
+PetscErrorCode WriteLammpsData(const Domain &d, const char *path)
+{
+  PetscFunctionBeginUser;
+  FILE *fp = std::fopen(path, "w");
+  PetscCheck(fp, PETSC_COMM_SELF, PETSC_ERR_FILE_OPEN, "cannot write %s", path);
+  double lo[3] = {1e300, 1e300, 1e300}, hi[3] = {-1e300, -1e300, -1e300};
+  PetscInt64 n = 0;
+  for (PetscInt i = 0; i < d.n_owned; ++i) {
+    if (d.phase[i] == PHASE_SHELL) continue;
+    ++n;
+    for (int a = 0; a < 3; ++a) lo[a] = std::min(lo[a], d.x[3 * i + a]), hi[a] = std::max(hi[a], d.x[3 * i + a]);
+  }
+  const double s = 1e-3, pad = 2 * d.dx; // mm -> m
+  std::fprintf(fp, "pdshrink specimen lattice, dx %g mm, %lld points\n\n%lld atoms\n1 atom types\n\n", d.dx, (long long)n, (long long)n);
+  const char *ax[3] = {"x", "y", "z"};
+  for (int a = 0; a < 3; ++a) std::fprintf(fp, "%.9e %.9e %slo %shi\n", s * (lo[a] - pad), s * (hi[a] + pad), ax[a], ax[a]);
+  std::fprintf(fp, "\nAtoms # peri\n\n");
+  const double V = std::pow(s * d.dx, 3);
+  PetscInt64   id = 0;
+  for (PetscInt i = 0; i < d.n_owned; ++i)
+    if (d.phase[i] != PHASE_SHELL) std::fprintf(fp, "%lld 1 %.9e 2000 %.9e %.9e %.9e\n", (long long)++id, V, s * d.x[3 * i], s * d.x[3 * i + 1], s * d.x[3 * i + 2]);
+  std::fclose(fp);
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode RunOn(MPI_Comm comm, const GeomOptions &geom, const PartitionOptions &part, const Materials &mat, const MechOptions &mopt, PetscInt sweeps, PetscBool adr,
+                     const char *lammps_data, Row *row)
 {
   PetscFunctionBeginUser;
   PetscMPIInt size;
@@ -62,6 +96,7 @@ PetscErrorCode RunOn(MPI_Comm comm, const GeomOptions &geom, const PartitionOpti
   Domain d;
   PetscCall(d.Build(comm, geom, part, nullptr));
   if (size == 1) PetscCall(d.PrintSummary());
+  if (size == 1 && lammps_data && lammps_data[0]) PetscCall(WriteLammpsData(d, lammps_data));
   // A smooth, non-trivial state: drying-like free-stretch gradient and a small displacement.
   std::vector<double> sstar(d.n_owned), u(3 * d.n_owned);
   const Specimen &sp = geom.specimen;
@@ -70,36 +105,58 @@ PetscErrorCode RunOn(MPI_Comm comm, const GeomOptions &geom, const PartitionOpti
     sstar[i]        = -1e-3 * std::exp(-std::max(0.0, sp.DistanceToSurface(x)) / 0.5);
     for (int a = 0; a < 3; ++a) u[3 * i + a] = 1e-4 * std::sin(x[a] + a);
   }
-  for (int kern = 0; kern < 2; ++kern) {
+  // Kernels alternate sweep by sweep (one Mechanics each), so load changes hit them alike.
+  Mechanics m[kNumKernels];
+  std::vector<double> t[kNumKernels];
+  for (int kern = 0; kern < kNumKernels; ++kern) {
     MechOptions o = mopt;
-    o.kernel      = (MechKernel)kern;
-    Mechanics m;
-    PetscCall(m.Setup(d, mat, o));
-    PetscCall(m.SetFreeStretch(sstar.data()));
-    PetscCall(m.SetDisplacement(u.data()));
-    std::vector<double> t;
-    for (PetscInt s = 0; s < sweeps + 1; ++s) {
+    o.kernel      = kKernels[kern];
+    PetscCall(m[kern].Setup(d, mat, o));
+    PetscCall(m[kern].SetFreeStretch(sstar.data()));
+    PetscCall(m[kern].SetDisplacement(u.data()));
+  }
+  row->avx512 = m[0].SweepUsesAvx512();
+  for (PetscInt s = 0; s < sweeps + 1; ++s)
+    for (int kern = 0; kern < kNumKernels; ++kern) {
       PetscCallMPI(MPI_Barrier(comm));
       const double t0 = MPI_Wtime();
-      m.ForceSweep();
+      m[kern].ForceSweep();
       double dt = MPI_Wtime() - t0;
       PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, &dt, 1, MPI_DOUBLE, MPI_MAX, comm));
-      if (s) t.push_back(dt); // first sweep warms caches and pages
+      if (s) t[kern].push_back(dt); // first sweep warms caches and pages
     }
-    PetscInt64 loc = m.LocalDirectedBonds(), glob;
-    PetscCallMPI(MPI_Allreduce(&loc, &glob, 1, MPIU_INT64, MPI_SUM, comm));
-    row->bonds     = glob;
-    row->ms[kern]  = 1e3 * Median(t);
-    row->rate[kern] = (double)glob / Median(t) / size;
-    if (kern == 0 && adr) {
-      PetscCall(m.SetDisplacement(nullptr));
-      PetscCallMPI(MPI_Barrier(comm));
-      const double t0 = MPI_Wtime();
-      PetscCall(m.Relax());
-      row->adr_s     = MPI_Wtime() - t0;
-      row->adr_its   = m.Iterations();
-      row->adr_ms_it = 1e3 * row->adr_s / std::max<PetscInt>(1, m.Iterations() + 2);
-    }
+  PetscInt64 loc = m[0].LocalDirectedBonds(), glob;
+  PetscCallMPI(MPI_Allreduce(&loc, &glob, 1, MPIU_INT64, MPI_SUM, comm));
+  row->bonds = glob;
+  for (int kern = 0; kern < kNumKernels; ++kern) {
+    row->ms[kern]   = 1e3 * Median(t[kern]);
+    row->rate[kern] = (double)glob / Median(t[kern]) / size;
+  }
+  // Default kernel vs the portable one: max |F - F_portable| / max |F_portable| (owned points).
+  {
+    const std::vector<double> &fa = m[0].Force(), &fb = m[1].Force();
+    double                     e[2] = {0, 0};
+    for (size_t k = 0; k < fa.size(); ++k) e[0] = std::max(e[0], std::fabs(fa[k] - fb[k])), e[1] = std::max(e[1], std::fabs(fb[k]));
+    PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, e, 2, MPI_DOUBLE, MPI_MAX, comm));
+    row->maxrel = e[1] > 0 ? e[0] / e[1] : 0.0;
+  }
+  if (adr) {
+    PetscCall(m[0].SetDisplacement(nullptr));
+    const PetscInt64 s0 = m[0].ForceSweeps();
+    PetscEventPerfInfo e0, e1;
+    PetscCall(PetscLogEventGetPerfInfo(PETSC_DETERMINE, g_log.mech_force, &e0));
+    PetscCallMPI(MPI_Barrier(comm));
+    const double t0 = MPI_Wtime();
+    PetscCall(m[0].Relax());
+    row->adr_s      = MPI_Wtime() - t0;
+    PetscCall(PetscLogEventGetPerfInfo(PETSC_DETERMINE, g_log.mech_force, &e1));
+    double tf = e1.time - e0.time; // time in force evaluations during this relaxation (slowest rank)
+    PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, &tf, 1, MPI_DOUBLE, MPI_MAX, comm));
+    row->adr_its    = m[0].Iterations();
+    row->adr_sweeps = m[0].ForceSweeps() - s0;
+    row->adr_ms_it  = 1e3 * row->adr_s / std::max<PetscInt>(1, m[0].Iterations());
+    // force-evaluation share, timed inside the relaxation (PETSc event MechForce)
+    row->adr_sweep_ms_it = 1e3 * tf / std::max<PetscInt>(1, m[0].Iterations());
   }
   PetscCall(Triad(comm, (size_t)1 << 23, 5, &row->triad));
   PetscFunctionReturn(0);
@@ -111,12 +168,14 @@ int main(int argc, char **argv)
 {
   PetscCall(PetscInitialize(&argc, &argv, nullptr, help));
   PetscCall(LogRegister());
+  PetscCall(PetscLogDefaultBegin()); // event times for the ADR breakdown
   GeomOptions      geom;
   PartitionOptions part;
   Materials        mat;
   MechOptions      mopt;
   PetscInt         sweeps = 7;
   PetscBool        adr    = PETSC_TRUE;
+  char             lammps_data[PETSC_MAX_PATH_LEN] = "";
   PetscCall(GeomProcessOptions(PETSC_COMM_WORLD, &geom));
   PetscCall(PartitionProcessOptions(PETSC_COMM_WORLD, &part));
   PetscCall(MaterialsProcessOptions(PETSC_COMM_WORLD, &mat));
@@ -124,6 +183,7 @@ int main(int argc, char **argv)
   PetscOptionsBegin(PETSC_COMM_WORLD, "bench_", "Force-sweep benchmark", "");
   PetscCall(PetscOptionsInt("-sweeps", "Timed sweeps per kernel (median reported) [-], >= 5", "", sweeps, &sweeps, nullptr));
   PetscCall(PetscOptionsBool("-adr", "Also time one ADR relaxation under a drying-like free-stretch gradient", "", adr, &adr, nullptr));
+  PetscCall(PetscOptionsString("-lammps_data", "Write the specimen points as a LAMMPS atom_style peri data file (SI units) for tools/bench_lammps.sh", "", lammps_data, lammps_data, sizeof lammps_data, nullptr));
   PetscOptionsEnd();
   PetscCheck(sweeps >= 1, PETSC_COMM_WORLD, PETSC_ERR_USER_INPUT, "-bench_sweeps %" PetscInt_FMT " is out of range [1, inf)", sweeps);
   PetscMPIInt rank, size;
@@ -135,18 +195,32 @@ int main(int argc, char **argv)
     PetscCallMPI(MPI_Comm_split(PETSC_COMM_WORLD, rank < k ? 0 : MPI_UNDEFINED, rank, &sub));
     Row row{};
     if (sub != MPI_COMM_NULL) {
-      PetscCall(RunOn(sub, geom, part, mat, mopt, sweeps, adr, &row));
+      PetscCall(RunOn(sub, geom, part, mat, mopt, sweeps, adr, lammps_data, &row));
       PetscCallMPI(MPI_Comm_free(&sub));
     }
     PetscCallMPI(MPI_Bcast(&row, sizeof row, MPI_BYTE, 0, PETSC_COMM_WORLD));
     rows.push_back(row);
   }
-  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "\nForce sweep, %" PetscInt64_FMT " directed mechanical bonds (median of %" PetscInt_FMT " sweeps)\n", (PetscInt64)rows[0].bonds, sweeps));
-  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "ranks | both_ends ms | bonds/s/core | eff  | pair_once ms | bonds/s/core | eff  | triad GB/s | ADR its | ADR s  | ms/it\n"));
+  double load[3] = {0, 0, 0};
+  if (FILE *fl = std::fopen("/proc/loadavg", "r")) {
+    if (std::fscanf(fl, "%lf %lf %lf", &load[0], &load[1], &load[2]) != 3) load[0] = load[1] = load[2] = -1;
+    std::fclose(fl);
+  }
+  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "\nForce sweep, %" PetscInt64_FMT " directed mechanical bonds (median of %" PetscInt_FMT " sweeps, kernels alternated); load average %.2f %.2f %.2f\n",
+                        (PetscInt64)rows[0].bonds, sweeps, load[0], load[1], load[2]));
+  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "both_ends = %s; max |F - F_portable|/max |F| = %.2e\n", rows[0].avx512 ? "AVX-512 (rsqrt14 + 2 Newton)" : "portable", rows[0].maxrel));
+  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "ranks | kernel             |     ms | bonds/s/core | eff  | triad GB/s\n"));
+  const char *names[kNumKernels] = {"both_ends", "both_ends_portable", "pair_once"};
   for (const Row &r : rows)
-    PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%5d | %12.2f | %12.3e | %4.2f | %12.2f | %12.3e | %4.2f | %10.1f | %7d | %6.2f | %5.2f\n", r.ranks, r.ms[0], r.rate[0], r.rate[0] / rows[0].rate[0], r.ms[1], r.rate[1],
-                          r.rate[1] / rows[0].rate[1], r.triad, (int)r.adr_its, r.adr_s, r.adr_ms_it));
+    for (int kern = 0; kern < kNumKernels; ++kern)
+      PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%5d | %-18s | %6.2f | %12.3e | %4.2f | %10.1f\n", r.ranks, names[kern], r.ms[kern], r.rate[kern], r.rate[kern] / rows[0].rate[kern], r.triad));
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "(pair_once evaluates each owned pair once; its rate counts directed bonds = 2 x pairs for comparison.)\n"));
+  if (adr) {
+    PetscCall(PetscPrintf(PETSC_COMM_WORLD, "ADR (both_ends) | its | sweeps |     s  | ms/it | of which force evaluation | other\n"));
+    for (const Row &r : rows)
+      PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%5d rank(s)   | %3d | %6d | %6.2f | %5.1f | %25.1f | %5.1f\n", r.ranks, (int)r.adr_its, (int)r.adr_sweeps, r.adr_s, r.adr_ms_it, r.adr_sweep_ms_it,
+                            r.adr_ms_it - r.adr_sweep_ms_it));
+  }
   PetscCall(PetscFinalize());
   return 0;
 }

@@ -62,6 +62,7 @@ private:
   PetscErrorCode Progress(double t, bool force);
   PetscErrorCode BrokenDomainBonds(std::vector<uint8_t> *broken) const;
   PetscErrorCode LocalDisplacement(std::vector<double> *u) const;
+  PetscErrorCode BrokenPairs(std::vector<int64_t> *pairs) const;
 
   MPI_Comm      comm_ = MPI_COMM_NULL;
   Materials     mat_;
@@ -78,6 +79,7 @@ private:
   std::vector<double> sp_eq_;     // S P at the last equilibrium, per owned point [MPa]
   std::vector<double> theta_eq_;  // theta at the last equilibrium, per owned point
   std::vector<double> theta_dot_; // lagged dilatation rate [1/s]
+  std::vector<double> sp_check_;  // S P at the last coupling check, per owned point [MPa]
   double              t_eq_ = 0, interval_ = 1;
   PetscInt            next_output_ = 0, n_equilibria_ = 0, adr_its_ = 0, flow_steps_ = 0;
   PetscLogDouble      wall_start_ = 0, last_progress_ = 0, last_checkpoint_ = 0;

@@ -20,8 +20,19 @@
 /// partition (rows hold the same bonds in stencil order on every rank count). Bond quantities are
 /// formed as xi + (u_j - u_i) and 1 + (h_i + h_j), so the two directed copies of a bond see the
 /// same |y| and stretch bit for bit (identical break decisions on both ranks of a cut bond).
+///
+/// Sweep kernels used by Mechanics (tools/NOTES_mech.md has the measurements):
+///   MechForceBothEndsRows   portable; bitwise the same forces as MechForceBothEnds, but full rows
+///                           (interior points: every stencil entry, in stencil order) read xi and
+///                           1/|xi| contiguously from a structure-of-arrays table (MechRowTable).
+///   MechForceBothEndsAvx512 (#ifdef __AVX512F__) 8 bonds per step with in-register lane sums in
+///                           the LaneSum lane order, rsqrt14 + 2 Newton steps instead of sqrt and
+///                           division; partition-independent bits, ~1e-13 relative to the portable.
 #include <cmath>
 #include <cstdint>
+#ifdef __AVX512F__
+#include <immintrin.h>
+#endif
 
 namespace pdshrink {
 
@@ -85,6 +96,131 @@ inline void MechForceBothEnds(int32_t i0, int32_t i1, const int32_t *__restrict 
     f[3 * i + 2] = LaneSum(sz, mp);
   }
 }
+
+/// Stencil table in structure-of-arrays form for full rows: a row that holds every stencil entry
+/// (an interior point) stores its bonds in stencil order, so bond q has stencil entry q and its
+/// xi and 1/|xi| are contiguous loads instead of gathers. x, y, z, inv_len have n_pad >= n entries
+/// (n_pad a multiple of kMechLanes, padded with copies of entry 0 so full-width loads stay finite);
+/// n = number of stencil entries, or -1 when the rows are not known to be in stencil order.
+struct MechRowTable {
+  const double *x = nullptr, *y = nullptr, *z = nullptr, *inv_len = nullptr;
+  int32_t       n = -1;
+};
+
+/// MechForceBothEnds with contiguous table loads for full rows: the same arithmetic in the same
+/// order, so bitwise the same forces (the portable kernel).
+inline void MechForceBothEndsRows(int32_t i0, int32_t i1, const int32_t *__restrict start, const int32_t *__restrict partner, const uint8_t *__restrict stencil,
+                                  const float *__restrict k, const double *__restrict tab, const MechRowTable &rt, const double *__restrict u4, double *__restrict f,
+                                  double *__restrict sx, double *__restrict sy, double *__restrict sz)
+{
+  const double *__restrict tx = rt.x, *__restrict ty = rt.y, *__restrict tz = rt.z, *__restrict il = rt.inv_len;
+  for (int32_t i = i0; i < i1; ++i) {
+    const double   uxi = u4[4 * i], uyi = u4[4 * i + 1], uzi = u4[4 * i + 2], hi = u4[4 * i + 3];
+    const int32_t  b0 = start[i], m = start[i + 1] - b0;
+    const int32_t *p  = partner + b0;
+    const uint8_t *sp = stencil + b0;
+    const float   *kp = k + b0;
+    if (m == rt.n) {
+      for (int32_t q = 0; q < m; ++q) {
+        const int32_t j  = p[q];
+        const double  yx = tx[q] + (u4[4 * j] - uxi), yy = ty[q] + (u4[4 * j + 1] - uyi), yz = tz[q] + (u4[4 * j + 2] - uzi);
+        const double  r  = std::sqrt(yx * yx + yy * yy + yz * yz);
+        const double  t  = (double)kp[q] * (il[q] - (1.0 + (hi + u4[4 * j + 3])) / r);
+        sx[q]            = t * yx;
+        sy[q]            = t * yy;
+        sz[q]            = t * yz;
+      }
+    } else {
+      for (int32_t q = 0; q < m; ++q) {
+        const int32_t j  = p[q];
+        const int     s  = sp[q];
+        const double  yx = tab[4 * s] + (u4[4 * j] - uxi), yy = tab[4 * s + 1] + (u4[4 * j + 1] - uyi), yz = tab[4 * s + 2] + (u4[4 * j + 2] - uzi);
+        const double  r  = std::sqrt(yx * yx + yy * yy + yz * yz);
+        const double  t  = (double)kp[q] * (tab[4 * s + 3] - (1.0 + (hi + u4[4 * j + 3])) / r);
+        sx[q]            = t * yx;
+        sy[q]            = t * yy;
+        sz[q]            = t * yz;
+      }
+    }
+    const int mp = (m + kMechLanes - 1) / kMechLanes * kMechLanes;
+    for (int q = m; q < mp; ++q) sx[q] = sy[q] = sz[q] = 0;
+    f[3 * i]     = LaneSum(sx, mp);
+    f[3 * i + 1] = LaneSum(sy, mp);
+    f[3 * i + 2] = LaneSum(sz, mp);
+  }
+}
+
+#ifdef __AVX512F__
+constexpr bool kMechHaveAvx512 = true;
+
+/// Fixed-order sum of the 8 lanes (the LaneSum tree).
+inline double MechHSum8(__m512d v)
+{
+  alignas(64) double a[8];
+  _mm512_store_pd(a, v);
+  return ((a[0] + a[1]) + (a[2] + a[3])) + ((a[4] + a[5]) + (a[6] + a[7]));
+}
+
+/// 1/sqrt(x): rsqrt14 (relative error < 2^-14) and two Newton steps (about 1 ulp).
+inline __m512d MechRsqrt(__m512d x)
+{
+  const __m512d th = _mm512_set1_pd(1.5), hx = _mm512_mul_pd(_mm512_set1_pd(0.5), x);
+  __m512d       y  = _mm512_maskz_rsqrt14_pd((__mmask8)0xFF, x);
+  y                = _mm512_mul_pd(y, _mm512_fnmadd_pd(_mm512_mul_pd(hx, y), y, th));
+  y                = _mm512_mul_pd(y, _mm512_fnmadd_pd(_mm512_mul_pd(hx, y), y, th));
+  return y;
+}
+
+/// AVX-512 both-ends kernel: 8 bonds per step (lane l accumulates bonds l, l + 8, ... of the row,
+/// masked tail, then the fixed LaneSum tree), u gathered, the table loaded contiguously for full
+/// rows, 1/r from rsqrt14 + 2 Newton steps (no divider: sqrt and division cap a kernel near
+/// 7e8 bonds/s/core). A row's force depends only on the row's values, so it is bitwise the same for
+/// any partition; it agrees with the portable kernel to about 1e-13 relative (round-off of 1/r
+/// and FMA contraction), not bitwise.
+inline void MechForceBothEndsAvx512(int32_t i0, int32_t i1, const int32_t *__restrict start, const int32_t *__restrict partner, const uint8_t *__restrict stencil,
+                                    const float *__restrict k, const MechRowTable &rt, const double *__restrict u4, double *__restrict f)
+{
+  const __m512d one = _mm512_set1_pd(1.0), zero = _mm512_setzero_pd();
+  for (int32_t i = i0; i < i1; ++i) {
+    const __m512d  uxi = _mm512_set1_pd(u4[4 * i]), uyi = _mm512_set1_pd(u4[4 * i + 1]), uzi = _mm512_set1_pd(u4[4 * i + 2]), hi = _mm512_set1_pd(u4[4 * i + 3]);
+    const int32_t  b0 = start[i], m = start[i + 1] - b0;
+    const int32_t *p  = partner + b0;
+    const uint8_t *sp = stencil + b0;
+    const float   *kp = k + b0;
+    const bool     full = m == rt.n;
+    __m512d        ax = zero, ay = zero, az = zero;
+    for (int32_t q = 0; q < m; q += kMechLanes) {
+      const int      rem = m - q;
+      const __mmask8 mk  = rem >= kMechLanes ? (__mmask8)0xFF : (__mmask8)((1u << rem) - 1);
+      // Masked-off lanes read partner 0 and stencil entry 0 (finite) with k = 0.
+      const __m256i  j4  = _mm256_slli_epi32(_mm256_maskz_loadu_epi32(mk, p + q), 2);
+      const __m512d  kk  = _mm512_maskz_cvtps_pd((__mmask8)0xFF, _mm256_maskz_loadu_ps(mk, kp + q));
+      __m512d        tx, ty, tz, il;
+      if (full) {
+        tx = _mm512_loadu_pd(rt.x + q), ty = _mm512_loadu_pd(rt.y + q), tz = _mm512_loadu_pd(rt.z + q), il = _mm512_loadu_pd(rt.inv_len + q);
+      } else {
+        const __m256i ss = _mm256_cvtepu8_epi32(_mm_maskz_loadu_epi8(mk, sp + q));
+        tx = _mm512_mask_i32gather_pd(zero, (__mmask8)0xFF, ss, rt.x, 8), ty = _mm512_mask_i32gather_pd(zero, (__mmask8)0xFF, ss, rt.y, 8);
+        tz = _mm512_mask_i32gather_pd(zero, (__mmask8)0xFF, ss, rt.z, 8), il = _mm512_mask_i32gather_pd(zero, (__mmask8)0xFF, ss, rt.inv_len, 8);
+      }
+      const __m512d ux = _mm512_mask_i32gather_pd(zero, (__mmask8)0xFF, j4, u4, 8), uy = _mm512_mask_i32gather_pd(zero, (__mmask8)0xFF, j4, u4 + 1, 8);
+      const __m512d uz = _mm512_mask_i32gather_pd(zero, (__mmask8)0xFF, j4, u4 + 2, 8), hj = _mm512_mask_i32gather_pd(zero, (__mmask8)0xFF, j4, u4 + 3, 8);
+      const __m512d yx = _mm512_add_pd(tx, _mm512_sub_pd(ux, uxi)), yy = _mm512_add_pd(ty, _mm512_sub_pd(uy, uyi)), yz = _mm512_add_pd(tz, _mm512_sub_pd(uz, uzi));
+      const __m512d r2 = _mm512_fmadd_pd(yz, yz, _mm512_fmadd_pd(yy, yy, _mm512_mul_pd(yx, yx)));
+      const __m512d oh = _mm512_add_pd(one, _mm512_add_pd(hi, hj));
+      const __m512d t  = _mm512_mul_pd(kk, _mm512_fnmadd_pd(oh, MechRsqrt(r2), il));
+      ax               = _mm512_mask3_fmadd_pd(t, yx, ax, mk);
+      ay               = _mm512_mask3_fmadd_pd(t, yy, ay, mk);
+      az               = _mm512_mask3_fmadd_pd(t, yz, az, mk);
+    }
+    f[3 * i]     = MechHSum8(ax);
+    f[3 * i + 1] = MechHSum8(ay);
+    f[3 * i + 2] = MechHSum8(az);
+  }
+}
+#else
+constexpr bool kMechHaveAvx512 = false;
+#endif
 
 /// Once-per-pair variant over a half CSR (row i holds the bonds with partner j > i, ghosts
 /// included): adds the pair force to f_i and subtracts it from f_j (V_i = V_j on the lattice, so
@@ -170,6 +306,22 @@ inline void DDAdd(double *hi, double *lo, double b)
   const double e  = (*hi - (s - bb)) + (b - bb);
   *hi             = s;
   *lo += e;
+}
+
+/// Lane-parallel DDAdd: lane l of (hi, lo) accumulates b[l]. The lanes are independent chains, so
+/// the loop vectorises (one TwoSum latency per call instead of one per value); combine the lanes
+/// with DDCombine at the end. Like any double-double sum, the rounded total does not depend on the
+/// order (or the lane) in which the values came.
+template <int L>
+inline void DDAddLanes(double *__restrict hi, double *__restrict lo, const double *__restrict b)
+{
+  for (int l = 0; l < L; ++l) {
+    const double s  = hi[l] + b[l];
+    const double bb = s - hi[l];
+    const double e  = (hi[l] - (s - bb)) + (b[l] - bb);
+    hi[l]           = s;
+    lo[l] += e;
+  }
 }
 
 /// Combine two double-double values a += b, renormalised.

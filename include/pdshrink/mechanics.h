@@ -23,7 +23,10 @@
 
 namespace pdshrink {
 
-enum MechKernel { MECH_KERNEL_BOTH_ENDS, MECH_KERNEL_PAIR_ONCE };
+/// both_ends: each bond from both ends, AVX-512 when compiled with it (rsqrt + Newton), else the
+/// portable kernel; both_ends_portable: the portable C kernel always (exact sqrt and division);
+/// pair_once: each owned pair once (not bitwise partition-independent).
+enum MechKernel { MECH_KERNEL_BOTH_ENDS, MECH_KERNEL_PAIR_ONCE, MECH_KERNEL_BOTH_ENDS_PORTABLE };
 extern const char *const MechKernels[];
 
 enum MechConvergedReason {
@@ -141,16 +144,27 @@ public:
   double              ResidualNorm() const { return residual_; }
   double              LoadNorm() const { return load_norm_; }
   PetscInt64          NumBrokenPairs() const { return n_broken_total_; }
+  /// Mark the broken mechanical bonds in an array over the Domain's CSR bonds (1 = broken; other
+  /// entries untouched). Not collective.
+  void BrokenDomainBonds(uint8_t *domain_broken) const
+  {
+    for (size_t b = 0; b < broken_.size(); ++b)
+      if (broken_[b]) domain_broken[domain_bond_[b]] = 1;
+  }
   PetscInt64          NumBondPairs() const { return n_pairs_; }
   PetscInt64          ForceSweeps() const { return sweeps_; }
   /// Directed mechanical bonds of this rank (sweep work). Not collective.
   PetscInt64 LocalDirectedBonds() const { return (PetscInt64)partner_.size(); }
   /// One force sweep at the current u (no ghost update, no reduction): the benchmark kernel.
   void ForceSweep();
+  /// True when the both_ends kernel runs the AVX-512 path (compiled with __AVX512F__ and the rows
+  /// are in stencil order). Not collective.
+  bool SweepUsesAvx512() const;
   const MechOptions &Options() const { return opt_; }
 
 private:
   PetscErrorCode GhostUpdate();
+  PetscErrorCode AdrAllreduce(double *red) const;
   PetscErrorCode ProjectRigid(double *v) const;
   PetscErrorCode ReferenceLoadNorm(double *norm);
   double         LocalMaxNorm(const double *f, bool *bad) const;
@@ -175,6 +189,8 @@ private:
   std::vector<float>   hk_;
 
   std::vector<double> tab_;      // 4 per stencil entry: xi, 1/|xi|
+  std::vector<double> rowtab_;   // the same, structure of arrays padded to kMechLanes (MechRowTable)
+  int32_t             rowtab_n_ = -1;
   std::vector<double> u4_;       // 4 per local point: u, h (storage of state_)
   std::vector<double> f_, f_prev_, f_local_, v_, lambda_, scratch_;
   std::vector<double> body_, u_bc_, u_save_;

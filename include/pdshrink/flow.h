@@ -1,0 +1,193 @@
+#pragma once
+/// Unsaturated moisture flow in peridynamic form (paper Eqs 6-11, MODEL.md "Flow"), options
+/// prefix -flow_ (the KSP uses the same prefix: -flow_ksp_type, -flow_pc_type).
+///
+/// Unknown: liquid pressure P [MPa] at PASTE points only (aggregates are impermeable, SHELL points
+/// hold the Kelvin pressure P_env of the environment). Per paste point i, backward Euler in the
+/// mixed (water-content) form, Celia et al. 1990:
+///
+///   R_i = [W(P_i^{n+1}) - W(P_i^n)] V_i/dt - sum_j a_ij kbar_ij (P_j - P_i) + alpha S_i thetadot_i V_i = 0,
+///   a_ij = kappa g^f_ij beta_ij V_j V_i / |xi_ij|   [mm^3/(MPa s)],  kappa = 6k/(pi mu delta^4) calibrated,
+///
+/// with W(P) the water content (dW/dP = C, kernels_flow.h). Water-volume closure per step:
+///   sum_i [W_i^{n+1} - W_i^n] V_i + sum_i alpha S_i dtheta_i V_i - dt Q_shell = dt sum_i R_i,
+/// so the nonlinear loop stops on the absolute residual dt ||R||_1 <= atol max(|dt Q_shell|, 1e-12 sum phi V).
+/// Explicit forward Euler (the paper's 0.1 s) is kept in the same mixed form, so it closes too.
+#include <petscksp.h>
+
+#include <vector>
+
+#include "pdshrink/domain.h"
+#include "pdshrink/kernels_flow.h"
+#include "pdshrink/materials.h"
+
+namespace pdshrink {
+
+enum FlowScheme { FLOW_IMPLICIT, FLOW_EXPLICIT };
+extern const char *const FlowSchemes[];
+enum FlowNonlinear { FLOW_PICARD, FLOW_NEWTON };
+extern const char *const FlowNonlinears[];
+enum CrackFlow { CRACK_FLOW_NONE, CRACK_FLOW_CUBIC };
+extern const char *const CrackFlows[];
+
+/// Flow parameters (options prefix -flow_). Units: s, MPa, K.
+struct FlowOptions {
+  double          rh          = 0.5;    // ambient relative humidity [-], (0, 1]
+  double          temperature = 293.15; // [K]
+  FlowScheme      scheme      = FLOW_IMPLICIT;
+  FlowNonlinear   nonlinear   = FLOW_NEWTON;  // Newton (capped k_r slope) or modified Picard (symmetric)
+  double          kr_slope_cap = 1.0;         // Newton: cap of |dk_r/dP| [1/MPa]
+  double          dt_explicit = 0.1;          // forward Euler step [s], <= stability limit
+  double          dS_max      = 0.02;         // max |Delta S| per implicit step [-]
+  double          dt_min      = 1e-6;         // [s]
+  double          dt_max      = 600;          // [s]
+  double          dt_initial  = 0.01;         // [s]
+  KrAverage       kr_average  = KR_ARITHMETIC;
+  PetscBool       linear      = PETSC_FALSE; // k_r = 1, S = 1, constant storage (verification)
+  double          storage     = 0;           // linear storage [1/MPa]; 0 = C(P = 0)
+  CrackFlow       crack_flow  = CRACK_FLOW_NONE;
+  double          atol        = 1e-10; // closure tolerance relative to max(|dt Q_shell|, 1e-12 sum phi V) [-]
+  PetscInt        max_it      = 25;    // nonlinear iterations per step
+  PetscBool       extrapolate = PETSC_TRUE; // initial guess by linear extrapolation in time
+  PetscInt        pc_lag      = 20;         // rebuild the preconditioner every pc_lag steps, or when dt moved > 2x
+  PetscBool       monitor     = PETSC_FALSE;
+  RetentionParams retention;                // van Genuchten eps [1/MPa], n, m
+};
+
+/// Read -flow_* options (one block) and check their ranges. Collective.
+PetscErrorCode FlowProcessOptions(MPI_Comm comm, FlowOptions *opt);
+
+/// Statistics of one accepted step.
+struct FlowStepStats {
+  double   t = 0, dt = 0;        // time at the end of the step, step [s]
+  PetscInt nonlinear_its = 0;    // Picard/Newton iterations (explicit: max local W-inversion iterations)
+  PetscInt linear_its    = 0;    // KSP iterations summed over the step
+  PetscInt rejected      = 0;    // rejected attempts before this step
+  double   dS            = 0;    // max |Delta S| (linear mode: |Delta P|/|P_env|) [-]
+  double   q_shell_dt    = 0;    // dt Q_shell: water volume entering from the shell [mm^3] (< 0 drying)
+  double   closure       = 0;    // water-volume closure error [mm^3]
+  double   closure_rel   = 0;    // closure / max(|dt Q_shell|, 1e-12 sum phi V) [-]
+};
+
+/// Totals over the run.
+struct FlowTotals {
+  PetscInt steps = 0, rejected = 0, nonlinear_its = 0, linear_its = 0;
+  double   max_closure_rel = 0;
+};
+
+/// The state a restart needs to continue a run bitwise: pressure, the extrapolation history and
+/// the step controller. Per-point arrays hold n_owned Domain values.
+struct FlowHistory {
+  double              t = 0, dt_next = 0, dt_prev = 0, loss = 0;
+  bool                have_prev = false;
+  std::vector<double> P, P_prev;
+};
+
+class Flow {
+public:
+  Flow() = default;
+  ~Flow();
+  Flow(const Flow &)            = delete;
+  Flow &operator=(const Flow &) = delete;
+
+  /// Number the paste points, precompute bond coefficients, create the matrix and KSP, set the
+  /// saturated initial state P = 0. The Domain and Materials must outlive the Flow. Collective.
+  PetscErrorCode Setup(const Domain &d, const Materials &mat, const FlowOptions &opt);
+
+  /// Step until exactly t_target [s] (>= Time()). Collective.
+  PetscErrorCode Advance(double t_target);
+
+  /// Dilatation rate thetadot [1/s] per owned Domain point (n_owned values; non-paste entries are
+  /// ignored). Stays in force until set again. Not collective.
+  PetscErrorCode SetDilatationRate(const double *theta_dot_owned);
+
+  /// Replace the state by P [MPa] per owned Domain point (paste entries used), e.g. to restart.
+  /// Resets the step history. Collective.
+  PetscErrorCode SetPressure(const double *P_owned);
+
+  /// Copy out / restore the restart state. Set is collective (ghost update).
+  PetscErrorCode GetHistory(FlowHistory *h) const;
+  PetscErrorCode SetHistory(const FlowHistory &h);
+  /// Rebuild the preconditioner at the next step (as a restarted run does). Not collective.
+  PetscErrorCode ResetPreconditioner()
+  {
+    pc_dt_ = 0;
+    return 0;
+  }
+
+  /// Per owned Domain point (n_owned values): liquid pressure [MPa] (shell: P_env; aggregate: 0),
+  /// saturation (aggregate: 0), capillary pressure p_c = -P. Not collective.
+  const double *Pressure() const { return P_.data(); }
+  const double *Saturation() const { return S_.data(); }
+  double        CapillaryPressure(PetscInt l) const { return -P_[l]; }
+
+  double Time() const { return t_; }
+  double EnvironmentPressure() const { return P_env_; }
+  /// Forward-Euler stability limit [s] (Gershgorin bound on C^-1 A with the minimum storage).
+  double ExplicitStableDt() const { return dt_stable_; }
+  /// Diffusivity k/(mu C) of the linear mode [mm^2/s] (0 unless -flow_linear).
+  double LinearDiffusivity() const { return opt_.linear ? k_over_mu_ / C_lin_ : 0.0; }
+
+  /// Water volume sum_i W_i V_i [mm^3] over paste points. Collective.
+  PetscErrorCode WaterVolume(double *v) const;
+  /// Water mass rho_w sum_i W_i V_i [t] (rho_w = 998.2 kg/m^3). Collective.
+  PetscErrorCode WaterMass(double *m) const;
+  /// Cumulative water volume lost through the shell since Setup, -sum dt Q_shell [mm^3]. Not collective.
+  double WaterLoss() const { return loss_; }
+
+  const FlowStepStats &LastStep() const { return last_; }
+  const FlowTotals    &Totals() const { return totals_; }
+  PetscInt             NumPasteGlobal() const { return N_; }
+
+private:
+  PetscErrorCode UpdateGhosts(std::vector<double> &P);
+  void           EvaluateStates(const std::vector<double> &P);
+  PetscErrorCode Residual(const std::vector<double> &P, double dt, double *norm1, double *floor, double *q_dt);
+  PetscErrorCode AssembleJacobian(const std::vector<double> &P, double dt);
+  PetscErrorCode TryImplicit(double dt, PetscBool *ok, PetscInt *nits, PetscInt *lits);
+  PetscErrorCode TryExplicit(double dt, PetscInt *nits);
+  PetscErrorCode Accept(double t_new, double dt, PetscInt nits, PetscInt lits, PetscInt rejected);
+  PetscErrorCode StepChange(double *dS) const;
+  /// Water content relative to saturation, W(P) - W(0) [-] (dW/dP = C), computed so that its
+  /// rounding error is relative to itself, not to phi: nearly saturated points then add no
+  /// rounding to the closure of a small step.
+  double         WaterOf(double P) const;
+  double         ScaleFloor() const { return 1e-12 * pore_volume_; }
+
+  const Domain *d_ = nullptr;
+  FlowOptions   opt_;
+  StorageParams sp_;
+  WaterContent  wc_;
+  double        alpha_ = 0, phi_ = 0, k_over_mu_ = 0, C_lin_ = 0, pore_volume_ = 0;
+  double        P_env_ = 0, S_env_ = 1, kr_env_ = 1, dt_stable_ = 0;
+
+  PetscInt              n_ = 0, N_ = 0, fstart_ = 0; // owned paste points, global, first flow index
+  std::vector<int32_t>  paste_;                      // Domain local index of flow row r
+  std::vector<PetscInt> flow_of_;                    // per Domain local point: flow index or -1
+  std::vector<int32_t>  row_start_, fb_partner_;     // flow bonds per row (CSR)
+  std::vector<PetscInt> fb_col_;                     // flow column of the partner, -1 for shell
+  std::vector<double>   fb_coef_;                    // a_ij [mm^3/(MPa s)]
+
+  // State per Domain local point (owned then ghosts): P, and k_r, dk_r/dP, S, dS/dP, C.
+  std::vector<double> P_, P_old_, P_prev_, P_try_;
+  std::vector<double> kr_, dkr_, Sl_, dSl_, Cl_;
+  std::vector<double> S_;                       // per owned point, accessor
+  std::vector<double> W_old_, theta_dot_;       // per flow row: W(P^n) - W(0), thetadot [1/s]
+  std::vector<double> W_try_;                   // per flow row: W at the trial state
+  std::vector<double>   vals_;                  // matrix values in COO order
+  double                acc_[6] = {0, 0, 0, 0, 0, 0}; // per-rank Neumaier sums (s, c) of dW V, alpha S dtheta V, dt Q
+  double              t_ = 0, dt_next_ = 0, dt_prev_ = 0, loss_ = 0;
+  bool                have_prev_ = false;
+  double              pc_dt_     = 0; // dt of the last preconditioner build
+  PetscInt            pc_age_    = 0; // steps since then
+
+  Vec Pg_ = nullptr;                 // ghosted Domain vector for the P exchange
+  Vec x_ = nullptr, r_ = nullptr;    // flow vectors: update, residual
+  Mat J_ = nullptr;
+  KSP ksp_ = nullptr;
+
+  FlowStepStats last_;
+  FlowTotals    totals_;
+};
+
+} // namespace pdshrink

@@ -1,0 +1,544 @@
+#include "pdshrink/coupling.h"
+
+#include <csignal>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <unordered_set>
+
+#include "pdshrink/log.h"
+
+namespace pdshrink {
+
+const char *const CouplingKinds[] = {"two_way", "one_way", "flow_only", "CouplingKind", "COUPLING_", nullptr};
+
+namespace {
+volatile std::sig_atomic_t g_stop_signal = 0;
+void                       OnStopSignal(int sig) { g_stop_signal = sig; }
+
+/// A Domain point's S P for the hygral stretch [MPa]: Bishop S P, or Coussy pi = int_0^P S dP'.
+struct PhaseAdapter : PhaseFunction {
+  const Mesostructure *m = nullptr;
+  int                  ParticleAt(const double x[3]) const override { return m->Locate(x); }
+};
+} // namespace
+
+void InstallStopHandlers()
+{
+  struct sigaction sa;
+  std::memset(&sa, 0, sizeof sa);
+  sa.sa_handler = OnStopSignal;
+  sigaction(SIGTERM, &sa, nullptr);
+  sigaction(SIGINT, &sa, nullptr);
+}
+
+PetscErrorCode TimeProcessOptions(MPI_Comm comm, TimeOptions *opt)
+{
+  PetscReal outs[64];
+  PetscInt  nout = 64;
+  PetscBool set  = PETSC_FALSE;
+  PetscFunctionBeginUser;
+  for (size_t i = 0; i < opt->outputs.size(); ++i) outs[i] = opt->outputs[i];
+  PetscOptionsBegin(comm, "time_", "Coupled time loop, output and checkpoints", "");
+  PetscCall(PetscOptionsRealArray("-outputs", "Output times, comma list, increasing [s], > 0", "", outs, &nout, &set));
+  PetscCall(PetscOptionsReal("-mech_dsp", "Re-equilibrate the mechanics when max |Delta(S P)| since the last equilibrium exceeds this [MPa], > 0", "", opt->mech_dsp, &opt->mech_dsp, nullptr));
+  PetscCall(PetscOptionsReal("-interval_initial", "First coupling interval [s], > 0", "", opt->interval_initial, &opt->interval_initial, nullptr));
+  PetscCall(PetscOptionsReal("-interval_max", "Largest coupling interval [s], > 0", "", opt->interval_max, &opt->interval_max, nullptr));
+  PetscCall(PetscOptionsEnum("-coupling", "two_way (flow <-> mechanics), one_way (flow -> mechanics), flow_only", "", CouplingKinds, (PetscEnum)opt->coupling, (PetscEnum *)&opt->coupling, nullptr));
+  PetscCall(PetscOptionsReal("-checkpoint_interval", "Checkpoint every this many wall seconds [s], >= 0 (0: off)", "", opt->checkpoint_wall, &opt->checkpoint_wall, nullptr));
+  PetscCall(PetscOptionsReal("-checkpoint_sim_interval", "Checkpoint every this much simulated time [s], >= 0 (0: off)", "", opt->checkpoint_sim, &opt->checkpoint_sim, nullptr));
+  PetscCall(PetscOptionsReal("-progress_interval", "Progress line every this many wall seconds [s], >= 0", "", opt->progress_interval, &opt->progress_interval, nullptr));
+  PetscCall(PetscOptionsReal("-stop_after", "Checkpoint and stop after this wall time [s], >= 0 (0: off)", "", opt->stop_after_wall, &opt->stop_after_wall, nullptr));
+  PetscCall(PetscOptionsString("-restart", "Resume from this checkpoint file", "", opt->restart, opt->restart, sizeof opt->restart, nullptr));
+  PetscOptionsEnd();
+  if (set) {
+    PetscCheck(nout > 0, comm, PETSC_ERR_USER_INPUT, "-time_outputs needs at least one time");
+    opt->outputs.assign(outs, outs + nout);
+  }
+  for (size_t i = 0; i < opt->outputs.size(); ++i) {
+    PetscCheck(opt->outputs[i] > 0 && std::isfinite(opt->outputs[i]), comm, PETSC_ERR_USER_INPUT, "-time_outputs must be > 0 s, got %g", opt->outputs[i]);
+    PetscCheck(i == 0 || opt->outputs[i] > opt->outputs[i - 1], comm, PETSC_ERR_USER_INPUT, "-time_outputs must increase, got %g after %g", opt->outputs[i], opt->outputs[i - 1]);
+  }
+  PetscCheck(opt->mech_dsp > 0, comm, PETSC_ERR_USER_INPUT, "-time_mech_dsp must be > 0 MPa, got %g", opt->mech_dsp);
+  PetscCheck(opt->interval_initial > 0, comm, PETSC_ERR_USER_INPUT, "-time_interval_initial must be > 0 s, got %g", opt->interval_initial);
+  PetscCheck(opt->interval_max >= opt->interval_initial, comm, PETSC_ERR_USER_INPUT, "-time_interval_max must be >= -time_interval_initial, got %g", opt->interval_max);
+  PetscCheck(opt->checkpoint_wall >= 0 && opt->checkpoint_sim >= 0 && opt->progress_interval >= 0 && opt->stop_after_wall >= 0, comm, PETSC_ERR_USER_INPUT,
+             "-time_checkpoint_interval, -time_checkpoint_sim_interval, -time_progress_interval and -time_stop_after must be >= 0");
+  if (opt->restart[0]) {
+    PetscMPIInt rank;
+    int         ok = 1;
+    PetscCallMPI(MPI_Comm_rank(comm, &rank));
+    if (!rank) {
+      FILE *f = std::fopen(opt->restart, "rb");
+      ok      = f != nullptr;
+      if (f) std::fclose(f);
+    }
+    PetscCallMPI(MPI_Bcast(&ok, 1, MPI_INT, 0, comm));
+    PetscCheck(ok, comm, PETSC_ERR_USER_INPUT, "-time_restart '%s' cannot be read", opt->restart);
+  }
+  PetscFunctionReturn(0);
+}
+} // namespace pdshrink
+
+namespace pdshrink {
+
+PetscErrorCode Simulation::Setup(MPI_Comm comm, const GeomOptions &geom, const PartitionOptions &part, const Materials &mat, const MesoOptions *meso, const FlowOptions &flow,
+                                 const MechOptions &mech, const TimeOptions &time, const OutputOptions &out)
+{
+  PetscFunctionBeginUser;
+  comm_ = comm;
+  mat_  = mat;
+  topt_ = time;
+  oopt_ = out;
+  fopt_ = flow;
+  PetscCall(PetscTime(&wall_start_));
+  last_progress_ = last_checkpoint_ = wall_start_;
+  if (meso) {
+    PetscCall(PetscLogEventBegin(g_log.meso_generate, 0, 0, 0, 0));
+    PetscCall(MesoGenerate(comm, *meso, geom.specimen, &meso_));
+    PetscCall(PetscLogEventEnd(g_log.meso_generate, 0, 0, 0, 0));
+    have_meso_ = true;
+  }
+  PhaseAdapter ad;
+  ad.m = &meso_;
+  PetscCall(dom_.Build(comm, geom, part, have_meso_ ? &ad : nullptr));
+  PetscCall(dom_.PrintSummary());
+  if (have_meso_) {
+    int64_t nagg = 0, all = 0;
+    for (PetscInt l = 0; l < dom_.n_owned; ++l) nagg += dom_.phase[l] == PHASE_AGGREGATE;
+    PetscCallMPI(MPI_Allreduce(&nagg, &all, 1, MPI_INT64_T, MPI_SUM, comm));
+    PetscCall(MesoPrintSummary(comm, meso_, geom.specimen, (double)all * dom_.volume / geom.specimen.Volume()));
+  }
+  PetscCall(flow_.Setup(dom_, mat_, flow));
+  if (topt_.coupling != COUPLING_FLOW_ONLY) PetscCall(mech_.Setup(dom_, mat_, mech));
+  sp_eq_.assign(dom_.n_owned, 0.0);
+  theta_eq_.assign(dom_.n_owned, 0.0);
+  theta_dot_.assign(dom_.n_owned, 0.0);
+  sp_check_.assign(dom_.n_owned, 0.0);
+  interval_ = topt_.interval_initial;
+  if (topt_.restart[0]) PetscCall(ReadCheckpoint(topt_.restart));
+  if (oopt_.enable) {
+    PetscCall(out_.Open(dom_, oopt_));
+    if (have_meso_) PetscCall(MesoWriteHDF5(out_.File(), meso_));
+    if (!dom_.rank) {
+      const std::string path = std::string(oopt_.dir) + "/" + oopt_.prefix + "_cracks.csv";
+      csv_                   = std::fopen(path.c_str(), "w");
+      PetscCheck(csv_, PETSC_COMM_SELF, PETSC_ERR_FILE_OPEN, "cannot write %s", path.c_str());
+      std::fprintf(csv_, "time_s,length_mm,area_mm2,volume_mm3,width_mm,L_times_w_mm2,broken_bonds,damaged_points");
+      for (int r = 0; r < 3; ++r) std::fprintf(csv_, ",%s_length_mm,%s_volume_mm3,%s_width_mm", CrackRegionNames[r], CrackRegionNames[r], CrackRegionNames[r]);
+      std::fprintf(csv_, ",water_loss_mm3\n");
+      std::fflush(csv_);
+    }
+  }
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Simulation::HygralInput(std::vector<double> *sp) const
+{
+  PetscFunctionBeginUser;
+  const double *P = flow_.Pressure(), *S = flow_.Saturation();
+  sp->resize(dom_.n_owned);
+  WaterContent wc(fopt_.retention);
+  for (PetscInt l = 0; l < dom_.n_owned; ++l) {
+    if (dom_.phase[l] != PHASE_PASTE) {
+      (*sp)[l] = 0;
+      continue;
+    }
+    if (mat_.paste.hygral == HYGRAL_COUSSY) {
+      // pi = int_0^P S dP' = -int_0^{p_c} S dp_c' (S = 1 for P > 0).
+      double I1 = 0, I2 = 0;
+      if (P[l] < 0) wc.Integrals(-P[l], &I1, &I2);
+      (*sp)[l] = P[l] >= 0 ? P[l] : -I1;
+    } else (*sp)[l] = S[l] * P[l];
+  }
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Simulation::Equilibrate(double t)
+{
+  std::vector<double> sp;
+  PetscFunctionBeginUser;
+  PetscCall(HygralInput(&sp));
+  const PetscInt      n = dom_.n_owned;
+  std::vector<double> u_prev(3 * n);
+  const double       *st = mech_.State();
+  for (PetscInt l = 0; l < n; ++l)
+    for (int a = 0; a < 3; ++a) u_prev[3 * l + a] = st[4 * l + a];
+  PetscCall(mech_.SetHygralInput(sp.data()));
+  PetscInt   passes = 0;
+  PetscInt64 nb     = 0;
+  PetscCall(mech_.RelaxAndBreak(&passes, &nb));
+  adr_its_ += mech_.Iterations();
+  ++n_equilibria_;
+  if (topt_.coupling == COUPLING_TWO_WAY && t > t_eq_) {
+    // Lagged dilatation rate with one bond set (breaking changes no volume).
+    std::vector<double> u_now(3 * n), th_now(n);
+    st = mech_.State();
+    for (PetscInt l = 0; l < n; ++l)
+      for (int a = 0; a < 3; ++a) u_now[3 * l + a] = st[4 * l + a];
+    PetscCall(mech_.ComputeDilatation());
+    {
+      const PetscScalar *a;
+      PetscCall(VecGetArrayRead(mech_.Dilatation(), &a));
+      for (PetscInt l = 0; l < n; ++l) th_now[l] = a[l];
+      PetscCall(VecRestoreArrayRead(mech_.Dilatation(), &a));
+    }
+    PetscCall(mech_.SetDisplacement(u_prev.data()));
+    PetscCall(mech_.ComputeDilatation());
+    {
+      const PetscScalar *a;
+      PetscCall(VecGetArrayRead(mech_.Dilatation(), &a));
+      for (PetscInt l = 0; l < n; ++l) theta_dot_[l] = (th_now[l] - a[l]) / (t - t_eq_);
+      PetscCall(VecRestoreArrayRead(mech_.Dilatation(), &a));
+    }
+    PetscCall(mech_.SetDisplacement(u_now.data()));
+    PetscCall(flow_.SetDilatationRate(theta_dot_.data()));
+  }
+  sp_eq_ = sp;
+  t_eq_  = t;
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Simulation::BrokenDomainBonds(std::vector<uint8_t> *broken) const
+{
+  PetscFunctionBeginUser;
+  broken->assign(dom_.bond_partner.size(), 0);
+  if (topt_.coupling != COUPLING_FLOW_ONLY) mech_.BrokenDomainBonds(broken->data());
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Simulation::BrokenPairs(std::vector<int64_t> *pairs) const
+{
+  std::vector<uint8_t> broken;
+  PetscFunctionBeginUser;
+  PetscCall(BrokenDomainBonds(&broken));
+  pairs->clear();
+  for (PetscInt l = 0; l < dom_.n_owned; ++l)
+    for (int32_t b = dom_.bond_start[l]; b < dom_.bond_start[l + 1]; ++b) {
+      if (!broken[b]) continue;
+      const int64_t a = dom_.natural[l], c = dom_.natural[dom_.bond_partner[b]];
+      if (a < c) {
+        pairs->push_back(a);
+        pairs->push_back(c);
+      }
+    }
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Simulation::LocalDisplacement(std::vector<double> *u) const
+{
+  PetscFunctionBeginUser;
+  const PetscInt nloc = dom_.n_owned + dom_.n_ghost;
+  u->assign(3 * nloc, 0.0);
+  if (topt_.coupling == COUPLING_FLOW_ONLY) PetscFunctionReturn(0);
+  const double *st = mech_.State();
+  for (PetscInt l = 0; l < nloc; ++l)
+    for (int a = 0; a < 3; ++a) (*u)[3 * l + a] = st[4 * l + a];
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Simulation::WriteOutput(double t)
+{
+  PetscFunctionBeginUser;
+  PetscCall(PetscLogStagePush(g_log.stage_output));
+  const PetscInt      n    = dom_.n_owned;
+  const PetscInt      nloc = n + dom_.n_ghost;
+  std::vector<double> u, buf(n);
+  std::vector<uint8_t> broken;
+  PetscCall(LocalDisplacement(&u));
+  PetscCall(BrokenDomainBonds(&broken));
+  CrackReport rep;
+  if (topt_.coupling != COUPLING_FLOW_ONLY) {
+    std::vector<double> a(nloc);
+    const double       *st = mech_.State();
+    for (PetscInt l = 0; l < nloc; ++l) a[l] = 2 * st[4 * l + 3];
+    PetscCall(MeasureCracks(dom_, broken.data(), u.data(), a.data(), &rep));
+    PetscCall(PrintCracks(comm_, t, rep));
+  }
+  reports_.push_back(rep);
+  if (oopt_.enable) {
+    PetscCall(out_.BeginStep(t));
+    PetscCall(out_.WriteStepField("P", flow_.Pressure(), 1, false));
+    PetscCall(out_.WriteStepField("S", flow_.Saturation(), 1, false));
+    if (topt_.coupling != COUPLING_FLOW_ONLY) {
+      PetscCall(out_.WriteStepField("u", u.data(), 3, false));
+      PetscCall(mech_.ComputeDamage());
+      PetscCall(mech_.ComputeDilatation());
+      const PetscScalar *a;
+      PetscCall(VecGetArrayRead(mech_.Damage(), &a));
+      for (PetscInt l = 0; l < n; ++l) buf[l] = a[l];
+      PetscCall(VecRestoreArrayRead(mech_.Damage(), &a));
+      PetscCall(out_.WriteStepField("damage", buf.data(), 1, false));
+      PetscCall(VecGetArrayRead(mech_.Dilatation(), &a));
+      for (PetscInt l = 0; l < n; ++l) buf[l] = a[l];
+      PetscCall(VecRestoreArrayRead(mech_.Dilatation(), &a));
+      PetscCall(out_.WriteStepField("theta", buf.data(), 1, false));
+      std::vector<int64_t> pairs;
+      PetscCall(BrokenPairs(&pairs));
+      PetscCall(out_.WriteStepPairs("broken_pairs", pairs));
+    }
+    PetscCall(out_.EndStep());
+    if (csv_) {
+      const CrackMeasure &m = rep.region[CRACK_TOTAL];
+      std::fprintf(csv_, "%.10g,%.8g,%.8g,%.8g,%.8g,%.8g,%lld,%lld", t, m.length, m.area, m.volume, m.width, m.length * m.width, (long long)m.bonds, (long long)rep.damaged_points);
+      for (int r = 0; r < 3; ++r) std::fprintf(csv_, ",%.8g,%.8g,%.8g", rep.region[r].length, rep.region[r].volume, rep.region[r].width);
+      std::fprintf(csv_, ",%.10g\n", flow_.WaterLoss());
+      std::fflush(csv_);
+    }
+  }
+  PetscCall(PetscLogStagePop());
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Simulation::Progress(double t, bool force)
+{
+  PetscLogDouble now;
+  PetscFunctionBeginUser;
+  PetscCall(PetscTime(&now));
+  double dt_wall = now - last_progress_;
+  PetscCallMPI(MPI_Bcast(&dt_wall, 1, MPI_DOUBLE, 0, comm_)); // one decision for all ranks
+  if (!force && dt_wall < topt_.progress_interval) PetscFunctionReturn(0);
+  last_progress_     = now;
+  const double t_end = topt_.outputs.back(), elapsed = now - wall_start_;
+  // Time left from the average rate so far (simulated seconds per wall second): the flow step
+  // grows with time, so this errs on the long side.
+  const double rate = (t - t_start_) / std::max(1e-9, elapsed);
+  const double left = rate > 0 ? (t_end - t) / rate : 0;
+  const PetscInt64 nb = topt_.coupling == COUPLING_FLOW_ONLY ? 0 : mech_.NumBrokenPairs();
+  PetscCall(PetscPrintf(comm_, "t %9.4g s (%5.1f %%)  flow dt %8.3g s  steps %" PetscInt_FMT "  flow its %" PetscInt_FMT "/%" PetscInt_FMT "  equilibria %" PetscInt_FMT "  ADR its %" PetscInt_FMT
+                               "  broken %" PetscInt64_FMT "  wall %.1f s  left ~%.0f s\n",
+                        t, 100 * t / t_end, flow_.LastStep().dt, flow_.Totals().steps, flow_.Totals().nonlinear_its, flow_.Totals().linear_its, n_equilibria_, adr_its_, nb, elapsed, left));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Simulation::Run()
+{
+  PetscFunctionBeginUser;
+  const bool mech = topt_.coupling != COUPLING_FLOW_ONLY;
+  double     t    = flow_.Time();
+  t_start_        = t;
+  std::vector<double> sp;
+  if (sp_check_.size() != (size_t)dom_.n_owned) sp_check_ = sp_eq_;
+  std::vector<double> &sp_check = sp_check_;
+  while (next_output_ < (PetscInt)topt_.outputs.size()) {
+    const double t_out  = topt_.outputs[next_output_];
+    const bool   at_out = t + interval_ >= t_out * (1 - 1e-12);
+    const double t_next = at_out ? t_out : t + interval_;
+    PetscCall(PetscLogStagePush(g_log.stage_flow));
+    PetscCall(flow_.Advance(t_next));
+    PetscCall(PetscLogStagePop());
+    t = t_next;
+    if (mech) {
+      PetscCall(HygralInput(&sp));
+      double dmax[2] = {0, 0}, g[2];
+      for (PetscInt l = 0; l < dom_.n_owned; ++l) {
+        dmax[0] = std::max(dmax[0], std::fabs(sp[l] - sp_eq_[l]));
+        dmax[1] = std::max(dmax[1], std::fabs(sp[l] - sp_check[l]));
+      }
+      PetscCallMPI(MPI_Allreduce(dmax, g, 2, MPI_DOUBLE, MPI_MAX, comm_));
+      // Coupling interval: aim at a quarter of the tolerance per interval.
+      const double ratio = g[1] / (0.25 * topt_.mech_dsp);
+      interval_          = std::min(topt_.interval_max, interval_ * std::min(2.0, std::max(0.5, ratio > 0 ? 1.0 / std::sqrt(ratio) : 2.0)));
+      sp_check           = sp;
+      if (g[0] > topt_.mech_dsp || at_out) {
+        PetscCall(PetscLogStagePush(g_log.stage_mech));
+        PetscCall(Equilibrate(t));
+        PetscCall(PetscLogStagePop());
+      }
+    } else interval_ = std::min(topt_.interval_max, 2 * interval_);
+    if (at_out) {
+      PetscCall(WriteOutput(t));
+      ++next_output_;
+    }
+    // Checkpoints: wall-clock and simulated intervals, output times, stop requests.
+    PetscLogDouble now;
+    PetscCall(PetscTime(&now));
+    int flags[2] = {(int)g_stop_signal, topt_.stop_after_wall > 0 && now - wall_start_ >= topt_.stop_after_wall}, gflags[2];
+    PetscCallMPI(MPI_Allreduce(flags, gflags, 2, MPI_INT, MPI_MAX, comm_));
+    double since = now - last_checkpoint_;
+    PetscCallMPI(MPI_Bcast(&since, 1, MPI_DOUBLE, 0, comm_));
+    const bool stop = gflags[0] || gflags[1];
+    const bool ckpt = stop || at_out || (topt_.checkpoint_wall > 0 && since >= topt_.checkpoint_wall) || (topt_.checkpoint_sim > 0 && t - last_checkpoint_sim_ >= topt_.checkpoint_sim * (1 - 1e-12));
+    if (ckpt && oopt_.enable) {
+      PetscCall(WriteCheckpoint(t));
+      last_checkpoint_     = now;
+      last_checkpoint_sim_ = t;
+    }
+    if (stop) {
+      PetscCall(Progress(t, true));
+      PetscCall(PetscPrintf(comm_, "pdshrink: stopped at t = %g s (%s); resume with -time_restart %s/%s_checkpoint.h5\n", t, gflags[0] ? "signal" : "-time_stop_after", oopt_.dir, oopt_.prefix));
+      break;
+    }
+    PetscCall(Progress(t, at_out));
+  }
+  if (csv_) std::fclose(csv_);
+  csv_ = nullptr;
+  if (oopt_.enable) PetscCall(out_.Close());
+  PetscFunctionReturn(0);
+}
+
+} // namespace pdshrink
+
+namespace pdshrink {
+
+namespace {
+herr_t WriteScalarAttr(hid_t obj, const char *name, double v)
+{
+  hid_t  sp  = H5Screate(H5S_SCALAR);
+  hid_t  att = H5Acreate2(obj, name, H5T_NATIVE_DOUBLE, sp, H5P_DEFAULT, H5P_DEFAULT);
+  herr_t st  = H5Awrite(att, H5T_NATIVE_DOUBLE, &v);
+  H5Aclose(att);
+  H5Sclose(sp);
+  return st;
+}
+double ReadScalarAttr(hid_t obj, const char *name)
+{
+  double v   = NAN;
+  hid_t  att = H5Aopen(obj, name, H5P_DEFAULT);
+  if (att >= 0) {
+    H5Aread(att, H5T_NATIVE_DOUBLE, &v);
+    H5Aclose(att);
+  }
+  return v;
+}
+} // namespace
+
+PetscErrorCode Simulation::WriteCheckpoint(double t)
+{
+  PetscFunctionBeginUser;
+  PetscCall(PetscLogEventBegin(g_log.checkpoint, 0, 0, 0, 0));
+  const std::string path = std::string(oopt_.dir) + "/" + oopt_.prefix + "_checkpoint.h5", tmp = path + ".tmp";
+  PetscCall(out_.Attach(dom_));
+  hid_t fapl = H5Pcreate(H5P_FILE_ACCESS);
+  H5Pset_fapl_mpio(fapl, comm_, MPI_INFO_NULL);
+  hid_t file = H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl);
+  H5Pclose(fapl);
+  int ok = file >= 0, all = 0;
+  PetscCallMPI(MPI_Allreduce(&ok, &all, 1, MPI_INT, MPI_MIN, comm_));
+  PetscCheck(all, comm_, PETSC_ERR_FILE_OPEN, "cannot create checkpoint %s", tmp.c_str());
+  hid_t g = H5Gcreate2(file, "/state", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+  FlowHistory hist;
+  PetscCall(flow_.GetHistory(&hist));
+  const double attrs[][2] = {{t, 0}};
+  (void)attrs;
+  WriteScalarAttr(g, "time", t);
+  WriteScalarAttr(g, "t_eq", t_eq_);
+  WriteScalarAttr(g, "interval", interval_);
+  WriteScalarAttr(g, "next_output", (double)next_output_);
+  WriteScalarAttr(g, "n_equilibria", (double)n_equilibria_);
+  WriteScalarAttr(g, "adr_its", (double)adr_its_);
+  WriteScalarAttr(g, "n_global", (double)dom_.n_global);
+  WriteScalarAttr(g, "coupling", (double)topt_.coupling);
+  WriteScalarAttr(g, "flow_dt_next", hist.dt_next);
+  WriteScalarAttr(g, "flow_dt_prev", hist.dt_prev);
+  WriteScalarAttr(g, "flow_have_prev", hist.have_prev ? 1.0 : 0.0);
+  WriteScalarAttr(g, "flow_loss", hist.loss);
+  WriteScalarAttr(g, "n_particles", have_meso_ ? (double)meso_.particles.size() : 0.0);
+  H5Gclose(g);
+  PetscCall(out_.WriteNatural(file, "/state/P", hist.P.data(), 1, false));
+  PetscCall(out_.WriteNatural(file, "/state/P_prev", hist.P_prev.data(), 1, false));
+  PetscCall(out_.WriteNatural(file, "/state/sp_eq", sp_eq_.data(), 1, false));
+  PetscCall(out_.WriteNatural(file, "/state/sp_check", sp_check_.data(), 1, false));
+  PetscCall(out_.WriteNatural(file, "/state/theta_dot", theta_dot_.data(), 1, false));
+  std::vector<double> u;
+  PetscCall(LocalDisplacement(&u));
+  PetscCall(out_.WriteNatural(file, "/state/u", u.data(), 3, false));
+  // Broken bonds as pairs of natural ids (each pair once), so any rank count can read them.
+  std::vector<int64_t> pairs;
+  PetscCall(BrokenPairs(&pairs));
+  PetscCall(out_.WritePairs(file, "/state/broken_pairs", pairs));
+  if (have_meso_) PetscCall(MesoWriteHDF5(file, meso_));
+  PetscCall(out_.WriteOptionsAttribute(file));
+  H5Fclose(file);
+  PetscCallMPI(MPI_Barrier(comm_));
+  if (!dom_.rank) PetscCheck(std::rename(tmp.c_str(), path.c_str()) == 0, PETSC_COMM_SELF, PETSC_ERR_FILE_WRITE, "cannot rename %s", tmp.c_str());
+  PetscCallMPI(MPI_Barrier(comm_));
+  // The restarted run rebuilds the flow preconditioner; so does this run, so both continue alike.
+  PetscCall(flow_.ResetPreconditioner());
+  PetscCall(PetscLogEventEnd(g_log.checkpoint, 0, 0, 0, 0));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Simulation::ReadCheckpoint(const char *path)
+{
+  PetscFunctionBeginUser;
+  PetscCall(out_.Attach(dom_));
+  hid_t fapl = H5Pcreate(H5P_FILE_ACCESS);
+  H5Pset_fapl_mpio(fapl, comm_, MPI_INFO_NULL);
+  hid_t file = H5Fopen(path, H5F_ACC_RDONLY, fapl);
+  H5Pclose(fapl);
+  int ok = file >= 0, all = 0;
+  PetscCallMPI(MPI_Allreduce(&ok, &all, 1, MPI_INT, MPI_MIN, comm_));
+  PetscCheck(all, comm_, PETSC_ERR_FILE_OPEN, "cannot open checkpoint %s as HDF5", path);
+  hid_t g = H5Gopen2(file, "/state", H5P_DEFAULT);
+  PetscCheck(g >= 0, comm_, PETSC_ERR_FILE_UNEXPECTED, "%s is not a pdshrink checkpoint (no /state)", path);
+  const double t = ReadScalarAttr(g, "time");
+  PetscCheck(ReadScalarAttr(g, "n_global") == (double)dom_.n_global, comm_, PETSC_ERR_USER_INPUT, "checkpoint %s holds %g points, this scene %" PetscInt_FMT ": use the options it was written with", path,
+             ReadScalarAttr(g, "n_global"), dom_.n_global);
+  PetscCheck(ReadScalarAttr(g, "coupling") == (double)topt_.coupling, comm_, PETSC_ERR_USER_INPUT, "checkpoint %s was written with another -time_coupling", path);
+  PetscCheck(ReadScalarAttr(g, "n_particles") == (have_meso_ ? (double)meso_.particles.size() : 0.0), comm_, PETSC_ERR_USER_INPUT, "checkpoint %s was written with another meso-structure", path);
+  t_eq_          = ReadScalarAttr(g, "t_eq");
+  interval_      = ReadScalarAttr(g, "interval");
+  next_output_   = (PetscInt)ReadScalarAttr(g, "next_output");
+  n_equilibria_  = (PetscInt)ReadScalarAttr(g, "n_equilibria");
+  adr_its_       = (PetscInt)ReadScalarAttr(g, "adr_its");
+  FlowHistory hist;
+  hist.t         = t;
+  hist.dt_next   = ReadScalarAttr(g, "flow_dt_next");
+  hist.dt_prev   = ReadScalarAttr(g, "flow_dt_prev");
+  hist.have_prev = ReadScalarAttr(g, "flow_have_prev") != 0;
+  hist.loss      = ReadScalarAttr(g, "flow_loss");
+  H5Gclose(g);
+  const PetscInt n = dom_.n_owned;
+  hist.P.resize(n);
+  hist.P_prev.resize(n);
+  PetscCall(out_.ReadNatural(file, "/state/P", 1, hist.P.data()));
+  PetscCall(out_.ReadNatural(file, "/state/P_prev", 1, hist.P_prev.data()));
+  PetscCall(out_.ReadNatural(file, "/state/sp_eq", 1, sp_eq_.data()));
+  sp_check_.resize(n);
+  PetscCall(out_.ReadNatural(file, "/state/sp_check", 1, sp_check_.data()));
+  PetscCall(out_.ReadNatural(file, "/state/theta_dot", 1, theta_dot_.data()));
+  std::vector<double> u(3 * n);
+  PetscCall(out_.ReadNatural(file, "/state/u", 3, u.data()));
+  std::unordered_set<int64_t> broken;
+  {
+    hid_t   ds = H5Dopen2(file, "/state/broken_pairs", H5P_DEFAULT);
+    hid_t   fs = H5Dget_space(ds);
+    hsize_t dims[2];
+    H5Sget_simple_extent_dims(fs, dims, nullptr);
+    std::vector<int64_t> pairs(2 * dims[0] + 2);
+    hid_t                xfer = H5Pcreate(H5P_DATASET_XFER);
+    H5Pset_dxpl_mpio(xfer, H5FD_MPIO_COLLECTIVE);
+    if (dims[0]) H5Dread(ds, H5T_NATIVE_INT64, H5S_ALL, H5S_ALL, xfer, pairs.data());
+    H5Pclose(xfer);
+    H5Sclose(fs);
+    H5Dclose(ds);
+    const int64_t N = dom_.n_global;
+    for (hsize_t p = 0; p < dims[0]; ++p) broken.insert(pairs[2 * p] * N + pairs[2 * p + 1]);
+  }
+  H5Fclose(file);
+  PetscCall(flow_.SetHistory(hist));
+  if (topt_.coupling == COUPLING_TWO_WAY) PetscCall(flow_.SetDilatationRate(theta_dot_.data()));
+  if (topt_.coupling != COUPLING_FLOW_ONLY) {
+    const Lattice &lat = dom_.lattice;
+    const int64_t  N   = dom_.n_global;
+    PetscInt64     nb  = 0;
+    PetscCall(mech_.BreakBondsIf(
+      [&](const double *xi, const double *xj) {
+        int a[3], b[3];
+        lat.CellOf(xi, &a[0], &a[1], &a[2]);
+        lat.CellOf(xj, &b[0], &b[1], &b[2]);
+        int64_t p = lat.NaturalId(a[0], a[1], a[2]), q = lat.NaturalId(b[0], b[1], b[2]);
+        if (p > q) std::swap(p, q);
+        return broken.count(p * N + q) > 0;
+      },
+      &nb));
+    PetscCall(mech_.SetDisplacement(u.data()));
+    // s* of the last equilibrium, so outputs written before the next equilibrium are consistent.
+    PetscCall(mech_.SetHygralInput(sp_eq_.data()));
+  }
+  PetscCall(PetscPrintf(comm_, "Restart from %s at t = %g s: %zu broken bond pairs, next output %" PetscInt_FMT "\n", path, t, broken.size(), next_output_));
+  PetscFunctionReturn(0);
+}
+
+} // namespace pdshrink

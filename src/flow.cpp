@@ -1,0 +1,642 @@
+#include "pdshrink/flow.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "pdshrink/log.h"
+
+namespace pdshrink {
+
+const char *const FlowSchemes[]    = {"implicit", "explicit", "FlowScheme", "FLOW_", nullptr};
+const char *const FlowNonlinears[] = {"picard", "newton", "FlowNonlinear", "FLOW_", nullptr};
+const char *const CrackFlows[]     = {"none", "cubic", "CrackFlow", "CRACK_FLOW_", nullptr};
+
+namespace {
+constexpr double kEps      = std::numeric_limits<double>::epsilon();
+constexpr double kRhoWater = 9.982e-10; // [t/mm^3]
+
+/// Neumaier's compensated sum kept as a (sum, compensation) pair in s[0], s[1].
+inline void Add(double *s, double v)
+{
+  const double t = s[0] + v;
+  s[1] += std::fabs(s[0]) >= std::fabs(v) ? (s[0] - t) + v : (v - t) + s[0];
+  s[0] = t;
+}
+
+/// Sum of n compensated pairs over the ranks, in rank order (deterministic). Collective.
+PetscErrorCode ReduceCompensated(MPI_Comm comm, const double *local, int n, double *global)
+{
+  PetscMPIInt size;
+  PetscFunctionBeginUser;
+  PetscCallMPI(MPI_Comm_size(comm, &size));
+  std::vector<double> all((size_t)size * 2 * n);
+  PetscCallMPI(MPI_Allgather(local, 2 * n, MPI_DOUBLE, all.data(), 2 * n, MPI_DOUBLE, comm));
+  for (int k = 0; k < n; ++k) {
+    double s[2] = {0, 0};
+    for (PetscMPIInt r = 0; r < size; ++r) {
+      Add(s, all[((size_t)r * n + k) * 2]);
+      Add(s, all[((size_t)r * n + k) * 2 + 1]);
+    }
+    global[k] = s[0] + s[1];
+  }
+  PetscFunctionReturn(0);
+}
+} // namespace
+
+PetscErrorCode FlowProcessOptions(MPI_Comm comm, FlowOptions *o)
+{
+  PetscFunctionBeginUser;
+  PetscOptionsBegin(comm, "flow_", "Moisture flow (unsaturated Darcy in PD form)", "");
+  // Drying conditions (MODEL.md): RH 50 %, 20 C.
+  PetscCall(PetscOptionsReal("-rh", "Ambient relative humidity [-], (0, 1]", "", o->rh, &o->rh, nullptr));
+  PetscCall(PetscOptionsReal("-temperature", "Temperature of the Kelvin law [K], [250, 400]", "", o->temperature, &o->temperature, nullptr));
+  PetscCall(PetscOptionsEnum("-scheme", "Time integration: backward Euler (adaptive) or forward Euler (fixed dt)", "", FlowSchemes, (PetscEnum)o->scheme, (PetscEnum *)&o->scheme, nullptr));
+  PetscCall(PetscOptionsEnum("-nonlinear", "Implicit nonlinear solver: Newton with capped dk_r/dP, or modified Picard (Celia 1990, symmetric matrix)", "", FlowNonlinears, (PetscEnum)o->nonlinear, (PetscEnum *)&o->nonlinear, nullptr));
+  PetscCall(PetscOptionsReal("-kr_slope_cap", "Newton: cap of |dk_r/dP| [1/MPa], > 0", "", o->kr_slope_cap, &o->kr_slope_cap, nullptr));
+  // The paper's explicit step.
+  PetscCall(PetscOptionsReal("-dt_explicit", "Forward Euler step [s], (0, stability limit] (the limit is computed at setup)", "", o->dt_explicit, &o->dt_explicit, nullptr));
+  PetscCall(PetscOptionsReal("-dS_max", "Max |Delta S| per implicit step [-] (linear mode: |Delta P|/|P_env|), (0, 1]", "", o->dS_max, &o->dS_max, nullptr));
+  PetscCall(PetscOptionsReal("-dt_min", "Smallest implicit step before giving up [s], > 0", "", o->dt_min, &o->dt_min, nullptr));
+  PetscCall(PetscOptionsReal("-dt_max", "Largest implicit step [s], >= dt_min", "", o->dt_max, &o->dt_max, nullptr));
+  PetscCall(PetscOptionsReal("-dt_initial", "First implicit step [s], [dt_min, dt_max]", "", o->dt_initial, &o->dt_initial, nullptr));
+  PetscCall(PetscOptionsEnum("-kr_average", "Bond relative permeability from its endpoints", "", KrAverages, (PetscEnum)o->kr_average, (PetscEnum *)&o->kr_average, nullptr));
+  PetscCall(PetscOptionsBool("-linear", "Linear diffusion for verification: k_r = 1, S = 1, constant storage", "", o->linear, &o->linear, nullptr));
+  PetscCall(PetscOptionsReal("-storage", "Storage of the linear mode [1/MPa], >= 0 (0: C(P = 0) = 1.695e-4 at defaults)", "", o->storage, &o->storage, nullptr));
+  PetscCall(PetscOptionsEnum("-crack_flow", "Flow along broken bonds: none, or cubic law k + w^3/(12 dx) (needs the mechanics' openings)", "", CrackFlows, (PetscEnum)o->crack_flow, (PetscEnum *)&o->crack_flow, nullptr));
+  PetscCall(PetscOptionsReal("-atol", "Nonlinear stop: dt ||R||_1 <= atol max(|dt Q_shell|, 1e-12 sum phi V) [-], (0, 1e-2]", "", o->atol, &o->atol, nullptr));
+  PetscCall(PetscOptionsInt("-max_it", "Nonlinear iterations per step before the step is rejected [-], [1, 1000]", "", o->max_it, &o->max_it, nullptr));
+  PetscCall(PetscOptionsBool("-extrapolate", "Initial guess of a step by linear extrapolation of the last two states", "", o->extrapolate, &o->extrapolate, nullptr));
+  PetscCall(PetscOptionsInt("-pc_lag", "Rebuild the preconditioner every this many steps, or when dt changed > 2x since [-], [1, 10000]", "", o->pc_lag, &o->pc_lag, nullptr));
+  PetscCall(PetscOptionsBool("-monitor", "Print time, dt, iterations and closure of every step", "", o->monitor, &o->monitor, nullptr));
+  // van Genuchten retention, paper Eq 19.
+  PetscCall(PetscOptionsReal("-vg_eps", "van Genuchten scale eps [1/MPa], > 0", "", o->retention.eps, &o->retention.eps, nullptr));
+  PetscCall(PetscOptionsReal("-vg_n", "van Genuchten exponent n [-], (1, 10]", "", o->retention.n, &o->retention.n, nullptr));
+  PetscCall(PetscOptionsReal("-vg_m", "van Genuchten exponent m [-], (0, 1]", "", o->retention.m, &o->retention.m, nullptr));
+  PetscOptionsEnd();
+
+  PetscCheck(std::isfinite(o->rh) && o->rh > 0 && o->rh <= 1, comm, PETSC_ERR_USER_INPUT, "-flow_rh, %g, is out of range, (0, 1]", o->rh);
+  PetscCheck(o->temperature >= 250 && o->temperature <= 400, comm, PETSC_ERR_USER_INPUT, "-flow_temperature, %g K, is out of range, [250, 400] K", o->temperature);
+  PetscCheck(std::isfinite(o->kr_slope_cap) && o->kr_slope_cap > 0, comm, PETSC_ERR_USER_INPUT, "-flow_kr_slope_cap, %g 1/MPa, must be > 0", o->kr_slope_cap);
+  PetscCheck(std::isfinite(o->dt_explicit) && o->dt_explicit > 0, comm, PETSC_ERR_USER_INPUT, "-flow_dt_explicit, %g s, must be > 0", o->dt_explicit);
+  PetscCheck(std::isfinite(o->dS_max) && o->dS_max > 0 && o->dS_max <= 1, comm, PETSC_ERR_USER_INPUT, "-flow_dS_max, %g, is out of range, (0, 1]", o->dS_max);
+  PetscCheck(std::isfinite(o->dt_min) && o->dt_min > 0, comm, PETSC_ERR_USER_INPUT, "-flow_dt_min, %g s, must be > 0", o->dt_min);
+  PetscCheck(std::isfinite(o->dt_max) && o->dt_max >= o->dt_min, comm, PETSC_ERR_USER_INPUT, "-flow_dt_max, %g s, must be >= -flow_dt_min %g s", o->dt_max, o->dt_min);
+  PetscCheck(o->dt_initial >= o->dt_min && o->dt_initial <= o->dt_max, comm, PETSC_ERR_USER_INPUT, "-flow_dt_initial, %g s, is out of range, [%g, %g] s (-flow_dt_min, -flow_dt_max)", o->dt_initial, o->dt_min, o->dt_max);
+  PetscCheck(std::isfinite(o->storage) && o->storage >= 0, comm, PETSC_ERR_USER_INPUT, "-flow_storage, %g 1/MPa, must be >= 0", o->storage);
+  PetscCheck(std::isfinite(o->atol) && o->atol > 0 && o->atol <= 1e-2, comm, PETSC_ERR_USER_INPUT, "-flow_atol, %g, is out of range, (0, 1e-2]", o->atol);
+  PetscCheck(o->max_it >= 1 && o->max_it <= 1000, comm, PETSC_ERR_USER_INPUT, "-flow_max_it, %" PetscInt_FMT ", is out of range, [1, 1000]", o->max_it);
+  PetscCheck(o->pc_lag >= 1 && o->pc_lag <= 10000, comm, PETSC_ERR_USER_INPUT, "-flow_pc_lag, %" PetscInt_FMT ", is out of range, [1, 10000]", o->pc_lag);
+  PetscCheck(std::isfinite(o->retention.eps) && o->retention.eps > 0, comm, PETSC_ERR_USER_INPUT, "-flow_vg_eps, %g 1/MPa, must be > 0", o->retention.eps);
+  PetscCheck(o->retention.n > 1 && o->retention.n <= 10, comm, PETSC_ERR_USER_INPUT, "-flow_vg_n, %g, is out of range, (1, 10]", o->retention.n);
+  PetscCheck(o->retention.m > 0 && o->retention.m <= 1, comm, PETSC_ERR_USER_INPUT, "-flow_vg_m, %g, is out of range, (0, 1]", o->retention.m);
+  PetscFunctionReturn(0);
+}
+
+Flow::~Flow()
+{
+  // Destructors cannot propagate errors; PETSc reports them itself.
+  (void)VecDestroy(&Pg_);
+  (void)VecDestroy(&x_);
+  (void)VecDestroy(&r_);
+  (void)MatDestroy(&J_);
+  (void)KSPDestroy(&ksp_);
+}
+
+PetscErrorCode Flow::Setup(const Domain &d, const Materials &mat, const FlowOptions &opt)
+{
+  PetscFunctionBeginUser;
+  PetscCheck(!d_, d.comm, PETSC_ERR_ARG_WRONGSTATE, "Flow::Setup called twice");
+  PetscCheck(opt.crack_flow == CRACK_FLOW_NONE, d.comm, PETSC_ERR_SUP,
+             "-flow_crack_flow cubic is not implemented yet: it needs the crack openings w_ij from the mechanics");
+  d_   = &d;
+  opt_ = opt;
+  const PasteParams &pp = mat.paste;
+  sp_.phi = pp.phi, sp_.alpha = pp.alpha, sp_.Ks = pp.Ks, sp_.Kf = pp.Kf;
+  wc_        = WaterContent(opt.retention, sp_);
+  alpha_     = pp.alpha;
+  phi_       = pp.phi;
+  k_over_mu_ = pp.k / pp.mu;
+  C_lin_     = opt.storage > 0 ? opt.storage : Storage(opt.retention, sp_, 0.0);
+  P_env_     = KelvinPressure(opt.rh, opt.temperature);
+  if (opt.linear) S_env_ = 1, kr_env_ = 1;
+  else {
+    const FlowPointState st = EvaluateFlowPoint(opt.retention, sp_, P_env_);
+    S_env_ = st.S, kr_env_ = st.kr;
+  }
+  const double kappa = mat.Constants(d.delta, d.calibration).kappa;
+  const double V     = d.volume;
+
+  // Flow numbering of the owned paste points, contiguous per rank.
+  const PetscInt nloc = d.n_owned + d.n_ghost;
+  paste_.clear();
+  for (PetscInt l = 0; l < d.n_owned; ++l)
+    if (d.phase[l] == PHASE_PASTE) paste_.push_back((int32_t)l);
+  n_ = (PetscInt)paste_.size();
+  PetscCallMPI(MPI_Exscan(&n_, &fstart_, 1, MPIU_INT, MPI_SUM, d.comm));
+  if (d.rank == 0) fstart_ = 0;
+  PetscCallMPI(MPI_Allreduce(&n_, &N_, 1, MPIU_INT, MPI_SUM, d.comm));
+  PetscCheck(N_ > 0, d.comm, PETSC_ERR_USER_INPUT, "the specimen holds no paste point: nothing to solve for the flow");
+
+  // Ghost paste points learn their flow index through one ghost exchange.
+  PetscCall(d.CreateGhostVec(1, &Pg_));
+  flow_of_.assign(nloc, -1);
+  {
+    PetscScalar *a;
+    PetscCall(VecGetArray(Pg_, &a));
+    for (PetscInt l = 0; l < d.n_owned; ++l) a[l] = -1;
+    for (PetscInt r = 0; r < n_; ++r) a[paste_[r]] = (PetscScalar)(fstart_ + r);
+    PetscCall(VecRestoreArray(Pg_, &a));
+    PetscCall(VecGhostUpdateBegin(Pg_, INSERT_VALUES, SCATTER_FORWARD));
+    PetscCall(VecGhostUpdateEnd(Pg_, INSERT_VALUES, SCATTER_FORWARD));
+    Vec                lv;
+    const PetscScalar *b;
+    PetscCall(VecGhostGetLocalForm(Pg_, &lv));
+    PetscCall(VecGetArrayRead(lv, &b));
+    for (PetscInt l = 0; l < nloc; ++l) flow_of_[l] = (PetscInt)std::llround(PetscRealPart(b[l]));
+    PetscCall(VecRestoreArrayRead(lv, &b));
+    PetscCall(VecGhostRestoreLocalForm(Pg_, &lv));
+  }
+
+  // Flow bonds per row with a_ij = kappa g beta V_j V_i / |xi|; the Gershgorin row sum of C^-1 A.
+  row_start_.assign(n_ + 1, 0);
+  fb_partner_.clear(), fb_col_.clear(), fb_coef_.clear();
+  double                max_row = 0;
+  for (PetscInt r = 0; r < n_; ++r) {
+    const int32_t l   = paste_[r];
+    double        sum = 0;
+    for (int32_t b = d.bond_start[l]; b < d.bond_start[l + 1]; ++b) {
+      if (!(d.bond_flags[b] & BOND_FLOW)) continue;
+      const int32_t       q = d.bond_partner[b];
+      const StencilEntry &e = d.stencil.entries[d.bond_stencil[b]];
+      const double        a = kappa * (double)d.g_flow[b] * e.beta * V * V / e.length;
+      PetscInt            col = -1;
+      if (d.phase[q] == PHASE_PASTE) {
+        col = flow_of_[q];
+        PetscCheck(col >= 0, PETSC_COMM_SELF, PETSC_ERR_PLIB, "paste partner without a flow index");
+      } else PetscCheck(d.phase[q] == PHASE_SHELL, PETSC_COMM_SELF, PETSC_ERR_PLIB, "flow bond to an aggregate point");
+      fb_partner_.push_back(q);
+      fb_col_.push_back(col);
+      fb_coef_.push_back(a);
+      sum += a;
+    }
+    row_start_[r + 1] = (int32_t)fb_partner_.size();
+    max_row           = std::max(max_row, sum);
+  }
+  PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, &max_row, 1, MPI_DOUBLE, MPI_MAX, d.comm));
+
+  // Forward Euler on C dP/dt = -A P + b is stable for dt <= 2/lambda_max(C^-1 A); Gershgorin with
+  // k_r <= 1 and the smallest storage gives lambda_max <= 2 max_i sum_j a_ij / (C_min V).
+  double C_min = C_lin_;
+  if (!opt.linear) {
+    C_min = Storage(opt.retention, sp_, 0.0);
+    for (int s = 1; s <= 2000; ++s) C_min = std::min(C_min, Storage(opt.retention, sp_, P_env_ * s / 2000.0));
+  }
+  dt_stable_ = max_row > 0 ? C_min * V / max_row : INFINITY;
+  if (opt.scheme == FLOW_EXPLICIT)
+    PetscCheck(opt.dt_explicit <= dt_stable_, d.comm, PETSC_ERR_USER_INPUT,
+               "-flow_dt_explicit %g s exceeds the forward-Euler stability limit %g s (Gershgorin bound with the minimum storage %g 1/MPa at dx %g mm); use a smaller step or -flow_scheme implicit",
+               opt.dt_explicit, dt_stable_, C_min, d.dx);
+
+  // Matrix, vectors, KSP.
+  // Fixed pattern: COO assembly writes the values in one pass (diagonal, then the paste partners).
+  PetscCall(MatCreate(d.comm, &J_));
+  PetscCall(MatSetSizes(J_, n_, n_, N_, N_));
+  PetscCall(MatSetType(J_, MATAIJ));
+  {
+    std::vector<PetscInt> ci, cj;
+    for (PetscInt r = 0; r < n_; ++r) {
+      ci.push_back(fstart_ + r), cj.push_back(fstart_ + r);
+      for (int32_t b = row_start_[r]; b < row_start_[r + 1]; ++b)
+        if (fb_col_[b] >= 0) ci.push_back(fstart_ + r), cj.push_back(fb_col_[b]);
+    }
+    PetscCall(MatSetPreallocationCOO(J_, (PetscCount)ci.size(), ci.data(), cj.data()));
+    vals_.resize(ci.size());
+  }
+  const bool symmetric = opt.nonlinear == FLOW_PICARD && opt.kr_average != KR_UPWIND;
+  if (symmetric) PetscCall(MatSetOption(J_, MAT_SPD, PETSC_TRUE));
+  PetscCall(MatCreateVecs(J_, &x_, &r_));
+  PetscCall(KSPCreate(d.comm, &ksp_));
+  PetscCall(KSPSetOptionsPrefix(ksp_, "flow_"));
+  PetscCall(KSPSetType(ksp_, symmetric ? KSPCG : KSPGMRES));
+  {
+    PC pc;
+    PetscCall(KSPGetPC(ksp_, &pc));
+    // Measured (NOTES_flow.md): Jacobi beats hypre BoomerAMG and GAMG here, because the
+    // 122-point stencil makes AMG coarse levels dense and |dS|-limited steps keep C V/dt large.
+    PetscCall(PCSetType(pc, PCJACOBI));
+  }
+  PetscCall(KSPSetTolerances(ksp_, 1e-8, PETSC_DEFAULT, PETSC_DEFAULT, 1000));
+  PetscCall(KSPSetFromOptions(ksp_));
+
+  // Saturated initial state.
+  P_.assign(nloc, 0.0);
+  for (PetscInt l = 0; l < nloc; ++l)
+    if (d.phase[l] == PHASE_SHELL) P_[l] = P_env_;
+  P_prev_ = P_old_ = P_try_ = P_;
+  kr_.assign(nloc, kr_env_), dkr_.assign(nloc, 0), Sl_.assign(nloc, S_env_), dSl_.assign(nloc, 0), Cl_.assign(nloc, C_lin_);
+  W_old_.assign(n_, WaterOf(0.0));
+  W_try_ = W_old_;
+  theta_dot_.assign(n_, 0.0);
+  S_.assign(d.n_owned, 0.0);
+  for (PetscInt l = 0; l < d.n_owned; ++l) S_[l] = d.phase[l] == PHASE_PASTE ? 1.0 : (d.phase[l] == PHASE_SHELL ? S_env_ : 0.0);
+  double pv[2] = {0, 0};
+  for (PetscInt r = 0; r < n_; ++r) Add(pv, phi_ * V);
+  PetscCall(ReduceCompensated(d.comm, pv, 1, &pore_volume_));
+  t_ = 0, loss_ = 0, dt_next_ = opt.dt_initial, dt_prev_ = 0, have_prev_ = false;
+  last_ = FlowStepStats(), totals_ = FlowTotals();
+  PetscFunctionReturn(0);
+}
+
+double Flow::WaterOf(double P) const
+{
+  if (opt_.linear) return C_lin_ * P;
+  if (P >= 0) return Storage(opt_.retention, sp_, 0.0) * P;
+  // W - phi = phi (S - 1) - (alpha - phi)/K_s I_2 - phi/K_f I_1, S - 1 = expm1(-m log1p(x)).
+  double I1, I2;
+  wc_.Integrals(-P, &I1, &I2);
+  const double x = VanGenuchtenX(opt_.retention, -P);
+  return sp_.phi * std::expm1(-opt_.retention.m * std::log1p(x)) - (sp_.alpha - sp_.phi) / sp_.Ks * I2 - sp_.phi / sp_.Kf * I1;
+}
+
+PetscErrorCode Flow::UpdateGhosts(std::vector<double> &P)
+{
+  const PetscInt no = d_->n_owned, ng = d_->n_ghost;
+  PetscFunctionBeginUser;
+  if (d_->size == 1) PetscFunctionReturn(0);
+  PetscScalar *a;
+  PetscCall(VecGetArray(Pg_, &a));
+  for (PetscInt r = 0; r < n_; ++r) a[paste_[r]] = P[paste_[r]];
+  PetscCall(VecRestoreArray(Pg_, &a));
+  PetscCall(VecGhostUpdateBegin(Pg_, INSERT_VALUES, SCATTER_FORWARD));
+  PetscCall(VecGhostUpdateEnd(Pg_, INSERT_VALUES, SCATTER_FORWARD));
+  Vec                lv;
+  const PetscScalar *b;
+  PetscCall(VecGhostGetLocalForm(Pg_, &lv));
+  PetscCall(VecGetArrayRead(lv, &b));
+  for (PetscInt g = no; g < no + ng; ++g)
+    if (d_->phase[g] == PHASE_PASTE) P[g] = PetscRealPart(b[g]);
+  PetscCall(VecRestoreArrayRead(lv, &b));
+  PetscCall(VecGhostRestoreLocalForm(Pg_, &lv));
+  PetscFunctionReturn(0);
+}
+
+void Flow::EvaluateStates(const std::vector<double> &P)
+{
+  const PetscInt nloc = d_->n_owned + d_->n_ghost;
+  if (opt_.linear) return; // k_r = 1, S = 1, C = C_lin set once
+  const double cap = opt_.nonlinear == FLOW_NEWTON ? opt_.kr_slope_cap : 0.0;
+  for (PetscInt l = 0; l < nloc; ++l) {
+    if (d_->phase[l] != PHASE_PASTE) continue;
+    const FlowPointState st = EvaluateFlowPoint(opt_.retention, sp_, P[l], cap);
+    kr_[l] = st.kr, dkr_[l] = st.dkr_dP, Sl_[l] = st.S, dSl_[l] = st.dS, Cl_[l] = st.C;
+  }
+}
+
+PetscErrorCode Flow::Residual(const std::vector<double> &P, double dt, double *norm1, double *floor, double *q_dt)
+{
+  const double V = d_->volume;
+  PetscScalar *ra;
+  double       n1 = 0, fl = 0;
+  PetscFunctionBeginUser;
+  std::fill(acc_, acc_ + 6, 0.0);
+  PetscCall(VecGetArray(r_, &ra));
+  for (PetscInt r = 0; r < n_; ++r) {
+    const int32_t l  = paste_[r];
+    const double  Pi = P[l], kri = kr_[l];
+    const double  Wi = WaterOf(Pi);
+    W_try_[r]        = Wi;
+    const double dW  = (Wi - W_old_[r]) * V;
+    double       flux = 0, q = 0, fabs_sum = 0;
+    for (int32_t b = row_start_[r]; b < row_start_[r + 1]; ++b) {
+      const int32_t j   = fb_partner_[b];
+      const bool    sh  = fb_col_[b] < 0;
+      const double  Pj  = P[j];
+      const double  kb  = BondRelativePermeability(opt_.kr_average, kri, sh ? kr_env_ : kr_[j], Pi, Pj);
+      const double  f   = fb_coef_[b] * kb * (Pj - Pi);
+      flux += f;
+      fabs_sum += std::fabs(f);
+      if (sh) q += f;
+    }
+    const double cpl = alpha_ * Sl_[l] * theta_dot_[r] * V;
+    const double Ri  = dW / dt - flux + cpl;
+    ra[r]            = Ri;
+    n1 += std::fabs(Ri);
+    // Rounding floor of dt R_i: the W difference and the bond sum.
+    fl += kEps * ((std::fabs(Wi) + std::fabs(W_old_[r])) * V + dt * (fabs_sum + std::fabs(cpl)));
+    Add(acc_, dW);
+    Add(acc_ + 2, cpl * dt);
+    Add(acc_ + 4, q * dt);
+  }
+  PetscCall(VecRestoreArray(r_, &ra));
+  double loc[3] = {n1, fl, 0}, glob[3];
+  double qs[2] = {acc_[4], acc_[5]};
+  PetscCallMPI(MPI_Allreduce(loc, glob, 2, MPI_DOUBLE, MPI_SUM, d_->comm));
+  PetscCall(ReduceCompensated(d_->comm, qs, 1, &glob[2]));
+  *norm1 = glob[0], *floor = 8 * glob[1], *q_dt = glob[2];
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Flow::AssembleJacobian(const std::vector<double> &P, double dt)
+{
+  const double V      = d_->volume;
+  const bool   newton = opt_.nonlinear == FLOW_NEWTON;
+  PetscFunctionBeginUser;
+  PetscCall(PetscLogEventBegin(g_log.flow_assemble, 0, 0, 0, 0));
+  size_t k = 0;
+  for (PetscInt r = 0; r < n_; ++r) {
+    const int32_t l  = paste_[r];
+    const double  Pi = P[l], kri = kr_[l];
+    const size_t d0 = k;
+    ++k;
+    double diag = Cl_[l] * V / dt + (newton ? alpha_ * dSl_[l] * theta_dot_[r] * V : 0.0);
+    for (int32_t b = row_start_[r]; b < row_start_[r + 1]; ++b) {
+      const int32_t j   = fb_partner_[b];
+      const bool    sh  = fb_col_[b] < 0;
+      const double  Pj  = P[j], krj = sh ? kr_env_ : kr_[j];
+      const double  a   = fb_coef_[b];
+      const double  kb  = BondRelativePermeability(opt_.kr_average, kri, krj, Pi, Pj);
+      double        off = -a * kb;
+      diag += a * kb;
+      if (newton) {
+        double wi, wj;
+        BondRelativePermeabilityWeights(opt_.kr_average, kri, krj, Pi, Pj, &wi, &wj);
+        diag -= a * wi * dkr_[l] * (Pj - Pi);
+        if (!sh) off -= a * wj * dkr_[j] * (Pj - Pi);
+      }
+      if (!sh) vals_[k++] = off;
+    }
+    vals_[d0] = diag;
+  }
+  PetscCall(MatSetValuesCOO(J_, vals_.data(), INSERT_VALUES));
+  PetscCall(PetscLogEventEnd(g_log.flow_assemble, 0, 0, 0, 0));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Flow::TryImplicit(double dt, PetscBool *ok, PetscInt *nits, PetscInt *lits)
+{
+  PetscFunctionBeginUser;
+  *ok = PETSC_FALSE, *nits = 0, *lits = 0;
+  P_try_ = P_;
+  if (opt_.extrapolate && have_prev_) {
+    const double w = dt / dt_prev_;
+    for (PetscInt r = 0; r < n_; ++r) {
+      const int32_t l = paste_[r];
+      P_try_[l] += w * (P_[l] - P_prev_[l]);
+    }
+    PetscCall(UpdateGhosts(P_try_));
+  }
+  for (PetscInt it = 0;; ++it) {
+    double norm1, floor, q_dt;
+    EvaluateStates(P_try_);
+    PetscCall(Residual(P_try_, dt, &norm1, &floor, &q_dt));
+    if (!std::isfinite(norm1)) break;
+    const double tol = std::max(opt_.atol * std::max(std::fabs(q_dt), ScaleFloor()), floor);
+    if (dt * norm1 <= tol) {
+      *ok = PETSC_TRUE;
+      break;
+    }
+    if (it >= opt_.max_it) break;
+    *nits = it + 1;
+    PetscCall(AssembleJacobian(P_try_, dt));
+    PetscCall(PetscLogEventBegin(g_log.flow_solve, 0, 0, 0, 0));
+    // The preconditioner of a nearby matrix is still SPD and good: rebuild only when dt moved by
+    // more than 2x or after pc_lag steps (the PC setup of AMG on 122-point stencils is costly).
+    const bool rebuild = pc_dt_ <= 0 || dt > 2 * pc_dt_ || dt < 0.5 * pc_dt_ || (it == 0 && pc_age_ >= opt_.pc_lag);
+    if (rebuild) pc_dt_ = dt, pc_age_ = 0;
+    PetscCall(KSPSetReusePreconditioner(ksp_, rebuild ? PETSC_FALSE : PETSC_TRUE));
+    PetscCall(KSPSetOperators(ksp_, J_, J_));
+    PetscCall(KSPSolve(ksp_, r_, x_));
+    PetscCall(PetscLogEventEnd(g_log.flow_solve, 0, 0, 0, 0));
+    KSPConvergedReason reason;
+    PetscInt           its;
+    PetscCall(KSPGetConvergedReason(ksp_, &reason));
+    PetscCall(KSPGetIterationNumber(ksp_, &its));
+    *lits += its;
+    if (reason < 0) break;
+    const PetscScalar *xa;
+    PetscCall(VecGetArrayRead(x_, &xa));
+    for (PetscInt r = 0; r < n_; ++r) P_try_[paste_[r]] -= PetscRealPart(xa[r]);
+    PetscCall(VecRestoreArrayRead(x_, &xa));
+    PetscCall(UpdateGhosts(P_try_));
+  }
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Flow::TryExplicit(double dt, PetscInt *nits)
+{
+  const double V     = d_->volume;
+  PetscInt     maxit = 0;
+  PetscFunctionBeginUser;
+  std::fill(acc_, acc_ + 6, 0.0);
+  EvaluateStates(P_);
+  P_try_ = P_;
+  for (PetscInt r = 0; r < n_; ++r) {
+    const int32_t l  = paste_[r];
+    const double  Pi = P_[l], kri = kr_[l];
+    double        flux = 0, q = 0;
+    for (int32_t b = row_start_[r]; b < row_start_[r + 1]; ++b) {
+      const int32_t j  = fb_partner_[b];
+      const bool    sh = fb_col_[b] < 0;
+      const double  Pj = P_[j];
+      const double  f  = fb_coef_[b] * BondRelativePermeability(opt_.kr_average, kri, sh ? kr_env_ : kr_[j], Pi, Pj) * (Pj - Pi);
+      flux += f;
+      if (sh) q += f;
+    }
+    const double cpl   = alpha_ * Sl_[l] * theta_dot_[r] * V;
+    const double W_new = W_old_[r] + dt * (flux - cpl) / V;
+    // Invert W(P) = W_new by Newton from the pressure-form step (W is increasing, C > 0).
+    double P = Pi + (W_new - W_old_[r]) / Cl_[l], W = 0;
+    if (opt_.linear) P = Pi + (W_new - W_old_[r]) / C_lin_, W = WaterOf(P);
+    else {
+      // Stop on the W residual itself: it is the closure error of this point.
+      const double tol = 4 * kEps * (std::fabs(W_new) + std::fabs(W_old_[r]));
+      PetscInt     k   = 0;
+      for (; k < 50; ++k) {
+        W              = WaterOf(P);
+        const double f = W - W_new;
+        if (std::fabs(f) <= tol) break;
+        P -= f / wc_.Derivative(P);
+      }
+      PetscCheck(k < 50, PETSC_COMM_SELF, PETSC_ERR_CONV_FAILED, "W(P) inversion did not converge at flow row %" PetscInt_FMT, r);
+      maxit = std::max(maxit, k + 1);
+    }
+    P_try_[l] = P;
+    W_try_[r] = W;
+    Add(acc_, (W - W_old_[r]) * V);
+    Add(acc_ + 2, cpl * dt);
+    Add(acc_ + 4, q * dt);
+  }
+  PetscCall(UpdateGhosts(P_try_));
+  EvaluateStates(P_try_); // S at the new state for the step-change statistic
+  PetscCallMPI(MPI_Allreduce(&maxit, nits, 1, MPIU_INT, MPI_MAX, d_->comm));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Flow::StepChange(double *dS) const
+{
+  double m = 0;
+  PetscFunctionBeginUser;
+  for (PetscInt r = 0; r < n_; ++r) {
+    const int32_t l = paste_[r];
+    m = std::max(m, opt_.linear ? std::fabs(P_try_[l] - P_[l]) / std::fabs(P_env_) : std::fabs(Sl_[l] - S_[l]));
+  }
+  PetscCallMPI(MPI_Allreduce(&m, dS, 1, MPI_DOUBLE, MPI_MAX, d_->comm));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Flow::Accept(double t_new, double dt, PetscInt nits, PetscInt lits, PetscInt rejected)
+{
+  double sums[3];
+  PetscFunctionBeginUser;
+  PetscCall(ReduceCompensated(d_->comm, acc_, 3, sums));
+  double c[2] = {0, 0};
+  Add(c, sums[0]), Add(c, sums[1]), Add(c, -sums[2]);
+  FlowStepStats &s = last_;
+  s.t = t_new, s.dt = dt, s.nonlinear_its = nits, s.linear_its = lits, s.rejected = rejected;
+  PetscCall(StepChange(&s.dS));
+  s.q_shell_dt  = sums[2];
+  s.closure     = c[0] + c[1];
+  s.closure_rel = std::fabs(s.closure) / std::max(std::fabs(sums[2]), ScaleFloor());
+  totals_.steps++;
+  totals_.rejected += rejected;
+  totals_.nonlinear_its += nits;
+  totals_.linear_its += lits;
+  totals_.max_closure_rel = std::max(totals_.max_closure_rel, s.closure_rel);
+  loss_ -= sums[2];
+  P_prev_.swap(P_);
+  P_.swap(P_try_);
+  have_prev_ = true;
+  dt_prev_   = dt;
+  ++pc_age_;
+  W_old_     = W_try_;
+  for (PetscInt r = 0; r < n_; ++r) S_[paste_[r]] = Sl_[paste_[r]];
+  t_ = t_new;
+  if (opt_.monitor)
+    PetscCall(PetscPrintf(d_->comm, "flow step %4" PetscInt_FMT " t %.6e s dt %.4e s  its %" PetscInt_FMT "/%" PetscInt_FMT " rejected %" PetscInt_FMT "  max|dS| %.3e  dtQ %.6e mm^3  closure %.3e (rel %.2e)\n",
+                          totals_.steps, t_, dt, nits, lits, rejected, s.dS, s.q_shell_dt, s.closure, s.closure_rel));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Flow::Advance(double t_target)
+{
+  PetscFunctionBeginUser;
+  PetscCheck(d_, PETSC_COMM_SELF, PETSC_ERR_ARG_WRONGSTATE, "Flow::Advance before Setup");
+  MPI_Comm comm = d_->comm;
+  PetscCheck(t_target >= t_, comm, PETSC_ERR_ARG_OUTOFRANGE, "Flow::Advance to %g s, before the current time %g s", t_target, t_);
+  while (t_ < t_target) {
+    const double remaining = t_target - t_;
+    PetscCall(PetscLogEventBegin(g_log.flow_step, 0, 0, 0, 0));
+    if (opt_.scheme == FLOW_EXPLICIT) {
+      // Within 1e-9 dt of the target (rounding of the accumulated time) the last step takes the rest.
+      const bool   last = remaining <= opt_.dt_explicit * (1 + 1e-9);
+      const double dt   = last ? remaining : opt_.dt_explicit;
+      PetscInt     nits;
+      PetscCall(TryExplicit(dt, &nits));
+      PetscCall(Accept(last ? t_target : t_ + dt, dt, nits, 0, 0));
+      PetscCall(PetscLogEventEnd(g_log.flow_step, 0, 0, 0, 0));
+      continue;
+    }
+    double   planned  = std::min(dt_next_, opt_.dt_max);
+    PetscInt rejected = 0;
+    for (;;) {
+      bool   last = planned >= remaining * (1 - 1e-12);
+      double dt   = last ? remaining : planned;
+      if (!last && planned > 0.5 * remaining) dt = 0.5 * remaining; // no sliver before an output time
+      PetscBool ok;
+      PetscInt  nits, lits;
+      PetscCall(TryImplicit(dt, &ok, &nits, &lits));
+      double dS = 0;
+      if (ok) PetscCall(StepChange(&dS));
+      if (ok && dS <= opt_.dS_max) {
+        PetscCall(Accept(last ? t_target : t_ + dt, dt, nits, lits, rejected));
+        // Next step aims at 0.8 dS_max (|dS| ~ dt), growing at most 2x; a step cut short to hit
+        // t_target does not shrink the plan it was cut from.
+        const double aim = dS > 0 ? dt * 0.8 * opt_.dS_max / dS : INFINITY;
+        const double nxt = dt < planned ? std::min(aim, std::max(planned, 2 * dt)) : std::min(aim, 2 * dt);
+        dt_next_         = std::clamp(nxt, opt_.dt_min, opt_.dt_max);
+        break;
+      }
+      ++rejected;
+      const double shrink = ok ? std::max(0.1, 0.8 * opt_.dS_max / dS) : 0.25;
+      planned             = dt * shrink;
+      if (opt_.monitor)
+        PetscCall(PetscPrintf(comm, "flow step rejected at t %.6e s, dt %.4e s: %s; retry with %.4e s\n", t_, dt, ok ? "max|dS| above -flow_dS_max" : "nonlinear solve failed", planned));
+      PetscCheck(planned >= opt_.dt_min, comm, PETSC_ERR_CONV_FAILED,
+                 "flow step at t = %g s failed down to dt = %g s (%s), below -flow_dt_min %g s", t_, dt, ok ? "max|dS| above -flow_dS_max" : "nonlinear solve did not converge in -flow_max_it iterations", opt_.dt_min);
+    }
+    PetscCall(PetscLogEventEnd(g_log.flow_step, 0, 0, 0, 0));
+  }
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Flow::SetDilatationRate(const double *theta_dot_owned)
+{
+  PetscFunctionBeginUser;
+  for (PetscInt r = 0; r < n_; ++r) theta_dot_[r] = theta_dot_owned[paste_[r]];
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Flow::SetPressure(const double *P_owned)
+{
+  PetscFunctionBeginUser;
+  for (PetscInt r = 0; r < n_; ++r) P_[paste_[r]] = P_owned[paste_[r]];
+  PetscCall(UpdateGhosts(P_));
+  EvaluateStates(P_);
+  for (PetscInt r = 0; r < n_; ++r) {
+    W_old_[r]        = WaterOf(P_[paste_[r]]);
+    S_[paste_[r]]    = Sl_[paste_[r]];
+  }
+  P_prev_    = P_;
+  have_prev_ = false;
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Flow::GetHistory(FlowHistory *h) const
+{
+  PetscFunctionBeginUser;
+  const PetscInt n = d_->n_owned;
+  h->t             = t_;
+  h->dt_next       = dt_next_;
+  h->dt_prev       = dt_prev_;
+  h->loss          = loss_;
+  h->have_prev     = have_prev_;
+  h->P.assign(P_.begin(), P_.begin() + n);
+  h->P_prev.assign(P_prev_.begin(), P_prev_.begin() + n);
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Flow::SetHistory(const FlowHistory &h)
+{
+  PetscFunctionBeginUser;
+  PetscCall(SetPressure(h.P.data()));
+  const PetscInt n = d_->n_owned;
+  for (PetscInt l = 0; l < n; ++l) P_prev_[l] = h.P_prev[l];
+  PetscCall(UpdateGhosts(P_prev_));
+  t_         = h.t;
+  dt_next_   = h.dt_next;
+  dt_prev_   = h.dt_prev;
+  loss_      = h.loss;
+  have_prev_ = h.have_prev;
+  pc_dt_     = 0;
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Flow::WaterVolume(double *v) const
+{
+  double s[2] = {0, 0};
+  PetscFunctionBeginUser;
+  for (PetscInt r = 0; r < n_; ++r) Add(s, (phi_ + W_old_[r]) * d_->volume);
+  PetscCall(ReduceCompensated(d_->comm, s, 1, v));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Flow::WaterMass(double *m) const
+{
+  PetscFunctionBeginUser;
+  PetscCall(WaterVolume(m));
+  *m *= kRhoWater;
+  PetscFunctionReturn(0);
+}
+
+} // namespace pdshrink
