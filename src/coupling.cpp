@@ -484,6 +484,7 @@ PetscErrorCode Simulation::ReadCheckpoint(const char *path)
   adr_its_       = (PetscInt)ReadScalarAttr(g, "adr_its");
   FlowHistory hist;
   hist.t         = t;
+  last_checkpoint_sim_ = t; // the checkpoint cadence continues as in the run that wrote it
   hist.dt_next   = ReadScalarAttr(g, "flow_dt_next");
   hist.dt_prev   = ReadScalarAttr(g, "flow_dt_prev");
   hist.have_prev = ReadScalarAttr(g, "flow_have_prev") != 0;

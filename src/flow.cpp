@@ -67,7 +67,7 @@ PetscErrorCode FlowProcessOptions(MPI_Comm comm, FlowOptions *o)
   PetscCall(PetscOptionsReal("-atol", "Nonlinear stop: dt ||R||_1 <= atol max(|dt Q_shell|, 1e-12 sum phi V) [-], (0, 1e-2]", "", o->atol, &o->atol, nullptr));
   PetscCall(PetscOptionsInt("-max_it", "Nonlinear iterations per step before the step is rejected [-], [1, 1000]", "", o->max_it, &o->max_it, nullptr));
   PetscCall(PetscOptionsBool("-extrapolate", "Initial guess of a step by linear extrapolation of the last two states", "", o->extrapolate, &o->extrapolate, nullptr));
-  PetscCall(PetscOptionsInt("-pc_lag", "Rebuild the preconditioner every this many steps, or when dt changed > 2x since [-], [1, 10000]", "", o->pc_lag, &o->pc_lag, nullptr));
+  PetscCall(PetscOptionsInt("-lag_preconditioner", "Rebuild the preconditioner every this many steps, or when dt changed > 2x since [-], [1, 10000]", "", o->pc_lag, &o->pc_lag, nullptr));
   PetscCall(PetscOptionsBool("-monitor", "Print time, dt, iterations and closure of every step", "", o->monitor, &o->monitor, nullptr));
   // van Genuchten retention, paper Eq 19.
   PetscCall(PetscOptionsReal("-vg_eps", "van Genuchten scale eps [1/MPa], > 0", "", o->retention.eps, &o->retention.eps, nullptr));
@@ -86,7 +86,7 @@ PetscErrorCode FlowProcessOptions(MPI_Comm comm, FlowOptions *o)
   PetscCheck(std::isfinite(o->storage) && o->storage >= 0, comm, PETSC_ERR_USER_INPUT, "-flow_storage, %g 1/MPa, must be >= 0", o->storage);
   PetscCheck(std::isfinite(o->atol) && o->atol > 0 && o->atol <= 1e-2, comm, PETSC_ERR_USER_INPUT, "-flow_atol, %g, is out of range, (0, 1e-2]", o->atol);
   PetscCheck(o->max_it >= 1 && o->max_it <= 1000, comm, PETSC_ERR_USER_INPUT, "-flow_max_it, %" PetscInt_FMT ", is out of range, [1, 1000]", o->max_it);
-  PetscCheck(o->pc_lag >= 1 && o->pc_lag <= 10000, comm, PETSC_ERR_USER_INPUT, "-flow_pc_lag, %" PetscInt_FMT ", is out of range, [1, 10000]", o->pc_lag);
+  PetscCheck(o->pc_lag >= 1 && o->pc_lag <= 10000, comm, PETSC_ERR_USER_INPUT, "-flow_lag_preconditioner, %" PetscInt_FMT ", is out of range, [1, 10000]", o->pc_lag);
   PetscCheck(std::isfinite(o->retention.eps) && o->retention.eps > 0, comm, PETSC_ERR_USER_INPUT, "-flow_vg_eps, %g 1/MPa, must be > 0", o->retention.eps);
   PetscCheck(o->retention.n > 1 && o->retention.n <= 10, comm, PETSC_ERR_USER_INPUT, "-flow_vg_n, %g, is out of range, (1, 10]", o->retention.n);
   PetscCheck(o->retention.m > 0 && o->retention.m <= 1, comm, PETSC_ERR_USER_INPUT, "-flow_vg_m, %g, is out of range, (0, 1]", o->retention.m);

@@ -19,9 +19,14 @@ PetscErrorCode GeomProcessOptions(MPI_Comm comm, GeomOptions *opt)
   Specimen &s = opt->specimen;
   PetscEnum faces[16];
   PetscInt  nfaces = 16;
+  PetscBool help   = PETSC_FALSE;
   PetscBool set_faces = PETSC_FALSE;
 
   PetscFunctionBeginUser;
+  // -help prints the first nfaces entries as the current value: show the default only.
+  PetscCall(PetscOptionsHasHelp(nullptr, &help));
+  for (PetscInt f = 0; f < 16; ++f) faces[f] = (PetscEnum)DRY_ALL;
+  if (help) nfaces = 1;
   PetscOptionsBegin(comm, "geom_", "Specimen and lattice", "");
   // Default: the paper's cylinder, 9 mm x 18 mm.
   PetscCall(PetscOptionsEnum("-type", "Specimen kind", "", SpecimenTypeNames, (PetscEnum)s.type, (PetscEnum *)&s.type, nullptr));

@@ -42,4 +42,12 @@ foreach(script ${REGRESSION_TESTS})
   set_tests_properties(regression.${name} PROPERTIES ENVIRONMENT "${MPIEXEC_ENV}" LABELS regression)
 endforeach()
 
+file(GLOB REGRESSION_SCRIPTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/regression/*.sh)
+foreach(script ${REGRESSION_SCRIPTS})
+  get_filename_component(name ${script} NAME_WE)
+  add_test(NAME regression.${name}
+           COMMAND bash ${script} $<TARGET_FILE:pdshrink> ${MPIEXEC_EXECUTABLE} ${PDSHRINK_PYTHON} ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/regression/${name})
+  set_tests_properties(regression.${name} PROPERTIES ENVIRONMENT "${MPIEXEC_ENV}" LABELS regression PROCESSORS 2 TIMEOUT 600)
+endforeach()
+
 add_subdirectory(errors)

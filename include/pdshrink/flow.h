@@ -49,7 +49,7 @@ struct FlowOptions {
   double          atol        = 1e-10; // closure tolerance relative to max(|dt Q_shell|, 1e-12 sum phi V) [-]
   PetscInt        max_it      = 25;    // nonlinear iterations per step
   PetscBool       extrapolate = PETSC_TRUE; // initial guess by linear extrapolation in time
-  PetscInt        pc_lag      = 20;         // rebuild the preconditioner every pc_lag steps, or when dt moved > 2x
+  PetscInt        pc_lag      = 20;         // -flow_lag_preconditioner: rebuild the PC every pc_lag steps, or when dt moved > 2x
   PetscBool       monitor     = PETSC_FALSE;
   RetentionParams retention;                // van Genuchten eps [1/MPa], n, m
 };
