@@ -168,7 +168,7 @@ PetscErrorCode Simulation::Equilibrate(double t)
   PetscInt   passes = 0;
   PetscInt64 nb     = 0;
   PetscCall(mech_.RelaxAndBreak(&passes, &nb));
-  adr_its_ += mech_.Iterations();
+  adr_its_ = (PetscInt)mech_.ForceSweeps(); // every relaxation pass counts
   ++n_equilibria_;
   if (topt_.coupling == COUPLING_TWO_WAY && t > t_eq_) {
     // Lagged dilatation rate with one bond set (breaking changes no volume).
@@ -300,12 +300,15 @@ PetscErrorCode Simulation::Progress(double t, bool force)
   if (!force && dt_wall < topt_.progress_interval) PetscFunctionReturn(0);
   last_progress_     = now;
   const double t_end = topt_.outputs.back(), elapsed = now - wall_start_;
-  // Time left from the average rate so far (simulated seconds per wall second): the flow step
-  // grows with time, so this errs on the long side.
-  const double rate = (t - t_start_) / std::max(1e-9, elapsed);
-  const double left = rate > 0 ? (t_end - t) / rate : 0;
+  // Time left: drying slows down like a diffusion, so the coupling intervals and flow steps grow
+  // roughly geometrically; the wall time per unit of log(t) over the last window is the rate.
+  double left = 0;
+  if (t > last_progress_t_ && last_progress_t_ > 0 && t < t_end) left = (now - last_progress_wall_) / std::log(t / last_progress_t_) * std::log(t_end / t);
+  else if (t < t_end && t > t_start_) left = elapsed * (t_end - t) / (t - t_start_);
+  last_progress_t_    = t;
+  last_progress_wall_ = now;
   const PetscInt64 nb = topt_.coupling == COUPLING_FLOW_ONLY ? 0 : mech_.NumBrokenPairs();
-  PetscCall(PetscPrintf(comm_, "t %9.4g s (%5.1f %%)  flow dt %8.3g s  steps %" PetscInt_FMT "  flow its %" PetscInt_FMT "/%" PetscInt_FMT "  equilibria %" PetscInt_FMT "  ADR its %" PetscInt_FMT
+  PetscCall(PetscPrintf(comm_, "t %9.4g s (%5.1f %%)  flow dt %8.3g s  steps %" PetscInt_FMT "  flow its %" PetscInt_FMT "/%" PetscInt_FMT "  equilibria %" PetscInt_FMT "  force sweeps %" PetscInt_FMT
                                "  broken %" PetscInt64_FMT "  wall %.1f s  left ~%.0f s\n",
                         t, 100 * t / t_end, flow_.LastStep().dt, flow_.Totals().steps, flow_.Totals().nonlinear_its, flow_.Totals().linear_its, n_equilibria_, adr_its_, nb, elapsed, left));
   PetscFunctionReturn(0);

@@ -83,7 +83,8 @@ private:
   double              t_eq_ = 0, interval_ = 1;
   PetscInt            next_output_ = 0, n_equilibria_ = 0, adr_its_ = 0, flow_steps_ = 0;
   PetscLogDouble      wall_start_ = 0, last_progress_ = 0, last_checkpoint_ = 0;
-  double              t_start_ = 0, last_checkpoint_sim_ = 0;
+  double              t_start_ = 0, last_checkpoint_sim_ = 0, last_progress_t_ = 0;
+  PetscLogDouble      last_progress_wall_ = 0;
   std::vector<CrackReport> reports_;
   FILE               *csv_ = nullptr;
 };

@@ -1,0 +1,56 @@
+#!/usr/bin/env bash
+# Coupled smoke test (gamma factor 3):
+#  1. a homogeneous paste cylinder 3 x 3 mm (dx 0.25) dried uniformly (permeability x 1e6: it
+#     dries uniformly between two equilibria) shrinks stress-free: no damage;
+#  2. surface drying (the paper's permeability) of a cylinder 6 x 6 mm (dx 0.3) with 30 %
+#     spherical aggregates of 1.5 mm breaks bonds, first within a horizon of the drying faces
+#     (a homogeneous paste cylinder of this size does not crack at all: the restraint of the
+#     aggregates drives the cracking);
+#  3. the crack measures agree within 1 % at 1, 2 and 3 ranks;
+#  4. tools' pdcracks recomputes the same measures from the output file.
+#   coupled_smoke.sh PDSHRINK MPIEXEC PYTHON SRC WORK
+set -euo pipefail
+PDSHRINK=$1 MPIEXEC=$2 PYTHON=$3 SRC=$4 WORK=$5
+PDCRACKS="$(dirname "$PDSHRINK")/pdcracks"
+rm -rf "$WORK" && mkdir -p "$WORK"
+BASE=(-geom_diameter 3 -geom_height 3 -geom_dx 0.25 -meso_none -paste_gamma_factor 3 -time_progress_interval 0 -time_checkpoint_interval 0)
+"$MPIEXEC" -n 2 "$PDSHRINK" "${BASE[@]}" -paste_permeability 1e-8 -flow_dS_max 0.2 -time_outputs 20,40 -out_dir "$WORK/uniform" > "$WORK/uniform.log" 2>&1
+GRAD=(-geom_diameter 6 -geom_height 6 -geom_dx 0.3 -meso_fraction 0.3 -meso_diameter 1.5 -meso_gap_particles 0.1 -meso_gap_surface 0.1
+      -paste_gamma_factor 3 -time_progress_interval 0 -time_checkpoint_interval 0 -time_outputs 30,60)
+for np in 1 2 3; do
+  "$MPIEXEC" --oversubscribe -n $np "$PDSHRINK" "${GRAD[@]}" -out_dir "$WORK/np$np" > "$WORK/np$np.log" 2>&1
+done
+"$MPIEXEC" -n 2 "$PDCRACKS" -file "$WORK/np2/pdshrink.h5" > "$WORK/pdcracks.log" 2>&1
+"$PYTHON" - "$WORK" <<'PY'
+import csv, re, sys
+work = sys.argv[1]
+def rows(d):
+    with open(f"{work}/{d}/pdshrink_cracks.csv") as f:
+        return list(csv.DictReader(f))
+bad = 0
+u = rows("uniform")
+print("uniform drying: broken bonds", [r["broken_bonds"] for r in u], "water loss", [r["water_loss_mm3"] for r in u])
+if any(int(r["broken_bonds"]) != 0 for r in u) or float(u[-1]["water_loss_mm3"]) <= 0:
+    print("FAIL: uniform drying must dry the specimen without damage"); bad += 1
+g = {np: rows(f"np{np}") for np in (1, 2, 3)}
+first = g[1][0]
+print("surface drying, first output: surface", first["surface_length_mm"], "near_aggregate", first["near_aggregate_length_mm"], "internal", first["internal_length_mm"])
+if not float(first["surface_length_mm"]) > 0 or float(first["internal_length_mm"]) > 0.05 * float(first["surface_length_mm"]):
+    print("FAIL: damage must start at the drying surface"); bad += 1
+for k in range(len(g[1])):
+    ref = float(g[1][k]["length_mm"])
+    for np in (2, 3):
+        v = float(g[np][k]["length_mm"])
+        rel = abs(v - ref) / max(ref, 1e-300)
+        print(f"t={g[1][k]['time_s']}: length np1 {ref:.6g} np{np} {v:.6g} rel diff {rel:.2e}")
+        if rel > 0.01:
+            print("FAIL: crack length differs by more than 1 % between rank counts"); bad += 1
+# pdcracks reproduces the printed measures of the run
+lines = [l for l in open(f"{work}/pdcracks.log") if l.startswith("Cracks at")]
+printed = [l for l in open(f"{work}/np2.log") if l.startswith("Cracks at")]
+if lines != printed:
+    print("FAIL: pdcracks differs from the run's own measures:\n", lines, printed); bad += 1
+else:
+    print("pdcracks reproduces", len(lines), "crack reports")
+sys.exit(1 if bad else 0)
+PY
