@@ -22,7 +22,7 @@ pdshrink_error_case(unknown_face 2 "Unknown enum value 'sides' for -geom_dry_fac
 pdshrink_error_case(box_face_on_cylinder 2 "-geom_dry_faces xmin applies to a box only" -geom_dry_faces xmin)
 pdshrink_error_case(unwritable_out 2 "-out_dir '/proc/pdshrink' cannot be created or written" -out_dir /proc/pdshrink)
 pdshrink_error_case(missing_options_file 2 "-options_file '/nonexistent/scene.opts' cannot be read" -options_file /nonexistent/scene.opts)
-pdshrink_error_case(shell_too_thin 3 "-geom_shell_layers 2 is too thin" -geom_dx 0.5 -geom_shell_layers 2)
+pdshrink_error_case(shell_too_thin 3 "-geom_shell_layers 2 is too thin" -geom_dx 0.5 -geom_shell_layers 2 -meso_none)
 pdshrink_error_case(too_many_layers 2 "-geom_shell_layers must lie in \\[0, 20\\], got 50" -geom_shell_layers 50)
 pdshrink_error_case(bad_paste_E 2 "-paste_E must be > 0, got -5" -paste_E -5)
 pdshrink_error_case(bad_biot 2 "-paste_biot must lie in" -paste_biot 0.2)
