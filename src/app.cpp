@@ -12,7 +12,8 @@
 
 namespace pdshrink {
 
-const char *const kDefaultScene = "-geom_dx 0.4 -meso_shape sphere -meso_seed 1 -meso_gap_particles 0.1 -meso_gap_surface 0.1 -time_outputs 1800,3600,18000 -out_dir pdshrink_out";
+const char *const kDefaultScene = "-geom_diameter 6 -geom_height 6 -geom_dx 0.3 -meso_shape sphere -meso_fraction 0.4 -meso_diameter 2 -meso_seed 1 "
+                                  "-meso_gap_particles 0.1 -meso_gap_surface 0.1 -paste_gamma_factor 3 -time_outputs 60,300 -out_dir pdshrink_out";
 
 namespace {
 enum RunMode { RUN_SIMULATE, RUN_MESO, RUN_LATTICE };
