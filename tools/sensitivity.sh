@@ -1,0 +1,20 @@
+#!/usr/bin/env bash
+# Study (not a test): crack measures of the default scene against the coupling tolerance
+# -time_mech_dsp and the flow step tolerance -flow_dS_max (three values each), printed as a table.
+#   tools/sensitivity.sh [build-dir]
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+BIN="${1:-$ROOT/build}/pdshrink"
+export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
+tmp="$(mktemp -d)"
+trap 'rm -rf "$tmp"' EXIT
+run() { # name, extra options
+  local name=$1; shift
+  local t0=$(date +%s.%N)
+  mpirun -n 2 "$BIN" -options_file "$ROOT/inputs/default.opts" -out_dir "$tmp/$name" -time_progress_interval 0 "$@" > "$tmp/$name.log" 2>&1
+  local t1=$(date +%s.%N)
+  tail -n +2 "$tmp/$name/pdshrink_cracks.csv" | awk -F, -v n="$name" -v w="$(echo "$t1 - $t0" | bc)" '{printf "%-22s %6g %10.4g %10.4g %10.4g %8d %8.1f\n", n, $1, $2, $4, $5, $7, w}'
+}
+printf "%-22s %6s %10s %10s %10s %8s %8s\n" run t_s length_mm volume_mm3 width_mm bonds wall_s
+for d in 1 2 4; do run "mech_dsp_$d" -time_mech_dsp $d; done
+for s in 0.01 0.02 0.05; do run "flow_dS_max_$s" -flow_dS_max $s; done
