@@ -120,12 +120,8 @@ PetscErrorCode Run(MPI_Comm comm)
   if (mode == RUN_LATTICE || mode == RUN_MESO) {
     PetscLogDouble t0, t1;
     PetscCall(PetscTime(&t0));
-    Mesostructure m;
-    struct Adapter : PhaseFunction {
-      const Mesostructure *m;
-      int                  ParticleAt(const double x[3]) const override { return m->Locate(x); }
-    } ad;
-    ad.m = &m;
+    Mesostructure    m;
+    const MesoPhases ad(m);
     if (mode == RUN_MESO && with_meso) {
       PetscCall(PetscLogEventBegin(g_log.meso_generate, 0, 0, 0, 0));
       PetscCall(MesoGenerate(comm, meso, geom.specimen, &m));

@@ -16,11 +16,6 @@ namespace {
 volatile std::sig_atomic_t g_stop_signal = 0;
 void                       OnStopSignal(int sig) { g_stop_signal = sig; }
 
-/// A Domain point's S P for the hygral stretch [MPa]: Bishop S P, or Coussy pi = int_0^P S dP'.
-struct PhaseAdapter : PhaseFunction {
-  const Mesostructure *m = nullptr;
-  int                  ParticleAt(const double x[3]) const override { return m->Locate(x); }
-};
 } // namespace
 
 void InstallStopHandlers()
@@ -99,9 +94,8 @@ PetscErrorCode Simulation::Setup(MPI_Comm comm, const GeomOptions &geom, const P
     PetscCall(PetscLogEventEnd(g_log.meso_generate, 0, 0, 0, 0));
     have_meso_ = true;
   }
-  PhaseAdapter ad;
-  ad.m = &meso_;
-  PetscCall(dom_.Build(comm, geom, part, have_meso_ ? &ad : nullptr));
+  const MesoPhases phases(meso_);
+  PetscCall(dom_.Build(comm, geom, part, have_meso_ ? &phases : nullptr));
   PetscCall(dom_.PrintSummary());
   if (have_meso_) {
     int64_t nagg = 0, all = 0;
@@ -321,8 +315,6 @@ PetscErrorCode Simulation::Run()
   double     t    = flow_.Time();
   t_start_        = t;
   std::vector<double> sp;
-  if (sp_check_.size() != (size_t)dom_.n_owned) sp_check_ = sp_eq_;
-  std::vector<double> &sp_check = sp_check_;
   while (next_output_ < (PetscInt)topt_.outputs.size()) {
     const double t_out  = topt_.outputs[next_output_];
     const bool   at_out = t + interval_ >= t_out * (1 - 1e-12);
@@ -336,13 +328,13 @@ PetscErrorCode Simulation::Run()
       double dmax[2] = {0, 0}, g[2];
       for (PetscInt l = 0; l < dom_.n_owned; ++l) {
         dmax[0] = std::max(dmax[0], std::fabs(sp[l] - sp_eq_[l]));
-        dmax[1] = std::max(dmax[1], std::fabs(sp[l] - sp_check[l]));
+        dmax[1] = std::max(dmax[1], std::fabs(sp[l] - sp_check_[l]));
       }
       PetscCallMPI(MPI_Allreduce(dmax, g, 2, MPI_DOUBLE, MPI_MAX, comm_));
       // Coupling interval: aim at a quarter of the tolerance per interval.
       const double ratio = g[1] / (0.25 * topt_.mech_dsp);
       interval_          = std::min(topt_.interval_max, interval_ * std::min(2.0, std::max(0.5, ratio > 0 ? 1.0 / std::sqrt(ratio) : 2.0)));
-      sp_check           = sp;
+      sp_check_          = sp;
       if (g[0] > topt_.mech_dsp || at_out) {
         PetscCall(PetscLogStagePush(g_log.stage_mech));
         PetscCall(Equilibrate(t));
@@ -422,8 +414,6 @@ PetscErrorCode Simulation::WriteCheckpoint(double t)
   hid_t g = H5Gcreate2(file, "/state", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
   FlowHistory hist;
   PetscCall(flow_.GetHistory(&hist));
-  const double attrs[][2] = {{t, 0}};
-  (void)attrs;
   WriteScalarAttr(g, "time", t);
   WriteScalarAttr(g, "t_eq", t_eq_);
   WriteScalarAttr(g, "interval", interval_);

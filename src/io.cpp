@@ -26,6 +26,25 @@ int MakeDirs(const char *path)
   if (mkdir(buf, 0755) && errno != EEXIST) return -1;
   return 0;
 }
+/// Select rows [start, start + count) of a file space for this rank (none when count is 0) and
+/// return the matching memory space. Not collective.
+hid_t SelectRows(hid_t fs, int rank, const hsize_t start[2], const hsize_t count[2])
+{
+  hid_t ms = H5Screate_simple(rank, count, nullptr);
+  if (count[0] == 0) {
+    H5Sselect_none(fs);
+    H5Sselect_none(ms);
+  } else H5Sselect_hyperslab(fs, H5S_SELECT_SET, start, nullptr, count, nullptr);
+  return ms;
+}
+
+/// A transfer property list for collective MPI-IO.
+hid_t CollectiveTransfer()
+{
+  hid_t xfer = H5Pcreate(H5P_DATASET_XFER);
+  H5Pset_dxpl_mpio(xfer, H5FD_MPIO_COLLECTIVE);
+  return xfer;
+}
 } // namespace
 
 PetscErrorCode OutputProcessOptions(MPI_Comm comm, OutputOptions *opt)
@@ -168,14 +187,8 @@ PetscErrorCode Output::WriteNatural(hid_t file, const std::string &path, const d
   hid_t              fs    = H5Screate_simple(rankd, dims, nullptr);
   hid_t              ds    = H5Dcreate2(file, path.c_str(), type, fs, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
   PetscCheck(ds >= 0, PETSC_COMM_SELF, PETSC_ERR_LIB, "H5Dcreate2 failed for %s", path.c_str());
-  hid_t ms = H5Screate_simple(rankd, count, nullptr);
-  H5Sselect_hyperslab(fs, H5S_SELECT_SET, start, nullptr, count, nullptr);
-  if (count[0] == 0) {
-    H5Sselect_none(fs);
-    H5Sselect_none(ms);
-  }
-  hid_t xfer = H5Pcreate(H5P_DATASET_XFER);
-  H5Pset_dxpl_mpio(xfer, H5FD_MPIO_COLLECTIVE);
+  hid_t              ms    = SelectRows(fs, rankd, start, count);
+  hid_t              xfer  = CollectiveTransfer();
   const PetscScalar *b;
   PetscCall(VecGetArrayRead(to, &b));
   herr_t st;
@@ -217,15 +230,8 @@ PetscErrorCode Output::ReadNatural(hid_t file, const std::string &path, PetscInt
   PetscCheck(all, dom_->comm, PETSC_ERR_FILE_UNEXPECTED, "dataset %s is missing or was written for another lattice (%" PetscInt_FMT " points expected)", path.c_str(), dom_->n_global);
   const hsize_t nc = (hsize_t)ncomp, start[2] = {(hsize_t)(lo / ncomp), 0}, count[2] = {(hsize_t)((hi - lo) / ncomp), nc};
   const int     rankd = ncomp == 1 ? 1 : 2;
-  hid_t         fs = H5Dget_space(ds), ms = H5Screate_simple(rankd, count, nullptr);
-  H5Sselect_hyperslab(fs, H5S_SELECT_SET, start, nullptr, count, nullptr);
-  if (count[0] == 0) {
-    H5Sselect_none(fs);
-    H5Sselect_none(ms);
-  }
-  hid_t xfer = H5Pcreate(H5P_DATASET_XFER);
-  H5Pset_dxpl_mpio(xfer, H5FD_MPIO_COLLECTIVE);
-  PetscScalar *b;
+  hid_t         fs = H5Dget_space(ds), ms = SelectRows(fs, rankd, start, count), xfer = CollectiveTransfer();
+  PetscScalar  *b;
   PetscCall(VecGetArray(to, &b));
   const herr_t st = H5Dread(ds, H5T_NATIVE_DOUBLE, ms, fs, xfer, b);
   PetscCall(VecRestoreArray(to, &b));
@@ -302,14 +308,7 @@ PetscErrorCode Output::WritePairs(hid_t file, const std::string &path, const std
     H5Dclose(ds);
     PetscFunctionReturn(0);
   }
-  hid_t ms = H5Screate_simple(2, count, nullptr);
-  if (nloc) H5Sselect_hyperslab(fs, H5S_SELECT_SET, start, nullptr, count, nullptr);
-  else {
-    H5Sselect_none(fs);
-    H5Sselect_none(ms);
-  }
-  hid_t xfer = H5Pcreate(H5P_DATASET_XFER);
-  H5Pset_dxpl_mpio(xfer, H5FD_MPIO_COLLECTIVE);
+  hid_t        ms = SelectRows(fs, 2, start, count), xfer = CollectiveTransfer();
   int64_t      dummy[2] = {0, 0};
   const herr_t st       = H5Dwrite(ds, H5T_NATIVE_INT64, ms, fs, xfer, nloc ? pairs.data() : dummy);
   H5Pclose(xfer);

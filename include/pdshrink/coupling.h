@@ -21,6 +21,13 @@
 
 namespace pdshrink {
 
+/// The meso-structure as the Domain's phase function (aggregate particle id or -1 for paste).
+struct MesoPhases : PhaseFunction {
+  explicit MesoPhases(const Mesostructure &m) : meso(m) {}
+  int                  ParticleAt(const double x[3]) const override { return meso.Locate(x); }
+  const Mesostructure &meso;
+};
+
 enum CouplingKind { COUPLING_TWO_WAY, COUPLING_ONE_WAY, COUPLING_FLOW_ONLY };
 extern const char *const CouplingKinds[];
 
