@@ -47,6 +47,7 @@ PetscErrorCode MechProcessOptions(MPI_Comm comm, MechOptions *o)
   // Default 1e-2: the iterate is within 1 % of the load of equilibrium, past the dynamic overshoot.
   PetscCall(PetscOptionsReal("-break_rtol", "break_mode during: check bonds only once the residual is below this x the load [-], [rtol, 1]", "", o->break_rtol, &o->break_rtol, nullptr));
   PetscCall(PetscOptionsInt("-break_interval", "break_mode during: ADR iterations between bond checks [-], >= 1", "", o->break_interval, &o->break_interval, nullptr));
+  PetscCall(PetscOptionsBool("-break_fused", "break_mode during: test bonds inside the force sweep of a check iteration instead of a separate check and re-evaluation (not with -mech_break_fraction < 1, -mech_break_max or -mech_kernel pair_once)", "", o->break_fused, &o->break_fused, nullptr));
   PetscCall(PetscOptionsBool("-remove_rigid", "Remove rigid translation and rotation when no displacement is prescribed (free specimen)", "", o->remove_rigid, &o->remove_rigid, nullptr));
   PetscCall(PetscOptionsEnum("-kernel", "Force sweep: each bond from both ends (partition-independent bits; AVX-512 when built for it), the same with the portable C kernel always, or each owned pair once", "", MechKernels, (PetscEnum)o->kernel, (PetscEnum *)&o->kernel, nullptr));
   PetscOptionsEnd();
@@ -76,8 +77,9 @@ void DDReduce(void *in, void *inout, int *len, MPI_Datatype *)
 }
 
 // One ADR iteration's global reductions packed in one message: kAdrPairs double-double sums
-// (u K u, u u) and one max (the residual norm).
-constexpr int kAdrPairs = 2, kAdrLen = 2 * kAdrPairs + 1;
+// (u K u, u u, directed bonds broken by the fused sweep: an exact integer) and one max (the
+// residual norm).
+constexpr int kAdrPairs = 3, kAdrLen = 2 * kAdrPairs + 1;
 MPI_Datatype  g_adr_type = MPI_DATATYPE_NULL;
 MPI_Op        g_adr_op   = MPI_OP_NULL;
 
@@ -431,7 +433,7 @@ PetscErrorCode Mechanics::SetDisplacement(const double *u3)
   PetscFunctionReturn(0);
 }
 
-void Mechanics::ForceSweep()
+void Mechanics::ForceSweep(const MechBreakSink *sink)
 {
   double *sx = scratch_.data(), *sy = sx + scratch_.size() / 3, *sz = sy + scratch_.size() / 3;
   if (opt_.kernel == MECH_KERNEL_PAIR_ONCE) {
@@ -444,12 +446,12 @@ void Mechanics::ForceSweep()
     rt.x = rowtab_.data(), rt.y = rt.x + np, rt.z = rt.y + np, rt.inv_len = rt.z + np, rt.n = rowtab_n_;
 #ifdef __AVX512F__
     if (opt_.kernel == MECH_KERNEL_BOTH_ENDS && rowtab_n_ > 0) {
-      MechForceBothEndsAvx512(0, (int32_t)n_, start_.data(), partner_.data(), stencil_.data(), k_.data(), rt, u4_.data(), f_.data());
+      MechForceBothEndsAvx512(0, (int32_t)n_, start_.data(), partner_.data(), stencil_.data(), k_.data(), rt, u4_.data(), f_.data(), sink);
       ++sweeps_;
       return;
     }
 #endif
-    MechForceBothEndsRows(0, (int32_t)n_, start_.data(), partner_.data(), stencil_.data(), k_.data(), tab_.data(), rt, u4_.data(), f_.data(), sx, sy, sz);
+    MechForceBothEndsRows(0, (int32_t)n_, start_.data(), partner_.data(), stencil_.data(), k_.data(), tab_.data(), rt, u4_.data(), f_.data(), sx, sy, sz, sink);
   }
   ++sweeps_;
 }
@@ -472,6 +474,43 @@ PetscErrorCode Mechanics::EvaluateForce()
   for (size_t k = 0; k < f_.size(); ++k) f_[k] += body_[k];
   PetscCall(PetscLogFlops(kFlopsPerBond * (opt_.kernel == MECH_KERNEL_PAIR_ONCE ? hpartner_.size() : partner_.size())));
   PetscCall(PetscLogEventEnd(g_log.mech_force, 0, 0, 0, 0));
+  PetscFunctionReturn(0);
+}
+
+bool Mechanics::FusedBreaking() const
+{
+  return opt_.break_mode == MECH_BREAK_DURING && opt_.break_fused && opt_.break_fraction >= 1 && opt_.break_max == 0 && opt_.kernel != MECH_KERNEL_PAIR_ONCE;
+}
+
+PetscErrorCode Mechanics::EvaluateForceBreaking(PetscInt64 *n_dir)
+{
+  PetscFunctionBeginUser;
+  PetscCheck(opt_.kernel != MECH_KERNEL_PAIR_ONCE, PETSC_COMM_SELF, PETSC_ERR_SUP, "Fused breaking needs a both_ends kernel");
+  PetscCall(PetscLogEventBegin(g_log.mech_force, 0, 0, 0, 0));
+  MechBreakSink sink;
+  sink.cls = cls_.data();
+  for (int c = 0; c < 3; ++c) sink.s0[c] = bc_.s0[c];
+  for (int c = 3; c < 8; ++c) sink.s0[c] = INFINITY;
+  newly_broken_.clear();
+  sink.out = &newly_broken_;
+  ForceSweep(&sink);
+  for (size_t k = 0; k < f_.size(); ++k) f_[k] += body_[k];
+  PetscCall(PetscLogFlops(kFlopsPerBond * partner_.size()));
+  PetscCall(PetscLogEventEnd(g_log.mech_force, 0, 0, 0, 0));
+  for (const int32_t b : newly_broken_) MarkBroken(b);
+  *n_dir = (PetscInt64)newly_broken_.size();
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Mechanics::EvaluateForceAndBreak(PetscInt64 *n_broken)
+{
+  PetscFunctionBeginUser;
+  PetscInt64 n_dir = 0;
+  PetscCall(EvaluateForceBreaking(&n_dir));
+  PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, &n_dir, 1, MPIU_INT64, MPI_SUM, comm_));
+  PetscCheck(n_dir % 2 == 0, comm_, PETSC_ERR_PLIB, "Fused breaking broke %" PetscInt64_FMT " directed bonds: the two ends of a bond disagreed", n_dir);
+  *n_broken = n_dir / 2;
+  n_broken_total_ += n_dir / 2;
   PetscFunctionReturn(0);
 }
 
@@ -577,6 +616,12 @@ PetscErrorCode Mechanics::RelaxBreaking(bool breaking, PetscInt64 *n_broken)
     double        c   = 0;
     bool          just_broke = false; // f_prev_ is from the old bond set: keep c for one iteration
     bool          first      = true;  // no velocity step taken yet
+    // Fused breaking: a check iteration's force sweep itself breaks the over-stretched bonds, so
+    // f_ is already the force of the new bond set; checked = f_ came from such a sweep, n_dir its
+    // local count of directed bonds broken (summed in the iteration's packed reduction).
+    const bool    fused   = breaking && FusedBreaking();
+    bool          checked = false;
+    PetscInt64    n_dir   = 0;
     for (PetscInt it = 0;; ++it) {
       // One fused pass over the owned dofs: residual max norm and u K u, u u (double-double, from
       // the second iteration on); then a single packed MPI reduction.
@@ -608,11 +653,18 @@ PetscErrorCode Mechanics::RelaxBreaking(bool breaking, PetscInt64 *n_broken)
         DDCombine(&red[0], &red[1], hi8[a], lo8[a]);
         DDCombine(&red[2], &red[3], hi8[4 + a], lo8[4 + a]);
       }
+      red[4]             = checked ? (double)n_dir : 0.0;
       red[2 * kAdrPairs] = bad ? INFINITY : r;
       PetscCall(AdrAllreduce(red));
       r           = red[2 * kAdrPairs];
       residual_   = r;
       iterations_ = it;
+      const PetscInt64 fused_broken = (PetscInt64)red[4] / 2; // pairs broken by this f_'s sweep
+      if (fused_broken) {
+        broken_here += fused_broken;
+        n_broken_total_ += fused_broken;
+        just_broke = true;
+      }
       if (!std::isfinite(r) || !std::isfinite(red[0])) {
         for (size_t k = 0; k < nd; ++k) u4_[4 * (k / 3) + k % 3] = u_save_[k];
         PetscCall(GhostUpdate());
@@ -622,7 +674,13 @@ PetscErrorCode Mechanics::RelaxBreaking(bool breaking, PetscInt64 *n_broken)
       if (!first && !just_broke) c = AdrDamping(red[0], red[2]);
       just_broke = false;
       if (opt_.monitor && (it % opt_.monitor_every == 0)) PetscCall(PetscPrintf(comm_, "  %" PetscInt_FMT " ADR residual norm %14.12e, damping %g\n", it, r, c));
-      if (breaking && (r <= tol || (r <= btol && it % opt_.break_interval == 0))) {
+      if (fused && r <= tol && !(checked && !fused_broken)) {
+        // At rtol, but f_ is not from a check sweep that broke none: check at this u.
+        PetscCall(EvaluateForceBreaking(&n_dir));
+        checked = true;
+        continue;
+      }
+      if (!fused && breaking && (r <= tol || (r <= btol && it % opt_.break_interval == 0))) {
         // Break on the current iterate (u and its ghosts are current), then re-evaluate F at the
         // same u with the new bond set and test again: converged only when a check breaks none.
         PetscInt64 nb = 0;
@@ -691,7 +749,9 @@ PetscErrorCode Mechanics::RelaxBreaking(bool breaking, PetscInt64 *n_broken)
       first = false;
       PetscCall(GhostUpdate());
       std::swap(f_, f_prev_);
-      PetscCall(EvaluateForce());
+      checked = fused && r <= btol && (it + 1) % opt_.break_interval == 0;
+      if (checked) PetscCall(EvaluateForceBreaking(&n_dir));
+      else PetscCall(EvaluateForce());
     }
   }
   PetscCall(PetscLogEventEnd(g_log.mech_relax, 0, 0, 0, 0));
@@ -702,6 +762,17 @@ PetscErrorCode Mechanics::RelaxBreaking(bool breaking, PetscInt64 *n_broken)
   PetscCheck(reason_ != MECH_DIVERGED_MAX_IT || !opt_.error_if_not_converged, comm_, PETSC_ERR_NOT_CONVERGED,
              "Mechanics ADR did not converge in -mech_max_it %" PetscInt_FMT " iterations: residual %g > -mech_rtol %g x load %g N/mm^3", opt_.max_it, residual_, opt_.rtol, load_norm_);
   PetscFunctionReturn(0);
+}
+
+void Mechanics::MarkBroken(int32_t b)
+{
+  const auto  &e  = dom_->stencil.entries[stencil_[b]];
+  const double V  = dom_->volume;
+  broken_[b]      = 1;
+  k_[b]           = 0.0f;
+  const double wg = CriticalBondEnergy(bc_.c[cls_[b]], g_[b], bc_.s0[cls_[b]], e.length) * V * V * e.beta;
+  broken_energy_[0] += wg;
+  broken_energy_[1] += wg / g_[b];
 }
 
 PetscErrorCode Mechanics::Break(PetscInt64 *n_broken)
@@ -757,17 +828,10 @@ PetscErrorCode Mechanics::Break(PetscInt64 *n_broken)
     }
     threshold = lo;
   }
-  const double V = dom_->volume;
-  PetscInt64   nb = 0;
+  PetscInt64 nb = 0;
   for (auto &c : cand) {
     if (c.second < threshold) continue;
-    const int32_t b = c.first;
-    const auto   &e = dom_->stencil.entries[stencil_[b]];
-    broken_[b]      = 1;
-    k_[b]           = 0.0f;
-    const double wg = CriticalBondEnergy(bc_.c[cls_[b]], g_[b], bc_.s0[cls_[b]], e.length) * V * V * e.beta;
-    broken_energy_[0] += wg;
-    broken_energy_[1] += wg / g_[b];
+    MarkBroken(c.first);
     ++nb;
   }
   if (opt_.kernel == MECH_KERNEL_PAIR_ONCE)

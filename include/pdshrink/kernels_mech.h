@@ -30,6 +30,7 @@
 ///                           division; partition-independent bits, ~1e-13 relative to the portable.
 #include <cmath>
 #include <cstdint>
+#include <vector>
 #ifdef __AVX512F__
 #include <immintrin.h>
 #endif
@@ -107,11 +108,22 @@ struct MechRowTable {
   int32_t       n = -1;
 };
 
+/// Bond breaking fused into a force sweep (break_mode during): a bond that is intact (k != 0) and
+/// whose mechanical stretch s - s* reaches s0 of its class breaks on this iterate. It contributes no
+/// force to this sweep and its CSR index is appended to out; the caller then marks it broken (k = 0)
+/// before the next sweep. Both directed copies of a bond see the same stretch bits, so both ends
+/// break it in the same sweep on any partition.
+struct MechBreakSink {
+  const uint8_t        *cls = nullptr;                        // bond class per CSR bond
+  alignas(64) double    s0[8] = {0, 0, 0, 0, 0, 0, 0, 0};    // critical stretch per class
+  std::vector<int32_t> *out = nullptr;                         // CSR indices of the bonds broken
+};
+
 /// MechForceBothEnds with contiguous table loads for full rows: the same arithmetic in the same
 /// order, so bitwise the same forces (the portable kernel).
 inline void MechForceBothEndsRows(int32_t i0, int32_t i1, const int32_t *__restrict start, const int32_t *__restrict partner, const uint8_t *__restrict stencil,
                                   const float *__restrict k, const double *__restrict tab, const MechRowTable &rt, const double *__restrict u4, double *__restrict f,
-                                  double *__restrict sx, double *__restrict sy, double *__restrict sz)
+                                  double *__restrict sx, double *__restrict sy, double *__restrict sz, const MechBreakSink *brk = nullptr)
 {
   const double *__restrict tx = rt.x, *__restrict ty = rt.y, *__restrict tz = rt.z, *__restrict il = rt.inv_len;
   for (int32_t i = i0; i < i1; ++i) {
@@ -140,6 +152,21 @@ inline void MechForceBothEndsRows(int32_t i0, int32_t i1, const int32_t *__restr
         sx[q]            = t * yx;
         sy[q]            = t * yy;
         sz[q]            = t * yz;
+      }
+    }
+    if (brk) {
+      // The breaking test of Mechanics::Break (the same stretch and ratio bits); a bond that
+      // breaks drops out of this sweep's sum.
+      for (int32_t q = 0; q < m; ++q) {
+        if (kp[q] == 0.0f) continue;
+        const int32_t j  = p[q];
+        const double *t4 = &tab[4 * sp[q]];
+        double        r;
+        const double  ms = BondMechanicalStretch(t4, &u4[4 * i], &u4[4 * j], &r);
+        if (ms / brk->s0[brk->cls[b0 + q]] >= 1.0) {
+          sx[q] = sy[q] = sz[q] = 0;
+          brk->out->push_back(b0 + q);
+        }
       }
     }
     const int mp = (m + kMechLanes - 1) / kMechLanes * kMechLanes;
@@ -177,10 +204,15 @@ inline __m512d MechRsqrt(__m512d x)
 /// 7e8 bonds/s/core). A row's force depends only on the row's values, so it is bitwise the same for
 /// any partition; it agrees with the portable kernel to about 1e-13 relative (round-off of 1/r
 /// and FMA contraction), not bitwise.
-inline void MechForceBothEndsAvx512(int32_t i0, int32_t i1, const int32_t *__restrict start, const int32_t *__restrict partner, const uint8_t *__restrict stencil,
-                                    const float *__restrict k, const MechRowTable &rt, const double *__restrict u4, double *__restrict f)
+/// With brk, the fused breaking test: mechanical stretch r/|xi| - (1 + s*) with r = r^2 (1/r) from
+/// the same rsqrt, compared with s0 of the class (a mask; the rare lanes that break are appended
+/// one by one and masked out of the sums).
+template <bool kBreak>
+inline void MechForceBothEndsAvx512T(int32_t i0, int32_t i1, const int32_t *__restrict start, const int32_t *__restrict partner, const uint8_t *__restrict stencil,
+                                     const float *__restrict k, const MechRowTable &rt, const double *__restrict u4, double *__restrict f, const MechBreakSink *brk)
 {
   const __m512d one = _mm512_set1_pd(1.0), zero = _mm512_setzero_pd();
+  const __m512d s0t = kBreak ? _mm512_load_pd(brk->s0) : zero;
   for (int32_t i = i0; i < i1; ++i) {
     const __m512d  uxi = _mm512_set1_pd(u4[4 * i]), uyi = _mm512_set1_pd(u4[4 * i + 1]), uzi = _mm512_set1_pd(u4[4 * i + 2]), hi = _mm512_set1_pd(u4[4 * i + 3]);
     const int32_t  b0 = start[i], m = start[i + 1] - b0;
@@ -208,15 +240,34 @@ inline void MechForceBothEndsAvx512(int32_t i0, int32_t i1, const int32_t *__res
       const __m512d yx = _mm512_add_pd(tx, _mm512_sub_pd(ux, uxi)), yy = _mm512_add_pd(ty, _mm512_sub_pd(uy, uyi)), yz = _mm512_add_pd(tz, _mm512_sub_pd(uz, uzi));
       const __m512d r2 = _mm512_fmadd_pd(yz, yz, _mm512_fmadd_pd(yy, yy, _mm512_mul_pd(yx, yx)));
       const __m512d oh = _mm512_add_pd(one, _mm512_add_pd(hi, hj));
-      const __m512d t  = _mm512_mul_pd(kk, _mm512_fnmadd_pd(oh, MechRsqrt(r2), il));
-      ax               = _mm512_mask3_fmadd_pd(t, yx, ax, mk);
-      ay               = _mm512_mask3_fmadd_pd(t, yy, ay, mk);
-      az               = _mm512_mask3_fmadd_pd(t, yz, az, mk);
+      const __m512d ri = MechRsqrt(r2);
+      const __m512d t  = _mm512_mul_pd(kk, _mm512_fnmadd_pd(oh, ri, il));
+      __mmask8      ma = mk;
+      if (kBreak) {
+        const __m512d  s0 = _mm512_maskz_permutexvar_pd((__mmask8)0xFF, _mm512_maskz_cvtepu8_epi64((__mmask8)0xFF, _mm_maskz_loadu_epi8(mk, brk->cls + b0 + q)), s0t);
+        const __m512d  ms = _mm512_fmsub_pd(_mm512_mul_pd(r2, ri), il, oh);
+        const __mmask8 ov = _mm512_mask_cmp_pd_mask(_mm512_mask_cmp_pd_mask(mk, kk, zero, _CMP_NEQ_OQ), ms, s0, _CMP_GE_OQ);
+        if (ov) {
+          for (int l = 0; l < kMechLanes; ++l)
+            if (ov & (1u << l)) brk->out->push_back(b0 + q + l);
+          ma = (__mmask8)(mk & ~ov);
+        }
+      }
+      ax = _mm512_mask3_fmadd_pd(t, yx, ax, ma);
+      ay = _mm512_mask3_fmadd_pd(t, yy, ay, ma);
+      az = _mm512_mask3_fmadd_pd(t, yz, az, ma);
     }
     f[3 * i]     = MechHSum8(ax);
     f[3 * i + 1] = MechHSum8(ay);
     f[3 * i + 2] = MechHSum8(az);
   }
+}
+
+inline void MechForceBothEndsAvx512(int32_t i0, int32_t i1, const int32_t *__restrict start, const int32_t *__restrict partner, const uint8_t *__restrict stencil,
+                                    const float *__restrict k, const MechRowTable &rt, const double *__restrict u4, double *__restrict f, const MechBreakSink *brk = nullptr)
+{
+  if (brk) MechForceBothEndsAvx512T<true>(i0, i1, start, partner, stencil, k, rt, u4, f, brk);
+  else MechForceBothEndsAvx512T<false>(i0, i1, start, partner, stencil, k, rt, u4, f, nullptr);
 }
 #else
 constexpr bool kMechHaveAvx512 = false;

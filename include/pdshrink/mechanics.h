@@ -19,6 +19,7 @@
 #include <petscvec.h>
 
 #include "pdshrink/domain.h"
+#include "pdshrink/kernels_mech.h"
 #include "pdshrink/materials.h"
 
 namespace pdshrink {
@@ -32,6 +33,7 @@ extern const char *const MechKernels[];
 /// passes: relax to rtol, break, re-relax from the broken state until a pass breaks none;
 /// during: one ADR run that breaks on the current iterate every break_interval iterations once the
 /// residual is below break_rtol x load, and stops at rtol only when a check there breaks none.
+/// With break_fused the test runs inside that iteration's force sweep (no extra sweeps).
 enum MechBreakMode { MECH_BREAK_PASSES, MECH_BREAK_DURING };
 extern const char *const MechBreakModes[];
 
@@ -58,7 +60,8 @@ struct MechOptions {
   PetscInt   break_max      = 0;      // at most this many pairs per pass, 0 = no limit [-]
   MechBreakMode break_mode  = MECH_BREAK_DURING;
   double     break_rtol     = 1e-2;   // during: break only once the residual is below this x load [-], [rtol, 1]
-  PetscInt   break_interval = 10;     // during: ADR iterations between break checks [-], >= 1
+  PetscInt   break_interval = 1;      // during: ADR iterations between break checks [-], >= 1
+  PetscBool  break_fused    = PETSC_TRUE; // during: test bonds inside the force sweep of a check iteration
   PetscBool  remove_rigid   = PETSC_TRUE; // remove rigid modes when no displacement is prescribed
   MechKernel kernel         = MECH_KERNEL_BOTH_ENDS;
 };
@@ -126,6 +129,10 @@ public:
 
   /// Force density F [N/mm^3] at the current u (body forces included) into Force(). Collective.
   PetscErrorCode EvaluateForce();
+  /// EvaluateForce with the breaking test fused into the sweep (what break_mode during with
+  /// break_fused does on a check iteration): every intact bond with s - s* >= s0 breaks, and F
+  /// excludes it. n_broken: pairs broken now (global). Collective.
+  PetscErrorCode EvaluateForceAndBreak(PetscInt64 *n_broken);
   /// Largest bond force density magnitude c g psi |s - s*| V beta over all bonds [N/mm^3]. Collective.
   PetscErrorCode MaxBondForce(double *fmax) const;
   /// Damage D_i (paper Eq 16) and dilatation theta_i of owned points into Damage()/Dilatation(). Collective.
@@ -165,8 +172,9 @@ public:
   PetscInt64          ForceSweeps() const { return sweeps_; }
   /// Directed mechanical bonds of this rank (sweep work). Not collective.
   PetscInt64 LocalDirectedBonds() const { return (PetscInt64)partner_.size(); }
-  /// One force sweep at the current u (no ghost update, no reduction): the benchmark kernel.
-  void ForceSweep();
+  /// One force sweep at the current u (no ghost update, no reduction): the benchmark kernel. With
+  /// sink, the sweep also tests every intact bond and appends the over-stretched ones (kernels_mech.h).
+  void ForceSweep(const MechBreakSink *sink = nullptr);
   /// True when the both_ends kernel runs the AVX-512 path (compiled with __AVX512F__ and the rows
   /// are in stencil order). Not collective.
   bool SweepUsesAvx512() const;
@@ -174,6 +182,14 @@ public:
 
 private:
   PetscErrorCode GhostUpdate();
+  /// EvaluateForce with the breaking test fused into the sweep: the bonds that reach s0 break now
+  /// (local directed count in *n_dir), and F excludes them. Not collective.
+  PetscErrorCode EvaluateForceBreaking(PetscInt64 *n_dir);
+  /// True when RelaxBreaking tests bonds inside the force sweep (break_mode during, break_fused,
+  /// all over-stretched bonds broken, a both_ends kernel).
+  bool           FusedBreaking() const;
+  /// Mark CSR bond b broken (k = 0) and add its critical energy to the broken-bond sums.
+  void           MarkBroken(int32_t b);
   PetscErrorCode AdrAllreduce(double *red) const;
   PetscErrorCode ProjectRigid(double *v) const;
   PetscErrorCode ReferenceLoadNorm(double *norm);
@@ -204,6 +220,7 @@ private:
   std::vector<double> u4_;       // 4 per local point: u, h (storage of state_)
   std::vector<double> f_, f_prev_, f_local_, v_, lambda_, scratch_;
   std::vector<double> body_, u_bc_, u_save_;
+  std::vector<int32_t> newly_broken_; // fused breaking: CSR bonds broken by the last sweep (capacity kept)
   std::vector<uint8_t> fixed_;   // per owned dof: 1 = prescribed or not a mechanical dof
   std::vector<uint8_t> active_;  // per owned point: specimen point with mechanical bonds
   bool   has_bc_ = false;

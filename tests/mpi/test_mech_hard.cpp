@@ -45,7 +45,14 @@ TEST(MechHard, StiffnessContrast100Converges)
   EXPECT_LT(ratio, 0.2);
 }
 
-class Avalanche : public ::testing::TestWithParam<MechBreakMode> {};
+// Breaking strategies: relax/break passes, breaking on the ADR iterate with a separate check
+// sweep, and with the test fused into the force sweep (the default).
+struct BreakVariant {
+  MechBreakMode mode;
+  bool          fused;
+  const char   *name;
+};
+class Avalanche : public ::testing::TestWithParam<BreakVariant> {};
 
 TEST_P(Avalanche, BreaksMostBondsAndStops)
 {
@@ -53,8 +60,9 @@ TEST_P(Avalanche, BreaksMostBondsAndStops)
   ASSERT_EQ(mechtest::BuildBox(PETSC_COMM_WORLD, 2.4, 1.2, 1.2, 0.2, 0, true, nullptr, &d), 0);
   Materials   mat;
   MechOptions opt;
-  opt.rtol = 1e-5;
-  opt.break_mode = GetParam();
+  opt.rtol        = 1e-5;
+  opt.break_mode  = GetParam().mode;
+  opt.break_fused = GetParam().fused ? PETSC_TRUE : PETSC_FALSE;
   Mechanics mech;
   ASSERT_EQ(mech.Setup(d, mat, opt), 0);
   // Shrinkage 6 s0 restrained by clamped end slabs: nearly every bond is over-stretched at once.
@@ -75,7 +83,7 @@ TEST_P(Avalanche, BreaksMostBondsAndStops)
   ASSERT_EQ(mech.ComputeDamage(), 0);
   PetscReal dmax;
   ASSERT_EQ(VecMax(mech.Damage(), nullptr, &dmax), 0);
-  PetscPrintf(PETSC_COMM_WORLD, "  avalanche (break mode %s): %lld of %lld pairs broke in the first pass, %lld more in %d further passes; max damage %.3f; residual %.2e of load\n", MechBreakModes[GetParam()], (long long)first,
+  PetscPrintf(PETSC_COMM_WORLD, "  avalanche (break mode %s): %lld of %lld pairs broke in the first pass, %lld more in %d further passes; max damage %.3f; residual %.2e of load\n", GetParam().name, (long long)first,
               (long long)mech.NumBondPairs(), (long long)more, (int)passes, (double)dmax, mech.ResidualNorm() / std::max(mech.LoadNorm(), 1e-300));
   EXPECT_GT(first, mech.NumBondPairs() / 2);
   EXPECT_LT(passes, opt.max_passes);
@@ -83,7 +91,8 @@ TEST_P(Avalanche, BreaksMostBondsAndStops)
   EXPECT_LE(dmax, 1.0);
 }
 
-INSTANTIATE_TEST_SUITE_P(MechHard, Avalanche, ::testing::Values(MECH_BREAK_PASSES, MECH_BREAK_DURING), [](const ::testing::TestParamInfo<MechBreakMode> &i) { return std::string(MechBreakModes[i.param]); });
+INSTANTIATE_TEST_SUITE_P(MechHard, Avalanche, ::testing::Values(BreakVariant{MECH_BREAK_PASSES, false, "passes"}, BreakVariant{MECH_BREAK_DURING, false, "during_separate"}, BreakVariant{MECH_BREAK_DURING, true, "during_fused"}),
+                         [](const ::testing::TestParamInfo<BreakVariant> &i) { return std::string(i.param.name); });
 
 TEST(MechHard, ErrorsAreCollectiveAndClear)
 {

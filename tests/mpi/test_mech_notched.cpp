@@ -5,11 +5,12 @@
 //
 // Measured (break_mode during; bench_notched at 1, 2, 3 ranks gives the same bits; this file's
 // build differs from the tool's in compile flags, which moves the step sequence and the peaks by
-// up to 0.2 %; rel. change to the previous dx):
-//   dx     delta/a  peak [N]  change   P/P_C'   sigma/sigma_Tada
-//   0.3    3.015    18.88       -      0.80     0.87
-//   0.15   1.507    20.74    +9.9 %    0.88     0.95
-//   0.1    1.005    20.94    +1.0 %    0.90     0.96
+// up to 0.2 %; rel. change to the previous dx; the breaking test fused into every force sweep,
+// the default, and in brackets a separate check every 10 iterations):
+//   dx     delta/a  peak [N]          change   P/P_C'   sigma/sigma_Tada
+//   0.3    3.015    18.84 (18.88)       -      0.80     0.87
+//   0.15   1.507    20.65 (20.74)    +9.6 %    0.88     0.95
+//   0.1    1.005    20.75 (20.94)    +0.5 %    0.89     0.95
 // P_C' = sqrt(2 B G0 / C'(a)) is the LEFM load of the same lattice and clamped boundary conditions
 // from the compliance derivative (23.3 .. 23.6 N at these dx); sigma_Tada = sqrt(E' G0)/(sqrt(pi a)
 // F(a/w)), E' = E/(1 - nu^2), F = Tada's SENT factor (free rotation, 1.494): 15.10 MPa, 21.75 N.

@@ -6,11 +6,14 @@
 #     spherical aggregates of 1.5 mm breaks bonds, first within a horizon of the drying faces
 #     (a homogeneous paste cylinder of this size does not crack at all: the restraint of the
 #     aggregates drives the cracking);
-#  3. the crack measures agree at 1, 2 and 3 ranks: with the default breaking on the ADR iterate
-#     (-mech_break_mode during) within 1 % once the network has formed (60 s, ~4,800 broken bonds)
-#     and within 6 % at 30 s (~170 bonds: the flow differs between rank counts by round-off,
-#     and which of two nearly critical bonds an unconverged iterate breaks first follows it;
-#     measured 4.7 %); with relax/break passes (breaking only at equilibrium) the same bonds break;
+#  3. the crack measures agree at 1, 2 and 3 ranks. With the default breaking on the ADR iterate
+#     (-mech_break_mode during) the flow's round-off differences between rank counts decide which
+#     of two nearly critical bonds an unconverged iterate breaks first, so the crack paths differ
+#     like two realisations of one network: the built-in default scene (~31,700 broken bonds at
+#     300 s) agrees within 1 % in length, volume and width at 300 s (measured 0.28 %, 0.6 %,
+#     0.4 %), and within 10 % at 60 s while the network forms (~10,000 bonds, measured 4.6 %);
+#     with relax/break passes (breaking only at equilibrium) the same bonds break on the
+#     gradient scene at 1 and 3 ranks;
 #  4. tools' pdcracks recomputes the same measures from the output file.
 #   coupled_smoke.sh PDSHRINK MPIEXEC PYTHON SRC WORK
 set -euo pipefail
@@ -21,8 +24,9 @@ BASE=(-geom_diameter 3 -geom_height 3 -geom_dx 0.25 -meso_none -paste_gamma_fact
 "$MPIEXEC" -n 2 "$PDSHRINK" "${BASE[@]}" -paste_permeability 1e-8 -flow_dS_max 0.2 -time_outputs 20,40 -out_dir "$WORK/uniform" > "$WORK/uniform.log" 2>&1
 GRAD=(-geom_diameter 6 -geom_height 6 -geom_dx 0.3 -meso_fraction 0.3 -meso_diameter 1.5 -meso_gap_particles 0.1 -meso_gap_surface 0.1
       -paste_gamma_factor 3 -time_progress_interval 0 -time_checkpoint_interval 0 -time_outputs 30,60)
+"$MPIEXEC" -n 2 "$PDSHRINK" "${GRAD[@]}" -out_dir "$WORK/np2" > "$WORK/np2.log" 2>&1
 for np in 1 2 3; do
-  "$MPIEXEC" --oversubscribe -n $np "$PDSHRINK" "${GRAD[@]}" -out_dir "$WORK/np$np" > "$WORK/np$np.log" 2>&1
+  "$MPIEXEC" --oversubscribe -n $np "$PDSHRINK" -options_file "$SRC/inputs/default.opts" -time_progress_interval 0 -time_checkpoint_interval 0 -out_dir "$WORK/default$np" > "$WORK/default$np.log" 2>&1
 done
 for np in 1 3; do
   "$MPIEXEC" --oversubscribe -n $np "$PDSHRINK" "${GRAD[@]}" -mech_break_mode passes -out_dir "$WORK/passes$np" > "$WORK/passes$np.log" 2>&1
@@ -39,20 +43,21 @@ u = rows("uniform")
 print("uniform drying: broken bonds", [r["broken_bonds"] for r in u], "water loss", [r["water_loss_mm3"] for r in u])
 if any(int(r["broken_bonds"]) != 0 for r in u) or float(u[-1]["water_loss_mm3"]) <= 0:
     print("FAIL: uniform drying must dry the specimen without damage"); bad += 1
-g = {np: rows(f"np{np}") for np in (1, 2, 3)}
-first = g[1][0]
+first = rows("np2")[0]
 print("surface drying, first output: surface", first["surface_length_mm"], "near_aggregate", first["near_aggregate_length_mm"], "internal", first["internal_length_mm"])
 if not float(first["surface_length_mm"]) > 0 or float(first["internal_length_mm"]) > 0.05 * float(first["surface_length_mm"]):
     print("FAIL: damage must start at the drying surface"); bad += 1
-tol = [0.06, 0.01]  # per output time, see the header
+g = {np: rows(f"default{np}") for np in (1, 2, 3)}
+tol = [0.10, 0.01]  # per output time (60 s, 300 s), see the header
 for k in range(len(g[1])):
-    ref = float(g[1][k]["length_mm"])
-    for np in (2, 3):
-        v = float(g[np][k]["length_mm"])
-        rel = abs(v - ref) / max(ref, 1e-300)
-        print(f"t={g[1][k]['time_s']}: length np1 {ref:.6g} np{np} {v:.6g} rel diff {rel:.2e} (bound {tol[k]:g})")
-        if rel > tol[k]:
-            print("FAIL: crack length differs between rank counts by more than the bound"); bad += 1
+    for key in ("length_mm", "volume_mm3", "width_mm"):
+        ref = float(g[1][k][key])
+        for np in (2, 3):
+            v = float(g[np][k][key])
+            rel = abs(v - ref) / max(ref, 1e-300)
+            print(f"default scene t={g[1][k]['time_s']}: {key} np1 {ref:.6g} np{np} {v:.6g} rel diff {rel:.2e} (bound {tol[k]:g})")
+            if rel > tol[k]:
+                print("FAIL: crack measures differ between rank counts by more than the bound"); bad += 1
 p1, p3 = rows("passes1"), rows("passes3")
 for a, b in zip(p1, p3):
     # Same broken bonds (length and count to round-off); the volume uses the openings, which

@@ -1,0 +1,127 @@
+// Breaking fused into the force sweep (-mech_break_fused, the default of break_mode during).
+// At a given u, the fused sweep must break exactly the bonds that Mechanics::Break breaks (the
+// same stretch test on the same bits with the portable kernel; the AVX-512 kernel forms r from
+// rsqrt, so a bond within round-off of s0 may differ), and its force must be the force of the new
+// bond set. The scene: a stiff spherical aggregate in a shrinking paste box, relaxed without
+// breaking, so the bonds around the aggregate are over-stretched and the rest are not.
+#include <gtest/gtest.h>
+
+#include "mech_test_util.h"
+#include "pdshrink/materials.h"
+
+using namespace pdshrink;
+
+namespace {
+PetscErrorCode SetupShrunk(const Domain &d, const Materials &mat, MechOptions opt, Mechanics *m)
+{
+  PetscFunctionBeginUser;
+  PetscCall(m->Setup(d, mat, opt));
+  const BondConstants bc = mat.Constants(d.delta, d.calibration);
+  PetscCall(m->SetFreeStretch(-4.0 * bc.s0[BOND_PASTE], [](const double *, int phase) { return phase == PHASE_PASTE; }));
+  PetscFunctionReturn(0);
+}
+
+struct Scene {
+  mechtest::SpherePhase sph;
+  Domain                d;
+  Materials             mat;
+};
+
+PetscErrorCode BuildScene(Scene *s)
+{
+  PetscFunctionBeginUser;
+  s->sph.c[0] = 1.2, s->sph.c[1] = s->sph.c[2] = 0.8, s->sph.a = 0.5;
+  PetscCall(mechtest::BuildBox(PETSC_COMM_WORLD, 2.4, 1.6, 1.6, 0.2, 0, true, &s->sph, &s->d));
+  PetscFunctionReturn(0);
+}
+} // namespace
+
+class FusedBreak : public ::testing::TestWithParam<MechKernel> {};
+
+TEST_P(FusedBreak, BreaksTheSameBondsAsBreak)
+{
+  Scene s;
+  ASSERT_EQ(BuildScene(&s), 0);
+  MechOptions opt;
+  opt.rtol   = 1e-8;
+  opt.kernel = GetParam();
+  Mechanics a, b;
+  ASSERT_EQ(SetupShrunk(s.d, s.mat, opt, &a), 0);
+  ASSERT_EQ(SetupShrunk(s.d, s.mat, opt, &b), 0);
+  ASSERT_EQ(a.Relax(), 0);
+  ASSERT_EQ(b.Relax(), 0);
+  PetscInt64 na = 0, nb = 0;
+  ASSERT_EQ(a.Break(&na), 0);
+  ASSERT_EQ(a.EvaluateForce(), 0);
+  ASSERT_EQ(b.EvaluateForceAndBreak(&nb), 0);
+  // Force of the new bond set, and damage.
+  double loc[2] = {0, 0};
+  for (size_t k = 0; k < a.Force().size(); ++k) loc[0] = std::max(loc[0], std::fabs(a.Force()[k] - b.Force()[k])), loc[1] = std::max(loc[1], std::fabs(a.Force()[k]));
+  double glob[2];
+  MPI_Allreduce(loc, glob, 2, MPI_DOUBLE, MPI_MAX, PETSC_COMM_WORLD);
+  ASSERT_EQ(a.ComputeDamage(), 0);
+  ASSERT_EQ(b.ComputeDamage(), 0);
+  Vec diff;
+  ASSERT_EQ(VecDuplicate(a.Damage(), &diff), 0);
+  ASSERT_EQ(VecWAXPY(diff, -1.0, a.Damage(), b.Damage()), 0);
+  PetscReal ddmg;
+  ASSERT_EQ(VecNorm(diff, NORM_INFINITY, &ddmg), 0);
+  ASSERT_EQ(VecDestroy(&diff), 0);
+  PetscPrintf(PETSC_COMM_WORLD, "  kernel %s: Break %lld pairs, fused sweep %lld pairs of %lld; max |F_break - F_fused| = %.3e of max |F|; max damage difference %.3e\n", MechKernels[GetParam()], (long long)na,
+              (long long)nb, (long long)a.NumBondPairs(), glob[0] / glob[1], (double)ddmg);
+  EXPECT_GT(na, 0);
+  EXPECT_LT(na, a.NumBondPairs() / 2); // the test scene breaks some, not all
+  if (GetParam() == MECH_KERNEL_BOTH_ENDS_PORTABLE) {
+    EXPECT_EQ(na, nb);
+    EXPECT_EQ(glob[0], 0.0); // bitwise: the same arithmetic, the same bonds
+    EXPECT_EQ(ddmg, 0.0);
+  } else {
+    EXPECT_LE(std::llabs((long long)(na - nb)), std::max(1LL, (long long)na / 1000));
+    EXPECT_LE(glob[0], 1e-12 * glob[1]);
+  }
+  // A second fused sweep at the same u breaks none and leaves F unchanged.
+  const std::vector<double> f1 = b.Force();
+  PetscInt64                again = -1;
+  ASSERT_EQ(b.EvaluateForceAndBreak(&again), 0);
+  EXPECT_EQ(again, 0);
+  double d2 = 0;
+  for (size_t k = 0; k < f1.size(); ++k) d2 = std::max(d2, std::fabs(f1[k] - b.Force()[k]));
+  EXPECT_EQ(mechtest::GlobalMax(PETSC_COMM_WORLD, d2), 0.0);
+}
+
+// One ADR run that breaks as it goes, with the test fused into the sweep and as a separate check:
+// the two take different iterates, so they agree to the scatter of breaking on an unconverged
+// iterate, not bitwise. Both converge, and end crack-stable (a further Break finds nothing).
+TEST(FusedBreak, RelaxAndBreakAgreesWithSeparateCheck)
+{
+  Scene s;
+  ASSERT_EQ(BuildScene(&s), 0);
+  PetscInt64 pairs[2], sweeps[2];
+  double     energy[2];
+  for (int v = 0; v < 2; ++v) {
+    MechOptions opt;
+    opt.rtol           = 1e-6;
+    opt.break_mode     = MECH_BREAK_DURING;
+    opt.break_fused    = v ? PETSC_TRUE : PETSC_FALSE;
+    opt.break_interval = v ? 1 : 10;
+    Mechanics m;
+    ASSERT_EQ(SetupShrunk(s.d, s.mat, opt, &m), 0);
+    PetscInt   passes;
+    PetscInt64 nb;
+    ASSERT_EQ(m.RelaxAndBreak(&passes, &nb), 0);
+    EXPECT_EQ(m.Reason(), MECH_CONVERGED_RTOL);
+    PetscInt64 extra = -1;
+    ASSERT_EQ(m.Break(&extra), 0);
+    EXPECT_EQ(extra, 0);
+    double wg, w0;
+    ASSERT_EQ(m.BrokenBondEnergy(&wg, &w0), 0);
+    pairs[v] = m.NumBrokenPairs(), sweeps[v] = m.ForceSweeps(), energy[v] = wg;
+    PetscPrintf(PETSC_COMM_WORLD, "  during, %s check (interval %d): %lld pairs broken, broken-bond energy %.6e N mm, %lld force sweeps\n", v ? "fused" : "separate", (int)opt.break_interval, (long long)pairs[v], wg,
+                (long long)sweeps[v]);
+  }
+  EXPECT_GT(pairs[0], 0);
+  EXPECT_NEAR((double)pairs[1] / (double)pairs[0], 1.0, 0.05);
+  EXPECT_NEAR(energy[1] / energy[0], 1.0, 0.05);
+}
+
+INSTANTIATE_TEST_SUITE_P(MechBreak, FusedBreak, ::testing::Values(MECH_KERNEL_BOTH_ENDS, MECH_KERNEL_BOTH_ENDS_PORTABLE), [](const ::testing::TestParamInfo<MechKernel> &i) { return std::string(MechKernels[i.param]); });
