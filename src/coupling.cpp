@@ -183,8 +183,17 @@ PetscErrorCode Simulation::Equilibrate(double t, const double *u_eq)
   PetscCall(mech_.SetHygralInput(sp.data()));
   PetscInt   passes = 0;
   PetscInt64 nb     = 0;
+  // A stop signal ends the relaxation at its current iterate (checked collectively every ADR
+  // iteration), so the run can checkpoint within mpirun's grace time instead of being killed.
+  mech_.SetInterrupt([] { return g_stop_signal != 0; });
   PetscCall(mech_.RelaxAndBreak(&passes, &nb));
+  mech_.SetInterrupt(nullptr);
   adr_its_ = adr_its_restart_ + (PetscInt)mech_.ForceSweeps(); // every sweep counts, across restarts
+  if (mech_.Reason() == MECH_INTERRUPTED) {
+    pending_eq_ = true;
+    u_prev_eq_  = u_prev;
+    PetscFunctionReturn(0);
+  }
   ++n_equilibria_;
   if (topt_.coupling == COUPLING_TWO_WAY && t > t_eq_) {
     // Lagged dilatation rate with one bond set (breaking changes no volume).
@@ -386,6 +395,29 @@ PetscErrorCode Simulation::Progress(double t, bool force)
   PetscFunctionReturn(0);
 }
 
+PetscErrorCode Simulation::CouplingCheck(double t, bool at_out, bool fs, const FlowHistory &h_eq, FlowPass *pass, std::vector<double> *sp, std::vector<double> *u_eq)
+{
+  PetscFunctionBeginUser;
+  if (fs) PetscCall(IterateFixedStress(t, h_eq, pass, u_eq));
+  PetscCall(HygralInput(sp));
+  double dmax[2] = {0, 0}, g[2];
+  for (PetscInt l = 0; l < dom_.n_owned; ++l) {
+    dmax[0] = std::max(dmax[0], std::fabs((*sp)[l] - sp_eq_[l]));
+    dmax[1] = std::max(dmax[1], std::fabs((*sp)[l] - sp_check_[l]));
+  }
+  PetscCallMPI(MPI_Allreduce(dmax, g, 2, MPI_DOUBLE, MPI_MAX, comm_));
+  // Coupling interval: aim at a quarter of the tolerance per interval.
+  const double ratio = g[1] / (0.25 * topt_.mech_dsp);
+  interval_          = std::min(topt_.interval_max, interval_ * std::min(2.0, std::max(0.5, ratio > 0 ? 1.0 / std::sqrt(ratio) : 2.0)));
+  sp_check_          = *sp;
+  if (fs || g[0] > topt_.mech_dsp || at_out) {
+    PetscCall(PetscLogStagePush(g_log.stage_mech));
+    PetscCall(Equilibrate(t, fs ? u_eq->data() : nullptr));
+    PetscCall(PetscLogStagePop());
+  }
+  PetscFunctionReturn(0);
+}
+
 PetscErrorCode Simulation::Run()
 {
   PetscFunctionBeginUser;
@@ -396,39 +428,41 @@ PetscErrorCode Simulation::Run()
   std::vector<double> sp, u_eq;
   FlowHistory         h_eq;
   FlowPass            pass;
+  bool                resume = pending_eq_; // restarted from a checkpoint written inside an equilibrium
   while (next_output_ < (PetscInt)topt_.outputs.size()) {
-    const double t_out  = topt_.outputs[next_output_];
-    const bool   at_out = t + interval_ >= t_out * (1 - 1e-12);
-    const double t_next = at_out ? t_out : t + interval_;
-    PetscCall(PetscLogStagePush(g_log.stage_flow));
-    if (fs) { // the first pass of the fixed-stress iteration is the lagged scheme, recorded
-      PetscCall(flow_.GetHistory(&h_eq));
-      pass = FlowPass();
-      flow_.SetRecorder(&pass);
+    const double t_out = topt_.outputs[next_output_];
+    bool         at_out;
+    if (resume) {
+      // The flow is at t already: finish the interrupted equilibrium from its saved iterate.
+      at_out = t >= t_out * (1 - 1e-12);
+      resume = pending_eq_ = false;
+      PetscCall(PetscLogStagePush(g_log.stage_mech));
+      PetscCall(Equilibrate(t, u_prev_eq_.data()));
+      PetscCall(PetscLogStagePop());
+    } else {
+      at_out              = t + interval_ >= t_out * (1 - 1e-12);
+      const double t_next = at_out ? t_out : t + interval_;
+      PetscCall(PetscLogStagePush(g_log.stage_flow));
+      if (fs) { // the first pass of the fixed-stress iteration is the lagged scheme, recorded
+        PetscCall(flow_.GetHistory(&h_eq));
+        pass = FlowPass();
+        flow_.SetRecorder(&pass);
+      }
+      PetscCall(flow_.Advance(t_next));
+      flow_.SetRecorder(nullptr);
+      PetscCall(PetscLogStagePop());
+      t = t_next;
+      if (mech) PetscCall(CouplingCheck(t, at_out, fs, h_eq, &pass, &sp, &u_eq));
+      else interval_ = std::min(topt_.interval_max, 2 * interval_);
     }
-    PetscCall(flow_.Advance(t_next));
-    flow_.SetRecorder(nullptr);
-    PetscCall(PetscLogStagePop());
-    t = t_next;
-    if (mech) {
-      if (fs) PetscCall(IterateFixedStress(t, h_eq, &pass, &u_eq));
-      PetscCall(HygralInput(&sp));
-      double dmax[2] = {0, 0}, g[2];
-      for (PetscInt l = 0; l < dom_.n_owned; ++l) {
-        dmax[0] = std::max(dmax[0], std::fabs(sp[l] - sp_eq_[l]));
-        dmax[1] = std::max(dmax[1], std::fabs(sp[l] - sp_check_[l]));
-      }
-      PetscCallMPI(MPI_Allreduce(dmax, g, 2, MPI_DOUBLE, MPI_MAX, comm_));
-      // Coupling interval: aim at a quarter of the tolerance per interval.
-      const double ratio = g[1] / (0.25 * topt_.mech_dsp);
-      interval_          = std::min(topt_.interval_max, interval_ * std::min(2.0, std::max(0.5, ratio > 0 ? 1.0 / std::sqrt(ratio) : 2.0)));
-      sp_check_          = sp;
-      if (fs || g[0] > topt_.mech_dsp || at_out) {
-        PetscCall(PetscLogStagePush(g_log.stage_mech));
-        PetscCall(Equilibrate(t, fs ? u_eq.data() : nullptr));
-        PetscCall(PetscLogStagePop());
-      }
-    } else interval_ = std::min(topt_.interval_max, 2 * interval_);
+    if (pending_eq_) {
+      // A stop signal arrived during the equilibrium: checkpoint its iterate and stop.
+      if (oopt_.enable) PetscCall(WriteCheckpoint(t));
+      PetscCall(Progress(t, true));
+      PetscCall(PetscPrintf(comm_, "pdshrink: stopped by a signal during the equilibrium at t = %g s; resume with -time_restart %s/%s_checkpoint.h5 (it finishes that equilibrium first)\n", t, oopt_.dir,
+                            oopt_.prefix));
+      break;
+    }
     if (at_out) {
       PetscCall(WriteOutput(t));
       ++next_output_;
@@ -519,6 +553,7 @@ PetscErrorCode Simulation::WriteCheckpoint(double t)
   WriteScalarAttr(g, "flow_have_prev", hist.have_prev ? 1.0 : 0.0);
   WriteScalarAttr(g, "flow_loss", hist.loss);
   WriteScalarAttr(g, "n_particles", have_meso_ ? (double)meso_.particles.size() : 0.0);
+  WriteScalarAttr(g, "pending_equilibrium", pending_eq_ ? 1.0 : 0.0);
   H5Gclose(g);
   PetscCall(out_.WriteNatural(file, "/state/P", hist.P.data(), 1, false));
   PetscCall(out_.WriteNatural(file, "/state/P_prev", hist.P_prev.data(), 1, false));
@@ -528,6 +563,7 @@ PetscErrorCode Simulation::WriteCheckpoint(double t)
   std::vector<double> u;
   PetscCall(LocalDisplacement(&u));
   PetscCall(out_.WriteNatural(file, "/state/u", u.data(), 3, false));
+  if (pending_eq_) PetscCall(out_.WriteNatural(file, "/state/u_last_equilibrium", u_prev_eq_.data(), 3, false));
   // Broken bonds as pairs of natural ids (each pair once), so any rank count can read them.
   std::vector<int64_t> pairs;
   PetscCall(BrokenPairs(&pairs));
@@ -575,6 +611,7 @@ PetscErrorCode Simulation::ReadCheckpoint(const char *path)
   hist.dt_prev   = ReadScalarAttr(g, "flow_dt_prev");
   hist.have_prev = ReadScalarAttr(g, "flow_have_prev") != 0;
   hist.loss      = ReadScalarAttr(g, "flow_loss");
+  pending_eq_    = ReadScalarAttr(g, "pending_equilibrium") == 1.0; // absent (NaN) in older files: no
   H5Gclose(g);
   const PetscInt n = dom_.n_owned;
   hist.P.resize(n);
@@ -587,6 +624,10 @@ PetscErrorCode Simulation::ReadCheckpoint(const char *path)
   PetscCall(out_.ReadNatural(file, "/state/theta_dot", 1, theta_dot_.data()));
   std::vector<double> u(3 * n);
   PetscCall(out_.ReadNatural(file, "/state/u", 3, u.data()));
+  if (pending_eq_) {
+    u_prev_eq_.resize(3 * n);
+    PetscCall(out_.ReadNatural(file, "/state/u_last_equilibrium", 3, u_prev_eq_.data()));
+  }
   std::unordered_set<int64_t> broken;
   {
     hid_t   ds = H5Dopen2(file, "/state/broken_pairs", H5P_DEFAULT);
@@ -625,7 +666,8 @@ PetscErrorCode Simulation::ReadCheckpoint(const char *path)
     PetscCall(mech_.SetHygralInput(sp_eq_.data()));
     if (fopt_.crack_flow == CRACK_FLOW_CUBIC) PetscCall(UpdateCrackFlow()); // the factors of the last equilibrium
   }
-  PetscCall(PetscPrintf(comm_, "Restart from %s at t = %g s: %zu broken bond pairs, next output %" PetscInt_FMT "\n", path, t, broken.size(), next_output_));
+  PetscCall(PetscPrintf(comm_, "Restart from %s at t = %g s: %zu broken bond pairs, next output %" PetscInt_FMT "%s\n", path, t, broken.size(), next_output_,
+                        pending_eq_ ? "; the equilibrium at this time was interrupted and runs first" : ""));
   PetscFunctionReturn(0);
 }
 

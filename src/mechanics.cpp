@@ -20,6 +20,7 @@ const char *MechConvergedReasonName(MechConvergedReason r)
   case MECH_CONVERGED_ZERO_LOAD: return "CONVERGED_ZERO_LOAD";
   case MECH_DIVERGED_MAX_IT: return "DIVERGED_MAX_IT";
   case MECH_DIVERGED_NANORINF: return "DIVERGED_NANORINF";
+  case MECH_INTERRUPTED: return "INTERRUPTED";
   }
   return "UNKNOWN";
 }
@@ -77,9 +78,9 @@ void DDReduce(void *in, void *inout, int *len, MPI_Datatype *)
 }
 
 // One ADR iteration's global reductions packed in one message: kAdrPairs double-double sums
-// (u K u, u u, directed bonds broken by the fused sweep: an exact integer) and one max (the
-// residual norm).
-constexpr int kAdrPairs = 3, kAdrLen = 2 * kAdrPairs + 1;
+// (u K u, u u, directed bonds broken by the fused sweep, interrupt requests: exact integers) and
+// one max (the residual norm).
+constexpr int kAdrPairs = 4, kAdrLen = 2 * kAdrPairs + 1;
 MPI_Datatype  g_adr_type = MPI_DATATYPE_NULL;
 MPI_Op        g_adr_op   = MPI_OP_NULL;
 
@@ -654,6 +655,7 @@ PetscErrorCode Mechanics::RelaxBreaking(bool breaking, PetscInt64 *n_broken)
         DDCombine(&red[2], &red[3], hi8[4 + a], lo8[4 + a]);
       }
       red[4]             = checked ? (double)n_dir : 0.0;
+      red[6]             = (interrupt_ && interrupt_()) ? 1.0 : 0.0;
       red[2 * kAdrPairs] = bad ? INFINITY : r;
       PetscCall(AdrAllreduce(red));
       r           = red[2 * kAdrPairs];
@@ -670,6 +672,10 @@ PetscErrorCode Mechanics::RelaxBreaking(bool breaking, PetscInt64 *n_broken)
         PetscCall(GhostUpdate());
         reason_ = MECH_DIVERGED_NANORINF;
         SETERRQ(comm_, PETSC_ERR_FP, "Mechanics ADR diverged: non-finite force at iteration %" PetscInt_FMT " (load norm %g N/mm^3, -mech_sf %g); u restored to its value at entry", it, load_norm_, opt_.sf);
+      }
+      if (red[6] > 0) {
+        reason_ = MECH_INTERRUPTED;
+        break;
       }
       if (!first && !just_broke) c = AdrDamping(red[0], red[2]);
       just_broke = false;
@@ -757,7 +763,7 @@ PetscErrorCode Mechanics::RelaxBreaking(bool breaking, PetscInt64 *n_broken)
   PetscCall(PetscLogEventEnd(g_log.mech_relax, 0, 0, 0, 0));
   if (n_broken) *n_broken = broken_here;
   if (opt_.converged_reason)
-    PetscCall(PetscPrintf(comm_, "Mechanics ADR %s due to %s iterations %" PetscInt_FMT " (residual %g, load %g N/mm^3)\n", reason_ > 0 ? "converged" : "diverged", MechConvergedReasonName(reason_),
+    PetscCall(PetscPrintf(comm_, "Mechanics ADR %s due to %s iterations %" PetscInt_FMT " (residual %g, load %g N/mm^3)\n", reason_ > 0 ? "converged" : reason_ == MECH_INTERRUPTED ? "stopped" : "diverged", MechConvergedReasonName(reason_),
                           iterations_, residual_, load_norm_));
   PetscCheck(reason_ != MECH_DIVERGED_MAX_IT || !opt_.error_if_not_converged, comm_, PETSC_ERR_NOT_CONVERGED,
              "Mechanics ADR did not converge in -mech_max_it %" PetscInt_FMT " iterations: residual %g > -mech_rtol %g x load %g N/mm^3", opt_.max_it, residual_, opt_.rtol, load_norm_);
@@ -856,6 +862,10 @@ PetscErrorCode Mechanics::RelaxAndBreak(PetscInt *passes, PetscInt64 *n_broken)
   }
   for (p = 1; p <= opt_.max_passes; ++p) {
     PetscCall(Relax());
+    if (reason_ == MECH_INTERRUPTED) {
+      nb = 0;
+      break;
+    }
     PetscCall(Break(&nb));
     total += nb;
     if (!nb) break;

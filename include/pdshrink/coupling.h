@@ -93,6 +93,9 @@ private:
   PetscErrorCode Equilibrate(double t, const double *u_eq = nullptr);
   /// Nonlocal dilatation theta of the owned points at the current u. Collective.
   PetscErrorCode OwnedDilatation(std::vector<double> *theta);
+  /// After a flow interval ending at t: the fixed-stress passes (fs), the S P change since the last
+  /// equilibrium and check, the next coupling interval, and the equilibrium when it is due.
+  PetscErrorCode CouplingCheck(double t, bool at_out, bool fs, const FlowHistory &h_eq, FlowPass *pass, std::vector<double> *sp, std::vector<double> *u_eq);
   PetscErrorCode IterateFixedStress(double t, const FlowHistory &h_eq, FlowPass *pass, std::vector<double> *u_eq);
   PetscErrorCode UpdateCrackFlow();
   PetscErrorCode HygralInput(std::vector<double> *sp) const;
@@ -123,6 +126,10 @@ private:
   double              t_eq_ = 0, interval_ = 1;
   PetscInt            next_output_ = 0, n_equilibria_ = 0, adr_its_ = 0, flow_steps_ = 0;
   PetscInt            adr_its_restart_ = 0; // sweeps done before the restart (progress counter)
+  // A stop signal during an equilibrium ends the relaxation at its iterate: the checkpoint then
+  // holds that iterate and u of the last equilibrium, and the restart finishes the equilibrium.
+  bool                pending_eq_ = false;
+  std::vector<double> u_prev_eq_; // u at the last completed equilibrium (3 per owned point)
   PetscLogDouble      wall_start_ = 0, last_progress_ = 0, last_checkpoint_ = 0;
   double              t_start_ = 0, last_checkpoint_sim_ = 0, last_progress_t_ = 0;
   PetscLogDouble      last_progress_wall_ = 0;

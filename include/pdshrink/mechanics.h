@@ -43,6 +43,7 @@ enum MechConvergedReason {
   MECH_CONVERGED_ZERO_LOAD = 3,
   MECH_DIVERGED_MAX_IT     = -3,
   MECH_DIVERGED_NANORINF   = -9,
+  MECH_INTERRUPTED         = -10, // the interrupt test (SetInterrupt) was true on some rank: u is an iterate
 };
 const char *MechConvergedReasonName(MechConvergedReason r);
 
@@ -110,6 +111,11 @@ public:
   PetscErrorCode ClearLoads();
   /// Number of specimen points (global) inside a region. Collective.
   PetscErrorCode CountPoints(const MechRegion &region, PetscInt64 *n) const;
+
+  /// Interrupt test polled every ADR iteration (e.g. a stop signal); true on any rank stops the
+  /// relaxation (and RelaxAndBreak) at the current iterate with reason MECH_INTERRUPTED, which is
+  /// not an error. nullptr: never. Not collective.
+  void SetInterrupt(std::function<bool()> test) { interrupt_ = std::move(test); }
 
   /// Set u on owned points (3 per point, nullptr = zero) and update ghosts. Collective.
   PetscErrorCode SetDisplacement(const double *u3);
@@ -220,6 +226,7 @@ private:
   std::vector<double> u4_;       // 4 per local point: u, h (storage of state_)
   std::vector<double> f_, f_prev_, f_local_, v_, lambda_, scratch_;
   std::vector<double> body_, u_bc_, u_save_;
+  std::function<bool()> interrupt_;
   std::vector<int32_t> newly_broken_; // fused breaking: CSR bonds broken by the last sweep (capacity kept)
   std::vector<uint8_t> fixed_;   // per owned dof: 1 = prescribed or not a mechanical dof
   std::vector<uint8_t> active_;  // per owned point: specimen point with mechanical bonds
