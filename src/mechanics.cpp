@@ -50,6 +50,7 @@ PetscErrorCode MechProcessOptions(MPI_Comm comm, MechOptions *o)
   PetscCall(PetscOptionsInt("-break_interval", "break_mode during: ADR iterations between bond checks [-], >= 1", "", o->break_interval, &o->break_interval, nullptr));
   PetscCall(PetscOptionsBool("-break_fused", "break_mode during: test bonds inside the force sweep of a check iteration instead of a separate check and re-evaluation (not with -mech_break_fraction < 1, -mech_break_max or -mech_kernel pair_once)", "", o->break_fused, &o->break_fused, nullptr));
   PetscCall(PetscOptionsBool("-remove_rigid", "Remove rigid translation and rotation when no displacement is prescribed (free specimen)", "", o->remove_rigid, &o->remove_rigid, nullptr));
+  PetscCall(PetscOptionsBool("-point_groups", "both_ends with AVX-512: sweep groups of 8 points consecutive along x with contiguous loads instead of gathers (bitwise the same forces)", "", o->point_groups, &o->point_groups, nullptr));
   PetscCall(PetscOptionsEnum("-kernel", "Force sweep: each bond from both ends (partition-independent bits; AVX-512 when built for it), the same with the portable C kernel always, or each owned pair once", "", MechKernels, (PetscEnum)o->kernel, (PetscEnum *)&o->kernel, nullptr));
   PetscOptionsEnd();
   PetscCheck(std::isfinite(o->rtol) && o->rtol > 0 && o->rtol < 1, comm, PETSC_ERR_USER_INPUT, "-mech_rtol %g is out of range (0, 1)", o->rtol);
@@ -214,6 +215,7 @@ PetscErrorCode Mechanics::Setup(const Domain &dom, const Materials &mat, const M
     rowtab_n_ = ordered ? ns : -1;
   }
   if (opt_.kernel == MECH_KERNEL_PAIR_ONCE) RebuildHalf();
+  BuildPointGroups();
 
   u4_.assign(4 * (size_t)n_local_, 0.0);
   f_.assign(3 * (size_t)n_, 0.0);
@@ -434,6 +436,82 @@ PetscErrorCode Mechanics::SetDisplacement(const double *u3)
   PetscFunctionReturn(0);
 }
 
+void Mechanics::BuildPointGroups()
+{
+  lex_perm_.clear(), lex_pos_.clear(), soa_.clear(), grp_rows_.clear(), grp_self_.clear(), grp_base_.clear(), rest_rows_.clear(), grp_k_.clear(), grp_cls_.clear(), row_group_.clear();
+  soa_n_ = 0;
+  if (!(kMechHaveAvx512 && opt_.kernel == MECH_KERNEL_BOTH_ENDS && opt_.point_groups && rowtab_n_ > 0)) return;
+  // Local points in lattice order (z, then y, then x).
+  const Lattice       &lat = dom_->lattice;
+  std::vector<int64_t> key(n_local_);
+  for (PetscInt l = 0; l < n_local_; ++l) {
+    int i, j, k;
+    lat.CellOf(&dom_->x[3 * l], &i, &j, &k);
+    key[l] = (((int64_t)k + (1 << 20)) << 42) | (((int64_t)j + (1 << 20)) << 21) | ((int64_t)i + (1 << 20));
+  }
+  lex_perm_.resize(n_local_);
+  for (PetscInt l = 0; l < n_local_; ++l) lex_perm_[l] = (int32_t)l;
+  std::sort(lex_perm_.begin(), lex_perm_.end(), [&](int32_t a, int32_t b) { return key[a] < key[b]; });
+  lex_pos_.resize(n_local_);
+  for (PetscInt p = 0; p < n_local_; ++p) lex_pos_[lex_perm_[p]] = (int32_t)p;
+  const int32_t ns = rowtab_n_;
+  row_group_.assign(n_, -1);
+  auto full = [&](int32_t l) { return l < n_ && start_[l + 1] - start_[l] == ns; };
+  for (PetscInt p = 0; p + kMechLanes <= n_local_;) {
+    bool ok = true;
+    for (int l = 0; l < kMechLanes && ok; ++l) ok = full(lex_perm_[p + l]) && key[lex_perm_[p + l]] == key[lex_perm_[p]] + l;
+    for (int32_t q = 0; q < ns && ok; ++q) {
+      const int32_t b0 = lex_pos_[partner_[start_[lex_perm_[p]] + q]];
+      for (int l = 1; l < kMechLanes && ok; ++l) ok = lex_pos_[partner_[start_[lex_perm_[p + l]] + q]] == b0 + l;
+    }
+    if (!ok) {
+      ++p;
+      continue;
+    }
+    const int32_t g = (int32_t)grp_self_.size();
+    grp_self_.push_back((int32_t)p);
+    for (int l = 0; l < kMechLanes; ++l) {
+      grp_rows_.push_back(lex_perm_[p + l]);
+      row_group_[lex_perm_[p + l]] = kMechLanes * g + l;
+    }
+    for (int32_t q = 0; q < ns; ++q) {
+      grp_base_.push_back(lex_pos_[partner_[start_[lex_perm_[p]] + q]]);
+      for (int l = 0; l < kMechLanes; ++l) {
+        const int32_t b = start_[lex_perm_[p + l]] + q;
+        grp_k_.push_back(k_[b]);
+        grp_cls_.push_back(cls_[b]);
+      }
+    }
+    p += kMechLanes;
+  }
+  for (PetscInt i = 0; i < n_; ++i)
+    if (row_group_[i] < 0) rest_rows_.push_back((int32_t)i);
+  if (grp_self_.empty()) {
+    lex_perm_.clear(), lex_pos_.clear(), rest_rows_.clear(), row_group_.clear();
+    return;
+  }
+  soa_n_ = (size_t)n_local_ + kMechLanes;
+  soa_.assign(4 * soa_n_, 0.0);
+}
+
+void Mechanics::FillGroupState()
+{
+  double *ux = soa_.data(), *uy = ux + soa_n_, *uz = uy + soa_n_, *h = uz + soa_n_;
+  for (PetscInt p = 0; p < n_local_; ++p) {
+    const double *u = &u4_[4 * (size_t)lex_perm_[p]];
+    ux[p] = u[0], uy[p] = u[1], uz[p] = u[2], h[p] = u[3];
+  }
+}
+
+void Mechanics::ZeroBond(PetscInt i, int32_t b)
+{
+  k_[b] = 0.0f;
+  if (!row_group_.empty() && row_group_[i] >= 0) {
+    const int32_t gl = row_group_[i], g = gl / kMechLanes, l = gl % kMechLanes, q = b - start_[i];
+    grp_k_[((size_t)g * rowtab_n_ + q) * kMechLanes + l] = 0.0f;
+  }
+}
+
 void Mechanics::ForceSweep(const MechBreakSink *sink)
 {
   double *sx = scratch_.data(), *sy = sx + scratch_.size() / 3, *sz = sy + scratch_.size() / 3;
@@ -447,7 +525,15 @@ void Mechanics::ForceSweep(const MechBreakSink *sink)
     rt.x = rowtab_.data(), rt.y = rt.x + np, rt.z = rt.y + np, rt.inv_len = rt.z + np, rt.n = rowtab_n_;
 #ifdef __AVX512F__
     if (opt_.kernel == MECH_KERNEL_BOTH_ENDS && rowtab_n_ > 0) {
-      MechForceBothEndsAvx512(0, (int32_t)n_, start_.data(), partner_.data(), stencil_.data(), k_.data(), rt, u4_.data(), f_.data(), sink);
+      if (soa_n_) {
+        FillGroupState();
+        MechPointGroups G;
+        G.n = (int32_t)grp_self_.size(), G.ns = rowtab_n_, G.rows = grp_rows_.data(), G.self = grp_self_.data(), G.base = grp_base_.data(), G.k = grp_k_.data(), G.cls = grp_cls_.data();
+        G.start = start_.data(), G.ux = soa_.data(), G.uy = G.ux + soa_n_, G.uz = G.uy + soa_n_, G.h = G.uz + soa_n_;
+        if (sink) MechForceGroupsAvx512T<true>(G, rt, f_.data(), sink);
+        else MechForceGroupsAvx512T<false>(G, rt, f_.data(), nullptr);
+        MechForceBothEndsAvx512(0, (int32_t)rest_rows_.size(), start_.data(), partner_.data(), stencil_.data(), k_.data(), rt, u4_.data(), f_.data(), sink, rest_rows_.data());
+      } else MechForceBothEndsAvx512(0, (int32_t)n_, start_.data(), partner_.data(), stencil_.data(), k_.data(), rt, u4_.data(), f_.data(), sink);
       ++sweeps_;
       return;
     }
@@ -775,7 +861,7 @@ void Mechanics::MarkBroken(int32_t b)
   const auto  &e  = dom_->stencil.entries[stencil_[b]];
   const double V  = dom_->volume;
   broken_[b]      = 1;
-  k_[b]           = 0.0f;
+  ZeroBond(std::upper_bound(start_.begin(), start_.end(), b) - start_.begin() - 1, b);
   const double wg = CriticalBondEnergy(bc_.c[cls_[b]], g_[b], bc_.s0[cls_[b]], e.length) * V * V * e.beta;
   broken_energy_[0] += wg;
   broken_energy_[1] += wg / g_[b];
@@ -890,7 +976,7 @@ PetscErrorCode Mechanics::BreakBondsIf(const std::function<bool(const double *xi
       const double *xi = &dom_->x[3 * i], *xj = &dom_->x[3 * (size_t)partner_[b]];
       if (broken_[b] || !(cut(xi, xj) || cut(xj, xi))) continue;
       broken_[b] = 1;
-      k_[b]      = 0.0f;
+      ZeroBond(i, b);
       ++nb;
     }
   if (opt_.kernel == MECH_KERNEL_PAIR_ONCE)

@@ -1,6 +1,7 @@
 static const char help[] = "Force-sweep throughput of the mechanics (directed bond evaluations per second per core) on the paper's lattice,\n"
                            "beside a STREAM-like triad, at 1 .. size ranks (sub-communicators of one run), and one ADR relaxation.\n"
-                           "Kernels: both_ends (AVX-512 when built with it), both_ends_portable, pair_once, alternated sweep by sweep.\n"
+                           "Kernels: both_ends (AVX-512 when built with it), both_ends_portable, pair_once, and both_ends with the fused\n"
+                           "breaking test (both_ends+break), alternated sweep by sweep.\n"
                            "  f_ij = c g psi (s - s*) V beta e_ij,  one sqrt + one division per directed bond.\n"
                            "Run: mpirun -n 2 ./bench_force [-bench_sweeps 7] [-bench_adr 1] [-geom_dx 0.2] [-mech_monitor]\n";
 #include <algorithm>
@@ -48,12 +49,15 @@ PetscErrorCode Triad(MPI_Comm comm, size_t n, int reps, double *gbs)
   PetscFunctionReturn(0);
 }
 
-constexpr int kNumKernels = 3; // MECH_KERNEL_BOTH_ENDS, MECH_KERNEL_BOTH_ENDS_PORTABLE, MECH_KERNEL_PAIR_ONCE
-const MechKernel kKernels[kNumKernels] = {MECH_KERNEL_BOTH_ENDS, MECH_KERNEL_BOTH_ENDS_PORTABLE, MECH_KERNEL_PAIR_ONCE};
+// The last entry is both_ends with the breaking test fused into the sweep (what every iteration of
+// -mech_break_mode during does), with s0 = inf so that no bond breaks and the sweeps stay comparable.
+constexpr int kNumKernels = 4;
+const MechKernel kKernels[kNumKernels] = {MECH_KERNEL_BOTH_ENDS, MECH_KERNEL_BOTH_ENDS_PORTABLE, MECH_KERNEL_PAIR_ONCE, MECH_KERNEL_BOTH_ENDS};
+constexpr int kFusedBreak = 3;
 
 struct Row {
   int    ranks;
-  double ms[kNumKernels], rate[kNumKernels], triad, adr_s, adr_ms_it, adr_sweep_ms_it, maxrel;
+  double ms[kNumKernels], rate[kNumKernels], triad, adr_s, adr_ms_it, adr_sweep_ms_it, maxrel, grouped;
   PetscInt adr_its;
   PetscInt64 bonds, adr_sweeps;
   int    avx512;
@@ -116,18 +120,26 @@ PetscErrorCode RunOn(MPI_Comm comm, const GeomOptions &geom, const PartitionOpti
     PetscCall(m[kern].SetDisplacement(u.data()));
   }
   row->avx512 = m[0].SweepUsesAvx512();
+  std::vector<uint8_t> cls(m[kFusedBreak].LocalDirectedBonds(), 0); // class 0, s0 = inf: tested, never broken
+  std::vector<int32_t> broken_out;
+  MechBreakSink        sink;
+  sink.cls = cls.data();
+  for (double &v : sink.s0) v = INFINITY;
+  sink.out = &broken_out;
   for (PetscInt s = 0; s < sweeps + 1; ++s)
     for (int kern = 0; kern < kNumKernels; ++kern) {
       PetscCallMPI(MPI_Barrier(comm));
       const double t0 = MPI_Wtime();
-      m[kern].ForceSweep();
+      m[kern].ForceSweep(kern == kFusedBreak ? &sink : nullptr);
       double dt = MPI_Wtime() - t0;
       PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, &dt, 1, MPI_DOUBLE, MPI_MAX, comm));
       if (s) t[kern].push_back(dt); // first sweep warms caches and pages
     }
-  PetscInt64 loc = m[0].LocalDirectedBonds(), glob;
-  PetscCallMPI(MPI_Allreduce(&loc, &glob, 1, MPIU_INT64, MPI_SUM, comm));
-  row->bonds = glob;
+  PetscInt64 loc[2] = {m[0].LocalDirectedBonds(), m[0].LocalGroupedBonds()}, globs[2];
+  PetscCallMPI(MPI_Allreduce(loc, globs, 2, MPIU_INT64, MPI_SUM, comm));
+  const PetscInt64 glob = globs[0];
+  row->bonds   = glob;
+  row->grouped = (double)globs[1] / (double)glob;
   for (int kern = 0; kern < kNumKernels; ++kern) {
     row->ms[kern]   = 1e3 * Median(t[kern]);
     row->rate[kern] = (double)glob / Median(t[kern]) / size;
@@ -209,8 +221,9 @@ int main(int argc, char **argv)
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "\nForce sweep, %" PetscInt64_FMT " directed mechanical bonds (median of %" PetscInt_FMT " sweeps, kernels alternated); load average %.2f %.2f %.2f\n",
                         (PetscInt64)rows[0].bonds, sweeps, load[0], load[1], load[2]));
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "both_ends = %s; max |F - F_portable|/max |F| = %.2e\n", rows[0].avx512 ? "AVX-512 (rsqrt14 + 2 Newton)" : "portable", rows[0].maxrel));
+  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "both_ends sweeps %.1f %% of the bonds in point groups (contiguous loads; -mech_point_groups) on 1 rank, %.1f %% on %d\n", 100 * rows[0].grouped, 100 * rows.back().grouped, rows.back().ranks));
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "ranks | kernel             |     ms | bonds/s/core | eff  | triad GB/s\n"));
-  const char *names[kNumKernels] = {"both_ends", "both_ends_portable", "pair_once"};
+  const char *names[kNumKernels] = {"both_ends", "both_ends_portable", "pair_once", "both_ends+break"};
   for (const Row &r : rows)
     for (int kern = 0; kern < kNumKernels; ++kern)
       PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%5d | %-18s | %6.2f | %12.3e | %4.2f | %10.1f\n", r.ranks, names[kern], r.ms[kern], r.rate[kern], r.rate[kern] / rows[0].rate[kern], r.triad));

@@ -207,13 +207,16 @@ inline __m512d MechRsqrt(__m512d x)
 /// With brk, the fused breaking test: mechanical stretch r/|xi| - (1 + s*) with r = r^2 (1/r) from
 /// the same rsqrt, compared with s0 of the class (a mask; the rare lanes that break are appended
 /// one by one and masked out of the sums).
+/// list (optional): the rows to sweep are list[i0 .. i1) instead of i0 .. i1.
 template <bool kBreak>
 inline void MechForceBothEndsAvx512T(int32_t i0, int32_t i1, const int32_t *__restrict start, const int32_t *__restrict partner, const uint8_t *__restrict stencil,
-                                     const float *__restrict k, const MechRowTable &rt, const double *__restrict u4, double *__restrict f, const MechBreakSink *brk)
+                                     const float *__restrict k, const MechRowTable &rt, const double *__restrict u4, double *__restrict f, const MechBreakSink *brk,
+                                     const int32_t *__restrict list = nullptr)
 {
   const __m512d one = _mm512_set1_pd(1.0), zero = _mm512_setzero_pd();
   const __m512d s0t = kBreak ? _mm512_load_pd(brk->s0) : zero;
-  for (int32_t i = i0; i < i1; ++i) {
+  for (int32_t ii = i0; ii < i1; ++ii) {
+    const int32_t  i   = list ? list[ii] : ii;
     const __m512d  uxi = _mm512_set1_pd(u4[4 * i]), uyi = _mm512_set1_pd(u4[4 * i + 1]), uzi = _mm512_set1_pd(u4[4 * i + 2]), hi = _mm512_set1_pd(u4[4 * i + 3]);
     const int32_t  b0 = start[i], m = start[i + 1] - b0;
     const int32_t *p  = partner + b0;
@@ -264,10 +267,84 @@ inline void MechForceBothEndsAvx512T(int32_t i0, int32_t i1, const int32_t *__re
 }
 
 inline void MechForceBothEndsAvx512(int32_t i0, int32_t i1, const int32_t *__restrict start, const int32_t *__restrict partner, const uint8_t *__restrict stencil,
-                                    const float *__restrict k, const MechRowTable &rt, const double *__restrict u4, double *__restrict f, const MechBreakSink *brk = nullptr)
+                                    const float *__restrict k, const MechRowTable &rt, const double *__restrict u4, double *__restrict f, const MechBreakSink *brk = nullptr,
+                                    const int32_t *__restrict list = nullptr)
 {
-  if (brk) MechForceBothEndsAvx512T<true>(i0, i1, start, partner, stencil, k, rt, u4, f, brk);
-  else MechForceBothEndsAvx512T<false>(i0, i1, start, partner, stencil, k, rt, u4, f, nullptr);
+  if (brk) MechForceBothEndsAvx512T<true>(i0, i1, start, partner, stencil, k, rt, u4, f, brk, list);
+  else MechForceBothEndsAvx512T<false>(i0, i1, start, partner, stencil, k, rt, u4, f, nullptr, list);
+}
+
+/// Point groups: 8 owned points that are consecutive lattice cells along x, with full rows in
+/// stencil order, whose partners for every stencil entry q are again 8 consecutive cells. In a
+/// structure-of-arrays copy of the state in lattice (z, y, x) order those partners are 8
+/// consecutive entries, so the sweep vectorises over the 8 points with contiguous loads instead
+/// of gathers. Lane l of the group accumulates entry q into accumulator q mod 8, in increasing q,
+/// and the 8 accumulators are summed in the LaneSum tree: exactly the operations and order of
+/// MechForceBothEndsAvx512 on each of the 8 rows, so the forces are bitwise the same.
+struct MechPointGroups {
+  int32_t        n = 0, ns = 0;           // groups, stencil entries per (full) row
+  const int32_t *rows  = nullptr;         // 8 local row indices per group
+  const int32_t *self  = nullptr;         // SoA index of the group's first point
+  const int32_t *base  = nullptr;         // ns SoA indices per group: partner of lane 0 for entry q
+  const float   *k     = nullptr;         // 8 per (group, q): k of lane l (0 when broken)
+  const uint8_t *cls   = nullptr;         // 8 per (group, q): bond class (fused breaking)
+  const int32_t *start = nullptr;         // CSR row starts (bond index of a broken lane)
+  const double  *ux = nullptr, *uy = nullptr, *uz = nullptr, *h = nullptr; // SoA state
+};
+
+template <bool kBreak>
+inline void MechForceGroupsAvx512T(const MechPointGroups &G, const MechRowTable &rt, double *__restrict f, const MechBreakSink *brk)
+{
+  const __m512d one = _mm512_set1_pd(1.0), zero = _mm512_setzero_pd();
+  const __m512d s0t = kBreak ? _mm512_load_pd(brk->s0) : zero;
+  const int32_t ns = G.ns, nfull = ns / kMechLanes * kMechLanes;
+  for (int32_t g = 0; g < G.n; ++g) {
+    const int32_t  s0i = G.self[g];
+    const __m512d  uxi = _mm512_loadu_pd(G.ux + s0i), uyi = _mm512_loadu_pd(G.uy + s0i), uzi = _mm512_loadu_pd(G.uz + s0i), hi = _mm512_loadu_pd(G.h + s0i);
+    const int32_t *bq = G.base + (size_t)g * ns;
+    const float   *kq = G.k + (size_t)g * ns * kMechLanes;
+    __m512d        ax[kMechLanes], ay[kMechLanes], az[kMechLanes];
+    for (int r = 0; r < kMechLanes; ++r) ax[r] = ay[r] = az[r] = zero;
+    auto bond = [&](int32_t q, int r) __attribute__((always_inline)) {
+      const int32_t j  = bq[q];
+      const __m512d kk = _mm512_maskz_cvtps_pd((__mmask8)0xFF, _mm256_loadu_ps(kq + (size_t)q * kMechLanes));
+      const __m512d yx = _mm512_add_pd(_mm512_set1_pd(rt.x[q]), _mm512_sub_pd(_mm512_loadu_pd(G.ux + j), uxi));
+      const __m512d yy = _mm512_add_pd(_mm512_set1_pd(rt.y[q]), _mm512_sub_pd(_mm512_loadu_pd(G.uy + j), uyi));
+      const __m512d yz = _mm512_add_pd(_mm512_set1_pd(rt.z[q]), _mm512_sub_pd(_mm512_loadu_pd(G.uz + j), uzi));
+      const __m512d r2 = _mm512_fmadd_pd(yz, yz, _mm512_fmadd_pd(yy, yy, _mm512_mul_pd(yx, yx)));
+      const __m512d oh = _mm512_add_pd(one, _mm512_add_pd(hi, _mm512_loadu_pd(G.h + j)));
+      const __m512d il = _mm512_set1_pd(rt.inv_len[q]);
+      const __m512d ri = MechRsqrt(r2);
+      const __m512d t  = _mm512_mul_pd(kk, _mm512_fnmadd_pd(oh, ri, il));
+      if (kBreak) {
+        const __m512d  s0 = _mm512_maskz_permutexvar_pd((__mmask8)0xFF, _mm512_maskz_cvtepu8_epi64((__mmask8)0xFF, _mm_loadl_epi64((const __m128i *)(G.cls + (size_t)(g * ns + q) * kMechLanes))), s0t);
+        const __m512d  ms = _mm512_fmsub_pd(_mm512_mul_pd(r2, ri), il, oh);
+        const __mmask8 ov = _mm512_mask_cmp_pd_mask(_mm512_cmp_pd_mask(kk, zero, _CMP_NEQ_OQ), ms, s0, _CMP_GE_OQ);
+        if (ov) {
+          for (int l = 0; l < kMechLanes; ++l)
+            if (ov & (1u << l)) brk->out->push_back(G.start[G.rows[8 * g + l]] + q);
+          const __mmask8 keep = (__mmask8)~ov;
+          ax[r] = _mm512_mask3_fmadd_pd(t, yx, ax[r], keep), ay[r] = _mm512_mask3_fmadd_pd(t, yy, ay[r], keep), az[r] = _mm512_mask3_fmadd_pd(t, yz, az[r], keep);
+          return;
+        }
+      }
+      ax[r] = _mm512_fmadd_pd(t, yx, ax[r]);
+      ay[r] = _mm512_fmadd_pd(t, yy, ay[r]);
+      az[r] = _mm512_fmadd_pd(t, yz, az[r]);
+    };
+    for (int32_t q0 = 0; q0 < nfull; q0 += kMechLanes) {
+#pragma GCC unroll 8
+      for (int r = 0; r < kMechLanes; ++r) bond(q0 + r, r);
+    }
+    for (int32_t q = nfull; q < ns; ++q) bond(q, q - nfull);
+    const __m512d X = _mm512_add_pd(_mm512_add_pd(_mm512_add_pd(ax[0], ax[1]), _mm512_add_pd(ax[2], ax[3])), _mm512_add_pd(_mm512_add_pd(ax[4], ax[5]), _mm512_add_pd(ax[6], ax[7])));
+    const __m512d Y = _mm512_add_pd(_mm512_add_pd(_mm512_add_pd(ay[0], ay[1]), _mm512_add_pd(ay[2], ay[3])), _mm512_add_pd(_mm512_add_pd(ay[4], ay[5]), _mm512_add_pd(ay[6], ay[7])));
+    const __m512d Z = _mm512_add_pd(_mm512_add_pd(_mm512_add_pd(az[0], az[1]), _mm512_add_pd(az[2], az[3])), _mm512_add_pd(_mm512_add_pd(az[4], az[5]), _mm512_add_pd(az[6], az[7])));
+    alignas(64) double xs[kMechLanes], ys[kMechLanes], zs[kMechLanes];
+    _mm512_store_pd(xs, X), _mm512_store_pd(ys, Y), _mm512_store_pd(zs, Z);
+    const int32_t *rw = G.rows + 8 * (size_t)g;
+    for (int l = 0; l < kMechLanes; ++l) f[3 * rw[l]] = xs[l], f[3 * rw[l] + 1] = ys[l], f[3 * rw[l] + 2] = zs[l];
+  }
 }
 #else
 constexpr bool kMechHaveAvx512 = false;

@@ -63,6 +63,7 @@ struct MechOptions {
   double     break_rtol     = 1e-2;   // during: break only once the residual is below this x load [-], [rtol, 1]
   PetscInt   break_interval = 1;      // during: ADR iterations between break checks [-], >= 1
   PetscBool  break_fused    = PETSC_TRUE; // during: test bonds inside the force sweep of a check iteration
+  PetscBool  point_groups   = PETSC_TRUE; // both_ends AVX-512: sweep groups of 8 x-consecutive points with contiguous loads
   PetscBool  remove_rigid   = PETSC_TRUE; // remove rigid modes when no displacement is prescribed
   MechKernel kernel         = MECH_KERNEL_BOTH_ENDS;
 };
@@ -184,6 +185,8 @@ public:
   /// True when the both_ends kernel runs the AVX-512 path (compiled with __AVX512F__ and the rows
   /// are in stencil order). Not collective.
   bool SweepUsesAvx512() const;
+  /// Directed bonds of this rank swept in point groups (contiguous loads). Not collective.
+  PetscInt64 LocalGroupedBonds() const { return (PetscInt64)grp_k_.size(); }
   const MechOptions &Options() const { return opt_; }
 
 private:
@@ -196,6 +199,12 @@ private:
   bool           FusedBreaking() const;
   /// Mark CSR bond b broken (k = 0) and add its critical energy to the broken-bond sums.
   void           MarkBroken(int32_t b);
+  /// k of bond b of row i becomes 0 (broken), in the CSR and in the point-group copy.
+  void           ZeroBond(PetscInt i, int32_t b);
+  /// Find the point groups (MechPointGroups) and the remaining rows. Not collective.
+  void           BuildPointGroups();
+  /// Copy u4 into the structure-of-arrays state in lattice order (before a grouped sweep).
+  void           FillGroupState();
   PetscErrorCode AdrAllreduce(double *red) const;
   PetscErrorCode ProjectRigid(double *v) const;
   PetscErrorCode ReferenceLoadNorm(double *norm);
@@ -227,6 +236,15 @@ private:
   std::vector<double> f_, f_prev_, f_local_, v_, lambda_, scratch_;
   std::vector<double> body_, u_bc_, u_save_;
   std::function<bool()> interrupt_;
+  // Point groups (AVX-512 both_ends): lattice order of the local points, the groups and the rows
+  // swept by the row kernel (all others).
+  std::vector<int32_t> lex_perm_, lex_pos_;       // SoA index -> local point, local point -> SoA index
+  std::vector<double>  soa_;                      // 4 arrays of n_local + 8: u_x, u_y, u_z, h
+  std::vector<int32_t> grp_rows_, grp_self_, grp_base_, rest_rows_;
+  std::vector<float>   grp_k_;
+  std::vector<uint8_t> grp_cls_;
+  std::vector<int32_t> row_group_;                // per owned row: 8 g + lane, or -1
+  size_t               soa_n_ = 0;
   std::vector<int32_t> newly_broken_; // fused breaking: CSR bonds broken by the last sweep (capacity kept)
   std::vector<uint8_t> fixed_;   // per owned dof: 1 = prescribed or not a mechanical dof
   std::vector<uint8_t> active_;  // per owned point: specimen point with mechanical bonds

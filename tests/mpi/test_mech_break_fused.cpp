@@ -125,3 +125,50 @@ TEST(FusedBreak, RelaxAndBreakAgreesWithSeparateCheck)
 }
 
 INSTANTIATE_TEST_SUITE_P(MechBreak, FusedBreak, ::testing::Values(MECH_KERNEL_BOTH_ENDS, MECH_KERNEL_BOTH_ENDS_PORTABLE), [](const ::testing::TestParamInfo<MechKernel> &i) { return std::string(MechKernels[i.param]); });
+
+// Point groups (-mech_point_groups, AVX-512 both_ends): 8 points consecutive along x swept with
+// contiguous loads from a lattice-ordered copy of the state must give bitwise the forces of the
+// row kernel, with and without the fused breaking test, and break the same bonds.
+TEST(PointGroups, BitwiseTheRowKernelForces)
+{
+  mechtest::SpherePhase sph;
+  sph.c[0] = 2.0, sph.c[1] = sph.c[2] = 1.0, sph.a = 0.5;
+  Domain d;
+  ASSERT_EQ(mechtest::BuildBox(PETSC_COMM_WORLD, 4.0, 2.0, 2.0, 0.2, 0, true, &sph, &d), 0);
+  Materials   mat;
+  Mechanics   m[2];
+  MechOptions opt;
+  for (int v = 0; v < 2; ++v) {
+    opt.point_groups = v ? PETSC_TRUE : PETSC_FALSE;
+    ASSERT_EQ(SetupShrunk(d, mat, opt, &m[v]), 0);
+  }
+  if (!m[1].SweepUsesAvx512()) GTEST_SKIP() << "not built with AVX-512";
+  PetscInt64 grouped = m[1].LocalGroupedBonds(), all = m[1].LocalDirectedBonds(), g[2] = {0, 0}, l[2] = {grouped, all};
+  MPI_Allreduce(l, g, 2, MPIU_INT64, MPI_SUM, PETSC_COMM_WORLD);
+  PetscPrintf(PETSC_COMM_WORLD, "  point groups hold %lld of %lld directed bonds\n", (long long)g[0], (long long)g[1]);
+  EXPECT_GT(g[0], 0);
+  EXPECT_EQ(m[0].LocalGroupedBonds(), 0);
+  // The same ADR trajectory (bitwise forces give bitwise iterates), then the forces and the fused
+  // test at the relaxed, partly over-stretched state.
+  for (int v = 0; v < 2; ++v) ASSERT_EQ(m[v].Relax(), 0);
+  EXPECT_EQ(m[0].Iterations(), m[1].Iterations());
+  double du = 0;
+  for (PetscInt i = 0; i < 4 * d.n_owned; ++i) du = std::max(du, std::fabs(m[0].State()[i] - m[1].State()[i]));
+  EXPECT_EQ(mechtest::GlobalMax(PETSC_COMM_WORLD, du), 0.0) << "ADR iterates";
+  PetscInt64 nb[2];
+  for (int pass = 0; pass < 2; ++pass) {
+    for (int v = 0; v < 2; ++v) ASSERT_EQ(pass ? m[v].EvaluateForceAndBreak(&nb[v]) : m[v].EvaluateForce(), 0);
+    double dmax = 0;
+    for (size_t k = 0; k < m[0].Force().size(); ++k) dmax = std::max(dmax, std::fabs(m[0].Force()[k] - m[1].Force()[k]));
+    EXPECT_EQ(mechtest::GlobalMax(PETSC_COMM_WORLD, dmax), 0.0) << (pass ? "with the fused breaking test" : "force sweep");
+  }
+  PetscPrintf(PETSC_COMM_WORLD, "  fused test broke %lld (rows) and %lld (groups) pairs\n", (long long)nb[0], (long long)nb[1]);
+  EXPECT_EQ(nb[0], nb[1]);
+  EXPECT_GT(nb[0], 0);
+  EXPECT_LT(nb[0], g[1] / 4);
+  // After breaking, the group copy of k is in step: the next sweep agrees too.
+  for (int v = 0; v < 2; ++v) ASSERT_EQ(m[v].EvaluateForce(), 0);
+  double dmax = 0;
+  for (size_t k = 0; k < m[0].Force().size(); ++k) dmax = std::max(dmax, std::fabs(m[0].Force()[k] - m[1].Force()[k]));
+  EXPECT_EQ(mechtest::GlobalMax(PETSC_COMM_WORLD, dmax), 0.0);
+}
