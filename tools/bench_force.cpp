@@ -1,7 +1,7 @@
 static const char help[] = "Force-sweep throughput of the mechanics (directed bond evaluations per second per core) on the paper's lattice,\n"
                            "beside a STREAM-like triad, at 1 .. size ranks (sub-communicators of one run), and one ADR relaxation.\n"
                            "Kernels: both_ends (AVX-512 when built with it), both_ends_portable, pair_once, and both_ends with the fused\n"
-                           "breaking test (both_ends+break), alternated sweep by sweep.\n"
+                           "breaking test (both_ends+break), and both_ends without point groups (rows only), alternated sweep by sweep.\n"
                            "  f_ij = c g psi (s - s*) V beta e_ij,  one sqrt + one division per directed bond.\n"
                            "Run: mpirun -n 2 ./bench_force [-bench_sweeps 7] [-bench_adr 1] [-geom_dx 0.2] [-mech_monitor]\n";
 #include <algorithm>
@@ -51,9 +51,10 @@ PetscErrorCode Triad(MPI_Comm comm, size_t n, int reps, double *gbs)
 
 // The last entry is both_ends with the breaking test fused into the sweep (what every iteration of
 // -mech_break_mode during does), with s0 = inf so that no bond breaks and the sweeps stay comparable.
-constexpr int kNumKernels = 4;
-const MechKernel kKernels[kNumKernels] = {MECH_KERNEL_BOTH_ENDS, MECH_KERNEL_BOTH_ENDS_PORTABLE, MECH_KERNEL_PAIR_ONCE, MECH_KERNEL_BOTH_ENDS};
-constexpr int kFusedBreak = 3;
+// Entry 4 is both_ends without point groups (every row by the gather kernel).
+constexpr int kNumKernels = 5;
+const MechKernel kKernels[kNumKernels] = {MECH_KERNEL_BOTH_ENDS, MECH_KERNEL_BOTH_ENDS_PORTABLE, MECH_KERNEL_PAIR_ONCE, MECH_KERNEL_BOTH_ENDS, MECH_KERNEL_BOTH_ENDS};
+constexpr int kFusedBreak = 3, kRowsOnly = 4;
 
 struct Row {
   int    ranks;
@@ -115,6 +116,7 @@ PetscErrorCode RunOn(MPI_Comm comm, const GeomOptions &geom, const PartitionOpti
   for (int kern = 0; kern < kNumKernels; ++kern) {
     MechOptions o = mopt;
     o.kernel      = kKernels[kern];
+    if (kern == kRowsOnly) o.point_groups = PETSC_FALSE;
     PetscCall(m[kern].Setup(d, mat, o));
     PetscCall(m[kern].SetFreeStretch(sstar.data()));
     PetscCall(m[kern].SetDisplacement(u.data()));
@@ -223,7 +225,7 @@ int main(int argc, char **argv)
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "both_ends = %s; max |F - F_portable|/max |F| = %.2e\n", rows[0].avx512 ? "AVX-512 (rsqrt14 + 2 Newton)" : "portable", rows[0].maxrel));
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "both_ends sweeps %.1f %% of the bonds in point groups (contiguous loads; -mech_point_groups) on 1 rank, %.1f %% on %d\n", 100 * rows[0].grouped, 100 * rows.back().grouped, rows.back().ranks));
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "ranks | kernel             |     ms | bonds/s/core | eff  | triad GB/s\n"));
-  const char *names[kNumKernels] = {"both_ends", "both_ends_portable", "pair_once", "both_ends+break"};
+  const char *names[kNumKernels] = {"both_ends", "both_ends_portable", "pair_once", "both_ends+break", "both_ends rows only"};
   for (const Row &r : rows)
     for (int kern = 0; kern < kNumKernels; ++kern)
       PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%5d | %-18s | %6.2f | %12.3e | %4.2f | %10.1f\n", r.ranks, names[kern], r.ms[kern], r.rate[kern], r.rate[kern] / rows[0].rate[kern], r.triad));
