@@ -50,6 +50,17 @@ PetscErrorCode TimeProcessOptions(MPI_Comm comm, TimeOptions *opt)
   PetscCall(PetscOptionsReal("-fixed_stress_K", "Modulus K of the fixed-stress term (alpha^2 S^2/K)(P^{j+1} - P^j)/dt [MPa], >= 0 (0: paste E/(3(1 - 2 nu)), 10000 MPa at defaults)", "", opt->fixed_stress_K, &opt->fixed_stress_K, nullptr));
   PetscCall(PetscOptionsBool("-fixed_stress_monitor", "Print the pressure change of every fixed-stress pass", "", opt->fixed_stress_monitor, &opt->fixed_stress_monitor, nullptr));
   PetscOptionsEnd();
+  {
+    char      alias[PETSC_MAX_PATH_LEN] = "";
+    PetscBool aset                      = PETSC_FALSE;
+    PetscOptionsBegin(comm, nullptr, "Restart", "");
+    PetscCall(PetscOptionsString("-restart", "Resume from this checkpoint file (the same as -time_restart)", "", alias, alias, sizeof alias, &aset));
+    PetscOptionsEnd();
+    if (aset) {
+      PetscCheck(!opt->restart[0] || std::strcmp(opt->restart, alias) == 0, comm, PETSC_ERR_USER_INPUT, "-restart '%s' and -time_restart '%s' name different checkpoints: give one", alias, opt->restart);
+      std::snprintf(opt->restart, sizeof opt->restart, "%s", alias);
+    }
+  }
   if (set) {
     PetscCheck(nout > 0, comm, PETSC_ERR_USER_INPUT, "-time_outputs needs at least one time");
     opt->outputs.assign(outs, outs + nout);

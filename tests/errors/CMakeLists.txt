@@ -34,3 +34,4 @@ pdshrink_error_case(fixed_stress_one_way 2 "-time_fixed_stress_its 3 iterates th
 pdshrink_error_case(fixed_stress_explicit 2 "-time_fixed_stress_its 3 needs -flow_scheme implicit" -time_fixed_stress_its 3 -flow_scheme explicit -geom_diameter 4 -geom_height 4 -geom_dx 0.5 -meso_none)
 pdshrink_error_case(crack_flow_flow_only 2 "-flow_crack_flow cubic feeds the crack openings back to the flow: it needs -time_coupling two_way" -flow_crack_flow cubic -time_coupling flow_only -geom_diameter 4 -geom_height 4 -geom_dx 0.5 -meso_none)
 pdshrink_error_case(crack_flow_explicit 2 "-flow_crack_flow cubic needs -flow_scheme implicit" -flow_crack_flow cubic -flow_scheme explicit -geom_diameter 4 -geom_height 4 -geom_dx 0.5 -meso_none)
+pdshrink_error_case(restart_conflict 2 "-restart .* and -time_restart .* name different checkpoints: give one" -restart /tmp/a.h5 -time_restart /tmp/b.h5)
