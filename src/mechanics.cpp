@@ -553,11 +553,13 @@ PetscErrorCode Mechanics::AdrAllreduce(double *red) const
   PetscFunctionReturn(0);
 }
 
-PetscErrorCode Mechanics::EvaluateForce()
+PetscErrorCode Mechanics::EvaluateForce() { return EvaluateForceSink(nullptr); }
+
+PetscErrorCode Mechanics::EvaluateForceSink(const MechBreakSink *sink)
 {
   PetscFunctionBeginUser;
   PetscCall(PetscLogEventBegin(g_log.mech_force, 0, 0, 0, 0));
-  ForceSweep();
+  ForceSweep(sink);
   for (size_t k = 0; k < f_.size(); ++k) f_[k] += body_[k];
   PetscCall(PetscLogFlops(kFlopsPerBond * (opt_.kernel == MECH_KERNEL_PAIR_ONCE ? hpartner_.size() : partner_.size())));
   PetscCall(PetscLogEventEnd(g_log.mech_force, 0, 0, 0, 0));
@@ -573,17 +575,13 @@ PetscErrorCode Mechanics::EvaluateForceBreaking(PetscInt64 *n_dir)
 {
   PetscFunctionBeginUser;
   PetscCheck(opt_.kernel != MECH_KERNEL_PAIR_ONCE, PETSC_COMM_SELF, PETSC_ERR_SUP, "Fused breaking needs a both_ends kernel");
-  PetscCall(PetscLogEventBegin(g_log.mech_force, 0, 0, 0, 0));
   MechBreakSink sink;
   sink.cls = cls_.data();
   for (int c = 0; c < 3; ++c) sink.s0[c] = bc_.s0[c];
   for (int c = 3; c < 8; ++c) sink.s0[c] = INFINITY;
   newly_broken_.clear();
   sink.out = &newly_broken_;
-  ForceSweep(&sink);
-  for (size_t k = 0; k < f_.size(); ++k) f_[k] += body_[k];
-  PetscCall(PetscLogFlops(kFlopsPerBond * partner_.size()));
-  PetscCall(PetscLogEventEnd(g_log.mech_force, 0, 0, 0, 0));
+  PetscCall(EvaluateForceSink(&sink));
   for (const int32_t b : newly_broken_) MarkBroken(b);
   *n_dir = (PetscInt64)newly_broken_.size();
   PetscFunctionReturn(0);

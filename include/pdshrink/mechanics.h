@@ -194,6 +194,8 @@ private:
   /// EvaluateForce with the breaking test fused into the sweep: the bonds that reach s0 break now
   /// (local directed count in *n_dir), and F excludes them. Not collective.
   PetscErrorCode EvaluateForceBreaking(PetscInt64 *n_dir);
+  /// One force sweep (with the fused breaking test when sink is set), body forces, log event.
+  PetscErrorCode EvaluateForceSink(const MechBreakSink *sink);
   /// True when RelaxBreaking tests bonds inside the force sweep (break_mode during, break_fused,
   /// all over-stretched bonds broken, a both_ends kernel).
   bool           FusedBreaking() const;

@@ -32,12 +32,13 @@ for np in 1 3; do
   "$MPIEXEC" --oversubscribe -n $np "$PDSHRINK" "${GRAD[@]}" -mech_break_mode passes -out_dir "$WORK/passes$np" > "$WORK/passes$np.log" 2>&1
 done
 "$MPIEXEC" -n 2 "$PDCRACKS" -file "$WORK/np2/pdshrink.h5" > "$WORK/pdcracks.log" 2>&1
-"$PYTHON" - "$WORK" <<'PY'
-import csv, re, sys
+"$PYTHON" - "$WORK" "$SRC" <<'PY'
+import re, sys
+sys.path.insert(0, sys.argv[2] + "/tests/regression")
+from crackcsv import rows as csv_rows
 work = sys.argv[1]
 def rows(d):
-    with open(f"{work}/{d}/pdshrink_cracks.csv") as f:
-        return list(csv.DictReader(f))
+    return csv_rows(work, d)
 bad = 0
 u = rows("uniform")
 print("uniform drying: broken bonds", [r["broken_bonds"] for r in u], "water loss", [r["water_loss_mm3"] for r in u])

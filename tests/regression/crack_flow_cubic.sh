@@ -15,12 +15,13 @@ SCENE=(-geom_diameter 3 -geom_height 3 -geom_dx 0.25 -meso_fraction 0.2 -meso_di
 "$MPIEXEC" -n 2 "$PDSHRINK" "${SCENE[@]}" -time_outputs 20 -flow_crack_flow cubic -out_dir "$WORK/first" > "$WORK/first.log" 2>&1
 "$MPIEXEC" -n 2 "$PDSHRINK" "${SCENE[@]}" -time_outputs 20,45 -flow_crack_flow cubic -time_restart "$WORK/first/pdshrink_checkpoint.h5" -out_dir "$WORK/restart" > "$WORK/restart.log" 2>&1
 "$PYTHON" "$SRC/tests/regression/compare_final.py" "$WORK/cubic/pdshrink.h5" "$WORK/restart/pdshrink.h5" --bitwise
-"$PYTHON" - "$WORK" <<'PY'
-import csv, sys
+"$PYTHON" - "$WORK" "$SRC" <<'PY'
+import sys
+sys.path.insert(0, sys.argv[2] + "/tests/regression")
+from crackcsv import rows as csv_rows
 work = sys.argv[1]
 def rows(d):
-    with open(f"{work}/{d}/pdshrink_cracks.csv") as f:
-        return list(csv.DictReader(f))
+    return csv_rows(work, d)
 bad = 0
 n, c = rows("none")[-1], rows("cubic")[-1]
 ln, lc = float(n["water_loss_mm3"]), float(c["water_loss_mm3"])

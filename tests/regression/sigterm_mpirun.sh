@@ -29,12 +29,13 @@ grep -E "^pdshrink: stopped" "$WORK/killed.log" || { echo "FAIL: no stop message
 test -f "$WORK/killed/pdshrink_checkpoint.h5" || { echo "FAIL: no checkpoint"; exit 1; }
 "$MPIEXEC" -n 2 "$PDSHRINK" "${SCENE[@]}" -out_dir "$WORK/restart" -time_restart "$WORK/killed/pdshrink_checkpoint.h5" > "$WORK/restart.log" 2>&1
 grep "^Restart from" "$WORK/restart.log"
-"$PYTHON" - "$WORK" <<'PY'
-import csv, sys
+"$PYTHON" - "$WORK" "$SRC" <<'PY'
+import sys
+sys.path.insert(0, sys.argv[2] + "/tests/regression")
+from crackcsv import rows as csv_rows
 work = sys.argv[1]
 def last(d):
-    with open(f"{work}/{d}/pdshrink_cracks.csv") as f:
-        return list(csv.DictReader(f))[-1]
+    return csv_rows(work, d)[-1]
 a, b = last("full"), last("restart")
 assert a["time_s"] == b["time_s"], (a["time_s"], b["time_s"])
 bad = 0
