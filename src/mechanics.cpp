@@ -50,7 +50,7 @@ PetscErrorCode MechProcessOptions(MPI_Comm comm, MechOptions *o)
   PetscCall(PetscOptionsInt("-break_interval", "break_mode during: ADR iterations between bond checks [-], >= 1", "", o->break_interval, &o->break_interval, nullptr));
   PetscCall(PetscOptionsBool("-break_fused", "break_mode during: test bonds inside the force sweep of a check iteration instead of a separate check and re-evaluation (not with -mech_break_fraction < 1, -mech_break_max or -mech_kernel pair_once)", "", o->break_fused, &o->break_fused, nullptr));
   PetscCall(PetscOptionsBool("-remove_rigid", "Remove rigid translation and rotation when no displacement is prescribed (free specimen)", "", o->remove_rigid, &o->remove_rigid, nullptr));
-  PetscCall(PetscOptionsBool("-point_groups", "both_ends with AVX-512: sweep groups of 8 points consecutive along x with contiguous loads instead of gathers (bitwise the same forces)", "", o->point_groups, &o->point_groups, nullptr));
+  PetscCall(PetscOptionsBool("-point_groups", "both_ends with AVX-512: sweep groups of 8 points consecutive along x, rows padded to the full stencil, with contiguous loads instead of gathers (bitwise the same forces)", "", o->point_groups, &o->point_groups, nullptr));
   PetscCall(PetscOptionsEnum("-kernel", "Force sweep: each bond from both ends (partition-independent bits; AVX-512 when built for it), the same with the portable C kernel always, or each owned pair once", "", MechKernels, (PetscEnum)o->kernel, (PetscEnum *)&o->kernel, nullptr));
   PetscOptionsEnd();
   PetscCheck(std::isfinite(o->rtol) && o->rtol > 0 && o->rtol < 1, comm, PETSC_ERR_USER_INPUT, "-mech_rtol %g is out of range (0, 1)", o->rtol);
@@ -213,6 +213,13 @@ PetscErrorCode Mechanics::Setup(const Domain &dom, const Materials &mat, const M
     for (int32_t q = 0; q < np; ++q)
       for (int a = 0; a < 4; ++a) rowtab_[(size_t)a * np + q] = tab_[4 * (q < ns ? q : 0) + a];
     rowtab_n_ = ordered ? ns : -1;
+    // Surface rows in stencil order sum in the padded order of the point groups (MechStencilOctets).
+    bool increasing = ordered;
+    for (PetscInt i = 0; i < n_ && increasing; ++i)
+      for (int32_t b = start_[i] + 1; b < start_[i + 1] && increasing; ++b) increasing = stencil_[b] > stencil_[b - 1];
+    oct_.clear();
+    if (increasing) MechStencilOctets((int32_t)n_, ns, start_.data(), stencil_.data(), &oct_);
+    scratch_.assign(3 * (size_t)((std::max<int32_t>(max_row, np) + kMechLanes - 1) / kMechLanes * kMechLanes + kMechLanes), 0.0);
   }
   if (opt_.kernel == MECH_KERNEL_PAIR_ONCE) RebuildHalf();
   BuildPointGroups();
@@ -439,66 +446,109 @@ PetscErrorCode Mechanics::SetDisplacement(const double *u3)
 void Mechanics::BuildPointGroups()
 {
   lex_perm_.clear(), lex_pos_.clear(), soa_.clear(), grp_rows_.clear(), grp_self_.clear(), grp_base_.clear(), rest_rows_.clear(), grp_k_.clear(), grp_cls_.clear(), row_group_.clear();
-  soa_n_ = 0;
+  soa_n_ = 0, grp_bonds_ = 0;
   if (!(kMechHaveAvx512 && opt_.kernel == MECH_KERNEL_BOTH_ENDS && opt_.point_groups && rowtab_n_ > 0)) return;
-  // Local points in lattice order (z, then y, then x).
-  const Lattice       &lat = dom_->lattice;
-  std::vector<int64_t> key(n_local_);
+  const int32_t ns = rowtab_n_;
+  if (oct_.empty()) return; // rows not in stencil order: no groups
+  // The state copy in lattice order: one stretch of slots per lattice line (j, k) of the local
+  // points, from 7 cells before its first local point to 7 after its last (so the 8 partner slots of
+  // any lane block overlapping the line stay in it), holes zero; then 8 zero slots.
+  constexpr int        kPad = kMechLanes - 1;
+  const Lattice       &lat  = dom_->lattice;
+  std::vector<int64_t> line(n_local_);
+  std::vector<int>     ci(n_local_);
   for (PetscInt l = 0; l < n_local_; ++l) {
     int i, j, k;
     lat.CellOf(&dom_->x[3 * l], &i, &j, &k);
-    key[l] = (((int64_t)k + (1 << 20)) << 42) | (((int64_t)j + (1 << 20)) << 21) | ((int64_t)i + (1 << 20));
+    line[l] = (((int64_t)k + (1 << 20)) << 21) | ((int64_t)j + (1 << 20));
+    ci[l]   = i;
   }
   lex_perm_.resize(n_local_);
   for (PetscInt l = 0; l < n_local_; ++l) lex_perm_[l] = (int32_t)l;
-  std::sort(lex_perm_.begin(), lex_perm_.end(), [&](int32_t a, int32_t b) { return key[a] < key[b]; });
+  std::sort(lex_perm_.begin(), lex_perm_.end(), [&](int32_t a, int32_t b) { return line[a] != line[b] ? line[a] < line[b] : ci[a] < ci[b]; });
+  struct Line {
+    int64_t key;
+    int     lo, hi; // padded cell range
+    int32_t off;    // slot of cell lo
+  };
+  std::vector<Line> lines;
+  int32_t           nslot = 0;
+  for (PetscInt p = 0; p < n_local_;) {
+    PetscInt q = p;
+    while (q < n_local_ && line[lex_perm_[q]] == line[lex_perm_[p]]) ++q;
+    Line L{line[lex_perm_[p]], ci[lex_perm_[p]] - kPad, ci[lex_perm_[q - 1]] + kPad, nslot};
+    nslot += L.hi - L.lo + 1;
+    lines.push_back(L);
+    p = q;
+  }
+  const int32_t zero_slot = nslot;
+  soa_n_                  = (size_t)nslot + kMechLanes;
   lex_pos_.resize(n_local_);
-  for (PetscInt p = 0; p < n_local_; ++p) lex_pos_[lex_perm_[p]] = (int32_t)p;
-  const int32_t ns = rowtab_n_;
+  auto find_line = [&](int64_t key) -> const Line * {
+    auto it = std::lower_bound(lines.begin(), lines.end(), key, [](const Line &L, int64_t k) { return L.key < k; });
+    return it != lines.end() && it->key == key ? &*it : nullptr;
+  };
+  for (PetscInt l = 0; l < n_local_; ++l) {
+    const Line *L = find_line(line[l]);
+    lex_pos_[l]   = L->off + (ci[l] - L->lo);
+  }
+  // Groups: along each line, blocks of 8 cells starting at an owned point not yet covered. Lane l
+  // is the owned point in cell x0 + l (its row padded to all ns stencil entries, k = 0 where the
+  // bond is absent) or a dummy (row -1, k = 0) for a hole, a ghost or a non-local cell.
   row_group_.assign(n_, -1);
-  auto full = [&](int32_t l) { return l < n_ && start_[l + 1] - start_[l] == ns; };
-  for (PetscInt p = 0; p + kMechLanes <= n_local_;) {
-    bool ok = true;
-    for (int l = 0; l < kMechLanes && ok; ++l) ok = full(lex_perm_[p + l]) && key[lex_perm_[p + l]] == key[lex_perm_[p]] + l;
-    for (int32_t q = 0; q < ns && ok; ++q) {
-      const int32_t b0 = lex_pos_[partner_[start_[lex_perm_[p]] + q]];
-      for (int l = 1; l < kMechLanes && ok; ++l) ok = lex_pos_[partner_[start_[lex_perm_[p + l]] + q]] == b0 + l;
-    }
-    if (!ok) {
-      ++p;
-      continue;
-    }
-    const int32_t g = (int32_t)grp_self_.size();
-    grp_self_.push_back((int32_t)p);
-    for (int l = 0; l < kMechLanes; ++l) {
-      grp_rows_.push_back(lex_perm_[p + l]);
-      row_group_[lex_perm_[p + l]] = kMechLanes * g + l;
-    }
-    for (int32_t q = 0; q < ns; ++q) {
-      grp_base_.push_back(lex_pos_[partner_[start_[lex_perm_[p]] + q]]);
+  const std::vector<StencilEntry> &st = dom_->stencil.entries;
+  std::vector<int32_t>             cursor(kMechLanes);
+  bool                             ok = true;
+  for (const Line &L : lines) {
+    std::vector<int32_t> cell(L.hi - L.lo + 1, -1); // owned local index per cell of the line
+    const int            j = (int)((L.key & ((1 << 21) - 1)) - (1 << 20)), k = (int)((L.key >> 21) - (1 << 20));
+    auto it = std::lower_bound(lex_perm_.begin(), lex_perm_.end(), L.key, [&](int32_t a, int64_t key) { return line[a] < key; });
+    for (; it != lex_perm_.end() && line[*it] == L.key; ++it)
+      if (*it < n_ && start_[*it + 1] > start_[*it]) cell[ci[*it] - L.lo] = *it; // owned, with bonds
+    for (int x = L.lo; x <= L.hi; ++x) {
+      if (cell[x - L.lo] < 0 || row_group_[cell[x - L.lo]] >= 0) continue;
+      const int32_t g = (int32_t)grp_self_.size();
+      grp_self_.push_back(L.off + (x - L.lo));
       for (int l = 0; l < kMechLanes; ++l) {
-        const int32_t b = start_[lex_perm_[p + l]] + q;
-        grp_k_.push_back(k_[b]);
-        grp_cls_.push_back(cls_[b]);
+        const int32_t r = x + l <= L.hi ? cell[x + l - L.lo] : -1;
+        grp_rows_.push_back(r);
+        if (r >= 0) row_group_[r] = kMechLanes * g + l;
+        cursor[l] = r >= 0 ? start_[r] : 0;
+      }
+      for (int32_t q = 0; q < ns; ++q) {
+        const Line   *P    = find_line((((int64_t)k + st[q].d[2] + (1 << 20)) << 21) | ((int64_t)j + st[q].d[1] + (1 << 20)));
+        const int     px   = x + st[q].d[0];
+        const int32_t base = P && px >= P->lo && px + kPad <= P->hi ? P->off + (px - P->lo) : zero_slot;
+        grp_base_.push_back(base);
+        for (int l = 0; l < kMechLanes; ++l) {
+          const int32_t r = grp_rows_[(size_t)kMechLanes * g + l];
+          int32_t       b = -1;
+          if (r >= 0 && cursor[l] < start_[r + 1] && stencil_[cursor[l]] == q) b = cursor[l]++;
+          if (b >= 0 && lex_pos_[partner_[b]] != base + l) ok = false;
+          grp_k_.push_back(b >= 0 ? k_[b] : 0.0f);
+          grp_bonds_ += b >= 0;
+          grp_cls_.push_back(b >= 0 ? cls_[b] : 0);
+        }
       }
     }
-    p += kMechLanes;
   }
   for (PetscInt i = 0; i < n_; ++i)
     if (row_group_[i] < 0) rest_rows_.push_back((int32_t)i);
-  if (grp_self_.empty()) {
-    lex_perm_.clear(), lex_pos_.clear(), rest_rows_.clear(), row_group_.clear();
+  if (!ok || grp_self_.empty()) {
+    // A partner slot off its lane (not expected on a lattice): keep the row kernel.
+    lex_perm_.clear(), lex_pos_.clear(), grp_rows_.clear(), grp_self_.clear(), grp_base_.clear(), rest_rows_.clear(), grp_k_.clear(), grp_cls_.clear(), row_group_.clear();
+    soa_n_ = 0, grp_bonds_ = 0;
     return;
   }
-  soa_n_ = (size_t)n_local_ + kMechLanes;
   soa_.assign(4 * soa_n_, 0.0);
 }
 
 void Mechanics::FillGroupState()
 {
   double *ux = soa_.data(), *uy = ux + soa_n_, *uz = uy + soa_n_, *h = uz + soa_n_;
-  for (PetscInt p = 0; p < n_local_; ++p) {
-    const double *u = &u4_[4 * (size_t)lex_perm_[p]];
+  for (PetscInt l = 0; l < n_local_; ++l) {
+    const double *u = &u4_[4 * (size_t)l];
+    const int32_t p = lex_pos_[l];
     ux[p] = u[0], uy[p] = u[1], uz[p] = u[2], h[p] = u[3];
   }
 }
@@ -507,7 +557,7 @@ void Mechanics::ZeroBond(PetscInt i, int32_t b)
 {
   k_[b] = 0.0f;
   if (!row_group_.empty() && row_group_[i] >= 0) {
-    const int32_t gl = row_group_[i], g = gl / kMechLanes, l = gl % kMechLanes, q = b - start_[i];
+    const int32_t gl = row_group_[i], g = gl / kMechLanes, l = gl % kMechLanes, q = stencil_[b];
     grp_k_[((size_t)g * rowtab_n_ + q) * kMechLanes + l] = 0.0f;
   }
 }
@@ -529,11 +579,11 @@ void Mechanics::ForceSweep(const MechBreakSink *sink)
         FillGroupState();
         MechPointGroups G;
         G.n = (int32_t)grp_self_.size(), G.ns = rowtab_n_, G.rows = grp_rows_.data(), G.self = grp_self_.data(), G.base = grp_base_.data(), G.k = grp_k_.data(), G.cls = grp_cls_.data();
-        G.start = start_.data(), G.ux = soa_.data(), G.uy = G.ux + soa_n_, G.uz = G.uy + soa_n_, G.h = G.uz + soa_n_;
+        G.start = start_.data(), G.stencil = stencil_.data(), G.ux = soa_.data(), G.uy = G.ux + soa_n_, G.uz = G.uy + soa_n_, G.h = G.uz + soa_n_;
         if (sink) MechForceGroupsAvx512T<true>(G, rt, f_.data(), sink);
         else MechForceGroupsAvx512T<false>(G, rt, f_.data(), nullptr);
-        MechForceBothEndsAvx512(0, (int32_t)rest_rows_.size(), start_.data(), partner_.data(), stencil_.data(), k_.data(), rt, u4_.data(), f_.data(), sink, rest_rows_.data());
-      } else MechForceBothEndsAvx512(0, (int32_t)n_, start_.data(), partner_.data(), stencil_.data(), k_.data(), rt, u4_.data(), f_.data(), sink);
+        MechForceBothEndsAvx512(0, (int32_t)rest_rows_.size(), start_.data(), partner_.data(), stencil_.data(), k_.data(), rt, u4_.data(), f_.data(), sink, rest_rows_.data(), oct());
+      } else MechForceBothEndsAvx512(0, (int32_t)n_, start_.data(), partner_.data(), stencil_.data(), k_.data(), rt, u4_.data(), f_.data(), sink, nullptr, oct());
       ++sweeps_;
       return;
     }
@@ -678,6 +728,8 @@ PetscErrorCode Mechanics::RelaxBreaking(bool breaking, PetscInt64 *n_broken)
     if (fixed_[k]) u4_[4 * i + a] = u_bc_[k];
     u_save_[k] = u4_[4 * i + a];
   }
+  fmask_.resize(3 * ((size_t)n_ / kAdrLanes + 1)), amask_.resize((size_t)n_ / kAdrLanes + 1);
+  AdrLaneMasks((int32_t)n_, fixed_.data(), active_.data(), fmask_.data(), amask_.data());
   if (rigid) {
     PetscCall(ProjectRigid(u_save_.data()));
     for (size_t k = 0; k < nd; ++k) u4_[4 * (k / 3) + k % 3] = u_save_[k];
@@ -701,6 +753,7 @@ PetscErrorCode Mechanics::RelaxBreaking(bool breaking, PetscInt64 *n_broken)
     double        c   = 0;
     bool          just_broke = false; // f_prev_ is from the old bond set: keep c for one iteration
     bool          first      = true;  // no velocity step taken yet
+    int           below      = 0;     // successive iterates with r <= tol
     // Fused breaking: a check iteration's force sweep itself breaks the over-stretched bonds, so
     // f_ is already the force of the new bond set; checked = f_ came from such a sweep, n_dir its
     // local count of directed bonds broken (summed in the iteration's packed reduction).
@@ -713,30 +766,11 @@ PetscErrorCode Mechanics::RelaxBreaking(bool breaking, PetscInt64 *n_broken)
       double red[kAdrLen] = {0};
       double r            = 0;
       bool   bad          = false;
-      // 8 double-double lanes: 0-2 u K u of the 3 components, 4-6 u u (3 and 7 stay 0).
-      alignas(64) double hi8[8] = {0, 0, 0, 0, 0, 0, 0, 0}, lo8[8] = {0, 0, 0, 0, 0, 0, 0, 0};
-      for (PetscInt i = 0; i < n_; ++i) {
-        const double   il = lambda_[i];
-        const double  *fi = &f_[3 * i], *fp = &f_prev_[3 * i], *vi = &v_[3 * i], *ui = &u4_[4 * i];
-        const uint8_t *fx = &fixed_[3 * i];
-        alignas(64) double t8[8] = {0, 0, 0, 0, 0, 0, 0, 0};
-        for (int a = 0; a < 3; ++a) {
-          if (fx[a]) continue;
-          const double fa = std::fabs(fi[a]);
-          if (!(fa < INFINITY)) bad = true;
-          else if (fa > r) r = fa;
-          if (!first && vi[a] != 0) {
-            const double u  = ui[a];
-            const double Kk = -(fi[a] - fp[a]) / (il * vi[a]);
-            t8[a]           = u * Kk * u;
-            t8[4 + a]       = u * u;
-          }
-        }
-        DDAddLanes<8>(hi8, lo8, t8);
-      }
-      for (int a = 0; a < 3; ++a) {
-        DDCombine(&red[0], &red[1], hi8[a], lo8[a]);
-        DDCombine(&red[2], &red[3], hi8[4 + a], lo8[4 + a]);
+      {
+        AdrLaneSums<2> S;
+        AdrResidualSums((int32_t)n_, f_.data(), f_prev_.data(), v_.data(), u4_.data(), lambda_.data(), fixed_.data(), fmask_.data(), !first, &r, &bad, &S);
+        S.Total(0, &red[0], &red[1]);
+        S.Total(1, &red[2], &red[3]);
       }
       red[4]             = checked ? (double)n_dir : 0.0;
       red[6]             = (interrupt_ && interrupt_()) ? 1.0 : 0.0;
@@ -782,7 +816,10 @@ PetscErrorCode Mechanics::RelaxBreaking(bool breaking, PetscInt64 *n_broken)
           continue;
         }
       }
-      if (r <= tol) {
+      // Converged when two successive iterates are within rtol: one iterate below it can be the
+      // low point of a residual that still oscillates (the displacement error then up to ~10 rtol).
+      below = r <= tol ? below + 1 : 0;
+      if (below >= 2 || (r <= tol && first)) {
         reason_ = MECH_CONVERGED_RTOL;
         break;
       }
@@ -795,26 +832,11 @@ PetscErrorCode Mechanics::RelaxBreaking(bool breaking, PetscInt64 *n_broken)
       // them is fused with u += v (the same arithmetic as ProjectRigid, so the same bits).
       const double a = first ? 0.0 : (2 - c) / (2 + c), b = first ? 0.0 : 2 / (2 + c);
       double       acc[12] = {0};
-      // 8 double-double lanes: 0-2 sum v, 3-5 sum r x v (6, 7 stay 0).
-      alignas(64) double mh8[8] = {0, 0, 0, 0, 0, 0, 0, 0}, ml8[8] = {0, 0, 0, 0, 0, 0, 0, 0};
-      for (PetscInt i = 0; i < n_; ++i) {
-        double        *vi = &v_[3 * i];
-        const double  *fi = &f_[3 * i];
-        const uint8_t *fx = &fixed_[3 * i];
-        if (first)
-          for (int q = 0; q < 3; ++q) vi[q] = fx[q] ? 0.0 : fi[q] / (2 * lambda_[i]);
-        else
-          for (int q = 0; q < 3; ++q) vi[q] = fx[q] ? 0.0 : a * vi[q] + b * fi[q] / lambda_[i];
-        if (rigid && active_[i]) {
-          const double x[3] = {X[3 * i] - xbar_[0], X[3 * i + 1] - xbar_[1], X[3 * i + 2] - xbar_[2]};
-          alignas(64) double t8[8] = {vi[0], vi[1], vi[2], x[1] * vi[2] - x[2] * vi[1], x[2] * vi[0] - x[0] * vi[2], x[0] * vi[1] - x[1] * vi[0], 0, 0};
-          DDAddLanes<8>(mh8, ml8, t8);
-        } else if (!rigid) {
-          double *ui = &u4_[4 * i];
-          for (int q = 0; q < 3; ++q) ui[q] += vi[q];
-        }
+      {
+        AdrLaneSums<6> S; // 0-2 sum v, 3-5 sum r x v
+        AdrVelocityStep((int32_t)n_, first, a, b, f_.data(), lambda_.data(), fixed_.data(), active_.data(), fmask_.data(), amask_.data(), X, xbar_, rigid, v_.data(), u4_.data(), &S);
+        for (int q = 0; q < 6; ++q) S.Total(q, &acc[2 * q], &acc[2 * q + 1]);
       }
-      for (int q = 0; q < 6; ++q) acc[2 * q] = mh8[q], acc[2 * q + 1] = ml8[q];
       if (rigid) {
         PetscCall(DDAllreduce(comm_, acc, 6));
         double t[3] = {0, 0, 0}, om[3] = {0, 0, 0};
@@ -825,16 +847,7 @@ PetscErrorCode Mechanics::RelaxBreaking(bool breaking, PetscInt64 *n_broken)
             om[q] = jinv_[3 * q] * M[0] + jinv_[3 * q + 1] * M[1] + jinv_[3 * q + 2] * M[2];
           }
         }
-        for (PetscInt i = 0; i < n_; ++i) {
-          double *vi = &v_[3 * i], *ui = &u4_[4 * i];
-          if (active_[i] && n_active_) {
-            const double x[3] = {X[3 * i] - xbar_[0], X[3 * i + 1] - xbar_[1], X[3 * i + 2] - xbar_[2]};
-            vi[0] -= t[0] + om[1] * x[2] - om[2] * x[1];
-            vi[1] -= t[1] + om[2] * x[0] - om[0] * x[2];
-            vi[2] -= t[2] + om[0] * x[1] - om[1] * x[0];
-          }
-          for (int q = 0; q < 3; ++q) ui[q] += vi[q];
-        }
+        AdrRigidMove((int32_t)n_, t, om, active_.data(), X, xbar_, v_.data(), u4_.data());
       }
       first = false;
       PetscCall(GhostUpdate());

@@ -186,7 +186,11 @@ public:
   /// are in stencil order). Not collective.
   bool SweepUsesAvx512() const;
   /// Directed bonds of this rank swept in point groups (contiguous loads). Not collective.
-  PetscInt64 LocalGroupedBonds() const { return (PetscInt64)grp_k_.size(); }
+  PetscInt64 LocalGroupedBonds() const { return grp_bonds_; }
+  /// True when owned point i has every stencil entry as a bond (an interior row). Not collective.
+  bool FullRow(PetscInt i) const { return start_[i + 1] - start_[i] == rowtab_n_; }
+  /// Lane slots of the point groups (bonds plus the k = 0 padding of surface rows and dummy lanes).
+  PetscInt64 LocalGroupSlots() const { return (PetscInt64)grp_k_.size(); }
   const MechOptions &Options() const { return opt_; }
 
 private:
@@ -245,11 +249,15 @@ private:
   std::vector<int32_t> grp_rows_, grp_self_, grp_base_, rest_rows_;
   std::vector<float>   grp_k_;
   std::vector<uint8_t> grp_cls_;
+  std::vector<uint8_t> oct_;                      // stencil octets per row (MechStencilOctets), empty when rows are not in stencil order
+  const uint8_t       *oct() const { return oct_.empty() ? nullptr : oct_.data(); }
   std::vector<int32_t> row_group_;                // per owned row: 8 g + lane, or -1
   size_t               soa_n_ = 0;
+  PetscInt64           grp_bonds_ = 0;               // directed bonds held by the groups
   std::vector<int32_t> newly_broken_; // fused breaking: CSR bonds broken by the last sweep (capacity kept)
   std::vector<uint8_t> fixed_;   // per owned dof: 1 = prescribed or not a mechanical dof
   std::vector<uint8_t> active_;  // per owned point: specimen point with mechanical bonds
+  std::vector<uint8_t> fmask_, amask_; // ADR lane masks of free dofs and active points (AdrLaneMasks), set per Relax
   bool   has_bc_ = false;
   /// Relax; with breaking, break on the iterate as it relaxes (break_mode during). Collective.
   PetscErrorCode RelaxBreaking(bool breaking, PetscInt64 *n_broken);

@@ -126,10 +126,13 @@ TEST(FusedBreak, RelaxAndBreakAgreesWithSeparateCheck)
 
 INSTANTIATE_TEST_SUITE_P(MechBreak, FusedBreak, ::testing::Values(MECH_KERNEL_BOTH_ENDS, MECH_KERNEL_BOTH_ENDS_PORTABLE), [](const ::testing::TestParamInfo<MechKernel> &i) { return std::string(MechKernels[i.param]); });
 
-// Point groups (-mech_point_groups, AVX-512 both_ends): 8 points consecutive along x swept with
-// contiguous loads from a lattice-ordered copy of the state must give bitwise the forces of the
-// row kernel, with and without the fused breaking test, and break the same bonds.
-TEST(PointGroups, BitwiseTheRowKernelForces)
+// Point groups (-mech_point_groups, AVX-512 both_ends): rows padded to the full stencil (k = 0 where
+// a bond is absent), swept 8 points at a time with contiguous loads from a lattice-ordered copy of
+// the state. Every directed bond must be in a group, and the forces must be bitwise those of the
+// row kernel, which sums a surface row in the same padded order (stencil octets): at the same u,
+// with and without the fused breaking test (which must break the same bonds), and along a whole
+// ADR relaxation.
+TEST(PointGroups, TheRowKernelForces)
 {
   mechtest::SpherePhase sph;
   sph.c[0] = 2.0, sph.c[1] = sph.c[2] = 1.0, sph.a = 0.5;
@@ -143,24 +146,47 @@ TEST(PointGroups, BitwiseTheRowKernelForces)
     ASSERT_EQ(SetupShrunk(d, mat, opt, &m[v]), 0);
   }
   if (!m[1].SweepUsesAvx512()) GTEST_SKIP() << "not built with AVX-512";
-  PetscInt64 grouped = m[1].LocalGroupedBonds(), all = m[1].LocalDirectedBonds(), g[2] = {0, 0}, l[2] = {grouped, all};
-  MPI_Allreduce(l, g, 2, MPIU_INT64, MPI_SUM, PETSC_COMM_WORLD);
-  PetscPrintf(PETSC_COMM_WORLD, "  point groups hold %lld of %lld directed bonds\n", (long long)g[0], (long long)g[1]);
-  EXPECT_GT(g[0], 0);
+  PetscInt64 l[3] = {m[1].LocalGroupedBonds(), m[1].LocalDirectedBonds(), m[1].LocalGroupSlots()}, g[3] = {0, 0, 0};
+  MPI_Allreduce(l, g, 3, MPIU_INT64, MPI_SUM, PETSC_COMM_WORLD);
+  PetscPrintf(PETSC_COMM_WORLD, "  point groups hold %lld of %lld directed bonds in %lld lane slots\n", (long long)g[0], (long long)g[1], (long long)g[2]);
+  EXPECT_EQ(g[0], g[1]) << "every bond in a group";
   EXPECT_EQ(m[0].LocalGroupedBonds(), 0);
-  // The same ADR trajectory (bitwise forces give bitwise iterates), then the forces and the fused
-  // test at the relaxed, partly over-stretched state.
+  // The scale of the bond-force sums: max |F| at u = 0 (the hygral load).
+  ASSERT_EQ(m[0].EvaluateForce(), 0);
+  double load = 0;
+  for (PetscInt k = 0; k < 3 * d.n_owned; ++k) load = std::max(load, std::fabs(m[0].Force()[k]));
+  load = mechtest::GlobalMax(PETSC_COMM_WORLD, load);
+  // Relaxed separately: the same iterates.
   for (int v = 0; v < 2; ++v) ASSERT_EQ(m[v].Relax(), 0);
   EXPECT_EQ(m[0].Iterations(), m[1].Iterations());
-  double du = 0;
-  for (PetscInt i = 0; i < 4 * d.n_owned; ++i) du = std::max(du, std::fabs(m[0].State()[i] - m[1].State()[i]));
-  EXPECT_EQ(mechtest::GlobalMax(PETSC_COMM_WORLD, du), 0.0) << "ADR iterates";
+  double du = 0, umax = 0;
+  for (PetscInt i = 0; i < d.n_owned; ++i)
+    for (int a = 0; a < 3; ++a) du = std::max(du, std::fabs(m[0].State()[4 * i + a] - m[1].State()[4 * i + a])), umax = std::max(umax, std::fabs(m[0].State()[4 * i + a]));
+  du = mechtest::GlobalMax(PETSC_COMM_WORLD, du), umax = mechtest::GlobalMax(PETSC_COMM_WORLD, umax);
+  PetscPrintf(PETSC_COMM_WORLD, "  ADR: %lld (rows) and %lld (groups) iterations, max |du| %.3g of max |u| %.3g\n", (long long)m[0].Iterations(), (long long)m[1].Iterations(), du, umax);
+  EXPECT_EQ(du, 0.0) << "ADR iterates";
+  // The same u in both, then the forces and the fused test at this partly over-stretched state.
+  std::vector<double> u3(3 * (size_t)d.n_owned);
+  for (PetscInt i = 0; i < d.n_owned; ++i)
+    for (int a = 0; a < 3; ++a) u3[3 * i + a] = m[0].State()[4 * i + a];
+  ASSERT_EQ(m[1].SetDisplacement(u3.data()), 0);
+  auto compare = [&](const char *what) {
+    double dfull = 0, dall = 0;
+    for (PetscInt i = 0; i < d.n_owned; ++i)
+      for (int a = 0; a < 3; ++a) {
+        const double e = std::fabs(m[0].Force()[3 * i + a] - m[1].Force()[3 * i + a]);
+        dall = std::max(dall, e);
+        if (m[1].FullRow(i)) dfull = std::max(dfull, e);
+      }
+    dfull = mechtest::GlobalMax(PETSC_COMM_WORLD, dfull), dall = mechtest::GlobalMax(PETSC_COMM_WORLD, dall);
+    PetscPrintf(PETSC_COMM_WORLD, "  %s: max |F_groups - F_rows| %.3g (full rows %.3g), load %.3g N/mm^3\n", what, dall, dfull, load);
+    EXPECT_EQ(dfull, 0.0) << what << ": full rows";
+    EXPECT_EQ(dall, 0.0) << what << ": surface rows";
+  };
   PetscInt64 nb[2];
   for (int pass = 0; pass < 2; ++pass) {
     for (int v = 0; v < 2; ++v) ASSERT_EQ(pass ? m[v].EvaluateForceAndBreak(&nb[v]) : m[v].EvaluateForce(), 0);
-    double dmax = 0;
-    for (size_t k = 0; k < m[0].Force().size(); ++k) dmax = std::max(dmax, std::fabs(m[0].Force()[k] - m[1].Force()[k]));
-    EXPECT_EQ(mechtest::GlobalMax(PETSC_COMM_WORLD, dmax), 0.0) << (pass ? "with the fused breaking test" : "force sweep");
+    compare(pass ? "with the fused breaking test" : "force sweep");
   }
   PetscPrintf(PETSC_COMM_WORLD, "  fused test broke %lld (rows) and %lld (groups) pairs\n", (long long)nb[0], (long long)nb[1]);
   EXPECT_EQ(nb[0], nb[1]);
@@ -168,7 +194,5 @@ TEST(PointGroups, BitwiseTheRowKernelForces)
   EXPECT_LT(nb[0], g[1] / 4);
   // After breaking, the group copy of k is in step: the next sweep agrees too.
   for (int v = 0; v < 2; ++v) ASSERT_EQ(m[v].EvaluateForce(), 0);
-  double dmax = 0;
-  for (size_t k = 0; k < m[0].Force().size(); ++k) dmax = std::max(dmax, std::fabs(m[0].Force()[k] - m[1].Force()[k]));
-  EXPECT_EQ(mechtest::GlobalMax(PETSC_COMM_WORLD, dmax), 0.0);
+  compare("after breaking");
 }
