@@ -30,7 +30,7 @@ PetscErrorCode MechProcessOptions(MPI_Comm comm, MechOptions *o)
   PetscFunctionBeginUser;
   PetscOptionsBegin(comm, "mech_", "Mechanics: bond-based PD with hygral free stretch, adaptive dynamic relaxation", "");
   // Default 1e-6: relative to the max-norm of the load at u = 0.
-  PetscCall(PetscOptionsReal("-rtol", "ADR relative residual, max norm of the force density over the load's [-], (0, 1)", "", o->rtol, &o->rtol, nullptr));
+  PetscCall(PetscOptionsReal("-rtol", "ADR relative residual, max norm of the force density over the load's, met at two successive iterates [-], (0, 1)", "", o->rtol, &o->rtol, nullptr));
   // Default 200000: a 9 x 18 mm cylinder at dx 0.2 needs a few thousand.
   PetscCall(PetscOptionsInt("-max_it", "ADR iterations per relaxation [-], >= 1", "", o->max_it, &o->max_it, nullptr));
   // Default 1.1 (MODEL.md): the Gershgorin bound of a bulk point is 1.02.

@@ -213,6 +213,25 @@ inline __m512d MechRsqrt(__m512d x)
   return y;
 }
 
+/// One step of 8 bonds of row i in the row kernel: partner state gathered at j4 (4 x partner index),
+/// table values given; y = xi + eta, r2 = |y|^2, ri = 1/|y|, oh = 1 + s*, t = k (1/|xi| - oh/|y|).
+struct MechBond8 {
+  __m512d yx, yy, yz, r2, ri, oh, t;
+};
+inline MechBond8 MechRowBond8(__m256i j4, __m512d kk, __m512d tx, __m512d ty, __m512d tz, __m512d il, __m512d uxi, __m512d uyi, __m512d uzi, __m512d hi, const double *__restrict u4)
+{
+  const __m512d zero = _mm512_setzero_pd();
+  const __m512d ux = _mm512_mask_i32gather_pd(zero, (__mmask8)0xFF, j4, u4, 8), uy = _mm512_mask_i32gather_pd(zero, (__mmask8)0xFF, j4, u4 + 1, 8);
+  const __m512d uz = _mm512_mask_i32gather_pd(zero, (__mmask8)0xFF, j4, u4 + 2, 8), hj = _mm512_mask_i32gather_pd(zero, (__mmask8)0xFF, j4, u4 + 3, 8);
+  MechBond8     b;
+  b.yx = _mm512_add_pd(tx, _mm512_sub_pd(ux, uxi)), b.yy = _mm512_add_pd(ty, _mm512_sub_pd(uy, uyi)), b.yz = _mm512_add_pd(tz, _mm512_sub_pd(uz, uzi));
+  b.r2 = _mm512_fmadd_pd(b.yz, b.yz, _mm512_fmadd_pd(b.yy, b.yy, _mm512_mul_pd(b.yx, b.yx)));
+  b.oh = _mm512_add_pd(_mm512_set1_pd(1.0), _mm512_add_pd(hi, hj));
+  b.ri = MechRsqrt(b.r2);
+  b.t  = _mm512_mul_pd(kk, _mm512_fnmadd_pd(b.oh, b.ri, il));
+  return b;
+}
+
 /// The smallest critical stretch of the sink's classes (the breaking test's prefilter).
 inline double MechMinS0(const MechBreakSink *brk)
 {
@@ -246,7 +265,7 @@ inline void MechForceBothEndsAvx512T(int32_t i0, int32_t i1, const int32_t *__re
                                      const int32_t *__restrict list = nullptr, const uint8_t *__restrict oct = nullptr)
 {
   const int32_t noct = (rt.n + kMechLanes - 1) / kMechLanes;
-  const __m512d one = _mm512_set1_pd(1.0), zero = _mm512_setzero_pd();
+  const __m512d zero = _mm512_setzero_pd();
   const __m512d s0t = kBreak ? _mm512_load_pd(brk->s0) : zero, s0min = _mm512_set1_pd(kBreak ? MechMinS0(brk) : 0.0);
   for (int32_t ii = i0; ii < i1; ++ii) {
     const int32_t  i   = list ? list[ii] : ii;
@@ -268,17 +287,11 @@ inline void MechForceBothEndsAvx512T(int32_t i0, int32_t i1, const int32_t *__re
         if (!mk) continue;
         const __m256i j4 = _mm256_slli_epi32(_mm256_maskz_expandloadu_epi32(mk, p + q), 2);
         const __m512d kk = _mm512_maskz_cvtps_pd((__mmask8)0xFF, _mm256_maskz_expandloadu_ps(mk, kp + q));
-        const __m512d tx = _mm512_loadu_pd(rt.x + 8 * o), ty = _mm512_loadu_pd(rt.y + 8 * o), tz = _mm512_loadu_pd(rt.z + 8 * o), il = _mm512_loadu_pd(rt.inv_len + 8 * o);
-        const __m512d ux = _mm512_mask_i32gather_pd(zero, (__mmask8)0xFF, j4, u4, 8), uy = _mm512_mask_i32gather_pd(zero, (__mmask8)0xFF, j4, u4 + 1, 8);
-        const __m512d uz = _mm512_mask_i32gather_pd(zero, (__mmask8)0xFF, j4, u4 + 2, 8), hj = _mm512_mask_i32gather_pd(zero, (__mmask8)0xFF, j4, u4 + 3, 8);
-        const __m512d yx = _mm512_add_pd(tx, _mm512_sub_pd(ux, uxi)), yy = _mm512_add_pd(ty, _mm512_sub_pd(uy, uyi)), yz = _mm512_add_pd(tz, _mm512_sub_pd(uz, uzi));
-        const __m512d r2 = _mm512_fmadd_pd(yz, yz, _mm512_fmadd_pd(yy, yy, _mm512_mul_pd(yx, yx)));
-        const __m512d oh = _mm512_add_pd(one, _mm512_add_pd(hi, hj));
-        const __m512d ri = MechRsqrt(r2);
-        const __m512d t  = _mm512_mul_pd(kk, _mm512_fnmadd_pd(oh, ri, il));
-        __mmask8      ma = mk;
+        const __m512d il = _mm512_loadu_pd(rt.inv_len + 8 * o);
+        const MechBond8 B = MechRowBond8(j4, kk, _mm512_loadu_pd(rt.x + 8 * o), _mm512_loadu_pd(rt.y + 8 * o), _mm512_loadu_pd(rt.z + 8 * o), il, uxi, uyi, uzi, hi, u4);
+        __mmask8        ma = mk;
         if (kBreak) {
-          const __m512d  ms   = _mm512_fmsub_pd(_mm512_mul_pd(r2, ri), il, oh);
+          const __m512d  ms   = _mm512_fmsub_pd(_mm512_mul_pd(B.r2, B.ri), il, B.oh);
           const __mmask8 cand = _mm512_mask_cmp_pd_mask(_mm512_mask_cmp_pd_mask(mk, kk, zero, _CMP_NEQ_OQ), ms, s0min, _CMP_GE_OQ);
           if (cand) {
             alignas(64) double msv[kMechLanes];
@@ -290,9 +303,9 @@ inline void MechForceBothEndsAvx512T(int32_t i0, int32_t i1, const int32_t *__re
             }
           }
         }
-        ax = _mm512_mask3_fmadd_pd(t, yx, ax, ma);
-        ay = _mm512_mask3_fmadd_pd(t, yy, ay, ma);
-        az = _mm512_mask3_fmadd_pd(t, yz, az, ma);
+        ax = _mm512_mask3_fmadd_pd(B.t, B.yx, ax, ma);
+        ay = _mm512_mask3_fmadd_pd(B.t, B.yy, ay, ma);
+        az = _mm512_mask3_fmadd_pd(B.t, B.yz, az, ma);
         q += __builtin_popcount((unsigned)mk);
       }
       f[3 * i]     = MechHSum8(ax);
@@ -314,17 +327,11 @@ inline void MechForceBothEndsAvx512T(int32_t i0, int32_t i1, const int32_t *__re
         tx = _mm512_mask_i32gather_pd(zero, (__mmask8)0xFF, ss, rt.x, 8), ty = _mm512_mask_i32gather_pd(zero, (__mmask8)0xFF, ss, rt.y, 8);
         tz = _mm512_mask_i32gather_pd(zero, (__mmask8)0xFF, ss, rt.z, 8), il = _mm512_mask_i32gather_pd(zero, (__mmask8)0xFF, ss, rt.inv_len, 8);
       }
-      const __m512d ux = _mm512_mask_i32gather_pd(zero, (__mmask8)0xFF, j4, u4, 8), uy = _mm512_mask_i32gather_pd(zero, (__mmask8)0xFF, j4, u4 + 1, 8);
-      const __m512d uz = _mm512_mask_i32gather_pd(zero, (__mmask8)0xFF, j4, u4 + 2, 8), hj = _mm512_mask_i32gather_pd(zero, (__mmask8)0xFF, j4, u4 + 3, 8);
-      const __m512d yx = _mm512_add_pd(tx, _mm512_sub_pd(ux, uxi)), yy = _mm512_add_pd(ty, _mm512_sub_pd(uy, uyi)), yz = _mm512_add_pd(tz, _mm512_sub_pd(uz, uzi));
-      const __m512d r2 = _mm512_fmadd_pd(yz, yz, _mm512_fmadd_pd(yy, yy, _mm512_mul_pd(yx, yx)));
-      const __m512d oh = _mm512_add_pd(one, _mm512_add_pd(hi, hj));
-      const __m512d ri = MechRsqrt(r2);
-      const __m512d t  = _mm512_mul_pd(kk, _mm512_fnmadd_pd(oh, ri, il));
-      __mmask8      ma = mk;
+      const MechBond8 B  = MechRowBond8(j4, kk, tx, ty, tz, il, uxi, uyi, uzi, hi, u4);
+      __mmask8        ma = mk;
       if (kBreak) {
         // Prefilter on the smallest s0: the class lookup runs only for the rare candidate lanes.
-        const __m512d  ms = _mm512_fmsub_pd(_mm512_mul_pd(r2, ri), il, oh);
+        const __m512d  ms = _mm512_fmsub_pd(_mm512_mul_pd(B.r2, B.ri), il, B.oh);
         const __mmask8 cand = _mm512_mask_cmp_pd_mask(mk, ms, s0min, _CMP_GE_OQ);
         const __mmask8 ov   = cand ? MechBreakMask(cand, kk, ms, brk->cls + b0 + q, s0t) : (__mmask8)0;
         if (ov) {
@@ -333,9 +340,9 @@ inline void MechForceBothEndsAvx512T(int32_t i0, int32_t i1, const int32_t *__re
           ma = (__mmask8)(mk & ~ov);
         }
       }
-      ax = _mm512_mask3_fmadd_pd(t, yx, ax, ma);
-      ay = _mm512_mask3_fmadd_pd(t, yy, ay, ma);
-      az = _mm512_mask3_fmadd_pd(t, yz, az, ma);
+      ax = _mm512_mask3_fmadd_pd(B.t, B.yx, ax, ma);
+      ay = _mm512_mask3_fmadd_pd(B.t, B.yy, ay, ma);
+      az = _mm512_mask3_fmadd_pd(B.t, B.yz, az, ma);
     }
     f[3 * i]     = MechHSum8(ax);
     f[3 * i + 1] = MechHSum8(ay);

@@ -6,8 +6,9 @@
 ///   lambda_i = SF/4 sum_j c_ij g_ij beta_ij V_j/|xi_ij|                (fictitious mass, Dt = 1)
 ///   v^{n+1/2} = [(2 - c^n) v^{n-1/2} + 2 F^n/lambda]/(2 + c^n),  u^{n+1} = u^n + v^{n+1/2}
 ///   c^n = 2 sqrt(u K u / u u),  K_k = -(F^n_k - F^{n-1}_k)/(lambda_k v^{n-1/2}_k)   (dofs with v != 0)
-/// Converged when max_k |F_k| (free dofs, the max norm) <= rtol max_k |F_k(u_ref)|, u_ref = the
-/// prescribed displacements and zero elsewhere (for a free specimen: the hygral load at u = 0).
+/// Converged when max_k |F_k| (free dofs, the max norm) <= rtol max_k |F_k(u_ref)| at two successive
+/// iterates (or at the start), u_ref = the prescribed displacements and zero elsewhere (for a free
+/// specimen: the hygral load at u = 0).
 /// A free specimen (no displacement constraint) has its rigid translation and rotation removed.
 ///
 /// Reproducibility: forces are bitwise identical for any rank count (kernels_mech.h); global sums
