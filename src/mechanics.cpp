@@ -445,8 +445,11 @@ PetscErrorCode Mechanics::SetDisplacement(const double *u3)
 
 void Mechanics::BuildPointGroups()
 {
-  lex_perm_.clear(), lex_pos_.clear(), soa_.clear(), grp_rows_.clear(), grp_self_.clear(), grp_base_.clear(), rest_rows_.clear(), grp_k_.clear(), grp_cls_.clear(), row_group_.clear();
-  soa_n_ = 0, grp_bonds_ = 0;
+  auto clear = [&] {
+    lex_pos_.clear(), soa_.clear(), grp_rows_.clear(), grp_self_.clear(), grp_base_.clear(), rest_rows_.clear(), grp_k_.clear(), grp_cls_.clear(), row_group_.clear();
+    soa_n_ = 0, grp_bonds_ = 0;
+  };
+  clear();
   if (!(kMechHaveAvx512 && opt_.kernel == MECH_KERNEL_BOTH_ENDS && opt_.point_groups && rowtab_n_ > 0)) return;
   const int32_t ns = rowtab_n_;
   if (oct_.empty()) return; // rows not in stencil order: no groups
@@ -455,17 +458,18 @@ void Mechanics::BuildPointGroups()
   // any lane block overlapping the line stay in it), holes zero; then 8 zero slots.
   constexpr int        kPad = kMechLanes - 1;
   const Lattice       &lat  = dom_->lattice;
+  auto                 line_key = [](int j, int k) { return (((int64_t)k + (1 << 20)) << 21) | ((int64_t)j + (1 << 20)); };
   std::vector<int64_t> line(n_local_);
   std::vector<int>     ci(n_local_);
   for (PetscInt l = 0; l < n_local_; ++l) {
     int i, j, k;
     lat.CellOf(&dom_->x[3 * l], &i, &j, &k);
-    line[l] = (((int64_t)k + (1 << 20)) << 21) | ((int64_t)j + (1 << 20));
+    line[l] = line_key(j, k);
     ci[l]   = i;
   }
-  lex_perm_.resize(n_local_);
-  for (PetscInt l = 0; l < n_local_; ++l) lex_perm_[l] = (int32_t)l;
-  std::sort(lex_perm_.begin(), lex_perm_.end(), [&](int32_t a, int32_t b) { return line[a] != line[b] ? line[a] < line[b] : ci[a] < ci[b]; });
+  std::vector<int32_t> lex_perm(n_local_); // lattice order of the local points (build only)
+  for (PetscInt l = 0; l < n_local_; ++l) lex_perm[l] = (int32_t)l;
+  std::sort(lex_perm.begin(), lex_perm.end(), [&](int32_t a, int32_t b) { return line[a] != line[b] ? line[a] < line[b] : ci[a] < ci[b]; });
   struct Line {
     int64_t key;
     int     lo, hi; // padded cell range
@@ -475,8 +479,8 @@ void Mechanics::BuildPointGroups()
   int32_t           nslot = 0;
   for (PetscInt p = 0; p < n_local_;) {
     PetscInt q = p;
-    while (q < n_local_ && line[lex_perm_[q]] == line[lex_perm_[p]]) ++q;
-    Line L{line[lex_perm_[p]], ci[lex_perm_[p]] - kPad, ci[lex_perm_[q - 1]] + kPad, nslot};
+    while (q < n_local_ && line[lex_perm[q]] == line[lex_perm[p]]) ++q;
+    Line L{line[lex_perm[p]], ci[lex_perm[p]] - kPad, ci[lex_perm[q - 1]] + kPad, nslot};
     nslot += L.hi - L.lo + 1;
     lines.push_back(L);
     p = q;
@@ -502,8 +506,8 @@ void Mechanics::BuildPointGroups()
   for (const Line &L : lines) {
     std::vector<int32_t> cell(L.hi - L.lo + 1, -1); // owned local index per cell of the line
     const int            j = (int)((L.key & ((1 << 21) - 1)) - (1 << 20)), k = (int)((L.key >> 21) - (1 << 20));
-    auto it = std::lower_bound(lex_perm_.begin(), lex_perm_.end(), L.key, [&](int32_t a, int64_t key) { return line[a] < key; });
-    for (; it != lex_perm_.end() && line[*it] == L.key; ++it)
+    auto it = std::lower_bound(lex_perm.begin(), lex_perm.end(), L.key, [&](int32_t a, int64_t key) { return line[a] < key; });
+    for (; it != lex_perm.end() && line[*it] == L.key; ++it)
       if (*it < n_ && start_[*it + 1] > start_[*it]) cell[ci[*it] - L.lo] = *it; // owned, with bonds
     for (int x = L.lo; x <= L.hi; ++x) {
       if (cell[x - L.lo] < 0 || row_group_[cell[x - L.lo]] >= 0) continue;
@@ -516,7 +520,7 @@ void Mechanics::BuildPointGroups()
         cursor[l] = r >= 0 ? start_[r] : 0;
       }
       for (int32_t q = 0; q < ns; ++q) {
-        const Line   *P    = find_line((((int64_t)k + st[q].d[2] + (1 << 20)) << 21) | ((int64_t)j + st[q].d[1] + (1 << 20)));
+        const Line   *P    = find_line(line_key(j + st[q].d[1], k + st[q].d[2]));
         const int     px   = x + st[q].d[0];
         const int32_t base = P && px >= P->lo && px + kPad <= P->hi ? P->off + (px - P->lo) : zero_slot;
         grp_base_.push_back(base);
@@ -536,8 +540,7 @@ void Mechanics::BuildPointGroups()
     if (row_group_[i] < 0) rest_rows_.push_back((int32_t)i);
   if (!ok || grp_self_.empty()) {
     // A partner slot off its lane (not expected on a lattice): keep the row kernel.
-    lex_perm_.clear(), lex_pos_.clear(), grp_rows_.clear(), grp_self_.clear(), grp_base_.clear(), rest_rows_.clear(), grp_k_.clear(), grp_cls_.clear(), row_group_.clear();
-    soa_n_ = 0, grp_bonds_ = 0;
+    clear();
     return;
   }
   soa_.assign(4 * soa_n_, 0.0);

@@ -245,7 +245,7 @@ private:
   std::function<bool()> interrupt_;
   // Point groups (AVX-512 both_ends): lattice order of the local points, the groups and the rows
   // swept by the row kernel (all others).
-  std::vector<int32_t> lex_perm_, lex_pos_;       // SoA index -> local point, local point -> SoA index
+  std::vector<int32_t> lex_pos_;                  // local point -> slot of the lattice-ordered state copy
   std::vector<double>  soa_;                      // 4 arrays of n_local + 8: u_x, u_y, u_z, h
   std::vector<int32_t> grp_rows_, grp_self_, grp_base_, rest_rows_;
   std::vector<float>   grp_k_;
