@@ -8,6 +8,8 @@
 
 namespace pdshrink {
 
+const char *const PartBalances[] = {"lattice", "stored", "PartBalance", "PART_BALANCE_", nullptr};
+
 PetscErrorCode PartitionProcessOptions(MPI_Comm comm, PartitionOptions *opt)
 {
   PetscFunctionBeginUser;
@@ -15,7 +17,11 @@ PetscErrorCode PartitionProcessOptions(MPI_Comm comm, PartitionOptions *opt)
   PetscCall(PetscOptionsInt("-block", "Edge of the lattice blocks METIS partitions [cells], [1, 16]", "", opt->block, &opt->block, nullptr));
   PetscCall(PetscOptionsInt("-seed", "METIS random seed [-], >= 0", "", opt->seed, &opt->seed, nullptr));
   PetscCall(PetscOptionsBool("-contiguous", "Ask METIS for connected parts", "", opt->contiguous, &opt->contiguous, nullptr));
+  PetscCall(PetscOptionsEnum("-balance", "Vertex weights: lattice (1 + active lattice neighbours per cell) or stored (1 + the padded row of stencil lanes per specimen cell, 1 per shell cell)", "", PartBalances, (PetscEnum)opt->balance,
+                             (PetscEnum *)&opt->balance, nullptr));
+  PetscCall(PetscOptionsInt("-ufactor", "METIS load-imbalance tolerance: heaviest part / mean part <= 1 + ufactor/1000 [-], [1, 500]", "", opt->ufactor, &opt->ufactor, nullptr));
   PetscOptionsEnd();
+  PetscCheck(opt->ufactor >= 1 && opt->ufactor <= 500, comm, PETSC_ERR_USER_INPUT, "-part_ufactor must lie in [1, 500], got %" PetscInt_FMT, opt->ufactor);
   PetscCheck(opt->block >= 1 && opt->block <= 16, comm, PETSC_ERR_USER_INPUT, "-part_block must lie in [1, 16], got %" PetscInt_FMT, opt->block);
   PetscCheck(opt->seed >= 0, comm, PETSC_ERR_USER_INPUT, "-part_seed must be >= 0, got %" PetscInt_FMT, opt->seed);
   PetscFunctionReturn(0);
@@ -47,6 +53,13 @@ PetscErrorCode Partition::Build(MPI_Comm comm, const PartitionOptions &opt, cons
 
   if (size > 1) {
     if (rank == 0) {
+      // -part_balance stored (vertex weights; the edges stay every lattice pair, so the graph stays
+      // connected): a specimen cell weighs 1 + ns, since the force sweep pads every specimen row to the
+      // full stencil of lanes (surface rows included) and each row holds the cell's flow bonds too; a
+      // shell cell weighs 1, since it is no unknown and its bonds are stored in the rows of specimen
+      // cells. With -part_balance lattice (1 + all lattice neighbours per cell) the ranks holding the
+      // end caps' shell get too few specimen points.
+      const bool           stored = opt.balance == PART_BALANCE_STORED;
       std::vector<int64_t> vertex_of(nb, -1);
       for (int64_t v = 0; v < nv; ++v) vertex_of[vertex_block[v]] = v;
       const int rb = (st.reach_cells + bs_ - 1) / bs_, w = 2 * rb + 1;
@@ -73,12 +86,13 @@ PetscErrorCode Partition::Build(MPI_Comm comm, const PartitionOptions &opt, cons
         const int     ilo = lat.I0() + bi * bs_, jlo = lat.J0() + bj * bs_, klo = lat.K0() + bk * bs_;
         int64_t       weight = 0;
         ForEachInBlock(b, [&](int i, int j, int k, int64_t) {
-          ++weight;
+          const bool spec = stored && lat.IsSpecimen(i, j, k);
+          weight += 1 + (spec ? ns : 0); // (lattice: 1 + each active neighbour, below)
           const int32_t *so = &slot_of[((size_t)((k - klo) * bs_ + (j - jlo)) * bs_ + (i - ilo)) * ns];
           for (int s = 0; s < ns; ++s) {
             const int *d = st.entries[s].d;
             if (lat.NaturalId(i + d[0], j + d[1], k + d[2]) < 0) continue;
-            ++weight;
+            if (!stored) ++weight;
             const int slot = so[s];
             if (slot == self_slot) continue;
             if (!scratch[slot]) touched.push_back(slot);
@@ -100,6 +114,7 @@ PetscErrorCode Partition::Build(MPI_Comm comm, const PartitionOptions &opt, cons
       idx_t nvtx = (idx_t)nv, ncon = 1, nparts = size, objval = 0;
       idx_t options[METIS_NOPTIONS];
       METIS_SetDefaultOptions(options);
+      options[METIS_OPTION_UFACTOR] = (idx_t)opt.ufactor;
       options[METIS_OPTION_SEED]    = (idx_t)opt.seed;
       options[METIS_OPTION_CONTIG]  = opt.contiguous ? 1 : 0;
       options[METIS_OPTION_NUMBERING] = 0;

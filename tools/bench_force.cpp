@@ -3,7 +3,7 @@ static const char help[] = "Force-sweep throughput of the mechanics (directed bo
                            "Kernels: both_ends (AVX-512 when built with it), both_ends_portable, pair_once, and both_ends with the fused\n"
                            "breaking test (both_ends+break), and both_ends without point groups (rows only), alternated sweep by sweep.\n"
                            "  f_ij = c g psi (s - s*) V beta e_ij,  one sqrt + one division per directed bond.\n"
-                           "Run: mpirun -n 2 ./bench_force [-bench_sweeps 7] [-bench_adr 1] [-geom_dx 0.2] [-mech_monitor]\n";
+                           "Run: mpirun -n 2 ./bench_force [-bench_sweeps 7] [-bench_adr 1] [-bench_copies 1] [-geom_dx 0.2] [-mech_monitor]\n";
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -57,11 +57,13 @@ const MechKernel kKernels[kNumKernels] = {MECH_KERNEL_BOTH_ENDS, MECH_KERNEL_BOT
 constexpr int kFusedBreak = 3, kRowsOnly = 4;
 
 struct Row {
-  int    ranks;
+  int    ranks, copies; // copies > 1: that many independent 1-rank runs at once (one per rank, MPI_COMM_SELF)
   double ms[kNumKernels], rate[kNumKernels], triad, adr_s, adr_ms_it, adr_sweep_ms_it, maxrel, grouped;
   PetscInt adr_its;
   PetscInt64 bonds, adr_sweeps;
   int    avx512;
+  // Per-rank spread of the default kernel: own median sweep time and lane slots + row bonds (work units).
+  double ms_rank_min, ms_rank_max, work_rank_min, work_rank_max;
 };
 
 /// LAMMPS data file (atom_style peri, SI units) of the specimen points of a 1-rank Domain:
@@ -97,10 +99,11 @@ PetscErrorCode RunOn(MPI_Comm comm, const GeomOptions &geom, const PartitionOpti
   PetscFunctionBeginUser;
   PetscMPIInt size;
   PetscCallMPI(MPI_Comm_size(comm, &size));
-  row->ranks = size;
+  row->ranks  = size;
+  row->copies = 1;
   Domain d;
   PetscCall(d.Build(comm, geom, part, nullptr));
-  if (size == 1) PetscCall(d.PrintSummary());
+  PetscCall(d.PrintSummary());
   if (size == 1 && lammps_data && lammps_data[0]) PetscCall(WriteLammpsData(d, lammps_data));
   // A smooth, non-trivial state: drying-like free-stretch gradient and a small displacement.
   std::vector<double> sstar(d.n_owned), u(3 * d.n_owned);
@@ -128,15 +131,25 @@ PetscErrorCode RunOn(MPI_Comm comm, const GeomOptions &geom, const PartitionOpti
   sink.cls = cls.data();
   for (double &v : sink.s0) v = INFINITY;
   sink.out = &broken_out;
+  std::vector<double> own0; // this rank's own sweep times, default kernel
   for (PetscInt s = 0; s < sweeps + 1; ++s)
     for (int kern = 0; kern < kNumKernels; ++kern) {
       PetscCallMPI(MPI_Barrier(comm));
       const double t0 = MPI_Wtime();
       m[kern].ForceSweep(kern == kFusedBreak ? &sink : nullptr);
       double dt = MPI_Wtime() - t0;
+      if (s && kern == 0) own0.push_back(dt);
       PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, &dt, 1, MPI_DOUBLE, MPI_MAX, comm));
       if (s) t[kern].push_back(dt); // first sweep warms caches and pages
     }
+  {
+    // Work of a rank's sweep: lane slots of its point groups plus the bonds of its remaining rows.
+    const double w = (double)(m[0].LocalGroupSlots() + m[0].LocalDirectedBonds() - m[0].LocalGroupedBonds());
+    double       mn[2] = {1e3 * Median(own0), w}, mx[2] = {mn[0], w};
+    PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, mn, 2, MPI_DOUBLE, MPI_MIN, comm));
+    PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, mx, 2, MPI_DOUBLE, MPI_MAX, comm));
+    row->ms_rank_min = mn[0], row->ms_rank_max = mx[0], row->work_rank_min = mn[1], row->work_rank_max = mx[1];
+  }
   PetscInt64 loc[2] = {m[0].LocalDirectedBonds(), m[0].LocalGroupedBonds()}, globs[2];
   PetscCallMPI(MPI_Allreduce(loc, globs, 2, MPIU_INT64, MPI_SUM, comm));
   const PetscInt64 glob = globs[0];
@@ -188,7 +201,7 @@ int main(int argc, char **argv)
   Materials        mat;
   MechOptions      mopt;
   PetscInt         sweeps = 7;
-  PetscBool        adr    = PETSC_TRUE;
+  PetscBool        adr    = PETSC_TRUE, copies = PETSC_TRUE;
   char             lammps_data[PETSC_MAX_PATH_LEN] = "";
   PetscCall(GeomProcessOptions(PETSC_COMM_WORLD, &geom));
   PetscCall(PartitionProcessOptions(PETSC_COMM_WORLD, &part));
@@ -197,6 +210,7 @@ int main(int argc, char **argv)
   PetscOptionsBegin(PETSC_COMM_WORLD, "bench_", "Force-sweep benchmark", "");
   PetscCall(PetscOptionsInt("-sweeps", "Timed sweeps per kernel (median reported) [-], >= 5", "", sweeps, &sweeps, nullptr));
   PetscCall(PetscOptionsBool("-adr", "Also time one ADR relaxation under a drying-like free-stretch gradient", "", adr, &adr, nullptr));
+  PetscCall(PetscOptionsBool("-copies", "Also time size independent 1-rank copies swept at once (the machine's scaling ceiling)", "", copies, &copies, nullptr));
   PetscCall(PetscOptionsString("-lammps_data", "Write the specimen points as a LAMMPS atom_style peri data file (SI units) for tools/bench_lammps.sh", "", lammps_data, lammps_data, sizeof lammps_data, nullptr));
   PetscOptionsEnd();
   PetscCheck(sweeps >= 1, PETSC_COMM_WORLD, PETSC_ERR_USER_INPUT, "-bench_sweeps %" PetscInt_FMT " is out of range [1, inf)", sweeps);
@@ -215,6 +229,17 @@ int main(int argc, char **argv)
     PetscCallMPI(MPI_Bcast(&row, sizeof row, MPI_BYTE, 0, PETSC_COMM_WORLD));
     rows.push_back(row);
   }
+  if (size > 1 && copies) {
+    // The machine's own ceiling on scaling: every rank sweeps a whole 1-rank copy at the same time, so the
+    // cores share memory bandwidth and caches as in a size-rank run but with no partition and no imbalance.
+    Row row{};
+    PetscCall(RunOn(PETSC_COMM_SELF, geom, part, mat, mopt, sweeps, PETSC_FALSE, "", &row));
+    for (int kern = 0; kern < kNumKernels; ++kern) PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, &row.ms[kern], 1, MPI_DOUBLE, MPI_MAX, PETSC_COMM_WORLD));
+    PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, &row.triad, 1, MPI_DOUBLE, MPI_SUM, PETSC_COMM_WORLD));
+    for (int kern = 0; kern < kNumKernels; ++kern) row.rate[kern] = (double)row.bonds / (1e-3 * row.ms[kern]);
+    row.copies = size;
+    rows.push_back(row);
+  }
   double load[3] = {0, 0, 0};
   if (FILE *fl = std::fopen("/proc/loadavg", "r")) {
     if (std::fscanf(fl, "%lf %lf %lf", &load[0], &load[1], &load[2]) != 3) load[0] = load[1] = load[2] = -1;
@@ -224,16 +249,25 @@ int main(int argc, char **argv)
                         (PetscInt64)rows[0].bonds, sweeps, load[0], load[1], load[2]));
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "both_ends = %s; max |F - F_portable|/max |F| = %.2e\n", rows[0].avx512 ? "AVX-512 (rsqrt14 + 2 Newton)" : "portable", rows[0].maxrel));
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "both_ends sweeps %.1f %% of the bonds in point groups (contiguous loads; -mech_point_groups) on 1 rank, %.1f %% on %d\n", 100 * rows[0].grouped, 100 * rows.back().grouped, rows.back().ranks));
-  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "ranks | kernel             |     ms | bonds/s/core | eff  | triad GB/s\n"));
+  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "ranks    | kernel              |     ms | bonds/s/core | eff  | triad GB/s\n"));
   const char *names[kNumKernels] = {"both_ends", "both_ends_portable", "pair_once", "both_ends+break", "both_ends rows only"};
   for (const Row &r : rows)
-    for (int kern = 0; kern < kNumKernels; ++kern)
-      PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%5d | %-18s | %6.2f | %12.3e | %4.2f | %10.1f\n", r.ranks, names[kern], r.ms[kern], r.rate[kern], r.rate[kern] / rows[0].rate[kern], r.triad));
+    for (int kern = 0; kern < kNumKernels; ++kern) {
+      char who[16];
+      if (r.copies > 1) std::snprintf(who, sizeof who, "1 x%d", r.copies);
+      else std::snprintf(who, sizeof who, "%d", r.ranks);
+      PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%8s | %-19s | %6.2f | %12.3e | %4.2f | %10.1f\n", who, names[kern], r.ms[kern], r.rate[kern], r.rate[kern] / rows[0].rate[kern], r.triad));
+    }
+  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "(1 xN: N independent 1-rank copies swept at once, one per rank: what the cores' shared memory and caches allow.)\n"));
+  for (const Row &r : rows)
+    if (r.copies == 1 && r.ranks > 1)
+      PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%d ranks, both_ends per rank: own median sweep %.2f .. %.2f ms, work (lane slots + row bonds) %.4g .. %.4g (imbalance %.3f)\n", r.ranks,
+                            r.ms_rank_min, r.ms_rank_max, r.work_rank_min, r.work_rank_max, r.work_rank_max / r.work_rank_min));
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "(pair_once evaluates each owned pair once; its rate counts directed bonds = 2 x pairs for comparison.)\n"));
   if (adr) {
     PetscCall(PetscPrintf(PETSC_COMM_WORLD, "ADR (both_ends) | its | sweeps |     s  | ms/it | of which force evaluation | other\n"));
     for (const Row &r : rows)
-      PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%5d rank(s)   | %3d | %6d | %6.2f | %5.1f | %25.1f | %5.1f\n", r.ranks, (int)r.adr_its, (int)r.adr_sweeps, r.adr_s, r.adr_ms_it, r.adr_sweep_ms_it,
+      if (r.copies == 1) PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%5d rank(s)   | %3d | %6d | %6.2f | %5.1f | %25.1f | %5.1f\n", r.ranks, (int)r.adr_its, (int)r.adr_sweeps, r.adr_s, r.adr_ms_it, r.adr_sweep_ms_it,
                             r.adr_ms_it - r.adr_sweep_ms_it));
   }
   PetscCall(PetscFinalize());

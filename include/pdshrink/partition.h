@@ -1,12 +1,13 @@
 #pragma once
 /// METIS partition of the lattice into contiguous PETSc ownership ranges (options prefix -part_).
 ///
-/// METIS k-way runs on the bond graph coarsened to blocks of b^3 lattice cells (vertex weight:
-/// bonds of the block's points; edge weight: bonds between two blocks), so the graph stays small
-/// for 1e7 points and no rank holds a global per-point or per-bond array. Rank 0 partitions and
-/// broadcasts one owner per block. Each rank numbers its points block by block (blocks in natural
-/// block order, points in natural order inside a block), so the global PETSc index of any cell is
-/// computed locally in O(b^3) from O(n_blocks) tables.
+/// METIS k-way runs on the bond graph coarsened to blocks of b^3 lattice cells (vertex weight: the
+/// stored rows of the block's points; edge weight: lattice bonds between two blocks),
+/// balanced to 1 + ufactor/1000. The graph stays small for 1e7 points and no rank holds a global
+/// per-point or per-bond array. Rank 0 partitions and broadcasts one owner per block. Each rank
+/// numbers its points block by block (blocks in natural block order, points in natural order inside
+/// a block), so the global PETSc index of any cell is computed locally in O(b^3) from O(n_blocks)
+/// tables.
 #include <cstdint>
 #include <vector>
 
@@ -14,10 +15,15 @@
 
 namespace pdshrink {
 
+enum PartBalance { PART_BALANCE_LATTICE, PART_BALANCE_STORED };
+extern const char *const PartBalances[];
+
 struct PartitionOptions {
   PetscInt block = 2;   // coarsening block edge [cells], [1, 16]
   PetscInt seed  = 7;   // METIS seed
   PetscBool contiguous = PETSC_TRUE; // ask METIS for connected parts
+  PartBalance balance = PART_BALANCE_STORED; // METIS vertex weights: lattice neighbours, or stored rows
+  PetscInt  ufactor = 3;   // METIS imbalance tolerance 1 + ufactor/1000 [-], [1, 500] (METIS's own default is 30)
 };
 
 PetscErrorCode PartitionProcessOptions(MPI_Comm comm, PartitionOptions *opt);

@@ -27,6 +27,8 @@ pdshrink_error_case(too_many_layers 2 "-geom_shell_layers must lie in \\[0, 20\\
 pdshrink_error_case(bad_paste_E 2 "-paste_E must be > 0, got -5" -paste_E -5)
 pdshrink_error_case(bad_biot 2 "-paste_biot must lie in" -paste_biot 0.2)
 pdshrink_error_case(bad_part_block 2 "-part_block must lie in \\[1, 16\\], got 0" -part_block 0)
+pdshrink_error_case(bad_part_ufactor 2 "-part_ufactor must lie in \\[1, 500\\], got 0" -part_ufactor 0)
+pdshrink_error_case(bad_part_balance 2 "Unknown option bonds for -part_balance" -part_balance bonds)
 pdshrink_error_case(bad_fixed_stress_its 2 "-time_fixed_stress_its, -1, is out of range, \\[0, 1000\\]" -time_fixed_stress_its -1)
 pdshrink_error_case(bad_fixed_stress_rtol 2 "-time_fixed_stress_rtol, 0\\.?, is out of range, \\(0, 1\\)" -time_fixed_stress_rtol 0)
 pdshrink_error_case(bad_fixed_stress_K 2 "-time_fixed_stress_K, -5\\.? MPa, must be >= 0" -time_fixed_stress_K -5)

@@ -97,3 +97,36 @@ TEST(Ghosts, PartnerSumsMatchSerial)
   EXPECT_EQ(d.n_global, 32691);
   EXPECT_EQ(d.n_specimen_points, 18045);
 }
+
+// The partition balances the force sweep: every owned specimen point costs the sweep a full padded
+// row, the shell nothing. Weighting METIS by every lattice pair (-part_balance lattice) gives the
+// ranks that hold the end caps' shell too few specimen points: at 3 ranks 1.106 here (dx 0.4) and
+// 1.097 in sweep work on the paper lattice, against 1.001 and 1.004 with the stored rows
+// (bench_force prints the sweep work per rank).
+TEST(Ghosts, PartitionBalancesSpecimenPoints)
+{
+  ASSERT_EQ(0, LogRegister());
+  PetscMPIInt size;
+  MPI_Comm_size(PETSC_COMM_WORLD, &size);
+  GeomOptions g;
+  g.dx = 0.4;
+  double imb[2];
+  for (int mode = 0; mode < 2; ++mode) {
+    PartitionOptions p;
+    p.balance = mode ? PART_BALANCE_STORED : PART_BALANCE_LATTICE;
+    Domain d;
+    ASSERT_EQ(d.Build(PETSC_COMM_WORLD, g, p, nullptr), 0);
+    double spec = 0;
+    for (PetscInt l = 0; l < d.n_owned; ++l) spec += d.phase[l] != PHASE_SHELL;
+    double mx = spec, sum = spec;
+    MPI_Allreduce(MPI_IN_PLACE, &mx, 1, MPI_DOUBLE, MPI_MAX, PETSC_COMM_WORLD);
+    MPI_Allreduce(MPI_IN_PLACE, &sum, 1, MPI_DOUBLE, MPI_SUM, PETSC_COMM_WORLD);
+    imb[mode] = mx / (sum / size);
+  }
+  // Blocks of 2^3 cells against about 6,000 specimen points per rank at 3 ranks.
+  PetscCallAbort(PETSC_COMM_WORLD, PetscPrintf(PETSC_COMM_WORLD, "specimen points, max / mean over %d ranks: %.4f (lattice weights), %.4f (stored rows)\n", size, imb[0], imb[1]));
+  EXPECT_LE(imb[1], 1.01) << "stored-row weights; lattice weights give " << imb[0];
+  if (size == 3) {
+    EXPECT_GT(imb[0], 1.05) << "the lattice weights were expected to unbalance the specimen points here";
+  }
+}
