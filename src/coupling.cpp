@@ -392,17 +392,24 @@ PetscErrorCode Simulation::Progress(double t, bool force)
   if (!force && dt_wall < topt_.progress_interval) PetscFunctionReturn(0);
   last_progress_     = now;
   const double t_end = topt_.outputs.back(), elapsed = now - wall_start_;
-  // Time left: drying slows down like a diffusion, so the coupling intervals and flow steps grow
-  // roughly geometrically; the wall time per unit of log(t) over the last window is the rate.
-  double left = 0;
-  if (t > last_progress_t_ && last_progress_t_ > 0 && t < t_end) left = (now - last_progress_wall_) / std::log(t / last_progress_t_) * std::log(t_end / t);
-  else if (t < t_end && t > t_start_) left = elapsed * (t_end - t) / (t - t_start_);
-  last_progress_t_    = t;
-  last_progress_wall_ = now;
+  // Time left. Drying slows down like a diffusion, so the coupling intervals and flow steps grow
+  // roughly geometrically: the rate is the wall time per unit of log t since this run's first
+  // progress line (the last window alone swings by orders of magnitude, since the cost comes in
+  // equilibria). Each output time still ahead forces an equilibrium, so the estimate is at least
+  // that many of this run's mean equilibria. Unknown (-1) until either is measurable.
+  double left = -1;
+  if (t < t_end && t > t_start_) {
+    if (progress_t0_ <= 0) progress_t0_ = t, progress_wall0_ = now;
+    if (t > 1.5 * progress_t0_) left = (now - progress_wall0_) / std::log(t / progress_t0_) * std::log(t_end / t);
+    const PetscInt eq = n_equilibria_ - n_equilibria_run0_;
+    if (eq > 0) left = std::max(left, (double)((PetscInt)topt_.outputs.size() - next_output_) * elapsed / eq);
+  } else if (t >= t_end) left = 0;
+  char left_s[32] = "?";
+  if (left >= 0) std::snprintf(left_s, sizeof left_s, "~%.0f s", left);
   const PetscInt64 nb = topt_.coupling == COUPLING_FLOW_ONLY ? 0 : mech_.NumBrokenPairs();
   PetscCall(PetscPrintf(comm_, "t %9.4g s (%5.1f %%)  flow dt %8.3g s  steps %" PetscInt_FMT "  flow its %" PetscInt_FMT "/%" PetscInt_FMT "  equilibria %" PetscInt_FMT "  force sweeps %" PetscInt_FMT
-                               "  broken %" PetscInt64_FMT "  wall %.1f s  left ~%.0f s\n",
-                        t, 100 * t / t_end, flow_.LastStep().dt, flow_.Totals().steps, flow_.Totals().nonlinear_its, flow_.Totals().linear_its, n_equilibria_, adr_its_, nb, elapsed, left));
+                               "  broken %" PetscInt64_FMT "  wall %.1f s  left %s\n",
+                        t, 100 * t / t_end, flow_.LastStep().dt, flow_.Totals().steps, flow_.Totals().nonlinear_its, flow_.Totals().linear_its, n_equilibria_, adr_its_, nb, elapsed, left_s));
   PetscFunctionReturn(0);
 }
 
@@ -613,6 +620,7 @@ PetscErrorCode Simulation::ReadCheckpoint(const char *path)
   interval_      = ReadScalarAttr(g, "interval");
   next_output_   = (PetscInt)ReadScalarAttr(g, "next_output");
   n_equilibria_  = (PetscInt)ReadScalarAttr(g, "n_equilibria");
+  n_equilibria_run0_ = n_equilibria_;
   adr_its_       = (PetscInt)ReadScalarAttr(g, "adr_its");
   adr_its_restart_ = adr_its_ - (PetscInt)mech_.ForceSweeps();
   FlowHistory hist;

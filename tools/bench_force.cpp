@@ -3,7 +3,7 @@ static const char help[] = "Force-sweep throughput of the mechanics (directed bo
                            "Kernels: both_ends (AVX-512 when built with it), both_ends_portable, pair_once, and both_ends with the fused\n"
                            "breaking test (both_ends+break), and both_ends without point groups (rows only), alternated sweep by sweep.\n"
                            "  f_ij = c g psi (s - s*) V beta e_ij,  one sqrt + one division per directed bond.\n"
-                           "Run: mpirun -n 2 ./bench_force [-bench_sweeps 7] [-bench_adr 1] [-bench_copies 1] [-geom_dx 0.2] [-mech_monitor]\n";
+                           "Run: mpirun -n 2 ./bench_force [-bench_sweeps 7] [-bench_adr 1] [-bench_copies 1] [-bench_interleave 21] [-geom_dx 0.2] [-mech_monitor]\n";
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -93,6 +93,63 @@ PetscErrorCode WriteLammpsData(const Domain &d, const char *path)
   PetscFunctionReturn(0);
 }
 
+/// Mechanics on d in a smooth, non-trivial state: a drying-like free-stretch gradient and a small
+/// displacement.
+PetscErrorCode SetupBenchState(const Domain &d, const GeomOptions &geom, const Materials &mat, const MechOptions &o, Mechanics *m)
+{
+  PetscFunctionBeginUser;
+  std::vector<double> sstar(d.n_owned), u(3 * d.n_owned);
+  const Specimen     &sp = geom.specimen;
+  for (PetscInt i = 0; i < d.n_owned; ++i) {
+    const double *x = &d.x[3 * i];
+    sstar[i]        = -1e-3 * std::exp(-std::max(0.0, sp.DistanceToSurface(x)) / 0.5);
+    for (int a = 0; a < 3; ++a) u[3 * i + a] = 1e-4 * std::sin(x[a] + a);
+  }
+  PetscCall(m->Setup(d, mat, o));
+  PetscCall(m->SetFreeStretch(sstar.data()));
+  PetscCall(m->SetDisplacement(u.data()));
+  PetscFunctionReturn(0);
+}
+
+/// The scaling of the default sweep measured side by side: a 1-rank copy (rank 0) and the whole
+/// communicator sweep in alternation, so the machine's drift from minute to minute hits both alike.
+/// Returns the medians [s] of the 1-rank and the size-rank sweeps.
+PetscErrorCode Interleaved(const GeomOptions &geom, const PartitionOptions &part, const Materials &mat, const MechOptions &mopt, PetscInt sweeps, double *t1, double *tn)
+{
+  PetscFunctionBeginUser;
+  PetscMPIInt rank;
+  PetscCallMPI(MPI_Comm_rank(PETSC_COMM_WORLD, &rank));
+  MPI_Comm one;
+  PetscCallMPI(MPI_Comm_split(PETSC_COMM_WORLD, rank == 0 ? 0 : MPI_UNDEFINED, rank, &one));
+  std::vector<double> a, b;
+  { // the Domains and Mechanics go before the communicator they were built on
+    Domain    d1, dn;
+    Mechanics m1, mn;
+    if (one != MPI_COMM_NULL) {
+      PetscCall(d1.Build(one, geom, part, nullptr));
+      PetscCall(SetupBenchState(d1, geom, mat, mopt, &m1));
+    }
+    PetscCall(dn.Build(PETSC_COMM_WORLD, geom, part, nullptr));
+    PetscCall(SetupBenchState(dn, geom, mat, mopt, &mn));
+    for (PetscInt s = 0; s < sweeps + 1; ++s) {
+      PetscCallMPI(MPI_Barrier(PETSC_COMM_WORLD));
+      double t0 = MPI_Wtime();
+      if (one != MPI_COMM_NULL) m1.ForceSweep();
+      double dt1 = MPI_Wtime() - t0;
+      PetscCallMPI(MPI_Barrier(PETSC_COMM_WORLD));
+      t0         = MPI_Wtime();
+      mn.ForceSweep();
+      double dtn = MPI_Wtime() - t0;
+      PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, &dtn, 1, MPI_DOUBLE, MPI_MAX, PETSC_COMM_WORLD));
+      PetscCallMPI(MPI_Bcast(&dt1, 1, MPI_DOUBLE, 0, PETSC_COMM_WORLD));
+      if (s) a.push_back(dt1), b.push_back(dtn);
+    }
+  }
+  if (one != MPI_COMM_NULL) PetscCallMPI(MPI_Comm_free(&one));
+  *t1 = Median(a), *tn = Median(b);
+  PetscFunctionReturn(0);
+}
+
 PetscErrorCode RunOn(MPI_Comm comm, const GeomOptions &geom, const PartitionOptions &part, const Materials &mat, const MechOptions &mopt, PetscInt sweeps, PetscBool adr,
                      const char *lammps_data, Row *row)
 {
@@ -105,14 +162,6 @@ PetscErrorCode RunOn(MPI_Comm comm, const GeomOptions &geom, const PartitionOpti
   PetscCall(d.Build(comm, geom, part, nullptr));
   PetscCall(d.PrintSummary());
   if (size == 1 && lammps_data && lammps_data[0]) PetscCall(WriteLammpsData(d, lammps_data));
-  // A smooth, non-trivial state: drying-like free-stretch gradient and a small displacement.
-  std::vector<double> sstar(d.n_owned), u(3 * d.n_owned);
-  const Specimen &sp = geom.specimen;
-  for (PetscInt i = 0; i < d.n_owned; ++i) {
-    const double *x = &d.x[3 * i];
-    sstar[i]        = -1e-3 * std::exp(-std::max(0.0, sp.DistanceToSurface(x)) / 0.5);
-    for (int a = 0; a < 3; ++a) u[3 * i + a] = 1e-4 * std::sin(x[a] + a);
-  }
   // Kernels alternate sweep by sweep (one Mechanics each), so load changes hit them alike.
   Mechanics m[kNumKernels];
   std::vector<double> t[kNumKernels];
@@ -120,9 +169,7 @@ PetscErrorCode RunOn(MPI_Comm comm, const GeomOptions &geom, const PartitionOpti
     MechOptions o = mopt;
     o.kernel      = kKernels[kern];
     if (kern == kRowsOnly) o.point_groups = PETSC_FALSE;
-    PetscCall(m[kern].Setup(d, mat, o));
-    PetscCall(m[kern].SetFreeStretch(sstar.data()));
-    PetscCall(m[kern].SetDisplacement(u.data()));
+    PetscCall(SetupBenchState(d, geom, mat, o, &m[kern]));
   }
   row->avx512 = m[0].SweepUsesAvx512();
   std::vector<uint8_t> cls(m[kFusedBreak].LocalDirectedBonds(), 0); // class 0, s0 = inf: tested, never broken
@@ -202,6 +249,7 @@ int main(int argc, char **argv)
   MechOptions      mopt;
   PetscInt         sweeps = 7;
   PetscBool        adr    = PETSC_TRUE, copies = PETSC_TRUE;
+  PetscInt         interleave = 21;
   char             lammps_data[PETSC_MAX_PATH_LEN] = "";
   PetscCall(GeomProcessOptions(PETSC_COMM_WORLD, &geom));
   PetscCall(PartitionProcessOptions(PETSC_COMM_WORLD, &part));
@@ -210,9 +258,11 @@ int main(int argc, char **argv)
   PetscOptionsBegin(PETSC_COMM_WORLD, "bench_", "Force-sweep benchmark", "");
   PetscCall(PetscOptionsInt("-sweeps", "Timed sweeps per kernel (median reported) [-], >= 5", "", sweeps, &sweeps, nullptr));
   PetscCall(PetscOptionsBool("-adr", "Also time one ADR relaxation under a drying-like free-stretch gradient", "", adr, &adr, nullptr));
+  PetscCall(PetscOptionsInt("-interleave", "Sweeps of the 1-rank / size-rank alternation that measures the efficiency side by side (0: skip) [-], >= 0", "", interleave, &interleave, nullptr));
   PetscCall(PetscOptionsBool("-copies", "Also time size independent 1-rank copies swept at once (the machine's scaling ceiling)", "", copies, &copies, nullptr));
   PetscCall(PetscOptionsString("-lammps_data", "Write the specimen points as a LAMMPS atom_style peri data file (SI units) for tools/bench_lammps.sh", "", lammps_data, lammps_data, sizeof lammps_data, nullptr));
   PetscOptionsEnd();
+  PetscCheck(interleave >= 0, PETSC_COMM_WORLD, PETSC_ERR_USER_INPUT, "-bench_interleave %" PetscInt_FMT " is out of range [0, inf)", interleave);
   PetscCheck(sweeps >= 1, PETSC_COMM_WORLD, PETSC_ERR_USER_INPUT, "-bench_sweeps %" PetscInt_FMT " is out of range [1, inf)", sweeps);
   PetscMPIInt rank, size;
   PetscCallMPI(MPI_Comm_rank(PETSC_COMM_WORLD, &rank));
@@ -229,6 +279,8 @@ int main(int argc, char **argv)
     PetscCallMPI(MPI_Bcast(&row, sizeof row, MPI_BYTE, 0, PETSC_COMM_WORLD));
     rows.push_back(row);
   }
+  double t_il[2] = {0, 0};
+  if (size > 1 && interleave > 0) PetscCall(Interleaved(geom, part, mat, mopt, interleave, &t_il[0], &t_il[1]));
   if (size > 1 && copies) {
     // The machine's own ceiling on scaling: every rank sweeps a whole 1-rank copy at the same time, so the
     // cores share memory bandwidth and caches as in a size-rank run but with no partition and no imbalance.
@@ -263,6 +315,9 @@ int main(int argc, char **argv)
     if (r.copies == 1 && r.ranks > 1)
       PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%d ranks, both_ends per rank: own median sweep %.2f .. %.2f ms, work (lane slots + row bonds) %.4g .. %.4g (imbalance %.3f)\n", r.ranks,
                             r.ms_rank_min, r.ms_rank_max, r.work_rank_min, r.work_rank_max, r.work_rank_max / r.work_rank_min));
+  if (t_il[1] > 0)
+    PetscCall(PetscPrintf(PETSC_COMM_WORLD, "both_ends, 1 rank and %d ranks alternated sweep by sweep (median of %" PetscInt_FMT "): %.2f ms / %.2f ms, efficiency %.3f\n", size, interleave, 1e3 * t_il[0],
+                          1e3 * t_il[1], t_il[0] / (size * t_il[1])));
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "(pair_once evaluates each owned pair once; its rate counts directed bonds = 2 x pairs for comparison.)\n"));
   if (adr) {
     PetscCall(PetscPrintf(PETSC_COMM_WORLD, "ADR (both_ends) | its | sweeps |     s  | ms/it | of which force evaluation | other\n"));

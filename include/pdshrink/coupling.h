@@ -131,8 +131,9 @@ private:
   bool                pending_eq_ = false;
   std::vector<double> u_prev_eq_; // u at the last completed equilibrium (3 per owned point)
   PetscLogDouble      wall_start_ = 0, last_progress_ = 0, last_checkpoint_ = 0;
-  double              t_start_ = 0, last_checkpoint_sim_ = 0, last_progress_t_ = 0;
-  PetscLogDouble      last_progress_wall_ = 0;
+  double              t_start_ = 0, last_checkpoint_sim_ = 0, progress_t0_ = 0; // progress_t0_: first progress line's t in this run
+  PetscLogDouble      progress_wall0_ = 0;
+  PetscInt            n_equilibria_run0_ = 0; // equilibria before this run (restart)
   std::vector<CrackReport> reports_;
   FixedStressStats    fs_;
   FILE               *csv_ = nullptr;
