@@ -387,6 +387,7 @@ PetscErrorCode Simulation::Progress(double t, bool force)
   PetscLogDouble now;
   PetscFunctionBeginUser;
   PetscCall(PetscTime(&now));
+  if (progress_t0_ <= 0 && t > t_start_) progress_t0_ = t, progress_wall0_ = now; // the run's first step
   double dt_wall = now - last_progress_;
   PetscCallMPI(MPI_Bcast(&dt_wall, 1, MPI_DOUBLE, 0, comm_)); // one decision for all ranks
   if (!force && dt_wall < topt_.progress_interval) PetscFunctionReturn(0);
@@ -394,12 +395,11 @@ PetscErrorCode Simulation::Progress(double t, bool force)
   const double t_end = topt_.outputs.back(), elapsed = now - wall_start_;
   // Time left. Drying slows down like a diffusion, so the coupling intervals and flow steps grow
   // roughly geometrically: the rate is the wall time per unit of log t since this run's first
-  // progress line (the last window alone swings by orders of magnitude, since the cost comes in
+  // step (the last window alone swings by orders of magnitude, since the cost comes in
   // equilibria). Each output time still ahead forces an equilibrium, so the estimate is at least
   // that many of this run's mean equilibria. Unknown (-1) until either is measurable.
   double left = -1;
   if (t < t_end && t > t_start_) {
-    if (progress_t0_ <= 0) progress_t0_ = t, progress_wall0_ = now;
     if (t > 1.5 * progress_t0_) left = (now - progress_wall0_) / std::log(t / progress_t0_) * std::log(t_end / t);
     const PetscInt eq = n_equilibria_ - n_equilibria_run0_;
     if (eq > 0) left = std::max(left, (double)((PetscInt)topt_.outputs.size() - next_output_) * elapsed / eq);
