@@ -141,12 +141,12 @@ PetscErrorCode Interleaved(const GeomOptions &geom, const PartitionOptions &part
       mn.ForceSweep();
       double dtn = MPI_Wtime() - t0;
       PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, &dtn, 1, MPI_DOUBLE, MPI_MAX, PETSC_COMM_WORLD));
-      PetscCallMPI(MPI_Bcast(&dt1, 1, MPI_DOUBLE, 0, PETSC_COMM_WORLD));
-      if (s) a.push_back(dt1), b.push_back(dtn);
+      if (s) a.push_back(dt1), b.push_back(dtn); // a: meaningful on rank 0 only
     }
   }
   if (one != MPI_COMM_NULL) PetscCallMPI(MPI_Comm_free(&one));
   *t1 = Median(a), *tn = Median(b);
+  PetscCallMPI(MPI_Bcast(t1, 1, MPI_DOUBLE, 0, PETSC_COMM_WORLD));
   PetscFunctionReturn(0);
 }
 
@@ -192,10 +192,10 @@ PetscErrorCode RunOn(MPI_Comm comm, const GeomOptions &geom, const PartitionOpti
   {
     // Work of a rank's sweep: lane slots of its point groups plus the bonds of its remaining rows.
     const double w = (double)(m[0].LocalGroupSlots() + m[0].LocalDirectedBonds() - m[0].LocalGroupedBonds());
-    double       mn[2] = {1e3 * Median(own0), w}, mx[2] = {mn[0], w};
-    PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, mn, 2, MPI_DOUBLE, MPI_MIN, comm));
-    PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, mx, 2, MPI_DOUBLE, MPI_MAX, comm));
-    row->ms_rank_min = mn[0], row->ms_rank_max = mx[0], row->work_rank_min = mn[1], row->work_rank_max = mx[1];
+    const double ms = 1e3 * Median(own0);
+    double       mx[4] = {ms, w, -ms, -w}; // one MAX reduction gives both ends
+    PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, mx, 4, MPI_DOUBLE, MPI_MAX, comm));
+    row->ms_rank_max = mx[0], row->work_rank_max = mx[1], row->ms_rank_min = -mx[2], row->work_rank_min = -mx[3];
   }
   PetscInt64 loc[2] = {m[0].LocalDirectedBonds(), m[0].LocalGroupedBonds()}, globs[2];
   PetscCallMPI(MPI_Allreduce(loc, globs, 2, MPIU_INT64, MPI_SUM, comm));
