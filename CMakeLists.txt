@@ -22,9 +22,19 @@ find_path(METIS_INCLUDE_DIR metis.h REQUIRED)
 find_library(METIS_LIBRARY metis REQUIRED)
 find_package(GTest REQUIRED)
 
+# PDSHRINK_NATIVE (default ON): compile the core and the tools for the build machine's CPU
+# (-march=native). On a CPU with AVX-512 this turns on the AVX-512 force sweep
+# (include/pdshrink/kernels_mech.h, #ifdef __AVX512F__); OFF builds the portable kernel only, for
+# binaries that must run on other machines. Either way `-mech_kernel both_ends_portable` runs the
+# portable kernel, and tests/mpi/test_mech_kernels.cpp checks both against a scalar reference.
+option(PDSHRINK_NATIVE "Compile for the build machine's CPU (-march=native; AVX-512 force sweep where available)" ON)
 # -fno-math-errno lets GCC vectorise sqrt in the bond kernels (see PERFORMANCE notes in README).
 set(PDSHRINK_WARN -Wall -Wextra)
-set(PDSHRINK_FAST -fno-math-errno -march=native)
+set(PDSHRINK_FAST -fno-math-errno)
+if(PDSHRINK_NATIVE)
+  list(APPEND PDSHRINK_FAST -march=native)
+endif()
+message(STATUS "pdshrink: PDSHRINK_NATIVE=${PDSHRINK_NATIVE} (core and tools compiled with: ${PDSHRINK_FAST})")
 
 file(GLOB PDSHRINK_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/*.cpp)
 # The convex-geometry code (GJK, SAT, densification) measured about 2x faster at -O2 than -O3.
