@@ -30,7 +30,7 @@ static const char help[] =
 
 #include <petscsys.h>
 
-#include "notched_study.h"
+#include "pdshrink/reference/notched_study.h"
 
 using namespace pdshrink;
 

@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "../tests/common/fd_reference.h"
+#include "pdshrink/reference/fd_reference.h"
 
 using namespace pdshrink;
 

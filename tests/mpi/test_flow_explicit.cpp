@@ -7,7 +7,7 @@
 #include <cmath>
 #include <vector>
 
-#include "fd_reference.h"
+#include "pdshrink/reference/fd_reference.h"
 #include "pdshrink/flow.h"
 #include "pdshrink/log.h"
 

@@ -22,7 +22,7 @@
 #include <cmath>
 #include <vector>
 
-#include "../../tools/notched_study.h"
+#include "pdshrink/reference/notched_study.h"
 
 using namespace pdshrink;
 

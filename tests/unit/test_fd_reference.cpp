@@ -6,7 +6,7 @@
 #include <cmath>
 
 #include "analytic_diffusion.h"
-#include "fd_reference.h"
+#include "pdshrink/reference/fd_reference.h"
 
 using namespace pdshrink;
 
