@@ -1,6 +1,6 @@
 static const char help[] =
   "Breaking load of a single-edge-notched bar in tension (fixed grips) against the lattice spacing dx at fixed m:\n"
-  "does the peak load converge with dx, and how close is it to LEFM? (tools/notched_study.h has the method.)\n"
+  "does the peak load converge with dx, and how close is it to LEFM? (include/pdshrink/reference/notched_study.h has the method.)\n"
   "Run:  mpirun -n 2 ./bench_notched [-bench_dx 0.3,0.15,0.1,0.075,0.06,0.05] [-bench_modes during,passes]\n"
   "      [-bench_L 3.6] [-bench_w 1.2] [-bench_a 0.3] [-bench_m 3.015] [-bench_hmin 0.0025] [-bench_stop 0.5]\n"
   "      [-bench_compliance 1] [-bench_verbose 0] [-mech_* and -paste_* options]\n"

@@ -1,4 +1,4 @@
-// Fine 1D finite-volume reference for nonlinear drying of homogeneous paste (tests/common/fd_reference.h).
+// Fine 1D finite-volume reference for nonlinear drying of homogeneous paste (include/pdshrink/reference/fd_reference.h).
 // Prints CSV to stdout: t [s], mass loss per unit volume W0 - mean W [-], time-integrated outflow [-],
 // depths [mm] from the drying face where the local loss (W0 - W)/(W0 - W_env) falls to 0.9, 0.5, 0.01;
 // with --profile, the profile P(r) (or P(x)) at each output time after the summary.

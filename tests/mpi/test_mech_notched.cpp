@@ -1,5 +1,5 @@
 // The breaking load of a notched specimen converges with dx (fixed m = 3.015): a cheap version of
-// the study tools/bench_notched.cpp (method in tools/notched_study.h). Single-edge-notched bar,
+// the study tools/bench_notched.cpp (method in include/pdshrink/reference/notched_study.h). Single-edge-notched bar,
 // gauge 3.6 mm x 1.2 mm x 1.2 mm between clamped grips, notch depth a = 0.3 mm = w/4, pulled by
 // prescribed end displacements; peak of the force through the notch plane at dx = 0.3, 0.15, 0.1.
 //

@@ -1,4 +1,4 @@
-// 1D finite-volume drying reference (tests/common/fd_reference.h): the linear limit against the
+// 1D finite-volume drying reference (include/pdshrink/reference/fd_reference.h): the linear limit against the
 // analytic solutions, mass closure, self-convergence of the nonlinear mass-loss curve (moderate vs
 // twice finer, and vs the fine reference of tools/NOTES_flowref.md), and early sqrt(t) mass loss.
 #include <gtest/gtest.h>
