@@ -161,12 +161,7 @@ PetscErrorCode Simulation::HygralInput(std::vector<double> *sp) const
       (*sp)[l] = 0;
       continue;
     }
-    if (mat_.paste.hygral == HYGRAL_COUSSY) {
-      // pi = int_0^P S dP' = -int_0^{p_c} S dp_c' (S = 1 for P > 0).
-      double I1 = 0, I2 = 0;
-      if (P[l] < 0) wc.Integrals(-P[l], &I1, &I2);
-      (*sp)[l] = P[l] >= 0 ? P[l] : -I1;
-    } else (*sp)[l] = S[l] * P[l];
+    (*sp)[l] = HygralPressureOf(mat_.paste, wc, P[l], S[l]);
   }
   PetscFunctionReturn(0);
 }
@@ -231,7 +226,11 @@ PetscErrorCode Simulation::UpdateCrackFlow()
   PetscCall(BrokenDomainBonds(&broken));
   // Ghost displacements and h are current: the last operation on the state was a SetDisplacement
   // or SetHygralInput (both update ghosts).
-  CubicLawFactors(dom_, broken.data(), mech_.State(), mat_.paste.k, &f);
+  const PetscInt      nloc = dom_.n_owned + dom_.n_ghost;
+  std::vector<double> u(3 * nloc), h(nloc);
+  mech_.LocalDisplacement(u.data());
+  mech_.LocalHalfFreeStretch(h.data());
+  CubicLawFactors(dom_, broken.data(), u.data(), h.data(), mat_.paste.k, &f);
   PetscCall(flow_.SetBondPermeabilityFactor(f.data()));
   PetscFunctionReturn(0);
 }
@@ -323,9 +322,7 @@ PetscErrorCode Simulation::LocalDisplacement(std::vector<double> *u) const
   const PetscInt nloc = dom_.n_owned + dom_.n_ghost;
   u->assign(3 * nloc, 0.0);
   if (topt_.coupling == COUPLING_FLOW_ONLY) PetscFunctionReturn(0);
-  const double *st = mech_.State();
-  for (PetscInt l = 0; l < nloc; ++l)
-    for (int a = 0; a < 3; ++a) (*u)[3 * l + a] = st[4 * l + a];
+  mech_.LocalDisplacement(u->data());
   PetscFunctionReturn(0);
 }
 
@@ -341,10 +338,9 @@ PetscErrorCode Simulation::WriteOutput(double t)
   PetscCall(BrokenDomainBonds(&broken));
   CrackReport rep;
   if (topt_.coupling != COUPLING_FLOW_ONLY) {
-    std::vector<double> a(nloc);
-    const double       *st = mech_.State();
-    for (PetscInt l = 0; l < nloc; ++l) a[l] = 2 * st[4 * l + 3];
-    PetscCall(MeasureCracks(dom_, broken.data(), u.data(), a.data(), &rep));
+    std::vector<double> h(nloc);
+    mech_.LocalHalfFreeStretch(h.data());
+    PetscCall(MeasureCracks(dom_, broken.data(), u.data(), h.data(), &rep));
     PetscCall(PrintCracks(comm_, t, rep));
   }
   reports_.push_back(rep);

@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "pdshrink/kernels_bond.h"
 #include "pdshrink/log.h"
 
 namespace pdshrink {
@@ -19,7 +20,7 @@ void CrackConstants(const Domain &d, double *beta_A, double *beta_V)
   }
 }
 
-PetscErrorCode MeasureCracks(const Domain &d, const uint8_t *broken, const double *u, const double *sstar_half, CrackReport *rep)
+PetscErrorCode MeasureCracks(const Domain &d, const uint8_t *broken, const double *u, const double *h, CrackReport *rep)
 {
   PetscFunctionBeginUser;
   PetscCall(PetscLogEventBegin(g_log.crack_measure, 0, 0, 0, 0));
@@ -50,15 +51,10 @@ PetscErrorCode MeasureCracks(const Domain &d, const uint8_t *broken, const doubl
       const PetscInt gl = d.rstart + l, gq = q < d.n_owned ? d.rstart + q : d.ghosts[q - d.n_owned];
       if (gq < gl) continue;
       const double w = (double)d.g_mech[b] * d.volume * d.volume * e.beta;
-      double       open = 0;
+      double open = 0;
       if (u) {
-        double y[3], len2 = 0;
-        for (int a = 0; a < 3; ++a) {
-          y[a] = e.d[a] * d.dx + u[3 * q + a] - u[3 * l + a];
-          len2 += y[a] * y[a];
-        }
-        const double ss = sstar_half ? 0.5 * (sstar_half[l] + sstar_half[q]) : 0.0;
-        open            = std::fmax(0.0, std::sqrt(len2) - (1 + ss) * e.length);
+        const double xi[3] = {e.d[0] * d.dx, e.d[1] * d.dx, e.d[2] * d.dx};
+        open               = BondOpening(xi, &u[3 * l], &u[3 * q], h ? h[l] + h[q] : 0.0, e.length);
       }
       double mid[3];
       for (int a = 0; a < 3; ++a) mid[a] = 0.5 * (d.x[3 * l + a] + d.x[3 * q + a]);

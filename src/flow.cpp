@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 
+#include "pdshrink/kernels_bond.h"
 #include "pdshrink/log.h"
 
 namespace pdshrink {
@@ -668,7 +669,7 @@ PetscErrorCode Flow::PlaneFlux(int axis, double position, double *q) const
   PetscFunctionReturn(0);
 }
 
-void CubicLawFactors(const Domain &d, const uint8_t *broken, const double *u4, double k, std::vector<double> *f)
+void CubicLawFactors(const Domain &d, const uint8_t *broken, const double *u, const double *h, double k, std::vector<double> *f)
 {
   f->assign(d.bond_partner.size(), 1.0);
   for (PetscInt l = 0; l < d.n_owned; ++l)
@@ -677,9 +678,20 @@ void CubicLawFactors(const Domain &d, const uint8_t *broken, const double *u4, d
       const int32_t       q = d.bond_partner[b];
       const StencilEntry &e = d.stencil.entries[d.bond_stencil[b]];
       const double        xi[3] = {e.d[0] * d.dx, e.d[1] * d.dx, e.d[2] * d.dx};
-      const double        w     = BondOpening(xi, &u4[4 * l], &u4[4 * q], u4[4 * l + 3] + u4[4 * q + 3], e.length);
+      const double        w     = BondOpening(xi, &u[3 * l], &u[3 * q], h[l] + h[q], e.length);
       (*f)[b]                   = CubicLawFactor(w, d.dx, k);
     }
+}
+
+void CubicLawFactors(const Domain &d, const uint8_t *broken, const double *u4, double k, std::vector<double> *f)
+{
+  const PetscInt      nloc = d.n_owned + d.n_ghost;
+  std::vector<double> u(3 * (size_t)nloc), h(nloc);
+  for (PetscInt l = 0; l < nloc; ++l) {
+    for (int a = 0; a < 3; ++a) u[3 * l + a] = u4[4 * l + a];
+    h[l] = u4[4 * l + 3];
+  }
+  CubicLawFactors(d, broken, u.data(), h.data(), k, f);
 }
 
 PetscErrorCode Flow::SetDilatationRate(const double *theta_dot_owned)

@@ -12,6 +12,7 @@ static const char help[] = "pdcracks: crack measures (MODEL.md) of every time st
 #include <vector>
 
 #include "pdshrink/cracks.h"
+#include "pdshrink/flow.h"
 #include "pdshrink/io.h"
 #include "pdshrink/log.h"
 #include "pdshrink/materials.h"
@@ -70,6 +71,9 @@ static PetscErrorCode Run()
   PetscCall(GeomProcessOptions(PETSC_COMM_WORLD, &geom));
   PetscCall(PartitionProcessOptions(PETSC_COMM_WORLD, &part));
   PetscCall(MaterialsProcessOptions(PETSC_COMM_WORLD, &mat));
+  FlowOptions fopt; // the retention curve of -paste_hygral_pressure coussy
+  PetscCall(FlowProcessOptions(PETSC_COMM_WORLD, &fopt));
+  const WaterContent wc(fopt.retention);
   FilePhases ph;
   Lattice    lat;
   PetscCall(lat.Build(geom));
@@ -81,7 +85,6 @@ static PetscErrorCode Run()
   ph.lat = &dom.lattice;
   Output io;
   PetscCall(io.Attach(dom));
-  const double ag = mat.paste.alpha * mat.paste.Gamma();
   hsize_t      nsteps = 0;
   hid_t        steps  = H5Gopen2(file, "/steps", H5P_DEFAULT);
   H5Gget_num_objs(steps, &nsteps);
@@ -107,14 +110,14 @@ static PetscErrorCode Run()
     PetscCall(io.ReadNatural(file, std::string(grp) + "/u", 3, u3.data()));
     PetscCall(io.ReadNatural(file, std::string(grp) + "/P", 1, P.data()));
     PetscCall(io.ReadNatural(file, std::string(grp) + "/S", 1, S.data()));
-    // u and s* of ghosts through the ghost exchange.
+    // u and h of ghosts through the ghost exchange; h from the hygral law of the run's options.
     Vec v;
     PetscCall(dom.CreateGhostVec(4, &v));
     PetscScalar *va;
     PetscCall(VecGetArray(v, &va));
     for (PetscInt l = 0; l < n; ++l) {
       for (int c = 0; c < 3; ++c) va[4 * l + c] = u3[3 * l + c];
-      va[4 * l + 3] = dom.phase[l] == PHASE_PASTE ? ag * S[l] * P[l] : 0.0;
+      va[4 * l + 3] = dom.phase[l] == PHASE_PASTE ? HalfFreeStretch(mat.paste, HygralPressureOf(mat.paste, wc, P[l], S[l])) : 0.0;
     }
     PetscCall(VecRestoreArray(v, &va));
     PetscCall(VecGhostUpdateBegin(v, INSERT_VALUES, SCATTER_FORWARD));

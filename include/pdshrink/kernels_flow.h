@@ -162,17 +162,7 @@ inline void BondRelativePermeabilityWeights(KrAverage avg, double kr_i, double k
 /// dx: lattice spacing [mm], k: intrinsic permeability [mm^2].
 inline double CubicLawFactor(double w, double dx, double k) { return 1.0 + w * w * w / (12.0 * dx * k); }
 
-/// Opening of a bond: max(0, |y_j - y_i| - (1 + s*_ij)|xi|) [mm], with y_j - y_i = xi + (u_j - u_i):
-/// bitwise the same from both ends (xi and u_j - u_i change sign exactly), so f_ij = f_ji.
-inline double BondOpening(const double xi[3], const double ui[3], const double uj[3], double sstar, double len)
-{
-  double l2 = 0;
-  for (int a = 0; a < 3; ++a) {
-    const double y = xi[a] + (uj[a] - ui[a]);
-    l2 += y * y;
-  }
-  return std::fmax(0.0, std::sqrt(l2) - (1 + sstar) * len);
-}
+/// The opening w of a bond is BondOpening (kernels_bond.h), the one formula of the code.
 
 /// Water content W(P) [-] with dW/dP = C(P), for the mass-conservative mixed form.
 ///

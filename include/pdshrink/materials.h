@@ -2,6 +2,7 @@
 /// Material parameters (options prefixes -paste_, -agg_, -itz_), paper Table 1, MODEL.md units:
 /// mm, s, N, MPa, tonne/mm^3. Derived PD constants per bond class are computed here once.
 #include "pdshrink/domain.h"
+#include "pdshrink/kernels_flow.h"
 
 namespace pdshrink {
 
@@ -49,6 +50,25 @@ struct Materials {
   /// Constants for a lattice of horizon delta with the given calibration factor.
   BondConstants Constants(double delta, double calibration) const;
 };
+
+/// The hygral law (MODEL.md "Mechanics"), the one place it is computed: a paste point at liquid
+/// pressure P [MPa] and saturation S [-] has the hygral pressure
+///   pi = S P                                   (Bishop, -paste_hygral_pressure bishop)
+///   pi = int_0^P S dP' = -int_0^{-P} S dp_c    (Coussy, for P < 0; pi = P for P >= 0)
+/// and the half free stretch h = alpha gamma pi/2, gamma = gamma_factor (1 - 2 nu)/E, so the free
+/// stretch of a bond is s*_ij = h_i + h_j = alpha gamma (pi_i + pi_j)/2 (0 at aggregate points).
+/// wc: the water content of the flow's retention curve (its integral I_1 serves Coussy).
+inline double HygralPressureOf(const PasteParams &p, const WaterContent &wc, double P, double S)
+{
+  if (p.hygral != HYGRAL_COUSSY) return S * P;
+  if (P >= 0) return P;
+  double I1 = 0, I2 = 0;
+  wc.Integrals(-P, &I1, &I2);
+  return -I1;
+}
+
+/// Half free stretch h = alpha gamma pi/2 [-] of a paste point of hygral pressure pi [MPa].
+inline double HalfFreeStretch(const PasteParams &p, double pi) { return 0.5 * p.alpha * p.Gamma() * pi; }
 
 /// Read -paste_*, -agg_*, -itz_* options with range checks. Collective.
 PetscErrorCode MaterialsProcessOptions(MPI_Comm comm, Materials *mat);

@@ -1,0 +1,46 @@
+#pragma once
+/// Adaptive dynamic relaxation (Kilic & Madenci 2010; MODEL.md "Mechanics"), the mechanics'
+/// solver of record, as an EquilibriumSolver:
+///
+///   lambda_i = SF/4 sum_j c_ij g_ij beta_ij V_j/|xi_ij|                (fictitious mass, Dt = 1)
+///   v^{n+1/2} = [(2 - c^n) v^{n-1/2} + 2 F^n/lambda]/(2 + c^n),  u^{n+1} = u^n + v^{n+1/2}
+///   c^n = 2 sqrt(u K u / u u),  K_k = -(F^n_k - F^{n-1}_k)/(lambda_k v^{n-1/2}_k)   (dofs with v != 0)
+///
+/// Converged when max_k |F_k| (free dofs) <= rtol max_k |F_k(u_ref)| at two successive iterates
+/// (or at the start), u_ref = the prescribed displacements and zero elsewhere. A load that is
+/// exactly zero (MechLoad::IsZero) converges at once to u = u_ref (MECH_CONVERGED_ZERO_LOAD).
+/// A free specimen (no displacement constraint) has its rigid translation and rotation removed.
+/// With breaking (break_mode during) bonds break on the iterate every break_interval iterations
+/// once the residual is below break_rtol x load; converged only when a check breaks none.
+/// Global sums are double-double (ddsum.h) in one packed reduction per iteration, so the iteration
+/// is the same bits on any rank count.
+#include <vector>
+
+#include "pdshrink/equilibrium.h"
+
+namespace pdshrink {
+
+class AdrSolver : public EquilibriumSolver {
+public:
+  /// Fictitious mass and rigid modes of op's bonds and points. Collective.
+  PetscErrorCode Setup(const BondOperator &op, const MechOptions &opt);
+  PetscErrorCode Equilibrate(BondOperator &op, const MechLoad &load, BondBreaking *breaking, PetscInt64 *n_broken) override;
+
+private:
+  PetscErrorCode Iterate(BondOperator &op, const MechLoad &load, BondBreaking *breaking, bool rigid, PetscInt64 *n_broken);
+  PetscErrorCode ReferenceLoadNorm(BondOperator &op, const MechLoad &load, double *norm);
+  PetscErrorCode ProjectRigid(const BondOperator &op, double *v) const;
+  PetscErrorCode Allreduce(MPI_Comm comm, double *red) const;
+  /// Set u = u_ref (the prescribed values, 0 elsewhere) and update ghosts. Collective.
+  PetscErrorCode SetReference(BondOperator &op, const MechLoad &load) const;
+  /// Restore u to its value at entry and update ghosts. Collective.
+  PetscErrorCode Restore(BondOperator &op) const;
+
+  MechOptions          opt_;
+  std::vector<double>  lambda_, v_, f_prev_, u_save_;
+  std::vector<uint8_t> fmask_, amask_; // lane masks of free dofs and active points (AdrLaneMasks)
+  double               xbar_[3] = {0, 0, 0}, jinv_[9] = {0};
+  PetscInt64           n_active_ = 0;
+};
+
+} // namespace pdshrink

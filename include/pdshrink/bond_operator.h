@@ -1,0 +1,138 @@
+#pragma once
+/// The bond force operator of the mechanics: the mechanical bonds of the owned points (a CSR in the
+/// Domain's stencil order, with the point groups and the half CSR of the sweep kernels), the local
+/// state {u, h} (owned and ghost points) and the force sweep F(u, h) (kernels_bond.h).
+///
+///   F_i = sum_j k_ij (s_ij - s*_ij) y_ij/|y_ij|,  k = c g psi V beta,  s*_ij = h_i + h_j.
+///
+/// The state layout (4 doubles per local point: u_x, u_y, u_z, h) is private to the mechanics; other
+/// code reads u and h through Mechanics::LocalDisplacement / LocalHalfFreeStretch.
+/// Bond storage is changed only through ZeroBond (breaking) so that every copy (CSR, point groups,
+/// half CSR) stays consistent.
+#include <functional>
+#include <vector>
+
+#include <petscvec.h>
+
+#include "pdshrink/domain.h"
+#include "pdshrink/kernels_bond.h"
+#include "pdshrink/materials.h"
+#include "pdshrink/mech_options.h"
+
+namespace pdshrink {
+
+class BondOperator {
+public:
+  BondOperator() = default;
+  BondOperator(const BondOperator &) = delete;
+  BondOperator &operator=(const BondOperator &) = delete;
+  ~BondOperator();
+
+  /// Build the mechanical bonds, tables and point groups from the Domain (see Mechanics::Setup for
+  /// keep). The state starts at u = 0, h = 0. Collective.
+  PetscErrorCode Setup(const Domain &dom, const Materials &mat, const MechOptions &opt, const std::function<bool(const double *x)> &keep);
+
+  // --- State (4 per local point: u_x, u_y, u_z, h; owned, then ghosts).
+  double       *State() { return u4_.data(); }
+  const double *State() const { return u4_.data(); }
+  /// Copy the owned state to the ghosts. Collective.
+  PetscErrorCode GhostUpdate();
+
+  // --- Force.
+  /// One force sweep at the current state into Force() (no ghost update, no body force, no
+  /// reduction); with sink, the fused breaking test (kernels_break.h). Not collective.
+  void ForceSweep(const MechBreakSink *sink = nullptr);
+  /// ForceSweep plus the body force density body (3 per owned point, may be null), counted and
+  /// logged (mech_force event). Not collective.
+  PetscErrorCode Evaluate(const double *body, const MechBreakSink *sink = nullptr);
+  /// Force density [N/mm^3] of the owned points (3 per point) from the last sweep.
+  std::vector<double>       &Force() { return f_; }
+  const std::vector<double> &Force() const { return f_; }
+  PetscInt64                 Sweeps() const { return sweeps_; }
+
+  // --- Bonds (read-only views; breaking goes through ZeroBond).
+  PetscInt       NumOwned() const { return n_; }
+  PetscInt       NumLocal() const { return n_local_; }
+  const int32_t *Start() const { return start_.data(); }
+  const int32_t *Partner() const { return partner_.data(); }
+  const uint8_t *StencilIndex() const { return stencil_.data(); }
+  const uint8_t *Class() const { return cls_.data(); }
+  const float   *Coefficient() const { return k_.data(); }
+  const float   *SurfaceFactor() const { return g_.data(); }
+  const int32_t *DomainBond() const { return domain_bond_.data(); }
+  /// {xi_x, xi_y, xi_z, 1/|xi|} of stencil entry s.
+  const double  *Table(int s) const { return &tab_[4 * (size_t)s]; }
+  /// Per CSR bond: 1 = broken. Not collective.
+  std::vector<uint8_t>       &Broken() { return broken_; }
+  const std::vector<uint8_t> &Broken() const { return broken_; }
+  /// Owned point i is a specimen point with mechanical bonds.
+  const std::vector<uint8_t> &Active() const { return active_; }
+  /// k of CSR bond b of row i becomes 0 in every copy of the bonds (CSR, point groups; the half
+  /// CSR at SyncHalf). Not collective.
+  void ZeroBond(PetscInt i, int32_t b);
+  /// Copy k to the half CSR of the pair_once kernel (after a batch of ZeroBond). Not collective.
+  void SyncHalf();
+  /// Row of CSR bond b.
+  PetscInt RowOf(int32_t b) const;
+  const Domain        &Dom() const { return *dom_; }
+  const BondConstants &Constants() const { return bc_; }
+  MPI_Comm             Comm() const { return comm_; }
+  PetscInt64           NumPairs() const { return n_pairs_; }
+  /// Pairs broken in the Domain (BOND_BROKEN) when the bonds were set up.
+  PetscInt64           NumPairsBrokenAtSetup() const { return n_broken_setup_; }
+
+  // --- Sweep layout (benchmarks).
+  PetscInt64 LocalDirectedBonds() const { return (PetscInt64)partner_.size(); }
+  bool       SweepUsesAvx512() const;
+  PetscInt64 LocalGroupedBonds() const { return grp_bonds_; }
+  bool       FullRow(PetscInt i) const { return start_[i + 1] - start_[i] == rowtab_n_; }
+  PetscInt64 LocalGroupSlots() const { return (PetscInt64)grp_k_.size(); }
+
+private:
+  PetscErrorCode KeptSurfaceCorrection(const std::vector<uint8_t> &kept, std::vector<double> *g) const;
+  void           RebuildHalf();
+  /// Find the point groups (MechPointGroups) and the remaining rows. Not collective.
+  void           BuildPointGroups();
+  /// Copy u4 into the structure-of-arrays state in lattice order (before a grouped sweep).
+  void           FillGroupState();
+  const uint8_t *oct() const { return oct_.empty() ? nullptr : oct_.data(); }
+
+  const Domain *dom_ = nullptr;
+  BondConstants bc_;
+  MechKernel    kernel_       = MECH_KERNEL_BOTH_ENDS;
+  bool          point_groups_ = true;
+  MPI_Comm      comm_         = MPI_COMM_NULL;
+  PetscInt      n_ = 0, n_local_ = 0; // owned, owned + ghosts
+
+  // Mechanical CSR over owned points (MECH bonds only), rows in the Domain's stencil order.
+  std::vector<int32_t> start_, partner_;
+  std::vector<uint8_t> stencil_, cls_, broken_;
+  std::vector<float>   k_, g_;
+  std::vector<int32_t> domain_bond_; // index of the bond in the Domain's CSR
+  // Half CSR (partner > i) for the once-per-pair kernel.
+  std::vector<int32_t> hstart_, hpartner_, hbond_;
+  std::vector<uint8_t> hstencil_;
+  std::vector<float>   hk_;
+
+  std::vector<double> tab_;    // 4 per stencil entry: xi, 1/|xi|
+  std::vector<double> rowtab_; // the same, structure of arrays padded to kMechLanes (MechRowTable)
+  int32_t             rowtab_n_ = -1;
+  std::vector<double> u4_;     // 4 per local point: u, h (storage of state_)
+  std::vector<double> f_, f_local_, scratch_;
+  std::vector<uint8_t> active_;
+  // Point groups (AVX-512 both_ends): lattice order of the local points, the groups and the rows
+  // swept by the row kernel (all others).
+  std::vector<int32_t> lex_pos_; // local point -> slot of the lattice-ordered state copy
+  std::vector<double>  soa_;     // 4 arrays of n_local + 8: u_x, u_y, u_z, h
+  std::vector<int32_t> grp_rows_, grp_self_, grp_base_, rest_rows_;
+  std::vector<float>   grp_k_;
+  std::vector<uint8_t> grp_cls_;
+  std::vector<uint8_t> oct_;       // stencil octets per row (MechStencilOctets), empty when rows are not in stencil order
+  std::vector<int32_t> row_group_; // per owned row: 8 g + lane, or -1
+  size_t               soa_n_     = 0;
+  PetscInt64           grp_bonds_ = 0; // directed bonds held by the groups
+  PetscInt64           n_pairs_ = 0, n_broken_setup_ = 0, sweeps_ = 0;
+  Vec                  state_ = nullptr;
+};
+
+} // namespace pdshrink

@@ -1,0 +1,58 @@
+#pragma once
+/// "Equilibrate this bond set under this load": the interface every mechanics solver implements
+/// (adaptive dynamic relaxation, adr.h, is the solver of record), and the load it is given.
+///
+/// The bond set and the free stretch h are in the BondOperator; the load adds body forces and
+/// prescribed displacements (MechLoad). A solver brings the operator's state u from its current
+/// value (a warm start) to F(u) = 0 on the free dofs, u = u_bc on the prescribed ones, within its
+/// tolerance. With a BondBreaking it may also break bonds on its iterates (break_mode during).
+#include <functional>
+#include <vector>
+
+#include "pdshrink/bond_operator.h"
+
+namespace pdshrink {
+
+class BondBreaking;
+
+/// The load besides the free stretch: body forces and prescribed displacements, per owned dof.
+struct MechLoad {
+  std::vector<double>  body;  // body-force density [N/mm^3], 3 per owned point
+  std::vector<double>  u_bc;  // prescribed displacement [mm] where fixed == 2
+  std::vector<uint8_t> fixed; // per owned dof: 0 free, 1 not a mechanical dof, 2 prescribed
+  bool                 has_bc = false;
+
+  /// Size for the operator's owned points: no body force, no prescribed dof. Not collective.
+  void Reset(const BondOperator &op);
+  /// True on every rank when the load is exactly zero: h = 0 at every owned point, no body force,
+  /// every prescribed displacement 0. Then u = 0 is the equilibrium of any bond set. Collective.
+  PetscErrorCode IsZero(const BondOperator &op, bool *zero) const;
+};
+
+/// What a solve ended with.
+struct EquilibriumStats {
+  MechConvergedReason reason     = MECH_CONVERGED_ITERATING;
+  PetscInt            iterations = 0;
+  double              residual   = 0; // max norm of the free force components [N/mm^3]
+  double              load       = 0; // the reference load's max norm [N/mm^3]
+};
+
+class EquilibriumSolver {
+public:
+  virtual ~EquilibriumSolver() = default;
+  /// Equilibrate op's state under load from the current u. breaking (optional): break bonds on the
+  /// iterates as the solve goes; *n_broken (optional) receives the pairs broken. Errors on a
+  /// non-finite state and, when the options say so, on not converging. Collective.
+  virtual PetscErrorCode Equilibrate(BondOperator &op, const MechLoad &load, BondBreaking *breaking, PetscInt64 *n_broken) = 0;
+
+  const EquilibriumStats &Stats() const { return stats_; }
+  /// Interrupt test polled every iteration; true on any rank ends the solve at the current
+  /// iterate with MECH_INTERRUPTED (not an error). nullptr: never. Not collective.
+  void SetInterrupt(std::function<bool()> test) { interrupt_ = std::move(test); }
+
+protected:
+  EquilibriumStats      stats_;
+  std::function<bool()> interrupt_;
+};
+
+} // namespace pdshrink

@@ -1,0 +1,226 @@
+#pragma once
+/// Kernels of adaptive dynamic relaxation (Kilic & Madenci 2010; pure math over raw arrays: no
+/// PETSc, no MPI): the fictitious mass, the damping, and the ADR's three vector passes over the
+/// owned points, 8 points per block with double-double lane sums (ddsum.h), so the global sums and
+/// hence the iteration are the same bits for any partition.
+#include <cmath>
+#include <cstdint>
+#ifdef __AVX512F__
+#include <immintrin.h>
+#endif
+
+#include "pdshrink/ddsum.h"
+
+namespace pdshrink {
+
+/// ADR fictitious mass contribution of one bond (Kilic & Madenci 2010 with the MODEL.md
+/// Gershgorin bound): lambda_i = 1/4 SF sum_j c g beta V / |xi|, psi not applied.
+inline double FictitiousMassTerm(double c, double g, double volume, double beta, double length) { return c * g * beta * volume / length; }
+/// ADR damping (Kilic & Madenci 2010): c = 2 sqrt(num/den), num = sum u K u, den = sum u^2;
+/// c = 0 when the Rayleigh quotient is not positive, 1.9 when c > 2.
+inline double AdrDamping(double num, double den)
+{
+  if (!(den > 0) || !(num > 0)) return 0.0;
+  const double c = 2.0 * std::sqrt(num / den);
+  return c > 2.0 ? 1.9 : c;
+}
+/// Lanes of the ADR's vector passes: point i goes to lane i mod kAdrLanes of every accumulator.
+constexpr int kAdrLanes = 8;
+
+/// Double-double accumulators of the ADR passes: nq quantities of kAdrLanes lanes each.
+template <int NQ>
+struct AdrLaneSums {
+  alignas(64) double hi[NQ][kAdrLanes] = {};
+  alignas(64) double lo[NQ][kAdrLanes] = {};
+  alignas(64) double t[NQ][kAdrLanes]  = {}; // this block's terms
+  void Add()
+  {
+    for (int q = 0; q < NQ; ++q) DDAddLanes<kAdrLanes>(hi[q], lo[q], t[q]);
+  }
+  /// Combine the lanes of quantity q into one double-double (hi, lo).
+  void Total(int q, double *h, double *l) const
+  {
+    *h = 0, *l = 0;
+    for (int a = 0; a < kAdrLanes; ++a) DDCombine(h, l, hi[q][a], lo[q][a]);
+  }
+};
+
+/// Lane masks of the ADR's 8-point blocks: bit l of fm[3 b + a] is set when dof a of point 8 b + l
+/// is free, bit l of am[b] when that point is active (rigid-body sums); nb = ceil(n/8) blocks.
+inline void AdrLaneMasks(int32_t n, const uint8_t *__restrict fixed, const uint8_t *__restrict active, uint8_t *__restrict fm, uint8_t *__restrict am)
+{
+  for (int32_t b = 0; 8 * b < n; ++b) {
+    unsigned f3[3] = {0, 0, 0}, a = 0;
+    for (int l = 0; l < kAdrLanes && 8 * b + l < n; ++l) {
+      const int32_t i = 8 * b + l;
+      for (int q = 0; q < 3; ++q) f3[q] |= (unsigned)(fixed[3 * i + q] == 0) << l;
+      a |= (unsigned)(active[i] != 0) << l;
+    }
+    fm[3 * b] = (uint8_t)f3[0], fm[3 * b + 1] = (uint8_t)f3[1], fm[3 * b + 2] = (uint8_t)f3[2], am[b] = (uint8_t)a;
+  }
+}
+
+/// ADR pass 1 over owned points [0, n), 8 points per block (a loop GCC vectorises): the max norm r
+/// of the free force components (bad when one is not finite) and, when sums, the double-double sums
+/// of u K u (quantity 0) and u u (1) over the free dofs with v != 0, K = -(F - F_prev)/(lambda v)
+/// (Kilic & Madenci 2010). Each term is the same IEEE expression as a per-dof loop's, and a
+/// double-double total does not depend on the lane a term came in, so the sums are those of any
+/// other order or partition.
+inline void AdrResidualSums(int32_t n, const double *__restrict f, const double *__restrict fp, const double *__restrict v, const double *__restrict u4,
+                            const double *__restrict lambda, const uint8_t *__restrict fixed, const uint8_t *__restrict fmask, bool sums, double *r_out, bool *bad_out,
+                            AdrLaneSums<2> *S)
+{
+  alignas(64) double r8[kAdrLanes] = {}, bad8[kAdrLanes] = {};
+  auto term = [&](int32_t i, int a, int l) __attribute__((always_inline)) {
+    const int32_t k  = 3 * i + a;
+    const bool    fr = !fixed[k];
+    const double  fa = std::fabs(f[k]);
+    bad8[l]          = (fr && !(fa < INFINITY)) ? 1.0 : bad8[l];
+    r8[l]            = (fr && fa < INFINITY && fa > r8[l]) ? fa : r8[l];
+    const double vk = v[k], u = u4[4 * i + a];
+    const double Kk = -(f[k] - fp[k]) / (lambda[i] * vk);
+    const bool   ok = sums && fr && vk != 0;
+    S->t[0][l]      = ok ? u * Kk * u : 0.0;
+    S->t[1][l]      = ok ? u * u : 0.0;
+  };
+#ifdef __AVX512F__
+  // The same terms, 8 points at a time (one gather per array and component); the last block is
+  // masked, so every point goes through the same arithmetic on any partition.
+  (void)term, (void)fixed;
+  const __m256i p3 = _mm256_setr_epi32(0, 3, 6, 9, 12, 15, 18, 21), p4 = _mm256_setr_epi32(0, 4, 8, 12, 16, 20, 24, 28);
+  const __m512d zero = _mm512_setzero_pd(), inf = _mm512_set1_pd(INFINITY);
+  __m512d       rv = zero, hK = zero, lK = zero, hU = zero, lU = zero;
+  __mmask8      badm = 0;
+  for (int32_t i0 = 0; i0 < n; i0 += kAdrLanes) {
+    const int      L    = n - i0 < kAdrLanes ? n - i0 : kAdrLanes;
+    const __mmask8 live = (__mmask8)((1u << L) - 1);
+    const __m512d  lam  = _mm512_maskz_loadu_pd(live, lambda + i0);
+    for (int a = 0; a < 3; ++a) {
+      const __m256i  j3 = _mm256_add_epi32(p3, _mm256_set1_epi32(3 * i0 + a)), j4 = _mm256_add_epi32(p4, _mm256_set1_epi32(4 * i0 + a));
+      const __mmask8 fr = fmask[3 * (i0 / kAdrLanes) + a];
+      const __m512d  fk  = _mm512_mask_i32gather_pd(zero, live, j3, f, 8), fpk = _mm512_mask_i32gather_pd(zero, live, j3, fp, 8);
+      const __m512d  vk  = _mm512_mask_i32gather_pd(zero, live, j3, v, 8), u = _mm512_mask_i32gather_pd(zero, live, j4, u4, 8);
+      const __m512d  fa  = _mm512_abs_pd(fk);
+      const __mmask8 fin = _mm512_mask_cmp_pd_mask(fr, fa, inf, _CMP_LT_OQ);
+      badm               = (__mmask8)(badm | (fr & ~fin));
+      rv                 = _mm512_mask_max_pd(rv, fin, rv, fa);
+      const __mmask8 ok  = sums ? _mm512_mask_cmp_pd_mask(fr, vk, zero, _CMP_NEQ_UQ) : (__mmask8)0;
+      const __m512d  Kk  = _mm512_maskz_div_pd(ok, _mm512_sub_pd(fpk, fk), _mm512_mul_pd(lam, vk));
+      DDAdd8(&hK, &lK, _mm512_maskz_mul_pd(ok, _mm512_mul_pd(u, Kk), u));
+      DDAdd8(&hU, &lU, _mm512_maskz_mul_pd(ok, u, u));
+    }
+  }
+  _mm512_store_pd(S->hi[0], hK), _mm512_store_pd(S->lo[0], lK), _mm512_store_pd(S->hi[1], hU), _mm512_store_pd(S->lo[1], lU);
+  _mm512_store_pd(r8, rv);
+  if (badm) bad8[0] = 1.0;
+#else
+  (void)fmask;
+  const int32_t nb = n / kAdrLanes * kAdrLanes;
+  for (int32_t i0 = 0; i0 < nb; i0 += kAdrLanes)
+    for (int a = 0; a < 3; ++a) {
+      for (int l = 0; l < kAdrLanes; ++l) term(i0 + l, a, l);
+      S->Add();
+    }
+  for (int a = 0; a < 3; ++a) {
+    for (int l = 0; l < kAdrLanes; ++l) S->t[0][l] = S->t[1][l] = 0.0;
+    for (int32_t i = nb; i < n; ++i) term(i, a, i - nb);
+    S->Add();
+  }
+#endif
+  double r = 0;
+  bool   bad = false;
+  for (int l = 0; l < kAdrLanes; ++l) r = r8[l] > r ? r8[l] : r, bad = bad || bad8[l] != 0;
+  *r_out = r, *bad_out = bad;
+}
+
+/// ADR pass 2: v^{n+1/2} = a v^{n-1/2} + b F/lambda (first: F/(2 lambda)) on free dofs, 0 on
+/// fixed ones. rigid: the sums of v (quantities 0-2) and of r x v (3-5, r = x - xbar) over the
+/// active points; otherwise u += v here.
+inline void AdrVelocityStep(int32_t n, bool first, double a, double b, const double *__restrict f, const double *__restrict lambda, const uint8_t *__restrict fixed,
+                            const uint8_t *__restrict active, const uint8_t *__restrict fmask, const uint8_t *__restrict amask, const double *__restrict X, const double xbar[3],
+                            bool rigid, double *__restrict v, double *__restrict u4, AdrLaneSums<6> *S)
+{
+  const double cx = xbar[0], cy = xbar[1], cz = xbar[2];
+  auto point = [&](int32_t i, int l) __attribute__((always_inline)) {
+    double w[3];
+    for (int q = 0; q < 3; ++q) {
+      const int32_t k = 3 * i + q;
+      w[q] = fixed[k] ? 0.0 : first ? f[k] / (2 * lambda[i]) : a * v[k] + b * f[k] / lambda[i];
+      v[k] = w[q];
+    }
+    if (rigid) {
+      const bool   on = active[i];
+      const double x0 = X[3 * i] - cx, x1 = X[3 * i + 1] - cy, x2 = X[3 * i + 2] - cz;
+      S->t[0][l] = on ? w[0] : 0.0, S->t[1][l] = on ? w[1] : 0.0, S->t[2][l] = on ? w[2] : 0.0;
+      S->t[3][l] = on ? x1 * w[2] - x2 * w[1] : 0.0, S->t[4][l] = on ? x2 * w[0] - x0 * w[2] : 0.0, S->t[5][l] = on ? x0 * w[1] - x1 * w[0] : 0.0;
+    } else
+      for (int q = 0; q < 3; ++q) u4[4 * i + q] += w[q];
+  };
+#ifdef __AVX512F__
+  // The same arithmetic, 8 points at a time; the last block masked (as in AdrResidualSums).
+  (void)point, (void)fixed, (void)active;
+  const __m256i p3 = _mm256_setr_epi32(0, 3, 6, 9, 12, 15, 18, 21), p4 = _mm256_setr_epi32(0, 4, 8, 12, 16, 20, 24, 28);
+  const __m512d va = _mm512_set1_pd(a), vb = _mm512_set1_pd(b), two = _mm512_set1_pd(2.0), zero = _mm512_setzero_pd();
+  const __m512d c3[3] = {_mm512_set1_pd(cx), _mm512_set1_pd(cy), _mm512_set1_pd(cz)};
+  __m512d hs[6], ls[6];
+  for (int q = 0; q < 6; ++q) hs[q] = ls[q] = zero;
+  for (int32_t i0 = 0; i0 < n; i0 += kAdrLanes) {
+    const int      L    = n - i0 < kAdrLanes ? n - i0 : kAdrLanes;
+    const __mmask8 live = (__mmask8)((1u << L) - 1);
+    const __m512d  lam  = _mm512_mask_loadu_pd(_mm512_set1_pd(1.0), live, lambda + i0);
+    __m512d        w[3], x[3];
+    for (int q = 0; q < 3; ++q) {
+      const __m256i  j3 = _mm256_add_epi32(p3, _mm256_set1_epi32(3 * i0 + q));
+      const __mmask8 fm = fmask[3 * (i0 / kAdrLanes) + q];
+      const __m512d fk = _mm512_mask_i32gather_pd(zero, live, j3, f, 8);
+      const __m512d nv = first ? _mm512_div_pd(fk, _mm512_mul_pd(two, lam)) : _mm512_add_pd(_mm512_mul_pd(va, _mm512_mask_i32gather_pd(zero, live, j3, v, 8)), _mm512_div_pd(_mm512_mul_pd(vb, fk), lam));
+      w[q]             = _mm512_maskz_mov_pd((__mmask8)fm, nv);
+      _mm512_mask_i32scatter_pd(v, live, j3, w[q], 8);
+      if (rigid) x[q] = _mm512_sub_pd(_mm512_mask_i32gather_pd(zero, live, j3, X, 8), c3[q]);
+      else {
+        const __m256i j4 = _mm256_add_epi32(p4, _mm256_set1_epi32(4 * i0 + q));
+        _mm512_mask_i32scatter_pd(u4, live, j4, _mm512_add_pd(_mm512_mask_i32gather_pd(zero, live, j4, u4, 8), w[q]), 8);
+      }
+    }
+    if (rigid) {
+      const __mmask8 on = amask[i0 / kAdrLanes];
+      for (int q = 0; q < 3; ++q) DDAdd8(&hs[q], &ls[q], _mm512_maskz_mov_pd(on, w[q]));
+      DDAdd8(&hs[3], &ls[3], _mm512_maskz_sub_pd(on, _mm512_mul_pd(x[1], w[2]), _mm512_mul_pd(x[2], w[1])));
+      DDAdd8(&hs[4], &ls[4], _mm512_maskz_sub_pd(on, _mm512_mul_pd(x[2], w[0]), _mm512_mul_pd(x[0], w[2])));
+      DDAdd8(&hs[5], &ls[5], _mm512_maskz_sub_pd(on, _mm512_mul_pd(x[0], w[1]), _mm512_mul_pd(x[1], w[0])));
+    }
+  }
+  for (int q = 0; q < 6; ++q) _mm512_store_pd(S->hi[q], hs[q]), _mm512_store_pd(S->lo[q], ls[q]);
+#else
+  (void)fmask, (void)amask;
+  const int32_t nb = n / kAdrLanes * kAdrLanes;
+  for (int32_t i0 = 0; i0 < nb; i0 += kAdrLanes) {
+    for (int l = 0; l < kAdrLanes; ++l) point(i0 + l, l);
+    if (rigid) S->Add();
+  }
+  for (int q = 0; q < 6; ++q)
+    for (int l = 0; l < kAdrLanes; ++l) S->t[q][l] = 0.0;
+  for (int32_t i = nb; i < n; ++i) point(i, i - nb);
+  if (rigid) S->Add();
+#endif
+}
+
+/// ADR pass 3 of a free specimen: remove the rigid velocity t + om x r from the active points'
+/// v, then u += v on every owned point.
+inline void AdrRigidMove(int32_t n, const double t[3], const double om[3], const uint8_t *__restrict active, const double *__restrict X, const double xbar[3],
+                         double *__restrict v, double *__restrict u4)
+{
+  const double cx = xbar[0], cy = xbar[1], cz = xbar[2];
+  for (int32_t i = 0; i < n; ++i) {
+    const bool   on = active[i];
+    const double x0 = X[3 * i] - cx, x1 = X[3 * i + 1] - cy, x2 = X[3 * i + 2] - cz;
+    double      *vi = &v[3 * i], *ui = &u4[4 * i];
+    const double w0 = on ? vi[0] - (t[0] + om[1] * x2 - om[2] * x1) : vi[0];
+    const double w1 = on ? vi[1] - (t[1] + om[2] * x0 - om[0] * x2) : vi[1];
+    const double w2 = on ? vi[2] - (t[2] + om[0] * x1 - om[1] * x0) : vi[2];
+    vi[0] = w0, vi[1] = w1, vi[2] = w2;
+    ui[0] += w0, ui[1] += w1, ui[2] += w2;
+  }
+}
+
+} // namespace pdshrink

@@ -1,0 +1,64 @@
+#pragma once
+/// Mechanics options (prefix -mech_), solver outcomes and load regions, shared by the parts of the
+/// mechanics (mechanics.h: the facade; bond_operator.h, adr.h, breaking.h, equilibrium.h).
+#include <petscsys.h>
+
+namespace pdshrink {
+
+/// both_ends: each bond from both ends, AVX-512 when compiled with it (rsqrt + Newton), else the
+/// portable kernel; both_ends_portable: the portable C kernel always (exact sqrt and division);
+/// pair_once: each owned pair once (not bitwise partition-independent).
+enum MechKernel { MECH_KERNEL_BOTH_ENDS, MECH_KERNEL_PAIR_ONCE, MECH_KERNEL_BOTH_ENDS_PORTABLE };
+extern const char *const MechKernels[];
+
+/// passes: relax to rtol, break, re-relax from the broken state until a pass breaks none;
+/// during: one ADR run that breaks on the current iterate every break_interval iterations once the
+/// residual is below break_rtol x load, and stops at rtol only when a check there breaks none.
+/// With break_fused the test runs inside that iteration's force sweep (no extra sweeps).
+enum MechBreakMode { MECH_BREAK_PASSES, MECH_BREAK_DURING };
+extern const char *const MechBreakModes[];
+
+enum MechConvergedReason {
+  MECH_CONVERGED_ITERATING = 0,
+  MECH_CONVERGED_RTOL      = 2,
+  MECH_CONVERGED_ZERO_LOAD = 3,
+  MECH_DIVERGED_MAX_IT     = -3,
+  MECH_DIVERGED_NANORINF   = -9,
+  MECH_INTERRUPTED         = -10, // the interrupt test (SetInterrupt) was true on some rank: u is an iterate
+};
+const char *MechConvergedReasonName(MechConvergedReason r);
+
+/// Mechanics solver options (prefix -mech_).
+struct MechOptions {
+  double     rtol           = 1e-6;   // relative residual (max norm) [-], (0, 1)
+  PetscInt   max_it         = 200000; // ADR iterations per relaxation [-], >= 1
+  double     sf             = 1.1;    // fictitious-mass safety factor [-], >= 1.02
+  PetscBool  monitor        = PETSC_FALSE;
+  PetscInt   monitor_every  = 1;      // print every n-th iteration [-], >= 1
+  PetscBool  converged_reason = PETSC_FALSE;
+  PetscBool  error_if_not_converged = PETSC_TRUE;
+  PetscInt   max_passes     = 100;    // relax/break passes per RelaxAndBreak [-], >= 1
+  double     break_fraction = 1.0;    // fraction of the over-stretched bonds broken per pass [-], (0, 1]
+  PetscInt   break_max      = 0;      // at most this many pairs per pass, 0 = no limit [-]
+  MechBreakMode break_mode  = MECH_BREAK_DURING;
+  double     break_rtol     = 1e-2;   // during: break only once the residual is below this x load [-], [rtol, 1]
+  PetscInt   break_interval = 1;      // during: ADR iterations between break checks [-], >= 1
+  PetscBool  break_fused    = PETSC_TRUE; // during: test bonds inside the force sweep of a check iteration
+  PetscBool  point_groups   = PETSC_TRUE; // both_ends AVX-512: sweep groups of 8 x-consecutive points with contiguous loads
+  PetscBool  remove_rigid   = PETSC_TRUE; // remove rigid modes when no displacement is prescribed
+  MechKernel kernel         = MECH_KERNEL_BOTH_ENDS;
+};
+
+/// Read -mech_* options and check their ranges. Collective.
+PetscErrorCode MechProcessOptions(MPI_Comm comm, MechOptions *opt);
+
+/// Axis-aligned box region [lo, hi] (closed) in reference coordinates [mm].
+struct MechRegion {
+  double lo[3] = {-1e300, -1e300, -1e300}, hi[3] = {1e300, 1e300, 1e300};
+  bool   Contains(const double x[3]) const
+  {
+    return x[0] >= lo[0] && x[0] <= hi[0] && x[1] >= lo[1] && x[1] <= hi[1] && x[2] >= lo[2] && x[2] <= hi[2];
+  }
+};
+
+} // namespace pdshrink

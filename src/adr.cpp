@@ -1,0 +1,359 @@
+#include "pdshrink/adr.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "pdshrink/breaking.h"
+#include "pdshrink/kernels_adr.h"
+#include "pdshrink/log.h"
+
+namespace pdshrink {
+
+namespace {
+// One ADR iteration's global reductions packed in one message: kAdrPairs double-double sums
+// (u K u, u u, directed bonds broken by the fused sweep, interrupt requests: exact integers) and
+// one max (the residual norm).
+constexpr int kAdrPairs = 4, kAdrLen = 2 * kAdrPairs + 1;
+MPI_Datatype  g_adr_type = MPI_DATATYPE_NULL;
+MPI_Op        g_adr_op   = MPI_OP_NULL;
+
+void AdrReduce(void *in, void *inout, int *len, MPI_Datatype *)
+{
+  for (int e = 0; e < *len; ++e) {
+    const double *a = (const double *)in + e * kAdrLen;
+    double       *b = (double *)inout + e * kAdrLen;
+    for (int i = 0; i < kAdrPairs; ++i) DDCombine(&b[2 * i], &b[2 * i + 1], a[2 * i], a[2 * i + 1]);
+    const double x = a[2 * kAdrPairs], y = b[2 * kAdrPairs];
+    b[2 * kAdrPairs] = (x > y || std::isnan(x)) ? x : y; // NaN propagates (the caller maps it to Inf anyway)
+  }
+}
+
+bool Invert3(const double a[9], double inv[9])
+{
+  const double c0 = a[4] * a[8] - a[5] * a[7], c1 = a[5] * a[6] - a[3] * a[8], c2 = a[3] * a[7] - a[4] * a[6];
+  const double det = a[0] * c0 + a[1] * c1 + a[2] * c2;
+  const double scale = std::fabs(a[0]) + std::fabs(a[4]) + std::fabs(a[8]);
+  if (!(std::fabs(det) > 1e-12 * scale * scale * scale)) return false;
+  const double id = 1.0 / det;
+  inv[0] = c0 * id, inv[1] = (a[2] * a[7] - a[1] * a[8]) * id, inv[2] = (a[1] * a[5] - a[2] * a[4]) * id;
+  inv[3] = c1 * id, inv[4] = (a[0] * a[8] - a[2] * a[6]) * id, inv[5] = (a[2] * a[3] - a[0] * a[5]) * id;
+  inv[6] = c2 * id, inv[7] = (a[1] * a[6] - a[0] * a[7]) * id, inv[8] = (a[0] * a[4] - a[1] * a[3]) * id;
+  return true;
+}
+
+/// Max norm of the free components of f (bad: one is not finite). Not collective.
+double LocalMaxNorm(const std::vector<double> &f, const std::vector<uint8_t> &fixed, bool *bad)
+{
+  double m = 0;
+  bool   b = false;
+  for (size_t k = 0; k < f.size(); ++k) {
+    if (fixed[k]) continue;
+    const double a = std::fabs(f[k]);
+    if (!(a < INFINITY)) b = true;
+    else if (a > m) m = a;
+  }
+  *bad = b;
+  return m;
+}
+} // namespace
+
+PetscErrorCode AdrSolver::Setup(const BondOperator &op, const MechOptions &opt)
+{
+  PetscFunctionBeginUser;
+  if (g_adr_op == MPI_OP_NULL) {
+    PetscCallMPI(MPI_Type_contiguous(kAdrLen, MPI_DOUBLE, &g_adr_type));
+    PetscCallMPI(MPI_Type_commit(&g_adr_type));
+    PetscCallMPI(MPI_Op_create(AdrReduce, 1, &g_adr_op));
+  }
+  opt_ = opt;
+  const Domain  &dom = op.Dom();
+  const PetscInt n   = op.NumOwned();
+  const auto    &st  = dom.stencil.entries;
+  const auto    &bc  = op.Constants();
+  const auto    &active = op.Active();
+  const int32_t *start = op.Start();
+  // Fictitious mass: every mechanical bond, broken or not (psi not applied).
+  lambda_.assign(n, 0.0);
+  for (PetscInt i = 0; i < n; ++i) {
+    double lam = 0;
+    for (int32_t b = start[i]; b < start[i + 1]; ++b) {
+      const auto &e = st[op.StencilIndex()[b]];
+      lam += FictitiousMassTerm(bc.c[op.Class()[b]], (double)op.SurfaceFactor()[b], dom.volume, e.beta, e.length);
+    }
+    lambda_[i] = 0.25 * opt_.sf * lam;
+  }
+  f_prev_.assign(3 * (size_t)n, 0.0);
+  v_.assign(3 * (size_t)n, 0.0);
+  u_save_.assign(3 * (size_t)n, 0.0);
+
+  // Rigid modes: centroid and inertia-like matrix J = sum (|r|^2 I - r r^T) of the active points.
+  double acc[2 * 10] = {0};
+  for (PetscInt i = 0; i < n; ++i) {
+    if (!active[i]) continue;
+    for (int a = 0; a < 3; ++a) DDAdd(&acc[2 * a], &acc[2 * a + 1], dom.x[3 * i + a]);
+    DDAdd(&acc[6], &acc[7], 1.0);
+  }
+  PetscCall(DDAllreduce(op.Comm(), acc, 4));
+  n_active_ = (PetscInt64)std::llround(acc[6]);
+  for (int a = 0; a < 3; ++a) xbar_[a] = n_active_ ? acc[2 * a] / acc[6] : 0.0;
+  std::fill(acc, acc + 20, 0.0);
+  for (PetscInt i = 0; i < n; ++i) {
+    if (!active[i]) continue;
+    const double r[3] = {dom.x[3 * i] - xbar_[0], dom.x[3 * i + 1] - xbar_[1], dom.x[3 * i + 2] - xbar_[2]};
+    const double r2   = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
+    int          e    = 0;
+    for (int a = 0; a < 3; ++a)
+      for (int c = a; c < 3; ++c, ++e) DDAdd(&acc[2 * e], &acc[2 * e + 1], (a == c ? r2 : 0.0) - r[a] * r[c]);
+  }
+  PetscCall(DDAllreduce(op.Comm(), acc, 6));
+  const double J[9] = {acc[0], acc[2], acc[4], acc[2], acc[6], acc[8], acc[4], acc[8], acc[10]};
+  if (!Invert3(J, jinv_)) std::fill(jinv_, jinv_ + 9, 0.0);
+  stats_ = EquilibriumStats();
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode AdrSolver::Allreduce(MPI_Comm comm, double *red) const
+{
+  PetscFunctionBeginUser;
+  PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, red, 1, g_adr_type, g_adr_op, comm));
+  for (int i = 0; i < kAdrPairs; ++i) red[2 * i] += red[2 * i + 1], red[2 * i + 1] = 0;
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode AdrSolver::ProjectRigid(const BondOperator &op, double *v) const
+{
+  PetscFunctionBeginUser;
+  // Translation t = mean(v), rotation omega = J^-1 sum r x v (linearised), v -= t + omega x r.
+  const double *X      = op.Dom().x.data();
+  const auto   &active = op.Active();
+  double        acc[12] = {0};
+  for (PetscInt i = 0; i < op.NumOwned(); ++i) {
+    if (!active[i]) continue;
+    const double *w = &v[3 * i];
+    const double  r[3] = {X[3 * i] - xbar_[0], X[3 * i + 1] - xbar_[1], X[3 * i + 2] - xbar_[2]};
+    const double  m[3] = {r[1] * w[2] - r[2] * w[1], r[2] * w[0] - r[0] * w[2], r[0] * w[1] - r[1] * w[0]};
+    for (int a = 0; a < 3; ++a) {
+      DDAdd(&acc[2 * a], &acc[2 * a + 1], w[a]);
+      DDAdd(&acc[6 + 2 * a], &acc[7 + 2 * a], m[a]);
+    }
+  }
+  PetscCall(DDAllreduce(op.Comm(), acc, 6));
+  if (!n_active_) PetscFunctionReturn(0);
+  const double t[3] = {acc[0] / n_active_, acc[2] / n_active_, acc[4] / n_active_};
+  const double M[3] = {acc[6], acc[8], acc[10]};
+  double       om[3];
+  for (int a = 0; a < 3; ++a) om[a] = jinv_[3 * a] * M[0] + jinv_[3 * a + 1] * M[1] + jinv_[3 * a + 2] * M[2];
+  for (PetscInt i = 0; i < op.NumOwned(); ++i) {
+    if (!active[i]) continue;
+    const double r[3] = {X[3 * i] - xbar_[0], X[3 * i + 1] - xbar_[1], X[3 * i + 2] - xbar_[2]};
+    v[3 * i] -= t[0] + om[1] * r[2] - om[2] * r[1];
+    v[3 * i + 1] -= t[1] + om[2] * r[0] - om[0] * r[2];
+    v[3 * i + 2] -= t[2] + om[0] * r[1] - om[1] * r[0];
+  }
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode AdrSolver::SetReference(BondOperator &op, const MechLoad &load) const
+{
+  PetscFunctionBeginUser;
+  double *u4 = op.State();
+  for (PetscInt i = 0; i < op.NumOwned(); ++i)
+    for (int a = 0; a < 3; ++a) u4[4 * i + a] = load.fixed[3 * i + a] ? load.u_bc[3 * i + a] : 0.0;
+  PetscCall(op.GhostUpdate());
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode AdrSolver::Restore(BondOperator &op) const
+{
+  PetscFunctionBeginUser;
+  double *u4 = op.State();
+  for (PetscInt i = 0; i < op.NumOwned(); ++i)
+    for (int a = 0; a < 3; ++a) u4[4 * i + a] = u_save_[3 * i + a];
+  PetscCall(op.GhostUpdate());
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode AdrSolver::ReferenceLoadNorm(BondOperator &op, const MechLoad &load, double *norm)
+{
+  PetscFunctionBeginUser;
+  // The load at u_ref: prescribed values on constrained dofs, zero elsewhere.
+  PetscCall(SetReference(op, load));
+  PetscCall(op.Evaluate(load.body.data()));
+  bool   bad;
+  double m = LocalMaxNorm(op.Force(), load.fixed, &bad);
+  if (bad) m = INFINITY;
+  PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, &m, 1, MPI_DOUBLE, MPI_MAX, op.Comm()));
+  PetscCall(Restore(op));
+  *norm = m;
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode AdrSolver::Equilibrate(BondOperator &op, const MechLoad &load, BondBreaking *breaking, PetscInt64 *n_broken)
+{
+  PetscFunctionBeginUser;
+  PetscInt64 broken_here = 0;
+  PetscCheck(lambda_.size() == (size_t)op.NumOwned(), PETSC_COMM_SELF, PETSC_ERR_ORDER, "AdrSolver::Setup() must come before Equilibrate()");
+  PetscCall(PetscLogEventBegin(g_log.mech_relax, 0, 0, 0, 0));
+  const MPI_Comm comm  = op.Comm();
+  const PetscInt n     = op.NumOwned();
+  const bool     rigid = opt_.remove_rigid && !load.has_bc;
+  double        *u4    = op.State();
+  const size_t   nd    = 3 * (size_t)n;
+  for (size_t k = 0; k < nd; ++k) {
+    const size_t i = k / 3, a = k % 3;
+    if (load.fixed[k]) u4[4 * i + a] = load.u_bc[k];
+    u_save_[k] = u4[4 * i + a];
+  }
+  fmask_.resize(3 * ((size_t)n / kAdrLanes + 1)), amask_.resize((size_t)n / kAdrLanes + 1);
+  AdrLaneMasks((int32_t)n, load.fixed.data(), op.Active().data(), fmask_.data(), amask_.data());
+  bool zero = false;
+  PetscCall(load.IsZero(op, &zero));
+  stats_.load = 0;
+  if (!zero) {
+    if (rigid) {
+      PetscCall(ProjectRigid(op, u_save_.data()));
+      for (size_t k = 0; k < nd; ++k) u4[4 * (k / 3) + k % 3] = u_save_[k];
+    }
+    PetscCall(ReferenceLoadNorm(op, load, &stats_.load));
+    PetscCheck(std::isfinite(stats_.load), comm, PETSC_ERR_FP, "Mechanics::Relax: the load at u = 0 is not finite (NaN or Inf in the free stretch or body force)");
+  }
+  stats_.iterations = 0;
+  stats_.reason     = MECH_CONVERGED_ITERATING;
+  if (zero || stats_.load == 0) {
+    // No load: the equilibrium is u_ref, for any bond set (no bond is stretched there).
+    PetscCall(SetReference(op, load));
+    PetscCall(op.Evaluate(load.body.data()));
+    stats_.residual = 0;
+    stats_.reason   = MECH_CONVERGED_ZERO_LOAD;
+  } else PetscCall(Iterate(op, load, breaking, rigid, &broken_here));
+  PetscCall(PetscLogEventEnd(g_log.mech_relax, 0, 0, 0, 0));
+  if (n_broken) *n_broken = broken_here;
+  const MechConvergedReason reason = stats_.reason;
+  if (opt_.converged_reason)
+    PetscCall(PetscPrintf(comm, "Mechanics ADR %s due to %s iterations %" PetscInt_FMT " (residual %g, load %g N/mm^3)\n", reason > 0 ? "converged" : reason == MECH_INTERRUPTED ? "stopped" : "diverged", MechConvergedReasonName(reason),
+                          stats_.iterations, stats_.residual, stats_.load));
+  PetscCheck(reason != MECH_DIVERGED_MAX_IT || !opt_.error_if_not_converged, comm, PETSC_ERR_NOT_CONVERGED,
+             "Mechanics ADR did not converge in -mech_max_it %" PetscInt_FMT " iterations: residual %g > -mech_rtol %g x load %g N/mm^3", opt_.max_it, stats_.residual, opt_.rtol, stats_.load);
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode AdrSolver::Iterate(BondOperator &op, const MechLoad &load, BondBreaking *breaking, bool rigid, PetscInt64 *n_broken)
+{
+  PetscFunctionBeginUser;
+  const MPI_Comm comm = op.Comm();
+  const PetscInt n    = op.NumOwned();
+  const double  *body = load.body.data();
+  double        *u4   = op.State();
+  auto          &f    = op.Force();
+  PetscCall(op.Evaluate(body));
+  const double  tol = opt_.rtol * stats_.load, btol = opt_.break_rtol * stats_.load;
+  const double *X   = op.Dom().x.data();
+  double        c   = 0;
+  bool          just_broke = false; // f_prev_ is from the old bond set: keep c for one iteration
+  bool          first      = true;  // no velocity step taken yet
+  int           below      = 0;     // successive iterates with r <= tol
+  // Fused breaking: a check iteration's force sweep itself breaks the over-stretched bonds, so
+  // f is already the force of the new bond set; checked = f came from such a sweep, n_dir its
+  // local count of directed bonds broken (summed in the iteration's packed reduction).
+  const bool fused   = breaking && breaking->Fused();
+  bool       checked = false;
+  PetscInt64 n_dir   = 0;
+  for (PetscInt it = 0;; ++it) {
+    // One fused pass over the owned dofs: residual max norm and u K u, u u (double-double, from
+    // the second iteration on); then a single packed MPI reduction.
+    double red[kAdrLen] = {0};
+    double r            = 0;
+    bool   bad          = false;
+    {
+      AdrLaneSums<2> S;
+      AdrResidualSums((int32_t)n, f.data(), f_prev_.data(), v_.data(), u4, lambda_.data(), load.fixed.data(), fmask_.data(), !first, &r, &bad, &S);
+      S.Total(0, &red[0], &red[1]);
+      S.Total(1, &red[2], &red[3]);
+    }
+    red[4]             = checked ? (double)n_dir : 0.0;
+    red[6]             = (interrupt_ && interrupt_()) ? 1.0 : 0.0;
+    red[2 * kAdrPairs] = bad ? INFINITY : r;
+    PetscCall(Allreduce(comm, red));
+    r                 = red[2 * kAdrPairs];
+    stats_.residual   = r;
+    stats_.iterations = it;
+    const PetscInt64 fused_broken = (PetscInt64)red[4] / 2; // pairs broken by this f's sweep
+    if (fused_broken) {
+      *n_broken += fused_broken;
+      breaking->AddBroken(fused_broken);
+      just_broke = true;
+    }
+    if (!std::isfinite(r) || !std::isfinite(red[0])) {
+      PetscCall(Restore(op));
+      stats_.reason = MECH_DIVERGED_NANORINF;
+      SETERRQ(comm, PETSC_ERR_FP, "Mechanics ADR diverged: non-finite force at iteration %" PetscInt_FMT " (load norm %g N/mm^3, -mech_sf %g); u restored to its value at entry", it, stats_.load, opt_.sf);
+    }
+    if (red[6] > 0) {
+      stats_.reason = MECH_INTERRUPTED;
+      break;
+    }
+    if (!first && !just_broke) c = AdrDamping(red[0], red[2]);
+    just_broke = false;
+    if (opt_.monitor && (it % opt_.monitor_every == 0)) PetscCall(PetscPrintf(comm, "  %" PetscInt_FMT " ADR residual norm %14.12e, damping %g\n", it, r, c));
+    if (fused && r <= tol && !(checked && !fused_broken)) {
+      // At rtol, but f is not from a check sweep that broke none: check at this u.
+      PetscCall(breaking->EvaluateBreaking(op, body, &n_dir));
+      checked = true;
+      continue;
+    }
+    if (!fused && breaking && (r <= tol || (r <= btol && it % opt_.break_interval == 0))) {
+      // Break on the current iterate (u and its ghosts are current), then re-evaluate F at the
+      // same u with the new bond set and test again: converged only when a check breaks none.
+      PetscInt64 nb = 0;
+      PetscCall(breaking->Break(op, &nb));
+      if (nb) {
+        *n_broken += nb;
+        PetscCall(op.Evaluate(body)); // f with the new bonds; f_prev_ keeps the last step's
+        just_broke = true;
+        continue;
+      }
+    }
+    // Converged when two successive iterates are within rtol: one iterate below it can be the
+    // low point of a residual that still oscillates (the displacement error then up to ~10 rtol).
+    below = r <= tol ? below + 1 : 0;
+    if (below >= 2 || (r <= tol && first)) {
+      stats_.reason = MECH_CONVERGED_RTOL;
+      break;
+    }
+    if (it >= opt_.max_it) {
+      stats_.reason = MECH_DIVERGED_MAX_IT;
+      break;
+    }
+    // Velocity update (Kilic & Madenci 2010, Dt = 1); v^{1/2} = F^0/(2 lambda) at every start.
+    // Free specimen: the rigid moments of the new v are summed in the same pass, and removing
+    // them is fused with u += v (the same arithmetic as ProjectRigid, so the same bits).
+    const double a = first ? 0.0 : (2 - c) / (2 + c), b = first ? 0.0 : 2 / (2 + c);
+    double       acc[12] = {0};
+    {
+      AdrLaneSums<6> S; // 0-2 sum v, 3-5 sum r x v
+      AdrVelocityStep((int32_t)n, first, a, b, f.data(), lambda_.data(), load.fixed.data(), op.Active().data(), fmask_.data(), amask_.data(), X, xbar_, rigid, v_.data(), u4, &S);
+      for (int q = 0; q < 6; ++q) S.Total(q, &acc[2 * q], &acc[2 * q + 1]);
+    }
+    if (rigid) {
+      PetscCall(DDAllreduce(comm, acc, 6));
+      double t[3] = {0, 0, 0}, om[3] = {0, 0, 0};
+      if (n_active_) {
+        const double M[3] = {acc[6], acc[8], acc[10]};
+        for (int q = 0; q < 3; ++q) {
+          t[q]  = acc[2 * q] / n_active_;
+          om[q] = jinv_[3 * q] * M[0] + jinv_[3 * q + 1] * M[1] + jinv_[3 * q + 2] * M[2];
+        }
+      }
+      AdrRigidMove((int32_t)n, t, om, op.Active().data(), X, xbar_, v_.data(), u4);
+    }
+    first = false;
+    PetscCall(op.GhostUpdate());
+    std::swap(f, f_prev_);
+    checked = fused && r <= btol && (it + 1) % opt_.break_interval == 0;
+    if (checked) PetscCall(breaking->EvaluateBreaking(op, body, &n_dir));
+    else PetscCall(op.Evaluate(body));
+  }
+  PetscFunctionReturn(0);
+}
+
+} // namespace pdshrink

@@ -1,0 +1,358 @@
+#include "pdshrink/bond_operator.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "pdshrink/log.h"
+
+namespace pdshrink {
+
+namespace {
+constexpr double kFlopsPerBond = 22; // y (6), r^2 (5), sqrt, t (4), f (3), lane sums (3)
+} // namespace
+
+BondOperator::~BondOperator()
+{
+  int finalized = 0;
+  MPI_Finalized(&finalized);
+  if (finalized) return;
+  VecDestroy(&state_);
+}
+
+PetscErrorCode BondOperator::Setup(const Domain &dom, const Materials &mat, const MechOptions &opt, const std::function<bool(const double *x)> &keep)
+{
+  PetscFunctionBeginUser;
+  dom_          = &dom;
+  kernel_       = opt.kernel;
+  point_groups_ = opt.point_groups;
+  comm_         = dom.comm;
+  bc_           = mat.Constants(dom.delta, dom.calibration);
+  n_            = dom.n_owned;
+  n_local_      = dom.n_owned + dom.n_ghost;
+  const double V  = dom.volume;
+  const auto  &st = dom.stencil.entries;
+  PetscCheck(st.size() <= 256, comm_, PETSC_ERR_SUP, "the stencil has %zu entries; the mechanics stores a one-byte stencil index per bond", st.size());
+  tab_.resize(4 * st.size());
+  for (size_t s = 0; s < st.size(); ++s) {
+    for (int a = 0; a < 3; ++a) tab_[4 * s + a] = st[s].d[a] * dom.dx;
+    tab_[4 * s + 3] = 1.0 / st[s].length;
+  }
+
+  // Points taking part (all local points, ghosts included) and, for a cut body, its own g.
+  std::vector<uint8_t> kept(n_local_, 1);
+  std::vector<double>  gkept;
+  if (keep) {
+    for (PetscInt l = 0; l < n_local_; ++l) kept[l] = dom.phase[l] != PHASE_SHELL && keep(&dom.x[3 * l]);
+    if (dom.geom.surface_corr) PetscCall(KeptSurfaceCorrection(kept, &gkept));
+  }
+
+  // Mechanical CSR: MECH bonds only (flow-only bonds to shell points drop out).
+  start_.assign(n_ + 1, 0);
+  partner_.clear(), stencil_.clear(), cls_.clear(), broken_.clear(), k_.clear(), g_.clear(), domain_bond_.clear();
+  active_.assign(n_, 0);
+  int32_t max_row = 0;
+  for (PetscInt i = 0; i < n_; ++i) {
+    for (int32_t b = dom.bond_start[i]; b < dom.bond_start[i + 1]; ++b) {
+      const uint8_t fl = dom.bond_flags[b];
+      if (!(fl & BOND_MECH) || !kept[i] || !kept[dom.bond_partner[b]]) continue;
+      const int     s   = dom.bond_stencil[b];
+      const uint8_t cls = fl & BOND_CLASS_MASK;
+      const bool    brk = fl & BOND_BROKEN;
+      const double  g   = gkept.empty() ? (double)dom.g_mech[b] : gkept[b];
+      partner_.push_back(dom.bond_partner[b]);
+      stencil_.push_back((uint8_t)s);
+      cls_.push_back(cls);
+      broken_.push_back(brk ? 1 : 0);
+      g_.push_back((float)g);
+      k_.push_back(BondCoefficient(bc_.c[cls], g, V, st[s].beta, !brk));
+      domain_bond_.push_back(b);
+    }
+    start_[i + 1] = (int32_t)partner_.size();
+    max_row       = std::max(max_row, start_[i + 1] - start_[i]);
+    active_[i]    = dom.phase[i] != PHASE_SHELL && start_[i + 1] > start_[i];
+  }
+  // Full rows (every stencil entry present) in stencil order read the table contiguously.
+  {
+    const int32_t ns = (int32_t)st.size(), np = (ns + kMechLanes - 1) / kMechLanes * kMechLanes;
+    bool          ordered = true;
+    for (PetscInt i = 0; i < n_ && ordered; ++i)
+      if (start_[i + 1] - start_[i] == ns)
+        for (int32_t q = 0; q < ns; ++q) ordered = ordered && stencil_[start_[i] + q] == q;
+    rowtab_.assign(4 * (size_t)np, 0.0);
+    for (int32_t q = 0; q < np; ++q)
+      for (int a = 0; a < 4; ++a) rowtab_[(size_t)a * np + q] = tab_[4 * (q < ns ? q : 0) + a];
+    rowtab_n_ = ordered ? ns : -1;
+    // Surface rows in stencil order sum in the padded order of the point groups (MechStencilOctets).
+    bool increasing = ordered;
+    for (PetscInt i = 0; i < n_ && increasing; ++i)
+      for (int32_t b = start_[i] + 1; b < start_[i + 1] && increasing; ++b) increasing = stencil_[b] > stencil_[b - 1];
+    oct_.clear();
+    if (increasing) MechStencilOctets((int32_t)n_, ns, start_.data(), stencil_.data(), &oct_);
+    scratch_.assign(3 * (size_t)((std::max<int32_t>(max_row, np) + kMechLanes - 1) / kMechLanes * kMechLanes + kMechLanes), 0.0);
+  }
+  if (kernel_ == MECH_KERNEL_PAIR_ONCE) RebuildHalf();
+  BuildPointGroups();
+
+  u4_.assign(4 * (size_t)n_local_, 0.0);
+  f_.assign(3 * (size_t)n_, 0.0);
+  if (kernel_ == MECH_KERNEL_PAIR_ONCE) f_local_.assign(3 * (size_t)n_local_, 0.0);
+  PetscCall(VecDestroy(&state_));
+  PetscCall(VecCreateGhostBlockWithArray(comm_, 4, 4 * n_, PETSC_DECIDE, dom.n_ghost, dom.ghosts.data(), u4_.data(), &state_));
+
+  PetscInt64 loc[2] = {(PetscInt64)partner_.size(), 0}, glob[2];
+  for (uint8_t b : broken_) loc[1] += b;
+  PetscCallMPI(MPI_Allreduce(loc, glob, 2, MPIU_INT64, MPI_SUM, comm_));
+  n_pairs_        = glob[0] / 2;
+  n_broken_setup_ = glob[1] / 2;
+  sweeps_         = 0;
+  PetscCall(GhostUpdate());
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode BondOperator::KeptSurfaceCorrection(const std::vector<uint8_t> &kept, std::vector<double> *g) const
+{
+  PetscFunctionBeginUser;
+  // Energy method (Madenci & Oterkus) under u = eps x_a e_a, bond energy ~ beta V xi_a^4/|xi|^3,
+  // over the kept bonds; reference = the same sum of a bulk point.
+  const Domain &d  = *dom_;
+  const auto   &st = d.stencil.entries;
+  double        bulk[3] = {0, 0, 0};
+  for (const auto &e : st)
+    for (int a = 0; a < 3; ++a) bulk[a] += e.beta * d.volume * std::pow(e.d[a] * d.dx, 4) / std::pow(e.length, 3);
+  Vec gv, lv;
+  PetscCall(d.CreateGhostVec(3, &gv));
+  PetscScalar *ga;
+  PetscCall(VecGetArray(gv, &ga));
+  for (PetscInt i = 0; i < n_; ++i) {
+    double sm[3] = {0, 0, 0};
+    for (int32_t b = d.bond_start[i]; b < d.bond_start[i + 1]; ++b) {
+      if (!(d.bond_flags[b] & BOND_MECH) || !kept[i] || !kept[d.bond_partner[b]]) continue;
+      const auto &e = st[d.bond_stencil[b]];
+      for (int a = 0; a < 3; ++a) sm[a] += e.beta * d.volume * std::pow(e.d[a] * d.dx, 4) / std::pow(e.length, 3);
+    }
+    for (int a = 0; a < 3; ++a) ga[3 * i + a] = sm[a] > 0 ? bulk[a] / sm[a] : 1.0;
+  }
+  PetscCall(VecRestoreArray(gv, &ga));
+  PetscCall(VecGhostUpdateBegin(gv, INSERT_VALUES, SCATTER_FORWARD));
+  PetscCall(VecGhostUpdateEnd(gv, INSERT_VALUES, SCATTER_FORWARD));
+  PetscCall(VecGhostGetLocalForm(gv, &lv));
+  const PetscScalar *la;
+  PetscCall(VecGetArrayRead(lv, &la));
+  g->assign(d.bond_partner.size(), 1.0);
+  for (PetscInt i = 0; i < n_; ++i)
+    for (int32_t b = d.bond_start[i]; b < d.bond_start[i + 1]; ++b) {
+      const int32_t q = d.bond_partner[b];
+      const auto   &e = st[d.bond_stencil[b]];
+      double        s = 0;
+      for (int a = 0; a < 3; ++a) {
+        const double n = e.d[a] * d.dx / e.length, gb = 0.5 * (la[3 * i + a] + la[3 * q + a]);
+        s += (n / gb) * (n / gb);
+      }
+      (*g)[b] = (float)(1.0 / std::sqrt(s)); // rounded like Domain::g_mech
+    }
+  PetscCall(VecRestoreArrayRead(lv, &la));
+  PetscCall(VecGhostRestoreLocalForm(gv, &lv));
+  PetscCall(VecDestroy(&gv));
+  PetscFunctionReturn(0);
+}
+
+void BondOperator::RebuildHalf()
+{
+  hstart_.assign(n_ + 1, 0);
+  hpartner_.clear(), hstencil_.clear(), hk_.clear(), hbond_.clear();
+  for (PetscInt i = 0; i < n_; ++i) {
+    for (int32_t b = start_[i]; b < start_[i + 1]; ++b)
+      if (partner_[b] > i) {
+        hpartner_.push_back(partner_[b]);
+        hstencil_.push_back(stencil_[b]);
+        hk_.push_back(k_[b]);
+        hbond_.push_back(b);
+      }
+    hstart_[i + 1] = (int32_t)hpartner_.size();
+  }
+}
+
+PetscErrorCode BondOperator::GhostUpdate()
+{
+  PetscFunctionBeginUser;
+  PetscCall(VecGhostUpdateBegin(state_, INSERT_VALUES, SCATTER_FORWARD));
+  PetscCall(VecGhostUpdateEnd(state_, INSERT_VALUES, SCATTER_FORWARD));
+  PetscFunctionReturn(0);
+}
+
+void BondOperator::BuildPointGroups()
+{
+  auto clear = [&] {
+    lex_pos_.clear(), soa_.clear(), grp_rows_.clear(), grp_self_.clear(), grp_base_.clear(), rest_rows_.clear(), grp_k_.clear(), grp_cls_.clear(), row_group_.clear();
+    soa_n_ = 0, grp_bonds_ = 0;
+  };
+  clear();
+  if (!(kMechHaveAvx512 && kernel_ == MECH_KERNEL_BOTH_ENDS && point_groups_ && rowtab_n_ > 0)) return;
+  const int32_t ns = rowtab_n_;
+  if (oct_.empty()) return; // rows not in stencil order: no groups
+  // The state copy in lattice order: one stretch of slots per lattice line (j, k) of the local
+  // points, from 7 cells before its first local point to 7 after its last (so the 8 partner slots of
+  // any lane block overlapping the line stay in it), holes zero; then 8 zero slots.
+  constexpr int        kPad = kMechLanes - 1;
+  const Lattice       &lat  = dom_->lattice;
+  auto                 line_key = [](int j, int k) { return (((int64_t)k + (1 << 20)) << 21) | ((int64_t)j + (1 << 20)); };
+  std::vector<int64_t> line(n_local_);
+  std::vector<int>     ci(n_local_);
+  for (PetscInt l = 0; l < n_local_; ++l) {
+    int i, j, k;
+    lat.CellOf(&dom_->x[3 * l], &i, &j, &k);
+    line[l] = line_key(j, k);
+    ci[l]   = i;
+  }
+  std::vector<int32_t> lex_perm(n_local_); // lattice order of the local points (build only)
+  for (PetscInt l = 0; l < n_local_; ++l) lex_perm[l] = (int32_t)l;
+  std::sort(lex_perm.begin(), lex_perm.end(), [&](int32_t a, int32_t b) { return line[a] != line[b] ? line[a] < line[b] : ci[a] < ci[b]; });
+  struct Line {
+    int64_t key;
+    int     lo, hi; // padded cell range
+    int32_t off;    // slot of cell lo
+  };
+  std::vector<Line> lines;
+  int32_t           nslot = 0;
+  for (PetscInt p = 0; p < n_local_;) {
+    PetscInt q = p;
+    while (q < n_local_ && line[lex_perm[q]] == line[lex_perm[p]]) ++q;
+    Line L{line[lex_perm[p]], ci[lex_perm[p]] - kPad, ci[lex_perm[q - 1]] + kPad, nslot};
+    nslot += L.hi - L.lo + 1;
+    lines.push_back(L);
+    p = q;
+  }
+  const int32_t zero_slot = nslot;
+  soa_n_                  = (size_t)nslot + kMechLanes;
+  lex_pos_.resize(n_local_);
+  auto find_line = [&](int64_t key) -> const Line * {
+    auto it = std::lower_bound(lines.begin(), lines.end(), key, [](const Line &L, int64_t k) { return L.key < k; });
+    return it != lines.end() && it->key == key ? &*it : nullptr;
+  };
+  for (PetscInt l = 0; l < n_local_; ++l) {
+    const Line *L = find_line(line[l]);
+    lex_pos_[l]   = L->off + (ci[l] - L->lo);
+  }
+  // Groups: along each line, blocks of 8 cells starting at an owned point not yet covered. Lane l
+  // is the owned point in cell x0 + l (its row padded to all ns stencil entries, k = 0 where the
+  // bond is absent) or a dummy (row -1, k = 0) for a hole, a ghost or a non-local cell.
+  row_group_.assign(n_, -1);
+  const std::vector<StencilEntry> &st = dom_->stencil.entries;
+  std::vector<int32_t>             cursor(kMechLanes);
+  bool                             ok = true;
+  for (const Line &L : lines) {
+    std::vector<int32_t> cell(L.hi - L.lo + 1, -1); // owned local index per cell of the line
+    const int            j = (int)((L.key & ((1 << 21) - 1)) - (1 << 20)), k = (int)((L.key >> 21) - (1 << 20));
+    auto it = std::lower_bound(lex_perm.begin(), lex_perm.end(), L.key, [&](int32_t a, int64_t key) { return line[a] < key; });
+    for (; it != lex_perm.end() && line[*it] == L.key; ++it)
+      if (*it < n_ && start_[*it + 1] > start_[*it]) cell[ci[*it] - L.lo] = *it; // owned, with bonds
+    for (int x = L.lo; x <= L.hi; ++x) {
+      if (cell[x - L.lo] < 0 || row_group_[cell[x - L.lo]] >= 0) continue;
+      const int32_t g = (int32_t)grp_self_.size();
+      grp_self_.push_back(L.off + (x - L.lo));
+      for (int l = 0; l < kMechLanes; ++l) {
+        const int32_t r = x + l <= L.hi ? cell[x + l - L.lo] : -1;
+        grp_rows_.push_back(r);
+        if (r >= 0) row_group_[r] = kMechLanes * g + l;
+        cursor[l] = r >= 0 ? start_[r] : 0;
+      }
+      for (int32_t q = 0; q < ns; ++q) {
+        const Line   *P    = find_line(line_key(j + st[q].d[1], k + st[q].d[2]));
+        const int     px   = x + st[q].d[0];
+        const int32_t base = P && px >= P->lo && px + kPad <= P->hi ? P->off + (px - P->lo) : zero_slot;
+        grp_base_.push_back(base);
+        for (int l = 0; l < kMechLanes; ++l) {
+          const int32_t r = grp_rows_[(size_t)kMechLanes * g + l];
+          int32_t       b = -1;
+          if (r >= 0 && cursor[l] < start_[r + 1] && stencil_[cursor[l]] == q) b = cursor[l]++;
+          if (b >= 0 && lex_pos_[partner_[b]] != base + l) ok = false;
+          grp_k_.push_back(b >= 0 ? k_[b] : 0.0f);
+          grp_bonds_ += b >= 0;
+          grp_cls_.push_back(b >= 0 ? cls_[b] : 0);
+        }
+      }
+    }
+  }
+  for (PetscInt i = 0; i < n_; ++i)
+    if (row_group_[i] < 0) rest_rows_.push_back((int32_t)i);
+  if (!ok || grp_self_.empty()) {
+    // A partner slot off its lane (not expected on a lattice): keep the row kernel.
+    clear();
+    return;
+  }
+  soa_.assign(4 * soa_n_, 0.0);
+}
+
+void BondOperator::FillGroupState()
+{
+  double *ux = soa_.data(), *uy = ux + soa_n_, *uz = uy + soa_n_, *h = uz + soa_n_;
+  for (PetscInt l = 0; l < n_local_; ++l) {
+    const double *u = &u4_[4 * (size_t)l];
+    const int32_t p = lex_pos_[l];
+    ux[p] = u[0], uy[p] = u[1], uz[p] = u[2], h[p] = u[3];
+  }
+}
+
+void BondOperator::ZeroBond(PetscInt i, int32_t b)
+{
+  k_[b] = 0.0f;
+  if (!row_group_.empty() && row_group_[i] >= 0) {
+    const int32_t gl = row_group_[i], g = gl / kMechLanes, l = gl % kMechLanes, q = stencil_[b];
+    grp_k_[((size_t)g * rowtab_n_ + q) * kMechLanes + l] = 0.0f;
+  }
+}
+
+void BondOperator::ForceSweep(const MechBreakSink *sink)
+{
+  double *sx = scratch_.data(), *sy = sx + scratch_.size() / 3, *sz = sy + scratch_.size() / 3;
+  if (kernel_ == MECH_KERNEL_PAIR_ONCE) {
+    std::fill(f_local_.begin(), f_local_.end(), 0.0);
+    MechForcePairOnce(0, (int32_t)n_, hstart_.data(), hpartner_.data(), hstencil_.data(), hk_.data(), tab_.data(), u4_.data(), f_local_.data(), sx, sy, sz);
+    std::copy(f_local_.begin(), f_local_.begin() + 3 * n_, f_.begin());
+  } else {
+    const size_t np = rowtab_.size() / 4;
+    MechRowTable rt;
+    rt.x = rowtab_.data(), rt.y = rt.x + np, rt.z = rt.y + np, rt.inv_len = rt.z + np, rt.n = rowtab_n_;
+#ifdef __AVX512F__
+    if (kernel_ == MECH_KERNEL_BOTH_ENDS && rowtab_n_ > 0) {
+      if (soa_n_) {
+        FillGroupState();
+        MechPointGroups G;
+        G.n = (int32_t)grp_self_.size(), G.ns = rowtab_n_, G.rows = grp_rows_.data(), G.self = grp_self_.data(), G.base = grp_base_.data(), G.k = grp_k_.data(), G.cls = grp_cls_.data();
+        G.start = start_.data(), G.stencil = stencil_.data(), G.ux = soa_.data(), G.uy = G.ux + soa_n_, G.uz = G.uy + soa_n_, G.h = G.uz + soa_n_;
+        if (sink) MechForceGroupsAvx512T<true>(G, rt, f_.data(), sink);
+        else MechForceGroupsAvx512T<false>(G, rt, f_.data(), nullptr);
+        MechForceBothEndsAvx512(0, (int32_t)rest_rows_.size(), start_.data(), partner_.data(), stencil_.data(), k_.data(), rt, u4_.data(), f_.data(), sink, rest_rows_.data(), oct());
+      } else MechForceBothEndsAvx512(0, (int32_t)n_, start_.data(), partner_.data(), stencil_.data(), k_.data(), rt, u4_.data(), f_.data(), sink, nullptr, oct());
+      ++sweeps_;
+      return;
+    }
+#endif
+    MechForceBothEndsRows(0, (int32_t)n_, start_.data(), partner_.data(), stencil_.data(), k_.data(), tab_.data(), rt, u4_.data(), f_.data(), sx, sy, sz, sink);
+  }
+  ++sweeps_;
+}
+
+bool BondOperator::SweepUsesAvx512() const { return kMechHaveAvx512 && kernel_ == MECH_KERNEL_BOTH_ENDS && rowtab_n_ > 0; }
+
+PetscErrorCode BondOperator::Evaluate(const double *body, const MechBreakSink *sink)
+{
+  PetscFunctionBeginUser;
+  PetscCall(PetscLogEventBegin(g_log.mech_force, 0, 0, 0, 0));
+  ForceSweep(sink);
+  if (body)
+    for (size_t k = 0; k < f_.size(); ++k) f_[k] += body[k];
+  PetscCall(PetscLogFlops(kFlopsPerBond * (kernel_ == MECH_KERNEL_PAIR_ONCE ? hpartner_.size() : partner_.size())));
+  PetscCall(PetscLogEventEnd(g_log.mech_force, 0, 0, 0, 0));
+  PetscFunctionReturn(0);
+}
+
+void BondOperator::SyncHalf()
+{
+  if (kernel_ == MECH_KERNEL_PAIR_ONCE)
+    for (size_t h = 0; h < hk_.size(); ++h) hk_[h] = k_[hbond_[h]];
+}
+
+PetscInt BondOperator::RowOf(int32_t b) const { return std::upper_bound(start_.begin(), start_.end(), b) - start_.begin() - 1; }
+
+} // namespace pdshrink
