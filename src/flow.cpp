@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 
+#include "pdshrink/ddsum.h"
 #include "pdshrink/kernels_bond.h"
 #include "pdshrink/log.h"
 
@@ -17,32 +18,11 @@ namespace {
 constexpr double kEps      = std::numeric_limits<double>::epsilon();
 constexpr double kRhoWater = 9.982e-10; // [t/mm^3]
 
-/// Neumaier's compensated sum kept as a (sum, compensation) pair in s[0], s[1].
-inline void Add(double *s, double v)
-{
-  const double t = s[0] + v;
-  s[1] += std::fabs(s[0]) >= std::fabs(v) ? (s[0] - t) + v : (v - t) + s[0];
-  s[0] = t;
-}
+/// Deterministic sums (ddsum.h): a double-double accumulator (sum, low part) in s[0], s[1].
+inline void Add(double *s, double v) { DDAdd(&s[0], &s[1], v); }
 
-/// Sum of n compensated pairs over the ranks, in rank order (deterministic). Collective.
-PetscErrorCode ReduceCompensated(MPI_Comm comm, const double *local, int n, double *global)
-{
-  PetscMPIInt size;
-  PetscFunctionBeginUser;
-  PetscCallMPI(MPI_Comm_size(comm, &size));
-  std::vector<double> all((size_t)size * 2 * n);
-  PetscCallMPI(MPI_Allgather(local, 2 * n, MPI_DOUBLE, all.data(), 2 * n, MPI_DOUBLE, comm));
-  for (int k = 0; k < n; ++k) {
-    double s[2] = {0, 0};
-    for (PetscMPIInt r = 0; r < size; ++r) {
-      Add(s, all[((size_t)r * n + k) * 2]);
-      Add(s, all[((size_t)r * n + k) * 2 + 1]);
-    }
-    global[k] = s[0] + s[1];
-  }
-  PetscFunctionReturn(0);
-}
+/// Sum of n double-double pairs over the ranks: the same bits on any rank count. Collective.
+PetscErrorCode ReduceCompensated(MPI_Comm comm, const double *local, int n, double *global) { return DDSum(comm, local, n, global); }
 } // namespace
 
 PetscErrorCode FlowProcessOptions(MPI_Comm comm, FlowOptions *o)

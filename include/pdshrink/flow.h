@@ -220,7 +220,7 @@ private:
   std::vector<double> W_old_, theta_dot_;       // per flow row: W(P^n) - W(0), thetadot [1/s]
   std::vector<double> W_try_;                   // per flow row: W at the trial state
   std::vector<double>   vals_;                  // matrix values in COO order
-  double                acc_[8] = {0, 0, 0, 0, 0, 0, 0, 0}; // per-rank Neumaier sums (s, c) of dW V, alpha S dtheta V, dt Q, dt x fixed-stress term
+  double                acc_[8] = {0, 0, 0, 0, 0, 0, 0, 0}; // per-rank double-double sums (hi, lo; ddsum.h) of dW V, alpha S dtheta V, dt Q, dt x fixed-stress term
   const std::vector<double> *stab_ref_ = nullptr; // fixed-stress reference P per flow row, or null
   double                stab_beta_ = 0;             // fixed-stress coefficient alpha^2/K [1/MPa]
   FlowPass             *rec_       = nullptr;
