@@ -4,6 +4,8 @@
 #include <cmath>
 #include <limits>
 
+#include "pdshrink/ddsum.h"
+#include "pdshrink/kernels_bond.h"
 #include "pdshrink/log.h"
 
 namespace pdshrink {
@@ -16,32 +18,11 @@ namespace {
 constexpr double kEps      = std::numeric_limits<double>::epsilon();
 constexpr double kRhoWater = 9.982e-10; // [t/mm^3]
 
-/// Neumaier's compensated sum kept as a (sum, compensation) pair in s[0], s[1].
-inline void Add(double *s, double v)
-{
-  const double t = s[0] + v;
-  s[1] += std::fabs(s[0]) >= std::fabs(v) ? (s[0] - t) + v : (v - t) + s[0];
-  s[0] = t;
-}
+/// Deterministic sums (ddsum.h): a double-double accumulator (sum, low part) in s[0], s[1].
+inline void Add(double *s, double v) { DDAdd(&s[0], &s[1], v); }
 
-/// Sum of n compensated pairs over the ranks, in rank order (deterministic). Collective.
-PetscErrorCode ReduceCompensated(MPI_Comm comm, const double *local, int n, double *global)
-{
-  PetscMPIInt size;
-  PetscFunctionBeginUser;
-  PetscCallMPI(MPI_Comm_size(comm, &size));
-  std::vector<double> all((size_t)size * 2 * n);
-  PetscCallMPI(MPI_Allgather(local, 2 * n, MPI_DOUBLE, all.data(), 2 * n, MPI_DOUBLE, comm));
-  for (int k = 0; k < n; ++k) {
-    double s[2] = {0, 0};
-    for (PetscMPIInt r = 0; r < size; ++r) {
-      Add(s, all[((size_t)r * n + k) * 2]);
-      Add(s, all[((size_t)r * n + k) * 2 + 1]);
-    }
-    global[k] = s[0] + s[1];
-  }
-  PetscFunctionReturn(0);
-}
+/// Sum of n double-double pairs over the ranks: the same bits on any rank count. Collective.
+PetscErrorCode ReduceCompensated(MPI_Comm comm, const double *local, int n, double *global) { return DDSum(comm, local, n, global); }
 } // namespace
 
 PetscErrorCode FlowProcessOptions(MPI_Comm comm, FlowOptions *o)
@@ -668,7 +649,7 @@ PetscErrorCode Flow::PlaneFlux(int axis, double position, double *q) const
   PetscFunctionReturn(0);
 }
 
-void CubicLawFactors(const Domain &d, const uint8_t *broken, const double *u4, double k, std::vector<double> *f)
+void CubicLawFactors(const Domain &d, const uint8_t *broken, const double *u, const double *h, double k, std::vector<double> *f)
 {
   f->assign(d.bond_partner.size(), 1.0);
   for (PetscInt l = 0; l < d.n_owned; ++l)
@@ -677,9 +658,20 @@ void CubicLawFactors(const Domain &d, const uint8_t *broken, const double *u4, d
       const int32_t       q = d.bond_partner[b];
       const StencilEntry &e = d.stencil.entries[d.bond_stencil[b]];
       const double        xi[3] = {e.d[0] * d.dx, e.d[1] * d.dx, e.d[2] * d.dx};
-      const double        w     = BondOpening(xi, &u4[4 * l], &u4[4 * q], u4[4 * l + 3] + u4[4 * q + 3], e.length);
+      const double        w     = BondOpening(xi, &u[3 * l], &u[3 * q], h[l] + h[q], e.length);
       (*f)[b]                   = CubicLawFactor(w, d.dx, k);
     }
+}
+
+void CubicLawFactors(const Domain &d, const uint8_t *broken, const double *u4, double k, std::vector<double> *f)
+{
+  const PetscInt      nloc = d.n_owned + d.n_ghost;
+  std::vector<double> u(3 * (size_t)nloc), h(nloc);
+  for (PetscInt l = 0; l < nloc; ++l) {
+    for (int a = 0; a < 3; ++a) u[3 * l + a] = u4[4 * l + a];
+    h[l] = u4[4 * l + 3];
+  }
+  CubicLawFactors(d, broken, u.data(), h.data(), k, f);
 }
 
 PetscErrorCode Flow::SetDilatationRate(const double *theta_dot_owned)

@@ -90,10 +90,14 @@ struct FlowPass {
 };
 
 /// Cubic-law conductance factors of the broken bonds (MODEL.md "Flow", crack_flow = cubic): per
-/// Domain CSR bond, f = (k + w^3/(12 dx))/k with w = max(0, |y_j - y_i| - (1 + s*_ij)|xi_ij|),
-/// y = x + u, s*_ij = h_i + h_j; f = 1 on intact bonds. broken: per CSR bond, nonzero when the
-/// mechanical bond is broken. u4: {u_x, u_y, u_z, h} per local point, owned and ghosts up to date
-/// (Mechanics::State()). k [mm^2], lengths [mm]. Not collective.
+/// Domain CSR bond, f = (k + w^3/(12 dx))/k with w = BondOpening (kernels_bond.h) =
+/// max(0, |y_j - y_i| - (1 + s*_ij)|xi_ij|), y = x + u, s*_ij = h_i + h_j; f = 1 on intact bonds.
+/// broken: per CSR bond, nonzero when the mechanical bond is broken. u: 3 per local point, h: the
+/// half free stretch per local point, owned and ghosts up to date (Mechanics::LocalDisplacement,
+/// LocalHalfFreeStretch). k [mm^2], lengths [mm]. Not collective.
+void CubicLawFactors(const Domain &d, const uint8_t *broken, const double *u, const double *h, double k, std::vector<double> *f);
+/// The same with u and h packed as {u_x, u_y, u_z, h} per local point (kept for the tests that build
+/// such arrays; the mechanics' own state is private). Not collective.
 void CubicLawFactors(const Domain &d, const uint8_t *broken, const double *u4, double k, std::vector<double> *f);
 
 /// The state a restart needs to continue a run bitwise: pressure, the extrapolation history and
@@ -216,7 +220,7 @@ private:
   std::vector<double> W_old_, theta_dot_;       // per flow row: W(P^n) - W(0), thetadot [1/s]
   std::vector<double> W_try_;                   // per flow row: W at the trial state
   std::vector<double>   vals_;                  // matrix values in COO order
-  double                acc_[8] = {0, 0, 0, 0, 0, 0, 0, 0}; // per-rank Neumaier sums (s, c) of dW V, alpha S dtheta V, dt Q, dt x fixed-stress term
+  double                acc_[8] = {0, 0, 0, 0, 0, 0, 0, 0}; // per-rank double-double sums (hi, lo; ddsum.h) of dW V, alpha S dtheta V, dt Q, dt x fixed-stress term
   const std::vector<double> *stab_ref_ = nullptr; // fixed-stress reference P per flow row, or null
   double                stab_beta_ = 0;             // fixed-stress coefficient alpha^2/K [1/MPa]
   FlowPass             *rec_       = nullptr;
