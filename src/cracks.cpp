@@ -1,6 +1,8 @@
 #include "pdshrink/cracks.h"
 
+#include <array>
 #include <cmath>
+#include <vector>
 
 #include "pdshrink/log.h"
 
@@ -23,14 +25,47 @@ PetscErrorCode MeasureCracks(const Domain &d, const uint8_t *broken, const doubl
 {
   PetscFunctionBeginUser;
   PetscCall(PetscLogEventBegin(g_log.crack_measure, 0, 0, 0, 0));
-  const PetscInt nloc = d.n_owned + d.n_ghost;
-  // Points that are, or are bonded to, an aggregate point (owned only; a bond's end points are
-  // classified from the owned end and the partner's phase).
-  std::vector<char> near_agg(nloc, 0);
-  for (PetscInt l = 0; l < nloc; ++l) near_agg[l] = d.phase[l] == PHASE_AGGREGATE;
+  // Aggregate points of the whole lattice as a bitmap over natural ids (NumPoints/8 bytes, the
+  // same on every rank): a bond midpoint's delta-ball reaches 1.5 delta from its end points, beyond
+  // the ghosts, and the region must be a property of the pair, not of the partition.
+  const int64_t        npts = d.lattice.NumPoints();
+  std::vector<uint8_t> agg_bits((size_t)(npts + 7) / 8, 0);
   for (PetscInt l = 0; l < d.n_owned; ++l)
-    for (int32_t b = d.bond_start[l]; b < d.bond_start[l + 1]; ++b)
-      if ((d.bond_flags[b] & BOND_MECH) && d.phase[d.bond_partner[b]] == PHASE_AGGREGATE) near_agg[l] = 1;
+    if (d.phase[l] == PHASE_AGGREGATE) agg_bits[(size_t)(d.natural[l] >> 3)] |= (uint8_t)(1u << (d.natural[l] & 7));
+  PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, agg_bits.data(), (int)agg_bits.size(), MPI_UNSIGNED_CHAR, MPI_BOR, d.comm));
+  // Cell offsets o within delta of a midpoint base + p/2 (p in {0,1}^3: the parity of the bond
+  // offset), one list per parity class, tolerance 1e-9 dx as for the bonds.
+  std::vector<std::array<int, 3>> ball[8];
+  {
+    const int    R   = (int)std::ceil(d.delta / d.dx) + 1;
+    const double rc2 = std::pow(d.delta / d.dx + 1e-9, 2);
+    for (int pc = 0; pc < 8; ++pc)
+      for (int oz = -R; oz <= R; ++oz)
+        for (int oy = -R; oy <= R; ++oy)
+          for (int ox = -R; ox <= R; ++ox) {
+            const double ex = ox - 0.5 * (pc & 1), ey = oy - 0.5 * ((pc >> 1) & 1), ez = oz - 0.5 * ((pc >> 2) & 1);
+            if (ex * ex + ey * ey + ez * ez <= rc2) ball[pc].push_back({ox, oy, oz});
+          }
+  }
+  auto is_agg = [&](int i, int j, int k) {
+    const int64_t id = d.lattice.NaturalId(i, j, k);
+    return id >= 0 && ((agg_bits[(size_t)(id >> 3)] >> (id & 7)) & 1u);
+  };
+  // Midpoint of the pair (l, l + e.d) within delta of an aggregate point.
+  auto near_aggregate = [&](PetscInt l, const StencilEntry &e) {
+    int ci, cj, ck;
+    d.lattice.CellOf(&d.x[3 * l], &ci, &cj, &ck);
+    int base[3], pc = 0;
+    const int c[3] = {ci, cj, ck};
+    for (int a = 0; a < 3; ++a) {
+      const int fl = e.d[a] >= 0 ? e.d[a] / 2 : -((1 - e.d[a]) / 2); // floor(d/2)
+      base[a]      = c[a] + fl;
+      pc |= (e.d[a] - 2 * fl) << a;
+    }
+    for (const auto &o : ball[pc])
+      if (is_agg(base[0] + o[0], base[1] + o[1], base[2] + o[2])) return true;
+    return false;
+  };
 
   double  acc[3][2] = {{0, 0}, {0, 0}, {0, 0}}; // region x (area weight, volume weight)
   int64_t nb[3] = {0, 0, 0}, damaged = 0;
@@ -64,7 +99,7 @@ PetscErrorCode MeasureCracks(const Domain &d, const uint8_t *broken, const doubl
       for (int a = 0; a < 3; ++a) mid[a] = 0.5 * (d.x[3 * l + a] + d.x[3 * q + a]);
       int region = CRACK_INTERNAL;
       if (d.lattice.GetSpecimen().DistanceToDryingFace(mid) <= d.delta) region = CRACK_SURFACE;
-      else if (near_agg[l] || d.phase[q] == PHASE_AGGREGATE) region = CRACK_NEAR_AGGREGATE;
+      else if (d.phase[l] == PHASE_AGGREGATE || d.phase[q] == PHASE_AGGREGATE || near_aggregate(l, e)) region = CRACK_NEAR_AGGREGATE;
       acc[region][0] += w;
       acc[region][1] += w * open;
       ++nb[region];

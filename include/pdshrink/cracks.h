@@ -5,8 +5,8 @@
 ///   average width V/A, length A/dx,
 /// with beta_A = sum_{xi_z>0} xi_z V beta and beta_V = sum_{xi_z>0} xi_z^2/|xi| V beta of a bulk
 /// point (lattice plane z = const). Every measure is split by the bond midpoint: 'surface' within
-/// delta of a drying face, else 'near aggregate' when an end point is, or is bonded to, an
-/// aggregate point, else 'internal'.
+/// delta of a drying face, else 'near aggregate' when the midpoint is within delta of an aggregate
+/// point, else 'internal': a property of the pair, independent of the partition.
 #include <cstdint>
 
 #include "pdshrink/domain.h"

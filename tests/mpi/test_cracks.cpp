@@ -1,10 +1,15 @@
 // Crack measures recover the known area, volume and width of synthetic cracks imposed on the
-// lattice: planes of several orientations, a penny crack and two crossing planes, at 1-3 ranks.
+// lattice: planes of several orientations, a penny crack and two crossing planes, at 1-3 ranks;
+// the opening is measured against the free stretch; the region split (surface / near aggregate /
+// internal) is decided per pair from its midpoint, so it equals a brute-force classification of
+// the same pairs at every rank count.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <functional>
 
+#include "mech_test_util.h"
 #include "pdshrink/cracks.h"
 #include "pdshrink/log.h"
 
@@ -16,7 +21,7 @@ struct Synthetic {
   std::vector<uint8_t> broken;
   std::vector<double>  u;
 
-  void Build(unsigned faces)
+  void Build(unsigned faces, const PhaseFunction *phases = nullptr)
   {
     ASSERT_EQ(0, LogRegister());
     GeomOptions g;
@@ -27,7 +32,7 @@ struct Synthetic {
     g.specimen.drying_faces = faces;
     g.dx                    = 0.2;
     PartitionOptions p;
-    ASSERT_EQ(0, d.Build(PETSC_COMM_WORLD, g, p, nullptr));
+    ASSERT_EQ(0, d.Build(PETSC_COMM_WORLD, g, p, phases));
   }
   /// Break every mechanical bond that `cuts` and set u from `disp` at every local point.
   void Impose(const std::function<bool(const double *, const double *)> &cuts, const std::function<void(const double *, double *)> &disp)
@@ -40,10 +45,10 @@ struct Synthetic {
     u.assign(3 * nloc, 0.0);
     for (PetscInt l = 0; l < nloc; ++l) disp(&d.x[3 * l], &u[3 * l]);
   }
-  CrackReport Measure()
+  CrackReport Measure(const double *sstar_half = nullptr)
   {
     CrackReport r;
-    EXPECT_EQ(0, MeasureCracks(d, broken.data(), u.data(), nullptr, &r));
+    EXPECT_EQ(0, MeasureCracks(d, broken.data(), u.data(), sstar_half, &r));
     return r;
   }
 };
@@ -138,4 +143,87 @@ TEST(Cracks, SurfaceSplit)
   EXPECT_NEAR(r.region[CRACK_TOTAL].area, 16.0, 0.01 * 16);
   EXPECT_NEAR(r.region[CRACK_INTERNAL].area, inner, 0.08 * inner);
   EXPECT_NEAR(r.region[CRACK_SURFACE].area, 16 - inner, 0.08 * (16 - inner));
+}
+
+// A crack opening w in a body that also shrinks freely by s* (u = s*(x - c) + the jump): the
+// opening of a broken bond is measured against its free length (1 + s*)|xi|, so the volume is that
+// of the jump alone, A w to first order in w (the 1 % of AxisPlanes). Without s* the shrinkage
+// (s*|xi| = -1.7e-3 mm, 17 w) would close every bond and the volume would be 0.
+TEST(Cracks, OpeningAgainstFreeStretch)
+{
+  Synthetic    s;
+  const double ss = -2.9e-3; // the free stretch of the default scene at RH 50 %
+  s.Build(0);
+  s.Impose([](const double *x, const double *y) { return (x[2] - 2) * (y[2] - 2) < 0; },
+           [ss](const double *x, double *u) {
+             for (int a = 0; a < 3; ++a) u[a] = ss * (x[a] - 2.0);
+             u[2] += x[2] > 2.0 ? 0.5 * w : -0.5 * w;
+           });
+  std::vector<double> half(s.d.n_owned + s.d.n_ghost, ss);
+  const CrackMeasure  t = s.Measure(half.data()).region[CRACK_TOTAL];
+  EXPECT_NEAR(t.area, 16.0, 0.01 * 16.0);
+  EXPECT_NEAR(t.volume, 16.0 * w, 0.01 * 16.0 * w);
+  EXPECT_NEAR(t.width, w, 0.015 * w);
+  EXPECT_EQ(s.Measure().region[CRACK_TOTAL].volume, 0.0);
+}
+
+// A plane crack z = 3.0 next to a spherical particle (radius 0.8 at the box centre: aggregate points
+// up to z = 2.7) and one through it (z = 2.0): each broken pair is 'near aggregate' when its
+// midpoint lies within delta of an aggregate point. The reference classifies the same pairs by brute
+// force over the whole lattice with the phase function itself (not the Domain's phases), so equal
+// counts at 1, 2 and 3 ranks show the split is a property of the pair, not of the partition. With
+// midpoints on z = 3.0 the near-aggregate part is a disk around the particle's top, so the plane
+// holds both classes.
+TEST(Cracks, NearAggregateSplitIsMidpointRule)
+{
+  mechtest::SpherePhase ph;
+  ph.c[0] = ph.c[1] = ph.c[2] = 2.0;
+  ph.a                        = 0.8;
+  Synthetic s;
+  s.Build(0, &ph);
+  const Domain &d  = s.d;
+  const double  dx = d.dx;
+  // Aggregate points of the box lattice (cell centres), from the phase function.
+  std::vector<std::array<double, 3>> agg;
+  const int                          n = (int)std::lround(4.0 / dx);
+  for (int k = 0; k < n; ++k)
+    for (int j = 0; j < n; ++j)
+      for (int i = 0; i < n; ++i) {
+        const double x[3] = {(i + 0.5) * dx, (j + 0.5) * dx, (k + 0.5) * dx};
+        if (ph.ParticleAt(x) >= 0) agg.push_back({x[0], x[1], x[2]});
+      }
+  for (const double zc : {3.0, 2.0}) {
+    auto cuts = [zc](const double *x, const double *y) { return (x[2] - zc) * (y[2] - zc) < 0; };
+    s.Impose(cuts, [zc](const double *x, double *u) { u[2] = x[2] > zc ? 0.5 * w : -0.5 * w; });
+    const CrackReport r = s.Measure();
+    // Brute force: every lattice pair (p, p + d) with d in the stencil, once (d_z > 0 crosses upwards).
+    int64_t near = 0, internal = 0;
+    for (int k = 0; k < n; ++k)
+      for (int j = 0; j < n; ++j)
+        for (int i = 0; i < n; ++i)
+          for (const auto &e : d.stencil.entries) {
+            const int ii = i + e.d[0], jj = j + e.d[1], kk = k + e.d[2];
+            if (e.d[2] <= 0 || ii < 0 || jj < 0 || kk < 0 || ii >= n || jj >= n || kk >= n) continue;
+            const double x[3] = {(i + 0.5) * dx, (j + 0.5) * dx, (k + 0.5) * dx}, y[3] = {(ii + 0.5) * dx, (jj + 0.5) * dx, (kk + 0.5) * dx};
+            if (!cuts(x, y)) continue;
+            const double m[3] = {0.5 * (x[0] + y[0]), 0.5 * (x[1] + y[1]), 0.5 * (x[2] + y[2])};
+            bool         is_near = false;
+            for (const auto &a : agg) {
+              const double q = (a[0] - m[0]) * (a[0] - m[0]) + (a[1] - m[1]) * (a[1] - m[1]) + (a[2] - m[2]) * (a[2] - m[2]);
+              if (q <= std::pow(d.delta + 1e-9 * dx, 2)) {
+                is_near = true;
+                break;
+              }
+            }
+            ++(is_near ? near : internal);
+          }
+    PetscPrintf(PETSC_COMM_WORLD, "  plane z = %g: near aggregate %lld pairs (reference %lld), internal %lld (reference %lld)\n", zc, (long long)r.region[CRACK_NEAR_AGGREGATE].bonds,
+                (long long)near, (long long)r.region[CRACK_INTERNAL].bonds, (long long)internal);
+    EXPECT_GT(near, 0);
+    EXPECT_GT(internal, 0);
+    EXPECT_EQ(r.region[CRACK_SURFACE].bonds, 0);
+    EXPECT_EQ(r.region[CRACK_NEAR_AGGREGATE].bonds, near) << "z = " << zc;
+    EXPECT_EQ(r.region[CRACK_INTERNAL].bonds, internal) << "z = " << zc;
+    EXPECT_NEAR(r.region[CRACK_TOTAL].area, 16.0, 0.01 * 16.0);
+  }
 }

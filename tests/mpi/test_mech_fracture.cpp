@@ -48,7 +48,6 @@ TEST_P(NotchedBar, SeparatesAlongOnePlane)
   // separation (about 2,000 pairs) and a second crack (about 4,100 pairs, 2.3 G0). At 1e-4 all
   // kernels give 2,048 pairs and 1.08 G0 (measured), so the test checks the mode, not the luck.
   opt.break_rtol = 1e-4;
-  opt.point_groups = PETSC_FALSE; // TMPDBG
   Mechanics mech;
   ASSERT_EQ(mech.Setup(d, mat, opt), 0);
   // Energy of all bonds crossing the plane x = x0, with and without g (directed sums / 2).
