@@ -1,0 +1,160 @@
+// The adaptive-dynamic-relaxation rules of MODEL.md (Kilic & Madenci 2010, Dt = 1) in the
+// production kernels of kernels_mech.h, against hand values and on a small system with a known
+// answer:
+//  - damping c = 2 sqrt(u K u / u u): c = 0 when the quotient is not positive (or no dof moved),
+//    c = 1.9 when c > 2;
+//  - the local stiffness K_k = -(F_k - F_prev,k)/(lambda_k v_k) summed over free dofs with v != 0;
+//  - the velocity update v = [(2 - c) v + 2 F/lambda]/(2 + c), v^{1/2} = F/(2 lambda), u += v;
+//  - fictitious mass term c g beta V/|xi|;
+//  - a chain of 13 points (x only, point 0 fixed, end load P, links of two parallel springs) relaxed
+//    with these kernels and lambda_i = 1/4 SF sum_j |K_ij| (Gershgorin, SF 1.1) reaches the exact
+//    equilibrium u_i = sum_{links below i} P/k_link; then one spring of a link breaks (lambda kept:
+//    psi is not applied in lambda), the relaxation restarts warm from v = F/(2 lambda), and reaches
+//    the new exact equilibrium. The run stops at |F| <= rtol P twice; bound 1e3 rtol on u/u_exact
+//    (the chain's condition number ~ N^2 = 169 amplifies the residual).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <vector>
+
+#include "pdshrink/kernels_mech.h"
+
+using namespace pdshrink;
+
+TEST(AdrRules, DampingQuotientAndCap)
+{
+  EXPECT_DOUBLE_EQ(AdrDamping(1.0, 4.0), 1.0);
+  EXPECT_DOUBLE_EQ(AdrDamping(0.81, 1.0), 1.8);
+  EXPECT_DOUBLE_EQ(AdrDamping(1.0, 1.0), 2.0);    // c = 2 is kept
+  EXPECT_DOUBLE_EQ(AdrDamping(1.1025, 1.0), 1.9); // c = 2.1 > 2 -> 1.9
+  EXPECT_DOUBLE_EQ(AdrDamping(-1e-3, 1.0), 0.0);  // quotient <= 0 (e.g. after bonds broke)
+  EXPECT_DOUBLE_EQ(AdrDamping(0.0, 1.0), 0.0);
+  EXPECT_DOUBLE_EQ(AdrDamping(1.0, 0.0), 0.0); // no dof with v != 0
+  EXPECT_DOUBLE_EQ(FictitiousMassTerm(3.0, 1.5, 0.008, 0.5, 0.4), 3.0 * 1.5 * 0.5 * 0.008 / 0.4);
+}
+
+TEST(AdrRules, StiffnessSumsAndVelocityStep)
+{
+  const int           n = 11; // one full lane block and a partial one
+  std::vector<double> f(3 * n), fp(3 * n), v(3 * n), u4(4 * n, 0.0), lam(n), X(3 * n, 0.0);
+  std::vector<uint8_t> fixed(3 * n, 0), active(n, 1), fm(3 * (n / kAdrLanes + 1)), am(n / kAdrLanes + 1);
+  double               num = 0, den = 0, rmax = 0;
+  for (int i = 0; i < n; ++i) {
+    lam[i] = 1.0 + 0.1 * i;
+    for (int a = 0; a < 3; ++a) {
+      const int k = 3 * i + a;
+      f[k] = std::sin(1.0 + k), fp[k] = std::cos(2.0 + k), v[k] = (k % 5 == 0) ? 0.0 : 0.01 * (k - 15);
+      u4[4 * i + a] = 0.3 + 0.05 * k;
+      fixed[k]      = (k % 7 == 3);
+      if (fixed[k]) continue;
+      rmax = std::max(rmax, std::fabs(f[k]));
+      if (v[k] == 0) continue;
+      const double K = -(f[k] - fp[k]) / (lam[i] * v[k]), u = u4[4 * i + a];
+      num += u * K * u, den += u * u;
+    }
+  }
+  AdrLaneMasks(n, fixed.data(), active.data(), fm.data(), am.data());
+  AdrLaneSums<2> S;
+  double         r, h, l;
+  bool           bad;
+  AdrResidualSums(n, f.data(), fp.data(), v.data(), u4.data(), lam.data(), fixed.data(), fm.data(), true, &r, &bad, &S);
+  EXPECT_FALSE(bad);
+  EXPECT_EQ(r, rmax);
+  S.Total(0, &h, &l);
+  EXPECT_NEAR(h, num, 1e-14 * std::fabs(num));
+  S.Total(1, &h, &l);
+  EXPECT_NEAR(h, den, 1e-14 * den);
+  // Velocity step with c = 0.7, then the first step of a (warm) start.
+  const double c = 0.7, a = (2 - c) / (2 + c), b = 2 / (2 + c);
+  std::vector<double> v1 = v, u1 = u4;
+  AdrLaneSums<6>      S6;
+  const double        xbar[3] = {0, 0, 0};
+  AdrVelocityStep(n, false, a, b, f.data(), lam.data(), fixed.data(), active.data(), fm.data(), am.data(), X.data(), xbar, false, v1.data(), u1.data(), &S6);
+  std::vector<double> v2 = v, u2 = u4;
+  AdrVelocityStep(n, true, 0, 0, f.data(), lam.data(), fixed.data(), active.data(), fm.data(), am.data(), X.data(), xbar, false, v2.data(), u2.data(), &S6);
+  for (int i = 0; i < n; ++i)
+    for (int q = 0; q < 3; ++q) {
+      const int    k    = 3 * i + q;
+      const double want = fixed[k] ? 0.0 : ((2 - c) * v[k] + 2 * f[k] / lam[i]) / (2 + c), first = fixed[k] ? 0.0 : f[k] / (2 * lam[i]);
+      EXPECT_NEAR(v1[k], want, 1e-15 * (1 + std::fabs(want))) << k;
+      EXPECT_NEAR(u1[4 * i + q], u4[4 * i + q] + want, 1e-15) << k;
+      EXPECT_NEAR(v2[k], first, 1e-15 * (1 + std::fabs(first))) << k;
+    }
+}
+
+namespace {
+// Chain along x: point i at x = i; link m between m and m+1 of stiffness k_link[m] (two springs).
+struct Chain {
+  int                  n = 13;
+  double               P = 1.0, k = 100.0, rtol = 1e-10;
+  std::vector<double>  kl, lam, u4, f, fp, v, X;
+  std::vector<uint8_t> fixed, active, fm, am;
+  Chain()
+  {
+    kl.assign(n - 1, k);
+    lam.assign(n, 0.0), u4.assign(4 * n, 0.0), f.assign(3 * n, 0.0), fp = f, v = f, X.assign(3 * n, 0.0);
+    fixed.assign(3 * n, 1), active.assign(n, 1), fm.resize(3 * (n / kAdrLanes + 1)), am.resize(n / kAdrLanes + 1);
+    for (int i = 1; i < n; ++i) fixed[3 * i] = 0; // x of points 1..n-1 free
+    for (int m = 0; m < n - 1; ++m) lam[m] += 0.25 * 1.1 * 2 * kl[m], lam[m + 1] += 0.25 * 1.1 * 2 * kl[m];
+    AdrLaneMasks(n, fixed.data(), active.data(), fm.data(), am.data());
+  }
+  void Force()
+  {
+    for (auto &x : f) x = 0;
+    for (int m = 0; m < n - 1; ++m) {
+      const double t = kl[m] * (u4[4 * (m + 1)] - u4[4 * m]);
+      f[3 * m] += t, f[3 * (m + 1)] -= t;
+    }
+    f[3 * (n - 1)] += P;
+  }
+  // ADR from the current u (warm start); returns the iterations.
+  int Relax()
+  {
+    const double xbar[3] = {0, 0, 0};
+    AdrLaneSums<6> S6;
+    bool           first = true;
+    int            below = 0;
+    double         c     = 0;
+    for (int it = 0; it < 200000; ++it) {
+      Force();
+      AdrLaneSums<2> S;
+      double         r, num, den, lo;
+      bool           bad;
+      AdrResidualSums(n, f.data(), fp.data(), v.data(), u4.data(), lam.data(), fixed.data(), fm.data(), !first, &r, &bad, &S);
+      S.Total(0, &num, &lo);
+      S.Total(1, &den, &lo);
+      if (!first) c = AdrDamping(num, den);
+      below = r <= rtol * P ? below + 1 : 0;
+      if (below >= 2) return it;
+      AdrVelocityStep(n, first, (2 - c) / (2 + c), 2 / (2 + c), f.data(), lam.data(), fixed.data(), active.data(), fm.data(), am.data(), X.data(), xbar, false, v.data(), u4.data(), &S6);
+      fp    = f;
+      first = false;
+    }
+    return -1;
+  }
+  double Error() const
+  {
+    double e = 0, u = 0;
+    for (int i = 1; i < n; ++i) {
+      u += P / kl[i - 1];
+      e = std::max(e, std::fabs(u4[4 * i] / u - 1));
+    }
+    return e;
+  }
+};
+} // namespace
+
+TEST(AdrRules, ChainReachesExactEquilibriumBeforeAndAfterABreak)
+{
+  Chain ch;
+  const int it1 = ch.Relax();
+  ASSERT_GT(it1, 0);
+  const double e1 = ch.Error();
+  ch.kl[5] *= 0.5; // one of the two springs of link 5 breaks; lambda is kept
+  const int    it2 = ch.Relax();
+  const double e2  = ch.Error();
+  printf("  chain of %d points: %d ADR iterations, max |u/u_exact - 1| %.2e; after the break %d iterations, %.2e\n", ch.n, it1, e1, it2, e2);
+  ASSERT_GT(it2, 0);
+  EXPECT_LE(e1, 1e3 * ch.rtol);
+  EXPECT_LE(e2, 1e3 * ch.rtol);
+}
