@@ -104,9 +104,20 @@ TEST(FlowExplicit, AgreesWithImplicitAndFD)
               ex.loss, (int)ex.totals.steps, im.loss, (int)im.totals.steps, im_fine.loss, (int)im_fine.totals.steps, fd.MassLoss());
   PetscPrintf(PETSC_COMM_WORLD, "  explicit vs implicit(0.005): %+.2e, implicit(0.02) vs implicit(0.005): %+.2e, explicit closure %.2e\n", ex.loss / im_fine.loss - 1, im.loss / im_fine.loss - 1,
               ex.totals.max_closure_rel);
-  EXPECT_NEAR(ex.loss / im_fine.loss, 1.0, 1e-2); // measured +0.68 %
-  EXPECT_NEAR(im.loss / im_fine.loss, 1.0, 2e-2); // measured -1.5 %: backward Euler is first order
-  EXPECT_NEAR(ex.loss / fd.MassLoss(), 1.0, 0.2); // the nonlocal boundary layer (see test_flow_nonlinear)
+  // Both schemes discretise the same PD equations in space, so they differ by their time errors
+  // only. Backward Euler is first order in the step, which the step control ties to dS_max: the
+  // two implicit runs give the time-converged loss by Richardson extrapolation in dS_max (ratio 4),
+  // im_0 = im_fine + (im_fine - im)/3. Forward Euler at 0.1 s takes 1200 steps against the fine
+  // implicit run's 69 (a mean step 17 times shorter; both first order, errors of opposite sign), so
+  // its time error is required to be below the fine implicit one, |im_fine - im_0|; backward Euler
+  // approaches from below (less water lost).
+  const double im0 = im_fine.loss + (im_fine.loss - im.loss) / 3, e_fine = std::fabs(im_fine.loss - im0);
+  PetscPrintf(PETSC_COMM_WORLD, "  time-converged implicit %.6f: explicit %+.2e, implicit(0.005) %+.2e\n", im0, ex.loss / im0 - 1, im_fine.loss / im0 - 1);
+  EXPECT_LT(im.loss, im_fine.loss);
+  EXPECT_LE(std::fabs(ex.loss - im0), e_fine);
+  // Against the local model the PD loses less water: the nonlocal boundary layer (first order in
+  // delta, see test_flow_nonlinear); it never gains.
+  EXPECT_LT(ex.loss, fd.MassLoss());
   EXPECT_LE(ex.totals.max_closure_rel, 1e-10);
   EXPECT_LE(im.totals.max_closure_rel, 1e-10);
 }
