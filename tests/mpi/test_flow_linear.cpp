@@ -110,11 +110,17 @@ TEST(FlowLinear, CylinderConvergenceInDx)
     EXPECT_LT(r[2].field_l2[k], r[1].field_l2[k]);
     EXPECT_GT(om[1], 0.7);
   }
-  // Bounds at dx = 0.2 mm (measured 0.140/0.101/0.053 mass, 0.170/0.107/0.057 field).
-  const double mass_bound[3] = {0.16, 0.12, 0.065}, field_bound[3] = {0.19, 0.125, 0.07};
+  // No fixed bound at dx = 0.2: the mass-loss error is first order in delta (the boundary layer),
+  // so the first-order extrapolation from dx 0.3 and 0.2, L_ext = L_0.2 + 2 (L_0.2 - L_0.3), must
+  // meet the analytic loss within half its own correction (the next-order remainder). The field
+  // error is O(1) inside a layer of width delta at the faces, so its RMS over the volume falls at
+  // least as delta^(1/2): required from dx 0.3 to 0.2.
   for (int k = 0; k < 3; ++k) {
-    EXPECT_LE(r[2].mass_err[k], mass_bound[k]);
-    EXPECT_LE(r[2].field_l2[k], field_bound[k]);
+    const double corr = 2 * (r[2].mass_signed[k] - r[1].mass_signed[k]), ext = r[2].mass_signed[k] + corr;
+    PetscPrintf(PETSC_COMM_WORLD, "  t %4.1f s: lost-fraction error %+.4f (dx 0.3), %+.4f (dx 0.2), extrapolated to delta = 0 %+.4f (bound %.4f)\n", kTimes[k], r[1].mass_signed[k], r[2].mass_signed[k],
+                ext, 0.5 * std::fabs(corr));
+    EXPECT_LE(std::fabs(ext), 0.5 * std::fabs(corr)) << "t " << kTimes[k];
+    EXPECT_LE(r[2].field_l2[k], r[1].field_l2[k] * std::sqrt(0.2 / 0.3)) << "t " << kTimes[k];
   }
 }
 
@@ -231,12 +237,17 @@ TEST(FlowLinear, SlabAgainstErf)
       EXPECT_LT(std::fabs(rel[1][k]), std::fabs(rel[1][k - 1]));
     }
   }
-  // The deficit is a constant water depth ~ delta/4 (measured 0.245-0.262 delta): as if the drying
-  // face sat a quarter horizon outside the specimen.
+  // The deficit is a constant water depth proportional to delta (first order: as if the drying
+  // face sat a fixed fraction of a horizon outside the specimen, inside the shell that imposes
+  // P_env over a horizon): the same fraction at dx 0.2 and 0.1 within 10 %, between 0 and delta/2
+  // (measured 0.245-0.262 delta).
+  double frac[2][3];
   for (int c = 0; c < 2; ++c)
     for (int k = 0; k < 3; ++k) {
-      const double deficit = -rel[c][k] * analytic::SemiInfiniteOutflow(D_lin, ts[k]) / (3.015 * (c == 0 ? 0.2 : 0.1));
-      PetscPrintf(PETSC_COMM_WORLD, "slab dx %.1f mm, t %4.1f s: outflow deficit %.4f delta\n", c == 0 ? 0.2 : 0.1, ts[k], deficit);
-      EXPECT_NEAR(deficit, 0.25, 0.03);
+      frac[c][k] = -rel[c][k] * analytic::SemiInfiniteOutflow(D_lin, ts[k]) / (3.015 * (c == 0 ? 0.2 : 0.1));
+      PetscPrintf(PETSC_COMM_WORLD, "slab dx %.1f mm, t %4.1f s: outflow deficit %.4f delta\n", c == 0 ? 0.2 : 0.1, ts[k], frac[c][k]);
+      EXPECT_GT(frac[c][k], 0.0);
+      EXPECT_LT(frac[c][k], 0.5);
     }
+  for (int k = 0; k < 3; ++k) EXPECT_NEAR(frac[1][k] / frac[0][k], 1.0, 0.1) << "t " << ts[k];
 }
