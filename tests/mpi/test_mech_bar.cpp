@@ -82,16 +82,16 @@ TEST(MechBar, UniaxialTensionAgainstE100)
       // The mid-plane bond forces carry the applied load (equilibrium through the bonds).
       EXPECT_NEAR(r.plane_force, r.applied, 1e-3 * r.applied);
     }
-  // Measured (dx 0.2, m 3.015): corrected +8.8 % (1.2 mm) and +4.2 % (2.4 mm), uncorrected -21.0 %
-  // and -10.8 %: both errors fall like 1/side (the surface-layer fraction). Bounds: corrected
-  // |error| <= 0.106 x 1.2 mm / side + 0.5 %, and the correction shrinks the error at least 2x.
-  for (int is = 0; is < 2; ++is) {
-    EXPECT_LE(std::fabs(err[is][1]), 0.106 * 1.2 / sides[is] + 0.005);
-    EXPECT_LT(2 * std::fabs(err[is][1]), std::fabs(err[is][0]));
+  // The bulk is exact (calibration: E[100] at every complete-stencil point, test_mech_classes), so
+  // the error is the surface layer's: its share of the section falls like delta/side. Extrapolated
+  // to an infinite section at that order, err_inf = 2 err(2.4) - err(1.2) must vanish within half
+  // the first-order correction err(1.2) - err(2.4) (the next-order remainder), with and without the
+  // surface correction; and the correction must at least halve the error (measured: corrected
+  // +8.8 % / +4.2 %, uncorrected -21.0 % / -10.8 %).
+  for (int sc = 0; sc < 2; ++sc) {
+    const double corr = err[0][sc] - err[1][sc], inf = err[1][sc] - corr;
+    PetscPrintf(PETSC_COMM_WORLD, "  surface correction %s: error extrapolated to an infinite section %+.2f %% (bound %.2f %%)\n", sc ? "on " : "off", 100 * inf, 50 * std::fabs(corr));
+    EXPECT_LE(std::fabs(inf), 0.5 * std::fabs(corr));
   }
-  // Section trend: halving the surface fraction halves the error (ratio within [1.6, 2.6]).
-  EXPECT_GE(err[0][1] / err[1][1], 1.6);
-  EXPECT_LE(err[0][1] / err[1][1], 2.6);
-  EXPECT_GE(err[0][0] / err[1][0], 1.6);
-  EXPECT_LE(err[0][0] / err[1][0], 2.6);
+  for (int is = 0; is < 2; ++is) EXPECT_LT(2 * std::fabs(err[is][1]), std::fabs(err[is][0]));
 }
