@@ -133,19 +133,23 @@ PetscErrorCode Simulation::Setup(MPI_Comm comm, const GeomOptions &geom, const P
   theta_dot_.assign(dom_.n_owned, 0.0);
   sp_check_.assign(dom_.n_owned, 0.0);
   interval_ = topt_.interval_initial;
-  if (topt_.restart[0]) PetscCall(ReadCheckpoint(topt_.restart));
-  if (oopt_.enable) {
-    PetscCall(out_.Open(dom_, oopt_));
-    if (have_meso_) PetscCall(MesoWriteHDF5(out_.File(), meso_));
-    if (!dom_.rank) {
-      const std::string path = std::string(oopt_.dir) + "/" + oopt_.prefix + "_cracks.csv";
-      csv_                   = std::fopen(path.c_str(), "w");
-      PetscCheck(csv_, PETSC_COMM_SELF, PETSC_ERR_FILE_OPEN, "cannot write %s", path.c_str());
-      std::fprintf(csv_, "time_s,length_mm,area_mm2,volume_mm3,width_mm,L_times_w_mm2,broken_bonds,damaged_points");
-      for (int r = 0; r < 3; ++r) std::fprintf(csv_, ",%s_length_mm,%s_volume_mm3,%s_width_mm", CrackRegionNames[r], CrackRegionNames[r], CrackRegionNames[r]);
-      std::fprintf(csv_, ",water_loss_mm3\n");
-      std::fflush(csv_);
+  PetscCall(ProblemRecordOf(dom_, meso, have_meso_ ? meso_.particles.size() : 0, mat_, fopt_, mech, topt_, &problem_));
+  if (topt_.restart[0]) {
+    PetscCall(ReadCheckpoint(topt_.restart));
+    if (next_output_ >= (PetscInt)topt_.outputs.size()) {
+      // A finished run: every output time is at or before the checkpoint. Leave its files alone.
+      nothing_to_do_ = true;
+      PetscCall(PetscPrintf(comm_, "pdshrink: nothing to do: every output time (the last %g s) is at or before the checkpoint's last output (%g s); the files in %s are left as they are\n", topt_.outputs.back(),
+                            last_output_t_, oopt_.dir));
+      PetscFunctionReturn(0);
     }
+  }
+  if (oopt_.enable) {
+    bool created = true;
+    if (topt_.restart[0]) PetscCall(out_.Reopen(dom_, oopt_, last_output_t_, &created)); // append to the run it continues
+    else PetscCall(out_.Open(dom_, oopt_));
+    if (created && have_meso_) PetscCall(MesoWriteHDF5(out_.File(), meso_));
+    PetscCall(csv_.Open(comm_, std::string(oopt_.dir) + "/" + oopt_.prefix + "_cracks.csv", csv_rows_));
   }
   PetscFunctionReturn(0);
 }
@@ -370,14 +374,11 @@ PetscErrorCode Simulation::WriteOutput(double t)
       PetscCall(out_.WriteStepPairs("broken_pairs", pairs));
     }
     PetscCall(out_.EndStep());
-    if (csv_) {
-      const CrackMeasure &m = rep.region[CRACK_TOTAL];
-      std::fprintf(csv_, "%.10g,%.8g,%.8g,%.8g,%.8g,%.8g,%lld,%lld", t, m.length, m.area, m.volume, m.width, m.length * m.width, (long long)m.bonds, (long long)rep.damaged_points);
-      for (int r = 0; r < 3; ++r) std::fprintf(csv_, ",%.8g,%.8g,%.8g", rep.region[r].length, rep.region[r].volume, rep.region[r].width);
-      std::fprintf(csv_, ",%.10g\n", flow_.WaterLoss());
-      std::fflush(csv_);
-    }
+    const std::string row = CrackCsvRow(t, rep, flow_.WaterLoss());
+    PetscCall(csv_.Append(row));
+    csv_rows_ += row;
   }
+  last_output_t_ = t;
   PetscCall(PetscLogStagePop());
   PetscFunctionReturn(0);
 }
@@ -439,6 +440,7 @@ PetscErrorCode Simulation::CouplingCheck(double t, bool at_out, bool fs, const F
 PetscErrorCode Simulation::Run()
 {
   PetscFunctionBeginUser;
+  if (nothing_to_do_) PetscFunctionReturn(0);
   const bool mech = topt_.coupling != COUPLING_FLOW_ONLY;
   const bool fs   = mech && topt_.coupling == COUPLING_TWO_WAY && topt_.fixed_stress_its > 0;
   double     t    = flow_.Time();
@@ -484,6 +486,8 @@ PetscErrorCode Simulation::Run()
     if (at_out) {
       PetscCall(WriteOutput(t));
       ++next_output_;
+      // A point fixed by the simulation (not by wall time): the flow rebuilds its preconditioner.
+      PetscCall(flow_.ResetPreconditioner());
     }
     // Checkpoints: wall-clock and simulated intervals, output times, stop requests.
     PetscLogDouble now;
@@ -510,183 +514,8 @@ PetscErrorCode Simulation::Run()
     PetscCall(PetscPrintf(comm_, "Fixed-stress split: %" PetscInt_FMT " intervals, %" PetscInt_FMT " passes after the first (%.2f per interval), %" PetscInt_FMT " stopped at -time_fixed_stress_its %" PetscInt_FMT
                                  " above rtol; largest final relative P change %.3e, largest ratio of successive P changes %.4f, largest water-balance miss of a final pass %.3e of its loss\n",
                           fs_.intervals, fs_.passes, fs_.intervals ? (double)fs_.passes / fs_.intervals : 0.0, fs_.unconverged, topt_.fixed_stress_its, fs_.max_rel_change, fs_.max_ratio, fs_.max_imbalance));
-  if (csv_) std::fclose(csv_);
-  csv_ = nullptr;
+  PetscCall(csv_.Close());
   if (oopt_.enable) PetscCall(out_.Close());
-  PetscFunctionReturn(0);
-}
-
-} // namespace pdshrink
-
-namespace pdshrink {
-
-namespace {
-herr_t WriteScalarAttr(hid_t obj, const char *name, double v)
-{
-  hid_t  sp  = H5Screate(H5S_SCALAR);
-  hid_t  att = H5Acreate2(obj, name, H5T_NATIVE_DOUBLE, sp, H5P_DEFAULT, H5P_DEFAULT);
-  herr_t st  = H5Awrite(att, H5T_NATIVE_DOUBLE, &v);
-  H5Aclose(att);
-  H5Sclose(sp);
-  return st;
-}
-double ReadScalarAttr(hid_t obj, const char *name)
-{
-  double v   = NAN;
-  hid_t  att = H5Aopen(obj, name, H5P_DEFAULT);
-  if (att >= 0) {
-    H5Aread(att, H5T_NATIVE_DOUBLE, &v);
-    H5Aclose(att);
-  }
-  return v;
-}
-} // namespace
-
-PetscErrorCode Simulation::WriteCheckpoint(double t)
-{
-  PetscFunctionBeginUser;
-  PetscCall(PetscLogEventBegin(g_log.checkpoint, 0, 0, 0, 0));
-  const std::string path = std::string(oopt_.dir) + "/" + oopt_.prefix + "_checkpoint.h5", tmp = path + ".tmp";
-  PetscCall(out_.Attach(dom_));
-  hid_t fapl = H5Pcreate(H5P_FILE_ACCESS);
-  H5Pset_fapl_mpio(fapl, comm_, MPI_INFO_NULL);
-  hid_t file = H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl);
-  H5Pclose(fapl);
-  int ok = file >= 0, all = 0;
-  PetscCallMPI(MPI_Allreduce(&ok, &all, 1, MPI_INT, MPI_MIN, comm_));
-  PetscCheck(all, comm_, PETSC_ERR_FILE_OPEN, "cannot create checkpoint %s", tmp.c_str());
-  hid_t g = H5Gcreate2(file, "/state", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
-  FlowHistory hist;
-  PetscCall(flow_.GetHistory(&hist));
-  WriteScalarAttr(g, "time", t);
-  WriteScalarAttr(g, "t_eq", t_eq_);
-  WriteScalarAttr(g, "interval", interval_);
-  WriteScalarAttr(g, "next_output", (double)next_output_);
-  WriteScalarAttr(g, "n_equilibria", (double)n_equilibria_);
-  WriteScalarAttr(g, "adr_its", (double)adr_its_);
-  WriteScalarAttr(g, "n_global", (double)dom_.n_global);
-  WriteScalarAttr(g, "coupling", (double)topt_.coupling);
-  WriteScalarAttr(g, "flow_dt_next", hist.dt_next);
-  WriteScalarAttr(g, "flow_dt_prev", hist.dt_prev);
-  WriteScalarAttr(g, "flow_have_prev", hist.have_prev ? 1.0 : 0.0);
-  WriteScalarAttr(g, "flow_loss", hist.loss);
-  WriteScalarAttr(g, "n_particles", have_meso_ ? (double)meso_.particles.size() : 0.0);
-  WriteScalarAttr(g, "pending_equilibrium", pending_eq_ ? 1.0 : 0.0);
-  H5Gclose(g);
-  PetscCall(out_.WriteNatural(file, "/state/P", hist.P.data(), 1, false));
-  PetscCall(out_.WriteNatural(file, "/state/P_prev", hist.P_prev.data(), 1, false));
-  PetscCall(out_.WriteNatural(file, "/state/sp_eq", sp_eq_.data(), 1, false));
-  PetscCall(out_.WriteNatural(file, "/state/sp_check", sp_check_.data(), 1, false));
-  PetscCall(out_.WriteNatural(file, "/state/theta_dot", theta_dot_.data(), 1, false));
-  std::vector<double> u;
-  PetscCall(LocalDisplacement(&u));
-  PetscCall(out_.WriteNatural(file, "/state/u", u.data(), 3, false));
-  if (pending_eq_) PetscCall(out_.WriteNatural(file, "/state/u_last_equilibrium", u_prev_eq_.data(), 3, false));
-  // Broken bonds as pairs of natural ids (each pair once), so any rank count can read them.
-  std::vector<int64_t> pairs;
-  PetscCall(BrokenPairs(&pairs));
-  PetscCall(out_.WritePairs(file, "/state/broken_pairs", pairs));
-  if (have_meso_) PetscCall(MesoWriteHDF5(file, meso_));
-  PetscCall(out_.WriteOptionsAttribute(file));
-  H5Fclose(file);
-  PetscCallMPI(MPI_Barrier(comm_));
-  if (!dom_.rank) PetscCheck(std::rename(tmp.c_str(), path.c_str()) == 0, PETSC_COMM_SELF, PETSC_ERR_FILE_WRITE, "cannot rename %s", tmp.c_str());
-  PetscCallMPI(MPI_Barrier(comm_));
-  // The restarted run rebuilds the flow preconditioner; so does this run, so both continue alike.
-  PetscCall(flow_.ResetPreconditioner());
-  PetscCall(PetscLogEventEnd(g_log.checkpoint, 0, 0, 0, 0));
-  PetscFunctionReturn(0);
-}
-
-PetscErrorCode Simulation::ReadCheckpoint(const char *path)
-{
-  PetscFunctionBeginUser;
-  PetscCall(out_.Attach(dom_));
-  hid_t fapl = H5Pcreate(H5P_FILE_ACCESS);
-  H5Pset_fapl_mpio(fapl, comm_, MPI_INFO_NULL);
-  hid_t file = H5Fopen(path, H5F_ACC_RDONLY, fapl);
-  H5Pclose(fapl);
-  int ok = file >= 0, all = 0;
-  PetscCallMPI(MPI_Allreduce(&ok, &all, 1, MPI_INT, MPI_MIN, comm_));
-  PetscCheck(all, comm_, PETSC_ERR_FILE_OPEN, "cannot open checkpoint %s as HDF5", path);
-  hid_t g = H5Gopen2(file, "/state", H5P_DEFAULT);
-  PetscCheck(g >= 0, comm_, PETSC_ERR_FILE_UNEXPECTED, "%s is not a pdshrink checkpoint (no /state)", path);
-  const double t = ReadScalarAttr(g, "time");
-  PetscCheck(ReadScalarAttr(g, "n_global") == (double)dom_.n_global, comm_, PETSC_ERR_USER_INPUT, "checkpoint %s holds %g points, this scene %" PetscInt_FMT ": use the options it was written with", path,
-             ReadScalarAttr(g, "n_global"), dom_.n_global);
-  PetscCheck(ReadScalarAttr(g, "coupling") == (double)topt_.coupling, comm_, PETSC_ERR_USER_INPUT, "checkpoint %s was written with another -time_coupling", path);
-  PetscCheck(ReadScalarAttr(g, "n_particles") == (have_meso_ ? (double)meso_.particles.size() : 0.0), comm_, PETSC_ERR_USER_INPUT, "checkpoint %s was written with another meso-structure", path);
-  t_eq_          = ReadScalarAttr(g, "t_eq");
-  interval_      = ReadScalarAttr(g, "interval");
-  next_output_   = (PetscInt)ReadScalarAttr(g, "next_output");
-  n_equilibria_  = (PetscInt)ReadScalarAttr(g, "n_equilibria");
-  n_equilibria_run0_ = n_equilibria_;
-  adr_its_       = (PetscInt)ReadScalarAttr(g, "adr_its");
-  adr_its_restart_ = adr_its_ - (PetscInt)mech_.ForceSweeps();
-  FlowHistory hist;
-  hist.t         = t;
-  last_checkpoint_sim_ = t; // the checkpoint cadence continues as in the run that wrote it
-  hist.dt_next   = ReadScalarAttr(g, "flow_dt_next");
-  hist.dt_prev   = ReadScalarAttr(g, "flow_dt_prev");
-  hist.have_prev = ReadScalarAttr(g, "flow_have_prev") != 0;
-  hist.loss      = ReadScalarAttr(g, "flow_loss");
-  pending_eq_    = ReadScalarAttr(g, "pending_equilibrium") == 1.0; // absent (NaN) in older files: no
-  H5Gclose(g);
-  const PetscInt n = dom_.n_owned;
-  hist.P.resize(n);
-  hist.P_prev.resize(n);
-  PetscCall(out_.ReadNatural(file, "/state/P", 1, hist.P.data()));
-  PetscCall(out_.ReadNatural(file, "/state/P_prev", 1, hist.P_prev.data()));
-  PetscCall(out_.ReadNatural(file, "/state/sp_eq", 1, sp_eq_.data()));
-  sp_check_.resize(n);
-  PetscCall(out_.ReadNatural(file, "/state/sp_check", 1, sp_check_.data()));
-  PetscCall(out_.ReadNatural(file, "/state/theta_dot", 1, theta_dot_.data()));
-  std::vector<double> u(3 * n);
-  PetscCall(out_.ReadNatural(file, "/state/u", 3, u.data()));
-  if (pending_eq_) {
-    u_prev_eq_.resize(3 * n);
-    PetscCall(out_.ReadNatural(file, "/state/u_last_equilibrium", 3, u_prev_eq_.data()));
-  }
-  std::unordered_set<int64_t> broken;
-  {
-    hid_t   ds = H5Dopen2(file, "/state/broken_pairs", H5P_DEFAULT);
-    hid_t   fs = H5Dget_space(ds);
-    hsize_t dims[2];
-    H5Sget_simple_extent_dims(fs, dims, nullptr);
-    std::vector<int64_t> pairs(2 * dims[0] + 2);
-    hid_t                xfer = H5Pcreate(H5P_DATASET_XFER);
-    H5Pset_dxpl_mpio(xfer, H5FD_MPIO_COLLECTIVE);
-    if (dims[0]) H5Dread(ds, H5T_NATIVE_INT64, H5S_ALL, H5S_ALL, xfer, pairs.data());
-    H5Pclose(xfer);
-    H5Sclose(fs);
-    H5Dclose(ds);
-    const int64_t N = dom_.n_global;
-    for (hsize_t p = 0; p < dims[0]; ++p) broken.insert(pairs[2 * p] * N + pairs[2 * p + 1]);
-  }
-  H5Fclose(file);
-  PetscCall(flow_.SetHistory(hist));
-  if (topt_.coupling == COUPLING_TWO_WAY) PetscCall(flow_.SetDilatationRate(theta_dot_.data()));
-  if (topt_.coupling != COUPLING_FLOW_ONLY) {
-    const Lattice &lat = dom_.lattice;
-    const int64_t  N   = dom_.n_global;
-    PetscInt64     nb  = 0;
-    PetscCall(mech_.BreakBondsIf(
-      [&](const double *xi, const double *xj) {
-        int a[3], b[3];
-        lat.CellOf(xi, &a[0], &a[1], &a[2]);
-        lat.CellOf(xj, &b[0], &b[1], &b[2]);
-        int64_t p = lat.NaturalId(a[0], a[1], a[2]), q = lat.NaturalId(b[0], b[1], b[2]);
-        if (p > q) std::swap(p, q);
-        return broken.count(p * N + q) > 0;
-      },
-      &nb));
-    PetscCall(mech_.SetDisplacement(u.data()));
-    // s* of the last equilibrium, so outputs written before the next equilibrium are consistent.
-    PetscCall(mech_.SetHygralInput(sp_eq_.data()));
-    if (fopt_.crack_flow == CRACK_FLOW_CUBIC) PetscCall(UpdateCrackFlow()); // the factors of the last equilibrium
-  }
-  PetscCall(PetscPrintf(comm_, "Restart from %s at t = %g s: %zu broken bond pairs, next output %" PetscInt_FMT "%s\n", path, t, broken.size(), next_output_,
-                        pending_eq_ ? "; the equilibrium at this time was interrupted and runs first" : ""));
   PetscFunctionReturn(0);
 }
 

@@ -207,13 +207,16 @@ PetscErrorCode Flow::Setup(const Domain &d, const Materials &mat, const FlowOpti
   PetscCall(MatSetType(J_, MATAIJ));
   {
     std::vector<PetscInt> ci, cj;
+    diag_pos_.resize(n_);
     for (PetscInt r = 0; r < n_; ++r) {
+      diag_pos_[r] = ci.size();
       ci.push_back(fstart_ + r), cj.push_back(fstart_ + r);
       for (int32_t b = row_start_[r]; b < row_start_[r + 1]; ++b)
         if (fb_col_[b] >= 0) ci.push_back(fstart_ + r), cj.push_back(fb_col_[b]);
     }
     PetscCall(MatSetPreallocationCOO(J_, (PetscCount)ci.size(), ci.data(), cj.data()));
     vals_.resize(ci.size());
+    pc_diag_.assign(n_, 0.0);
   }
   const bool symmetric = opt.nonlinear == FLOW_PICARD && opt.kr_average != KR_UPWIND;
   if (symmetric) PetscCall(MatSetOption(J_, MAT_SPD, PETSC_TRUE));
@@ -416,7 +419,10 @@ PetscErrorCode Flow::TryImplicit(double dt, PetscBool *ok, PetscInt *nits, Petsc
     // The preconditioner of a nearby matrix is still SPD and good: rebuild only when dt moved by
     // more than 2x or after pc_lag steps (the PC setup of AMG on 122-point stencils is costly).
     const bool rebuild = pc_dt_ <= 0 || dt > 2 * pc_dt_ || dt < 0.5 * pc_dt_ || (it == 0 && pc_age_ >= opt_.pc_lag);
-    if (rebuild) pc_dt_ = dt, pc_age_ = 0;
+    if (rebuild) {
+      pc_dt_ = dt, pc_age_ = 0;
+      for (PetscInt r = 0; r < n_; ++r) pc_diag_[r] = vals_[diag_pos_[r]]; // for a checkpoint
+    }
     PetscCall(KSPSetReusePreconditioner(ksp_, rebuild ? PETSC_FALSE : PETSC_TRUE));
     PetscCall(KSPSetOperators(ksp_, J_, J_));
     PetscCall(KSPSolve(ksp_, r_, x_));
@@ -715,6 +721,10 @@ PetscErrorCode Flow::GetHistory(FlowHistory *h) const
   h->have_prev     = have_prev_;
   h->P.assign(P_.begin(), P_.begin() + n);
   h->P_prev.assign(P_prev_.begin(), P_prev_.begin() + n);
+  h->pc_dt  = pc_dt_;
+  h->pc_age = pc_age_;
+  h->pc_diag.assign(n, 0.0);
+  for (PetscInt r = 0; r < n_; ++r) h->pc_diag[paste_[r]] = pc_diag_[r];
   PetscFunctionReturn(0);
 }
 
@@ -731,6 +741,35 @@ PetscErrorCode Flow::SetHistory(const FlowHistory &h)
   loss_      = h.loss;
   have_prev_ = h.have_prev;
   pc_dt_     = 0;
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Flow::RestorePreconditioner(const FlowHistory &h)
+{
+  PetscFunctionBeginUser;
+  pc_dt_ = 0, pc_age_ = 0;
+  if (opt_.scheme != FLOW_IMPLICIT || !(h.pc_dt > 0)) PetscFunctionReturn(0);
+  PC        pc;
+  PetscBool jacobi = PETSC_FALSE, none = PETSC_FALSE;
+  PetscCall(KSPGetPC(ksp_, &pc));
+  PetscCall(PetscObjectTypeCompare((PetscObject)pc, PCJACOBI, &jacobi));
+  PetscCall(PetscObjectTypeCompare((PetscObject)pc, PCNONE, &none));
+  if (jacobi) {
+    PCJacobiType type;
+    PetscCall(PCJacobiGetType(pc, &type));
+    jacobi = type == PC_JACOBI_DIAGONAL ? PETSC_TRUE : PETSC_FALSE;
+  }
+  int ok = jacobi || none, all = 0;
+  PetscCallMPI(MPI_Allreduce(&ok, &all, 1, MPI_INT, MPI_MIN, d_->comm));
+  if (!all) PetscFunctionReturn(0); // another preconditioner: rebuilt at the next step
+  // A matrix with the stored diagonal: the Jacobi preconditioner built from it is the stored one.
+  std::fill(vals_.begin(), vals_.end(), 0.0);
+  for (PetscInt r = 0; r < n_; ++r) pc_diag_[r] = vals_[diag_pos_[r]] = h.pc_diag[paste_[r]];
+  PetscCall(MatSetValuesCOO(J_, vals_.data(), INSERT_VALUES));
+  PetscCall(KSPSetReusePreconditioner(ksp_, PETSC_FALSE));
+  PetscCall(KSPSetOperators(ksp_, J_, J_));
+  PetscCall(KSPSetUp(ksp_));
+  pc_dt_ = h.pc_dt, pc_age_ = h.pc_age;
   PetscFunctionReturn(0);
 }
 

@@ -163,6 +163,81 @@ PetscErrorCode Output::Open(const Domain &dom, const OutputOptions &opt)
   PetscFunctionReturn(0);
 }
 
+PetscErrorCode Output::Reopen(const Domain &dom, const OutputOptions &opt, double keep_until, bool *created)
+{
+  PetscFunctionBeginUser;
+  dom_       = &dom;
+  h5_name_   = std::string(opt.prefix) + ".h5";
+  h5_path_   = std::string(opt.dir) + "/" + h5_name_;
+  xdmf_path_ = std::string(opt.dir) + "/" + opt.prefix + ".xmf";
+  int exists = !dom.rank && access(h5_path_.c_str(), F_OK) == 0;
+  PetscCallMPI(MPI_Bcast(&exists, 1, MPI_INT, 0, dom.comm));
+  *created = !exists;
+  if (!exists) {
+    PetscCall(Open(dom, opt));
+    PetscFunctionReturn(0);
+  }
+  H5E_auto2_t efunc;
+  void       *edata;
+  H5Eget_auto2(H5E_DEFAULT, &efunc, &edata);
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+  hid_t fapl = H5Pcreate(H5P_FILE_ACCESS);
+  H5Pset_fapl_mpio(fapl, dom.comm, MPI_INFO_NULL);
+  file_ = H5Fopen(h5_path_.c_str(), H5F_ACC_RDWR, fapl);
+  H5Pclose(fapl);
+  int ok = file_ >= 0;
+  if (ok) { // the same lattice
+    hid_t   ds = H5Dopen2(file_, "/lattice/coordinates", H5P_DEFAULT), fs = ds >= 0 ? H5Dget_space(ds) : -1;
+    hsize_t dims[2] = {0, 0};
+    ok = fs >= 0 && H5Sget_simple_extent_dims(fs, dims, nullptr) == 2 && dims[0] == (hsize_t)dom.n_global && H5Lexists(file_, "/steps", H5P_DEFAULT) > 0;
+    if (fs >= 0) H5Sclose(fs);
+    if (ds >= 0) H5Dclose(ds);
+  }
+  static_.clear(), steps_.clear();
+  for (const char *name : {"phase", "particle_id", "owner_rank", "neighbours"}) static_.push_back({name, std::string("/lattice/") + name, 1, true});
+  bool keep = true;
+  for (int i = 0; ok; ++i) {
+    char grp[64];
+    std::snprintf(grp, sizeof grp, "/steps/%06d", i);
+    if (H5Lexists(file_, grp, H5P_DEFAULT) <= 0) break;
+    double time = NAN;
+    hid_t  att  = H5Aopen_by_name(file_, grp, "time", H5P_DEFAULT, H5P_DEFAULT);
+    ok          = att >= 0 && H5Aread(att, H5T_NATIVE_DOUBLE, &time) >= 0;
+    if (att >= 0) H5Aclose(att);
+    keep = keep && ok && time <= keep_until * (1 + 1e-12);
+    if (!keep) { // written after the checkpoint: recomputed
+      ok = ok && H5Ldelete(file_, grp, H5P_DEFAULT) >= 0;
+      continue;
+    }
+    StepRecord rec{time, grp, {}};
+    hid_t      g = H5Gopen2(file_, grp, H5P_DEFAULT);
+    ok           = g >= 0;
+    auto visit   = [](hid_t loc, const char *name, const H5L_info_t *, void *data) -> herr_t {
+      auto *r = static_cast<StepRecord *>(data);
+      if (!std::strcmp(name, "broken_pairs")) return 0;
+      hid_t   ds = H5Dopen2(loc, name, H5P_DEFAULT), fs = ds >= 0 ? H5Dget_space(ds) : -1, ty = ds >= 0 ? H5Dget_type(ds) : -1;
+      hsize_t dims[2] = {0, 1};
+      int     nd = fs >= 0 ? H5Sget_simple_extent_dims(fs, dims, nullptr) : -1;
+      bool    is_int = ty >= 0 && H5Tget_class(ty) == H5T_INTEGER;
+      if (ty >= 0) H5Tclose(ty);
+      if (fs >= 0) H5Sclose(fs);
+      if (ds >= 0) H5Dclose(ds);
+      if (nd < 1) return -1;
+      r->fields.push_back({name, r->group + "/" + name, nd == 1 ? 1 : (PetscInt)dims[1], is_int});
+      return 0;
+    };
+    if (ok) ok = H5Literate(g, H5_INDEX_NAME, H5_ITER_INC, nullptr, visit, &rec) >= 0;
+    if (g >= 0) H5Gclose(g);
+    steps_.push_back(rec);
+  }
+  H5Eset_auto2(H5E_DEFAULT, efunc, edata);
+  int all = 0;
+  PetscCallMPI(MPI_Allreduce(&ok, &all, 1, MPI_INT, MPI_MIN, dom.comm));
+  PetscCheck(all, dom.comm, PETSC_ERR_FILE_OPEN, "cannot continue %s: it is not readable or holds another lattice (restart into another -out_dir)", h5_path_.c_str());
+  PetscCall(WriteXdmf());
+  PetscFunctionReturn(0);
+}
+
 PetscErrorCode Output::WriteNatural(hid_t file, const std::string &path, const double *owned, PetscInt ncomp, bool as_int)
 {
   Vec        from, to;

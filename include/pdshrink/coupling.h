@@ -18,19 +18,25 @@
 /// Crack flow (-flow_crack_flow cubic): after each equilibrium, the openings of the broken bonds
 /// give the flow's per-bond conductance factors (CubicLawFactors), held until the next equilibrium.
 ///
-/// Checkpoints (HDF5, temporary name then rename) hold every field in natural lattice order and
-/// the broken bonds as pairs of natural ids, so a restart may use another number of ranks.
-/// After writing a checkpoint the run drops its solver history (flow step extrapolation,
-/// preconditioner), exactly as a restart from that checkpoint does, so a killed and restarted
-/// run gives bitwise the same fields on the same rank count.
+/// Checkpoints (checkpoint.h: HDF5, temporary name then rename) hold every field in natural
+/// lattice order and the broken bonds as pairs of natural ids, so a restart may use another number
+/// of ranks, and the solver history the next step needs (flow step extrapolation, step plan, the
+/// preconditioner's data and schedule): writing one changes nothing, so the results do not depend
+/// on when (or whether) checkpoints are written, and a restart continues bitwise as the
+/// uninterrupted run on the same rank count. The flow rebuilds its preconditioner after every
+/// output time (a point fixed by the simulation). A checkpoint records the problem it belongs to
+/// and is refused for another; output times are taken by time (those at or before the last one
+/// written are done), and a restart appends to the run's CSV, .h5 and .xmf.
 #include <string>
 #include <vector>
 
+#include "pdshrink/checkpoint.h"
 #include "pdshrink/cracks.h"
 #include "pdshrink/flow.h"
 #include "pdshrink/io.h"
 #include "pdshrink/mechanics.h"
 #include "pdshrink/mesostructure.h"
+#include "pdshrink/tables.h"
 
 namespace pdshrink {
 
@@ -101,6 +107,7 @@ private:
   PetscErrorCode HygralInput(std::vector<double> *sp) const;
   PetscErrorCode WriteOutput(double t);
   PetscErrorCode WriteCheckpoint(double t);
+  PetscErrorCode WriteCheckpointTo(H5Checked &f, const std::string &path, double t);
   PetscErrorCode ReadCheckpoint(const char *path);
   PetscErrorCode Progress(double t, bool force);
   PetscErrorCode BrokenDomainBonds(std::vector<uint8_t> *broken) const;
@@ -136,7 +143,11 @@ private:
   PetscInt            n_equilibria_run0_ = 0; // equilibria before this run (restart)
   std::vector<CrackReport> reports_;
   FixedStressStats    fs_;
-  FILE               *csv_ = nullptr;
+  CrackCsv            csv_;
+  std::string         csv_rows_;           // the CSV rows written so far (recorded in checkpoints)
+  ProblemRecord       problem_;            // what this run solves (checkpoints are checked against it)
+  double              last_output_t_ = -1; // time of the last output written, -1 = none [s]
+  bool                nothing_to_do_ = false; // restarted after the last output time
 };
 
 } // namespace pdshrink

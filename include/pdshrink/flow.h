@@ -96,12 +96,15 @@ struct FlowPass {
 /// (Mechanics::State()). k [mm^2], lengths [mm]. Not collective.
 void CubicLawFactors(const Domain &d, const uint8_t *broken, const double *u4, double k, std::vector<double> *f);
 
-/// The state a restart needs to continue a run bitwise: pressure, the extrapolation history and
-/// the step controller. Per-point arrays hold n_owned Domain values.
+/// The state a restart needs to continue a run bitwise: pressure, the extrapolation history, the
+/// step controller and the preconditioner's schedule and data (pc_dt = 0: rebuilt at the next
+/// step; pc_diag: the matrix diagonal of its last build, which is all a Jacobi preconditioner holds).
+/// Per-point arrays hold n_owned Domain values (non-paste entries 0).
 struct FlowHistory {
-  double              t = 0, dt_next = 0, dt_prev = 0, loss = 0;
+  double              t = 0, dt_next = 0, dt_prev = 0, loss = 0, pc_dt = 0;
+  PetscInt            pc_age = 0;
   bool                have_prev = false;
-  std::vector<double> P, P_prev;
+  std::vector<double> P, P_prev, pc_diag;
 };
 
 class Flow {
@@ -147,7 +150,11 @@ public:
   /// Copy out / restore the restart state. Set is collective (ghost update).
   PetscErrorCode GetHistory(FlowHistory *h) const;
   PetscErrorCode SetHistory(const FlowHistory &h);
-  /// Rebuild the preconditioner at the next step (as a restarted run does). Not collective.
+  /// Restart: rebuild the preconditioner of h (pc_diag, pc_dt, pc_age) as the run that wrote h had
+  /// it, so the next steps are bitwise those of that run. Exact for the default Jacobi (diagonal)
+  /// and none; any other -flow_pc_type is rebuilt at the next step instead. Collective.
+  PetscErrorCode RestorePreconditioner(const FlowHistory &h);
+  /// Rebuild the preconditioner at the next step (done at every output time). Not collective.
   PetscErrorCode ResetPreconditioner()
   {
     pc_dt_ = 0;
@@ -224,6 +231,8 @@ private:
   bool                have_prev_ = false;
   double              pc_dt_     = 0; // dt of the last preconditioner build
   PetscInt            pc_age_    = 0; // steps since then
+  std::vector<double> pc_diag_;       // per flow row: the matrix diagonal of the last build
+  std::vector<size_t> diag_pos_;      // per flow row: position of its diagonal in vals_
 
   Vec Pg_ = nullptr;                 // ghosted Domain vector for the P exchange
   Vec x_ = nullptr, r_ = nullptr;    // flow vectors: update, residual

@@ -35,6 +35,9 @@ public:
   PetscErrorCode Attach(const Domain &dom);
   /// Create the file and write the static lattice fields. Collective.
   PetscErrorCode Open(const Domain &dom, const OutputOptions &opt);
+  /// A restart: continue the time series of an existing file, keeping its steps at or before
+  /// keep_until [s] and removing later ones; without a file, Open (*created = true). Collective.
+  PetscErrorCode Reopen(const Domain &dom, const OutputOptions &opt, double keep_until, bool *created);
   /// Write a per-point field to any open parallel HDF5 file, in natural order. Collective.
   PetscErrorCode WriteNatural(hid_t file, const std::string &path, const double *owned, PetscInt ncomp, bool as_int);
   /// Write rows of int64 pairs from every rank, concatenated in rank order. Collective.
