@@ -5,6 +5,7 @@
 #include <cstring>
 
 #include "pdshrink/checkpoint.h"
+#include "pdshrink/mesostructure.h"
 
 namespace pdshrink {
 
@@ -75,6 +76,81 @@ PetscErrorCode CrackCsv::Close()
     PetscCall(CheckAll(comm_, ok, PETSC_ERR_FILE_OPEN, "cannot close %s", path_.c_str()));
   }
   comm_ = MPI_COMM_NULL;
+  PetscFunctionReturn(0);
+}
+
+namespace {
+
+herr_t WriteDataset(hid_t group, const char *name, hid_t type, int rank, const hsize_t *dims, const void *data, bool writer, hid_t dxpl)
+{
+  const hid_t filespace = H5Screate_simple(rank, dims, nullptr);
+  const hid_t memspace  = H5Screate_simple(rank, dims, nullptr);
+  const hid_t dset      = H5Dcreate2(group, name, type, filespace, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+  herr_t      err       = (filespace < 0 || memspace < 0 || dset < 0) ? -1 : 0;
+  if (!err && !writer) err = H5Sselect_none(filespace) < 0 || H5Sselect_none(memspace) < 0 ? -1 : 0;
+  if (!err) err = H5Dwrite(dset, type, memspace, filespace, dxpl, data);
+  if (dset >= 0) H5Dclose(dset);
+  if (memspace >= 0) H5Sclose(memspace);
+  if (filespace >= 0) H5Sclose(filespace);
+  return err;
+}
+
+} // namespace
+
+PetscErrorCode MesoWriteHDF5(hid_t file, const Mesostructure &meso)
+{
+  MPI_Comm    comm = MPI_COMM_SELF;
+  MPI_Info    info = MPI_INFO_NULL;
+  PetscMPIInt rank = 0;
+  bool        parallel = false;
+
+  PetscFunctionBeginUser;
+  const hid_t fapl = H5Fget_access_plist(file);
+  PetscCheck(fapl >= 0, PETSC_COMM_SELF, PETSC_ERR_LIB, "MesoWriteHDF5: not an open HDF5 file");
+  if (H5Pget_driver(fapl) == H5FD_MPIO) {
+    PetscCheck(H5Pget_fapl_mpio(fapl, &comm, &info) >= 0, PETSC_COMM_SELF, PETSC_ERR_LIB, "H5Pget_fapl_mpio failed");
+    PetscCallMPI(MPI_Comm_rank(comm, &rank));
+    parallel = true;
+  }
+  H5Pclose(fapl);
+  const hid_t dxpl = H5Pcreate(H5P_DATASET_XFER);
+  if (parallel) H5Pset_dxpl_mpio(dxpl, H5FD_MPIO_COLLECTIVE);
+  const std::size_t   n = meso.particles.size();
+  std::vector<int>    shape(n);
+  std::vector<double> center(3 * n), rotation(9 * n), scale(n), volume(n), sphericity(n);
+  for (std::size_t i = 0; i < n; i++) {
+    const MesoParticle &p = meso.particles[i];
+    shape[i]              = (int)p.kind;
+    for (int a = 0; a < 3; a++) {
+      center[3 * i + a] = p.geometry.center[a];
+      for (int b = 0; b < 3; b++) rotation[9 * i + 3 * a + b] = p.geometry.rotation(a, b);
+    }
+    scale[i]      = p.geometry.scale;
+    volume[i]     = p.volume;
+    sphericity[i] = p.sphericity;
+  }
+  const hid_t   group = H5Gcreate2(file, "/mesostructure", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+  const hsize_t d1[1] = {n}, d2[2] = {n, 3}, d3[3] = {n, 3, 3};
+  const bool    writer = rank == 0;
+  herr_t        err    = group < 0 ? -1 : 0;
+  if (!err) err = WriteDataset(group, "shape", H5T_NATIVE_INT32, 1, d1, shape.data(), writer, dxpl);
+  if (!err) err = WriteDataset(group, "center", H5T_NATIVE_DOUBLE, 2, d2, center.data(), writer, dxpl);
+  if (!err) err = WriteDataset(group, "rotation", H5T_NATIVE_DOUBLE, 3, d3, rotation.data(), writer, dxpl);
+  if (!err) err = WriteDataset(group, "scale", H5T_NATIVE_DOUBLE, 1, d1, scale.data(), writer, dxpl);
+  if (!err) err = WriteDataset(group, "volume", H5T_NATIVE_DOUBLE, 1, d1, volume.data(), writer, dxpl);
+  if (!err) err = WriteDataset(group, "sphericity", H5T_NATIVE_DOUBLE, 1, d1, sphericity.data(), writer, dxpl);
+  if (group >= 0) H5Gclose(group);
+  H5Pclose(dxpl);
+  // One outcome on every rank of the file's communicator (rank 0 writes the data).
+  int ok = err >= 0, all = ok;
+  if (parallel) PetscCallMPI(MPI_Allreduce(&ok, &all, 1, MPI_INT, MPI_MIN, comm));
+  char name[PETSC_MAX_PATH_LEN] = "(unnamed)";
+  if (!all) H5Fget_name(file, name, sizeof name);
+  if (parallel) {
+    PetscCallMPI(MPI_Comm_free(&comm));
+    if (info != MPI_INFO_NULL) PetscCallMPI(MPI_Info_free(&info));
+  }
+  PetscCheck(all, parallel ? PETSC_COMM_WORLD : PETSC_COMM_SELF, PETSC_ERR_FILE_OPEN, "cannot write the particle table /mesostructure to %s", name);
   PetscFunctionReturn(0);
 }
 

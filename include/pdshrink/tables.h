@@ -1,6 +1,7 @@
 #pragma once
-/// Text tables written next to the HDF5 output: the crack CSV (<dir>/<prefix>_cracks.csv, one row
-/// per output time). Rank 0 writes; every failure is an error on every rank.
+/// Tables written with the output: the crack CSV (<dir>/<prefix>_cracks.csv, one row per output
+/// time; rank 0 writes, every failure is an error on every rank) and the meso-structure's
+/// particle table /mesostructure in an HDF5 file (MesoWriteHDF5, declared in mesostructure.h).
 ///
 /// Restart: the checkpoint records the rows written up to it, and the CSV is rewritten from them
 /// (temporary name, then rename) before the run appends, so a restart into the same folder keeps

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # A checkpoint is refused, with one line naming the reason and a non-zero exit (no hang), when it
 # belongs to another problem or is damaged:
-#  - foreign: another meso seed, horizon, paste E, ambient RH; a box with its x and y sides swapped;
+#  - foreign: another meso seed, horizon (-geom_m), paste E, ambient RH; a box with its x and y sides swapped;
 #  - crafted: interval 0, next_output -1, time NaN, /state/broken_pairs or /state/u missing,
 #    /state/P of the wrong length, /problem missing (an older file), not an HDF5 file at all.
 # Every case at 2 ranks, some at 1 rank; each within 120 s (a hang fails).
@@ -50,7 +50,7 @@ n=0
 C="$WORK/s/pdshrink_checkpoint.h5"
 check 2 S "$C" "meso_seed" -meso_seed 2
 check 1 S "$C" "meso_seed" -meso_seed 2
-check 2 S "$C" "geom_m" -geom_m 3.2
+check 2 S "$C" "geom_m" -geom_m 2.5
 check 2 S "$C" "paste_E" -paste_E 20000
 check 2 S "$C" "flow_rh" -flow_rh 0.6
 check 2 B "$WORK/b/pdshrink_checkpoint.h5" "geom_lx" -geom_lx 3 -geom_ly 2
