@@ -140,6 +140,22 @@ PetscErrorCode H5Checked::Open(MPI_Comm comm, const std::string &path)
   PetscFunctionReturn(0);
 }
 
+void H5Checked::Abandon()
+{
+  if (file_ < 0) return;
+  H5Quiet     q;
+  PetscMPIInt rank = 0;
+  // A failed write (full disk) also fails the metadata flush of the close, and HDF5 then keeps the
+  // file open (and crashes closing it at MPI_Finalize): empty the file first so the flush fits.
+  MPI_Barrier(comm_);
+  MPI_Comm_rank(comm_, &rank);
+  if (!rank && truncate(path_.c_str(), 0)) {
+  }
+  MPI_Barrier(comm_);
+  for (int k = 0; k < 3 && H5Iis_valid(file_) > 0; ++k) H5Fclose(file_);
+  file_ = -1;
+}
+
 PetscErrorCode H5Checked::Close()
 {
   H5Quiet q;
@@ -508,6 +524,7 @@ PetscErrorCode Simulation::WriteCheckpoint(double t)
   {
     H5Checked f;
     ierr = WriteCheckpointTo(f, tmp, t);
+    if (ierr) f.Abandon();
   } // the file is closed on every path
   if (ierr) {
     // The previous checkpoint stays as it was; the partial one goes.

@@ -49,6 +49,8 @@ public:
   PetscErrorCode Open(MPI_Comm comm, const std::string &path);
   /// Close and check that everything reached the file. Collective.
   PetscErrorCode Close();
+  /// After a failed write: close without caring what reaches the file (collective, no error).
+  void           Abandon();
   hid_t              Id() const { return file_; }
   const std::string &Path() const { return path_; }
   MPI_Comm           Comm() const { return comm_; }
