@@ -769,6 +769,10 @@ PetscErrorCode Flow::RestorePreconditioner(const FlowHistory &h)
   PetscCall(KSPSetReusePreconditioner(ksp_, PETSC_FALSE));
   PetscCall(KSPSetOperators(ksp_, J_, J_));
   PetscCall(KSPSetUp(ksp_));
+  // PCJACOBI takes the diagonal at its first application, not in PCSetUp: apply it once now
+  // (r_ and x_ are overwritten before they are used), else it would take the next matrix's.
+  PetscCall(VecSet(r_, 1.0));
+  PetscCall(PCApply(pc, r_, x_));
   pc_dt_ = h.pc_dt, pc_age_ = h.pc_age;
   PetscFunctionReturn(0);
 }
