@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdarg>
 #include <cstdio>
@@ -415,15 +416,18 @@ PetscErrorCode ProblemRecordOf(const Domain &d, const MesoOptions *meso, size_t 
   add("paste_Kf", p.Kf), add("paste_Ks", p.Ks), add("paste_gamma_factor", p.gamma_factor), add("paste_hygral_pressure", p.hygral);
   add("agg_E", mat.agg.E), add("agg_nu", mat.agg.nu), add("agg_G0", mat.agg.G0), add("agg_rho", mat.agg.rho);
   add("itz_stiffness_factor", mat.itz.stiffness_factor), add("itz_strength_factor", mat.itz.strength_factor);
-  add("flow_rh", flow.rh), add("flow_temperature", flow.temperature), add("flow_scheme", flow.scheme), add("flow_nonlinear", flow.nonlinear), add("flow_kr_slope_cap", flow.kr_slope_cap);
-  add("flow_dt_explicit", flow.dt_explicit), add("flow_dS_max", flow.dS_max), add("flow_dt_max", flow.dt_max), add("flow_kr_average", flow.kr_average), add("flow_linear", flow.linear);
-  add("flow_storage", flow.storage), add("flow_crack_flow", flow.crack_flow), add("flow_atol", flow.atol), add("flow_max_it", (double)flow.max_it), add("flow_extrapolate", flow.extrapolate);
-  add("flow_lag_preconditioner", (double)flow.pc_lag), add("flow_vg_eps", flow.retention.eps), add("flow_vg_n", flow.retention.n), add("flow_vg_m", flow.retention.m);
-  add("mech_rtol", mech.rtol), add("mech_sf", mech.sf), add("mech_break_fraction", mech.break_fraction), add("mech_break_max", (double)mech.break_max), add("mech_break_mode", mech.break_mode);
-  add("mech_break_rtol", mech.break_rtol), add("mech_break_interval", (double)mech.break_interval), add("mech_break_fused", mech.break_fused), add("mech_remove_rigid", mech.remove_rigid);
-  add("mech_kernel", mech.kernel), add("mech_max_passes", (double)mech.max_passes);
-  add("time_coupling", time.coupling), add("time_mech_dsp", time.mech_dsp), add("time_interval_max", time.interval_max);
-  add("time_fixed_stress_its", (double)time.fixed_stress_its), add("time_fixed_stress_rtol", time.fixed_stress_rtol), add("time_fixed_stress_K", time.fixed_stress_K);
+  add("flow_rh", flow.rh), add("flow_temperature", flow.temperature), add("flow_kr_average", flow.kr_average), add("flow_linear", flow.linear), add("flow_storage", flow.storage);
+  add("flow_crack_flow", flow.crack_flow), add("flow_vg_eps", flow.retention.eps), add("flow_vg_n", flow.retention.n), add("flow_vg_m", flow.retention.m);
+  add("time_coupling", time.coupling);
+  auto solver = [&](const char *name, double v) { rec->push_back({name, v, true}); };
+  solver("flow_scheme", flow.scheme), solver("flow_nonlinear", flow.nonlinear), solver("flow_kr_slope_cap", flow.kr_slope_cap), solver("flow_dt_explicit", flow.dt_explicit);
+  solver("flow_dS_max", flow.dS_max), solver("flow_dt_max", flow.dt_max), solver("flow_atol", flow.atol), solver("flow_max_it", (double)flow.max_it), solver("flow_extrapolate", flow.extrapolate);
+  solver("flow_lag_preconditioner", (double)flow.pc_lag);
+  solver("mech_rtol", mech.rtol), solver("mech_sf", mech.sf), solver("mech_break_fraction", mech.break_fraction), solver("mech_break_max", (double)mech.break_max), solver("mech_break_mode", mech.break_mode);
+  solver("mech_break_rtol", mech.break_rtol), solver("mech_break_interval", (double)mech.break_interval), solver("mech_break_fused", mech.break_fused), solver("mech_remove_rigid", mech.remove_rigid);
+  solver("mech_kernel", mech.kernel), solver("mech_max_passes", (double)mech.max_passes);
+  solver("time_mech_dsp", time.mech_dsp), solver("time_interval_max", time.interval_max);
+  solver("time_fixed_stress_its", (double)time.fixed_stress_its), solver("time_fixed_stress_rtol", time.fixed_stress_rtol), solver("time_fixed_stress_K", time.fixed_stress_K);
   // The lattice itself: extent and an exact, order-free hash of every point (rank-count independent).
   const Lattice &lat = d.lattice;
   add("lattice_i0", lat.I0()), add("lattice_j0", lat.J0()), add("lattice_k0", lat.K0()), add("lattice_ni", lat.NI()), add("lattice_nj", lat.NJ()), add("lattice_nk", lat.NK());
@@ -455,12 +459,15 @@ PetscErrorCode CheckProblem(H5Checked &f, const ProblemRecord &rec)
   for (const ProblemEntry &e : rec) {
     bool has;
     PetscCall(f.HasAttr("/problem", e.name.c_str(), &has));
+    double v = NAN;
+    if (has) PetscCall(f.ReadAttr("/problem", e.name.c_str(), -1e300, 1e300, false, false, &v));
+    if (has && v == e.value) continue;
+    if (e.solver) {
+      if (has) PetscCall(PetscPrintf(f.Comm(), "Restart with another solver setting: %s %.10g (the checkpoint's %.10g)\n", e.name.c_str(), e.value, v));
+      continue;
+    }
     PetscCheck(has, f.Comm(), PETSC_ERR_USER_INPUT, "checkpoint %s belongs to another problem: it does not record %s (this run: %g)", f.Path().c_str(), e.name.c_str(), e.value);
-    double v;
-    PetscCall(f.ReadAttr("/problem", e.name.c_str(), -1e300, 1e300, false, false, &v));
-    const bool same = v == e.value;
-    PetscCheck(same, f.Comm(), PETSC_ERR_USER_INPUT, "checkpoint %s belongs to another problem: %s is %.10g there, %.10g here (restart with the options it was written with)", f.Path().c_str(), e.name.c_str(), v,
-               e.value);
+    SETERRQ(f.Comm(), PETSC_ERR_USER_INPUT, "checkpoint %s belongs to another problem: %s is %.10g there, %.10g here (restart with the options it was written with)", f.Path().c_str(), e.name.c_str(), v, e.value);
   }
   PetscFunctionReturn(0);
 }
@@ -553,7 +560,8 @@ PetscErrorCode Simulation::ReadCheckpoint(const char *path)
   PetscCall(f.ReadAttr(S, "format", 2, 2, false, true, &v));
   PetscCall(f.ReadAttr(S, "time", 0, 1e300, false, false, &t));
   PetscCall(f.ReadAttr(S, "t_eq", 0, t, false, false, &t_eq_));
-  PetscCall(f.ReadAttr(S, "interval", 0, topt_.interval_max, true, false, &interval_));
+  PetscCall(f.ReadAttr(S, "interval", 0, 1e300, true, false, &interval_));
+  interval_ = std::min(interval_, topt_.interval_max); // -time_interval_max may have changed
   PetscCall(f.ReadAttr(S, "next_output", 0, 1e9, false, true, &v)); // the stored list's counter: checked, not used
   PetscCall(f.ReadAttr(S, "last_output_time", -1, t, false, false, &last_output_t_));
   PetscCall(f.ReadAttr(S, "n_equilibria", 0, 1e15, false, true, &v));

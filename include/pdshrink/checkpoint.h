@@ -3,9 +3,10 @@
 ///
 /// Layout of <dir>/<prefix>_checkpoint.h5 (format 2):
 ///   /problem   one double attribute per value that defines the problem (geometry, dx, horizon,
-///              meso-structure, materials, flow/mechanics/coupling parameters) and two exact hashes
-///              of the lattice points (natural id, cell, phase, particle, bond count); a restart is
-///              refused with the first value that differs (ProblemRecordOf, CheckProblem).
+///              meso-structure, materials, flow and coupling model) and two exact hashes of the
+///              lattice points (natural id, phase, particle, bond count); a restart is refused with
+///              the first value that differs (ProblemRecordOf, CheckProblem). Solver settings are
+///              recorded too; a restart may change them (reported).
 ///   /state     attributes: time, t_eq, interval, n_equilibria, adr_its, flow_* (step controller
 ///              and preconditioner schedule), pending_equilibrium, last_output_time; per-point
 ///              datasets in natural lattice order (P, P_prev, pc_diag, sp_eq, sp_check, theta_dot,
@@ -26,10 +27,13 @@
 
 namespace pdshrink {
 
-/// Values that define a problem, in a fixed order (the first mismatch is reported).
+/// Values that define a problem, in a fixed order (the first mismatch is reported). solver: a
+/// solver setting (tolerances, step control, breaking schedule), which a restart may change: the
+/// change is reported, not refused.
 struct ProblemEntry {
   std::string name;
   double      value;
+  bool        solver = false;
 };
 using ProblemRecord = std::vector<ProblemEntry>;
 
@@ -92,7 +96,8 @@ struct TimeOptions;
 PetscErrorCode ProblemRecordOf(const Domain &d, const MesoOptions *meso, size_t n_particles, const Materials &mat, const FlowOptions &flow, const MechOptions &mech,
                                const TimeOptions &time, ProblemRecord *rec);
 PetscErrorCode WriteProblem(H5Checked &f, const ProblemRecord &rec);
-/// Refuse a checkpoint of another problem, naming the first value that differs. Collective.
+/// Refuse a checkpoint of another problem, naming the first value that differs; report changed
+/// solver settings. Collective.
 PetscErrorCode CheckProblem(H5Checked &f, const ProblemRecord &rec);
 
 } // namespace pdshrink
