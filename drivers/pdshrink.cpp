@@ -12,46 +12,122 @@ static const char help[] =
   "  mpirun -n 2 pdshrink                              built-in default scene\n"
   "  mpirun -n 2 pdshrink -options_file inputs/FILE    a scene from inputs/\n"
   "  pdshrink -help                                    every option with unit and range\n"
-  "  mpirun -n 2 pdshrink -log_view                    time per phase\n\n";
+  "  mpirun -n 2 pdshrink -log_view                    time per phase\n"
+  "Every option's default is the built-in default scene (inputs/default.opts); an options file\n"
+  "or the command line overrides it option by option.\n"
+  "Exit codes: 0 finished (or stopped by a signal or -time_stop_after after writing a checkpoint),\n"
+  "  1 error (one line 'pdshrink: error: ...'), 128+N stopped by signal N during set-up.\n\n";
 
+#include <limits.h>
 #include <unistd.h>
 
+#include <cstdarg>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <fstream>
+#include <set>
+#include <string>
 
 #include "pdshrink/app.h"
 
-/// A missing options file would abort inside PetscInitialize with a traceback; check it first.
-static int CheckOptionsFiles(int argc, char **argv)
+namespace {
+bool Rank0() // before MPI is up: the launcher's rank variable
 {
-  for (int i = 1; i + 1 < argc; ++i)
-    if (!std::strcmp(argv[i], "-options_file") || !std::strcmp(argv[i], "-options_file_yaml")) {
-      if (access(argv[i + 1], R_OK)) {
-        const char *r = std::getenv("OMPI_COMM_WORLD_RANK");
-        if (!r || !std::strcmp(r, "0")) std::fprintf(stderr, "pdshrink: error: %s '%s' cannot be read\n", argv[i], argv[i + 1]);
-        return 1;
-      }
+  const char *r = std::getenv("OMPI_COMM_WORLD_RANK");
+  if (!r) r = std::getenv("PMI_RANK");
+  return !r || !std::strcmp(r, "0");
+}
+
+int Fail(const char *fmt, ...)
+{
+  if (Rank0()) {
+    va_list ap;
+    va_start(ap, fmt);
+    std::fputs("pdshrink: error: ", stderr);
+    std::vfprintf(stderr, fmt, ap);
+    std::fputc('\n', stderr);
+    va_end(ap);
+  }
+  return 1;
+}
+
+/// An options file that cannot be read, or that includes itself (directly or not), would abort
+/// or overflow the stack inside PetscInitialize: check every file and its -options_file lines.
+int CheckOptionsFile(const char *opt, const char *path, std::set<std::string> *open, int depth)
+{
+  if (access(path, R_OK)) return Fail("%s '%s' cannot be read", opt, path);
+  char real[PATH_MAX];
+  if (!realpath(path, real)) return Fail("%s '%s' cannot be read", opt, path);
+  if (open->count(real)) return Fail("%s '%s' includes itself (through -options_file)", opt, path);
+  if (depth > 16) return Fail("%s '%s': options files nested more than 16 deep", opt, path);
+  open->insert(real);
+  std::ifstream in(path);
+  std::string   tok, prev;
+  while (in >> tok) {
+    if (tok[0] == '#') {
+      std::getline(in, tok);
+      prev.clear();
+      continue;
     }
+    if (prev == "-options_file" || prev == "-options_file_yaml" || prev == "options_file:" || prev == "options_file_yaml:")
+      if (CheckOptionsFile(prev.c_str(), tok.c_str(), open, depth + 1)) return 1;
+    prev = tok;
+  }
+  open->erase(real);
   return 0;
 }
 
+/// The first message of an error inside PetscInitialize (malformed options or YAML file), kept to
+/// print as one line instead of PETSc's traceback.
+char g_init_error[512] = "";
+int  g_init_lines      = 0;
+PetscErrorCode CaptureErrorPrintf(const char format[], ...)
+{
+  char    line[512];
+  va_list ap;
+  va_start(ap, format);
+  std::vsnprintf(line, sizeof line, format, ap);
+  va_end(ap);
+  // PETSc writes a separator, then the message, then the version, the command line and the stack.
+  if (++g_init_lines <= 3 && !g_init_error[0] && !std::strstr(line, "----") && line[0] != '[') {
+    std::snprintf(g_init_error, sizeof g_init_error, "%s", line);
+    if (char *nl = std::strchr(g_init_error, '\n')) *nl = 0;
+  }
+  return 0;
+}
+} // namespace
+
 int main(int argc, char **argv)
 {
-  if (CheckOptionsFiles(argc, argv)) return 1;
-  const bool no_options = argc == 1;
-  PetscCall(PetscInitialize(&argc, &argv, nullptr, help));
-  PetscCall(PetscPushErrorHandler(pdshrink::ErrorHandler, nullptr));
-  if (no_options) {
-    PetscCall(PetscOptionsInsertString(nullptr, pdshrink::kDefaultScene));
-    PetscCall(PetscPrintf(PETSC_COMM_WORLD, "pdshrink: no options given, running the built-in default scene: %s\n", pdshrink::kDefaultScene));
+  std::string scene;
+  for (int i = 1; i < argc; ++i) {
+    if (!std::strcmp(argv[i], "-options_file") || !std::strcmp(argv[i], "-options_file_yaml")) {
+      if (i + 1 >= argc) return Fail("%s needs a file name", argv[i]);
+      std::set<std::string> open;
+      if (CheckOptionsFile(argv[i], argv[i + 1], &open, 0)) return 1;
+      scene += scene.empty() ? "options file " : ", then options file ";
+      scene += argv[++i];
+    }
   }
-  const PetscErrorCode ierr = pdshrink::Run(PETSC_COMM_WORLD);
-  if (ierr) {
-    PetscPopErrorHandler();
-    PetscFinalize();
-    return 1;
+  int n_cmd = 0;
+  for (int i = 1; i < argc; ++i) {
+    if (!std::strcmp(argv[i], "-options_file") || !std::strcmp(argv[i], "-options_file_yaml")) ++i;
+    else if (argv[i][0] == '-' && argv[i][1] && !(argv[i][1] >= '0' && argv[i][1] <= '9') && argv[i][1] != '.') ++n_cmd;
   }
-  PetscCall(PetscFinalize());
-  return 0;
+  if (scene.empty()) scene = n_cmd ? "the built-in default scene" : "the built-in default scene (no options given)";
+  else scene += " over the built-in default scene";
+  if (n_cmd) scene += ", then " + std::to_string(n_cmd) + " command-line option" + (n_cmd > 1 ? "s" : "");
+
+  // Malformed options files fail inside PetscInitialize: one line, not PETSc's traceback.
+  PetscErrorCode (*printf_default)(const char[], ...) = PetscErrorPrintf;
+  PetscErrorPrintf = CaptureErrorPrintf;
+  PetscErrorCode ierr = PetscInitialize(&argc, &argv, nullptr, help);
+  PetscErrorPrintf = printf_default;
+  if (ierr) return Fail("cannot read the options: %s", g_init_error[0] ? g_init_error : "PetscInitialize failed");
+  PetscPushErrorHandler(pdshrink::ErrorHandler, nullptr);
+  ierr = pdshrink::Run(PETSC_COMM_WORLD, scene.c_str());
+  // One PetscFinalize on every path (the run's objects are destroyed inside Run).
+  const PetscErrorCode fin = PetscFinalize();
+  return ierr || fin ? 1 : 0;
 }

@@ -1,9 +1,12 @@
 #include "pdshrink/app.h"
 
 #include <sys/resource.h>
+#include <unistd.h>
 
+#include <csignal>
 #include <cstring>
 
+#include "pdshrink/config.h"
 #include "pdshrink/coupling.h"
 #include "pdshrink/domain.h"
 #include "pdshrink/io.h"
@@ -12,9 +15,6 @@
 
 namespace pdshrink {
 
-const char *const kDefaultScene = "-geom_diameter 6 -geom_height 6 -geom_dx 0.3 -meso_shape sphere -meso_fraction 0.4 -meso_diameter 2 -meso_seed 1 "
-                                  "-meso_gap_particles 0.1 -meso_gap_surface 0.1 -paste_gamma_factor 3 -time_outputs 60,300 -out_dir pdshrink_out";
-
 namespace {
 enum RunMode { RUN_SIMULATE, RUN_MESO, RUN_LATTICE };
 const char *const RunModes[] = {"simulate", "meso", "lattice", "RunMode", "RUN_", nullptr};
@@ -22,17 +22,40 @@ const char *const RunModes[] = {"simulate", "meso", "lattice", "RunMode", "RUN_"
 
 PetscErrorCode ErrorHandler(MPI_Comm comm, int line, const char *fun, const char *file, PetscErrorCode n, PetscErrorType p, const char *mess, void *ctx)
 {
+  (void)line, (void)file, (void)ctx;
+  // One line per error, where it is first raised; the levels it passes through stay silent.
+  if (p != PETSC_ERROR_INITIAL) return n;
   const bool user = n == PETSC_ERR_USER_INPUT || n == PETSC_ERR_USER || n == PETSC_ERR_ARG_OUTOFRANGE || n == PETSC_ERR_ARG_WRONG || n == PETSC_ERR_ARG_UNKNOWN_TYPE || n == PETSC_ERR_FILE_OPEN ||
-                    n == PETSC_ERR_ARG_INCOMP;
-  if (!user) return PetscTraceBackErrorHandler(comm, line, fun, file, n, p, mess, ctx);
-  if (p == PETSC_ERROR_INITIAL) {
-    PetscMPIInt rank = 0;
+                    n == PETSC_ERR_ARG_INCOMP || n == PETSC_ERR_MEM;
+  PetscMPIInt rank = 0, size = 1, csize = 1, init = 0;
+  MPI_Initialized(&init);
+  if (init) {
     MPI_Comm_rank(PETSC_COMM_WORLD, &rank);
-    if (!rank) {
-      std::fprintf(stderr, "pdshrink: error: %s\n", mess ? mess : "(no message)");
-      std::fflush(stderr);
-    }
+    MPI_Comm_size(PETSC_COMM_WORLD, &size);
+    if (comm != MPI_COMM_NULL) MPI_Comm_size(comm, &csize);
   }
+  // An error raised on one rank only (PETSC_COMM_SELF) would leave the others waiting in the next
+  // collective call: that rank reports it and ends the job at once.
+  const bool local = size > 1 && csize == 1;
+  if (!rank || local) {
+    char        what[640];
+    const char *m = mess && mess[0] ? mess : "(no message)";
+    // PETSc's own parse errors do not name the option: find the option holding that value.
+    char        val[256] = "", opt[160] = "";
+    if (std::sscanf(m, "Input string %255s has no", val) == 1 || std::sscanf(m, "Unknown logical value: %255s", val) == 1) {
+      char *all = nullptr;
+      if (!PetscOptionsGetAll(nullptr, &all) && all) {
+        for (char *tok = std::strtok(all, " "), *prev = nullptr; tok; prev = tok, tok = std::strtok(nullptr, " "))
+          if (prev && prev[0] == '-' && !std::strcmp(tok, val)) std::snprintf(opt, sizeof opt, "%s: ", prev);
+        PetscFree(all);
+      }
+    }
+    if (user) std::snprintf(what, sizeof what, "%s%s", opt, m);
+    else std::snprintf(what, sizeof what, "%s%s (in %s, PETSc error %d)", opt, m, fun ? fun : "?", (int)n);
+    std::fprintf(stderr, "pdshrink: error: %s\n", what);
+    std::fflush(stderr);
+  }
+  if (local) MPI_Abort(PETSC_COMM_WORLD, 1);
   return n;
 }
 
@@ -74,48 +97,75 @@ static PetscErrorCode PrintResources(MPI_Comm comm, const char *what, PetscLogDo
   PetscFunctionReturn(0);
 }
 
-PetscErrorCode Run(MPI_Comm comm)
+namespace {
+PetscMPIInt g_setup_rank = 0;
+/// A stop signal during set-up: nothing is computed yet, so there is nothing to checkpoint.
+void OnSetupSignal(int sig)
 {
-  GeomOptions      geom;
-  PartitionOptions part;
-  OutputOptions    out;
-  Materials        mat;
-  MesoOptions      meso;
-  FlowOptions      flow;
-  MechOptions      mech;
-  TimeOptions      time;
+  if (!g_setup_rank) {
+    char m[160];
+    const int len = std::snprintf(m, sizeof m, "pdshrink: stopped by signal %d during set-up: nothing computed yet, no checkpoint written (exit code %d)\n", sig, 128 + sig);
+    if (len > 0 && write(2, m, (size_t)len) < 0) {}
+  }
+  _exit(128 + sig);
+}
+} // namespace
+
+PetscErrorCode Run(MPI_Comm comm, const char *scene)
+{
+  Configuration    c;
+  GeomOptions     &geom = c.geom;
+  PartitionOptions &part = c.part;
+  OutputOptions   &out  = c.out;
+  Materials       &mat  = c.mat;
+  MesoOptions     &meso = c.meso;
+  FlowOptions     &flow = c.flow;
+  MechOptions     &mech = c.mech;
+  TimeOptions     &time = c.time;
   RunMode          mode = RUN_SIMULATE;
   PetscBool        help = PETSC_FALSE;
 
   PetscFunctionBeginUser;
+  PetscCallMPI(MPI_Comm_rank(comm, &g_setup_rank));
+  std::signal(SIGTERM, OnSetupSignal);
+  std::signal(SIGINT, OnSetupSignal);
   PetscCall(LogRegister());
   PetscCall(PetscOptionsHasHelp(nullptr, &help));
   PetscCall(PetscLogStagePush(g_log.stage_setup));
+  PetscCall(CheckOptionValues(comm));
+  SetSceneDefaults(&geom, &meso, &mat, &time);
   PetscOptionsBegin(comm, "run_", "What to run", "");
   PetscCall(PetscOptionsEnum("-mode", "simulate (drying and cracking), meso (generate and write the meso-structure only), lattice (lattice, bonds, partition and output only)", "", RunModes,
                              (PetscEnum)mode, (PetscEnum *)&mode, nullptr));
   PetscOptionsEnd();
+  c.simulate = mode == RUN_SIMULATE;
   PetscCall(GeomProcessOptions(comm, &geom));
   PetscCall(PartitionProcessOptions(comm, &part));
   PetscCall(MaterialsProcessOptions(comm, &mat));
-  PetscCall(MesoProcessOptions(comm, &meso, geom.dx));
+  PetscCall(MesoProcessOptions(comm, &meso, 0.0)); // the gaps keep the scene defaults
   PetscCall(FlowProcessOptions(comm, &flow));
   PetscCall(MechProcessOptions(comm, &mech));
   PetscCall(TimeProcessOptions(comm, &time));
   PetscCall(OutputProcessOptions(comm, &out));
   if (help) {
-    // The flow KSP reads its options only once created: show them too.
+    // The flow KSP reads its options only once created: show them, with the defaults Flow sets.
     KSP ksp;
+    PC  pc;
     PetscCall(KSPCreate(comm, &ksp));
     PetscCall(KSPSetOptionsPrefix(ksp, "flow_"));
+    PetscCall(KSPSetType(ksp, flow.nonlinear == FLOW_PICARD && flow.kr_average != KR_UPWIND ? KSPCG : KSPGMRES));
+    PetscCall(KSPGetPC(ksp, &pc));
+    PetscCall(PCSetType(pc, PCJACOBI));
+    PetscCall(KSPSetTolerances(ksp, 1e-8, PETSC_DEFAULT, PETSC_DEFAULT, 1000));
     PetscCall(KSPSetFromOptions(ksp));
     PetscCall(KSPDestroy(&ksp));
     PetscCall(PetscLogStagePop());
     PetscFunctionReturn(0);
   }
-  const bool with_meso = !meso.none;
-  if (with_meso) PetscCall(MesoCheckOptions(comm, meso, geom.specimen));
+  PetscCall(PetscPrintf(comm, "Scene: %s\n", scene && scene[0] ? scene : "the built-in default scene (cylinder 6 x 6 mm, dx 0.3 mm, 40 % spheres of 2 mm, outputs 60, 300 s)"));
   PetscCall(CheckUnusedOptions(comm, true));
+  PetscCall(VerifyConfiguration(comm, c));
+  const bool with_meso = !meso.none;
 
   if (mode == RUN_LATTICE || mode == RUN_MESO) {
     PetscLogDouble t0, t1;
@@ -151,11 +201,11 @@ PetscErrorCode Run(MPI_Comm comm)
     PetscFunctionReturn(0);
   }
 
-  InstallStopHandlers();
   Simulation sim;
   PetscLogDouble t0, t1, t2;
   PetscCall(PetscTime(&t0));
   PetscCall(sim.Setup(comm, geom, part, mat, with_meso ? &meso : nullptr, flow, mech, time, out));
+  InstallStopHandlers(); // from here a stop signal checkpoints and stops cleanly
   PetscCall(PetscTime(&t1));
   PetscCall(PrintResources(comm, "Setup", t1 - t0));
   PetscCall(CheckUnusedOptions(comm, false));

@@ -6,6 +6,7 @@
 #include <cstring>
 #include <unordered_set>
 
+#include "pdshrink/config.h"
 #include "pdshrink/log.h"
 
 namespace pdshrink {
@@ -29,13 +30,15 @@ void InstallStopHandlers()
 
 PetscErrorCode TimeProcessOptions(MPI_Comm comm, TimeOptions *opt)
 {
-  PetscReal outs[64];
-  PetscInt  nout = 64;
-  PetscBool set  = PETSC_FALSE;
+  std::vector<PetscReal> outs(kMaxOutputTimes + 1, 0.0);
+  PetscInt               nout = kMaxOutputTimes + 1; // one more than allowed: a longer list is an error, not cut
+  PetscBool              set  = PETSC_FALSE, help = PETSC_FALSE;
   PetscFunctionBeginUser;
   for (size_t i = 0; i < opt->outputs.size(); ++i) outs[i] = opt->outputs[i];
+  PetscCall(PetscOptionsHasHelp(nullptr, &help));
+  if (help) nout = (PetscInt)opt->outputs.size(); // -help prints the first nout entries: the whole default list
   PetscOptionsBegin(comm, "time_", "Coupled time loop, output and checkpoints", "");
-  PetscCall(PetscOptionsRealArray("-outputs", "Output times, comma list, increasing [s], > 0", "", outs, &nout, &set));
+  PetscCall(PetscOptionsRealArray("-outputs", "Output times, comma list, increasing [s], each > 0, at most 1000", "", outs.data(), &nout, &set));
   PetscCall(PetscOptionsReal("-mech_dsp", "Re-equilibrate the mechanics when max |Delta(S P)| since the last equilibrium exceeds this [MPa], > 0", "", opt->mech_dsp, &opt->mech_dsp, nullptr));
   PetscCall(PetscOptionsReal("-interval_initial", "First coupling interval [s], > 0", "", opt->interval_initial, &opt->interval_initial, nullptr));
   PetscCall(PetscOptionsReal("-interval_max", "Largest coupling interval [s], > 0", "", opt->interval_max, &opt->interval_max, nullptr));
@@ -63,20 +66,25 @@ PetscErrorCode TimeProcessOptions(MPI_Comm comm, TimeOptions *opt)
   }
   if (set) {
     PetscCheck(nout > 0, comm, PETSC_ERR_USER_INPUT, "-time_outputs needs at least one time");
-    opt->outputs.assign(outs, outs + nout);
+    PetscCheck(nout <= kMaxOutputTimes, comm, PETSC_ERR_USER_INPUT, "-time_outputs lists more than %d times", kMaxOutputTimes);
+    opt->outputs.assign(outs.begin(), outs.begin() + nout);
   }
   for (size_t i = 0; i < opt->outputs.size(); ++i) {
-    PetscCheck(opt->outputs[i] > 0 && std::isfinite(opt->outputs[i]), comm, PETSC_ERR_USER_INPUT, "-time_outputs must be > 0 s, got %g", opt->outputs[i]);
+    PetscCall(CheckRange(comm, "-time_outputs", opt->outputs[i], "(0, inf)", "s"));
+    PetscCheck(std::isfinite(opt->outputs[i]), comm, PETSC_ERR_USER_INPUT, "-time_outputs must be finite, got %g", opt->outputs[i]);
     PetscCheck(i == 0 || opt->outputs[i] > opt->outputs[i - 1], comm, PETSC_ERR_USER_INPUT, "-time_outputs must increase, got %g after %g", opt->outputs[i], opt->outputs[i - 1]);
   }
-  PetscCheck(opt->mech_dsp > 0, comm, PETSC_ERR_USER_INPUT, "-time_mech_dsp must be > 0 MPa, got %g", opt->mech_dsp);
-  PetscCheck(opt->interval_initial > 0, comm, PETSC_ERR_USER_INPUT, "-time_interval_initial must be > 0 s, got %g", opt->interval_initial);
-  PetscCheck(opt->interval_max >= opt->interval_initial, comm, PETSC_ERR_USER_INPUT, "-time_interval_max must be >= -time_interval_initial, got %g", opt->interval_max);
-  PetscCheck(opt->checkpoint_wall >= 0 && opt->checkpoint_sim >= 0 && opt->progress_interval >= 0 && opt->stop_after_wall >= 0, comm, PETSC_ERR_USER_INPUT,
-             "-time_checkpoint_interval, -time_checkpoint_sim_interval, -time_progress_interval and -time_stop_after must be >= 0");
-  PetscCheck(opt->fixed_stress_its >= 0 && opt->fixed_stress_its <= 1000, comm, PETSC_ERR_USER_INPUT, "-time_fixed_stress_its, %" PetscInt_FMT ", is out of range, [0, 1000]", opt->fixed_stress_its);
-  PetscCheck(std::isfinite(opt->fixed_stress_rtol) && opt->fixed_stress_rtol > 0 && opt->fixed_stress_rtol < 1, comm, PETSC_ERR_USER_INPUT, "-time_fixed_stress_rtol, %g, is out of range, (0, 1)", opt->fixed_stress_rtol);
-  PetscCheck(std::isfinite(opt->fixed_stress_K) && opt->fixed_stress_K >= 0, comm, PETSC_ERR_USER_INPUT, "-time_fixed_stress_K, %g MPa, must be >= 0", opt->fixed_stress_K);
+  PetscCall(CheckRange(comm, "-time_mech_dsp", opt->mech_dsp, "(0, inf)", "MPa"));
+  PetscCall(CheckRange(comm, "-time_interval_initial", opt->interval_initial, "(0, inf)", "s"));
+  PetscCall(CheckRange(comm, "-time_interval_max", opt->interval_max, "[0, inf)", "s"));
+  PetscCheck(opt->interval_max >= opt->interval_initial, comm, PETSC_ERR_USER_INPUT, "-time_interval_max must be >= -time_interval_initial %g s, got %g", opt->interval_initial, opt->interval_max);
+  PetscCall(CheckRange(comm, "-time_checkpoint_interval", opt->checkpoint_wall, "[0, inf)", "s"));
+  PetscCall(CheckRange(comm, "-time_checkpoint_sim_interval", opt->checkpoint_sim, "[0, inf)", "s"));
+  PetscCall(CheckRange(comm, "-time_progress_interval", opt->progress_interval, "[0, inf)", "s"));
+  PetscCall(CheckRange(comm, "-time_stop_after", opt->stop_after_wall, "[0, inf)", "s"));
+  PetscCall(CheckRange(comm, "-time_fixed_stress_its", (double)opt->fixed_stress_its, "[0, 1000]"));
+  PetscCall(CheckRange(comm, "-time_fixed_stress_rtol", opt->fixed_stress_rtol, "(0, 1)"));
+  PetscCall(CheckRange(comm, "-time_fixed_stress_K", opt->fixed_stress_K, "[0, inf)", "MPa"));
   if (opt->restart[0]) {
     PetscMPIInt rank;
     int         ok = 1;
@@ -121,11 +129,7 @@ PetscErrorCode Simulation::Setup(MPI_Comm comm, const GeomOptions &geom, const P
     PetscCallMPI(MPI_Allreduce(&nagg, &all, 1, MPI_INT64_T, MPI_SUM, comm));
     PetscCall(MesoPrintSummary(comm, meso_, geom.specimen, (double)all * dom_.volume / geom.specimen.Volume()));
   }
-  PetscCheck(flow.crack_flow == CRACK_FLOW_NONE || topt_.coupling == COUPLING_TWO_WAY, comm, PETSC_ERR_USER_INPUT,
-             "-flow_crack_flow cubic feeds the crack openings back to the flow: it needs -time_coupling two_way");
-  PetscCheck(topt_.fixed_stress_its == 0 || topt_.coupling == COUPLING_TWO_WAY, comm, PETSC_ERR_USER_INPUT, "-time_fixed_stress_its %" PetscInt_FMT " iterates the two-way split: it needs -time_coupling two_way",
-             topt_.fixed_stress_its);
-  PetscCheck(topt_.fixed_stress_its == 0 || flow.scheme == FLOW_IMPLICIT, comm, PETSC_ERR_USER_INPUT, "-time_fixed_stress_its %" PetscInt_FMT " needs -flow_scheme implicit", topt_.fixed_stress_its);
+  // The options were checked against each other before any work (VerifyConfiguration, config.cpp).
   PetscCall(flow_.Setup(dom_, mat_, flow));
   if (topt_.coupling != COUPLING_FLOW_ONLY) PetscCall(mech_.Setup(dom_, mat_, mech));
   sp_eq_.assign(dom_.n_owned, 0.0);

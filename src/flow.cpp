@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 
+#include "pdshrink/config.h"
 #include "pdshrink/log.h"
 
 namespace pdshrink {
@@ -75,21 +76,26 @@ PetscErrorCode FlowProcessOptions(MPI_Comm comm, FlowOptions *o)
   PetscCall(PetscOptionsReal("-vg_m", "van Genuchten exponent m [-], (0, 1]", "", o->retention.m, &o->retention.m, nullptr));
   PetscOptionsEnd();
 
-  PetscCheck(std::isfinite(o->rh) && o->rh > 0 && o->rh <= 1, comm, PETSC_ERR_USER_INPUT, "-flow_rh, %g, is out of range, (0, 1]", o->rh);
-  PetscCheck(o->temperature >= 250 && o->temperature <= 400, comm, PETSC_ERR_USER_INPUT, "-flow_temperature, %g K, is out of range, [250, 400] K", o->temperature);
-  PetscCheck(std::isfinite(o->kr_slope_cap) && o->kr_slope_cap > 0, comm, PETSC_ERR_USER_INPUT, "-flow_kr_slope_cap, %g 1/MPa, must be > 0", o->kr_slope_cap);
-  PetscCheck(std::isfinite(o->dt_explicit) && o->dt_explicit > 0, comm, PETSC_ERR_USER_INPUT, "-flow_dt_explicit, %g s, must be > 0", o->dt_explicit);
-  PetscCheck(std::isfinite(o->dS_max) && o->dS_max > 0 && o->dS_max <= 1, comm, PETSC_ERR_USER_INPUT, "-flow_dS_max, %g, is out of range, (0, 1]", o->dS_max);
-  PetscCheck(std::isfinite(o->dt_min) && o->dt_min > 0, comm, PETSC_ERR_USER_INPUT, "-flow_dt_min, %g s, must be > 0", o->dt_min);
-  PetscCheck(std::isfinite(o->dt_max) && o->dt_max >= o->dt_min, comm, PETSC_ERR_USER_INPUT, "-flow_dt_max, %g s, must be >= -flow_dt_min %g s", o->dt_max, o->dt_min);
-  PetscCheck(o->dt_initial >= o->dt_min && o->dt_initial <= o->dt_max, comm, PETSC_ERR_USER_INPUT, "-flow_dt_initial, %g s, is out of range, [%g, %g] s (-flow_dt_min, -flow_dt_max)", o->dt_initial, o->dt_min, o->dt_max);
-  PetscCheck(std::isfinite(o->storage) && o->storage >= 0, comm, PETSC_ERR_USER_INPUT, "-flow_storage, %g 1/MPa, must be >= 0", o->storage);
-  PetscCheck(std::isfinite(o->atol) && o->atol > 0 && o->atol <= 1e-2, comm, PETSC_ERR_USER_INPUT, "-flow_atol, %g, is out of range, (0, 1e-2]", o->atol);
-  PetscCheck(o->max_it >= 1 && o->max_it <= 1000, comm, PETSC_ERR_USER_INPUT, "-flow_max_it, %" PetscInt_FMT ", is out of range, [1, 1000]", o->max_it);
-  PetscCheck(o->pc_lag >= 1 && o->pc_lag <= 10000, comm, PETSC_ERR_USER_INPUT, "-flow_lag_preconditioner, %" PetscInt_FMT ", is out of range, [1, 10000]", o->pc_lag);
-  PetscCheck(std::isfinite(o->retention.eps) && o->retention.eps > 0, comm, PETSC_ERR_USER_INPUT, "-flow_vg_eps, %g 1/MPa, must be > 0", o->retention.eps);
-  PetscCheck(o->retention.n > 1 && o->retention.n <= 10, comm, PETSC_ERR_USER_INPUT, "-flow_vg_n, %g, is out of range, (1, 10]", o->retention.n);
-  PetscCheck(o->retention.m > 0 && o->retention.m <= 1, comm, PETSC_ERR_USER_INPUT, "-flow_vg_m, %g, is out of range, (0, 1]", o->retention.m);
+  PetscCall(CheckRange(comm, "-flow_rh", o->rh, "(0, 1]"));
+  PetscCall(CheckRange(comm, "-flow_temperature", o->temperature, "[250, 400]", "K"));
+  PetscCall(CheckRange(comm, "-flow_kr_slope_cap", o->kr_slope_cap, "(0, inf)", "1/MPa"));
+  PetscCall(CheckRange(comm, "-flow_dt_explicit", o->dt_explicit, "(0, inf)", "s"));
+  PetscCall(CheckRange(comm, "-flow_dS_max", o->dS_max, "(0, 1]"));
+  PetscCall(CheckRange(comm, "-flow_dt_min", o->dt_min, "(0, inf)", "s"));
+  {
+    char iv[96];
+    std::snprintf(iv, sizeof iv, "[%.17g, inf)", o->dt_min);
+    PetscCall(CheckRange(comm, "-flow_dt_max", o->dt_max, iv, "s", "the range starts at -flow_dt_min"));
+    std::snprintf(iv, sizeof iv, "[%.17g, %.17g]", o->dt_min, o->dt_max);
+    PetscCall(CheckRange(comm, "-flow_dt_initial", o->dt_initial, iv, "s", "the range is [-flow_dt_min, -flow_dt_max]"));
+  }
+  PetscCall(CheckRange(comm, "-flow_storage", o->storage, "[0, inf)", "1/MPa"));
+  PetscCall(CheckRange(comm, "-flow_atol", o->atol, "(0, 1e-2]"));
+  PetscCall(CheckRange(comm, "-flow_max_it", (double)o->max_it, "[1, 1000]"));
+  PetscCall(CheckRange(comm, "-flow_lag_preconditioner", (double)o->pc_lag, "[1, 10000]"));
+  PetscCall(CheckRange(comm, "-flow_vg_eps", o->retention.eps, "(0, inf)", "1/MPa"));
+  PetscCall(CheckRange(comm, "-flow_vg_n", o->retention.n, "(1, 10]"));
+  PetscCall(CheckRange(comm, "-flow_vg_m", o->retention.m, "(0, 1]"));
   PetscFunctionReturn(0);
 }
 

@@ -57,7 +57,9 @@ PetscErrorCode OutputProcessOptions(MPI_Comm comm, OutputOptions *opt)
   PetscCall(PetscOptionsBool("-enable", "Write output files", "", opt->enable, &opt->enable, nullptr));
   PetscOptionsEnd();
   PetscCheck(std::strlen(opt->prefix) > 0 && !std::strchr(opt->prefix, '/'), comm, PETSC_ERR_USER_INPUT, "-out_prefix must be a plain file name, got '%s'", opt->prefix);
-  if (!opt->enable) PetscFunctionReturn(0);
+  PetscBool help = PETSC_FALSE;
+  PetscCall(PetscOptionsHasHelp(nullptr, &help));
+  if (!opt->enable || help) PetscFunctionReturn(0); // -help writes nothing
   // Rank 0 creates the folder and probes it with a file; every rank learns the verdict.
   PetscCallMPI(MPI_Comm_rank(comm, &rank));
   int ok = 1;

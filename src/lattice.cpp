@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "pdshrink/config.h"
+
 namespace pdshrink {
 
 const char *const SpecimenTypeNames[] = {"cylinder", "box", "SpecimenType", "SPECIMEN_", nullptr};
@@ -51,9 +53,9 @@ PetscErrorCode GeomProcessOptions(MPI_Comm comm, GeomOptions *opt)
       s.drying_faces |= DryFaceBits[faces[f]];
     }
   }
-  PetscCheck(std::isfinite(opt->dx) && opt->dx > 0, comm, PETSC_ERR_USER_INPUT, "-geom_dx must be > 0 mm, got %g", (double)opt->dx);
-  PetscCheck(std::isfinite(opt->m) && opt->m >= 1.0 && opt->m <= 10.0, comm, PETSC_ERR_USER_INPUT, "-geom_m (horizon/dx) must lie in [1, 10], got %g: a horizon below dx has no bonds", (double)opt->m);
-  PetscCheck(opt->shell_layers >= 0 && opt->shell_layers <= 20, comm, PETSC_ERR_USER_INPUT, "-geom_shell_layers must lie in [0, 20], got %" PetscInt_FMT, opt->shell_layers);
+  PetscCall(CheckRange(comm, "-geom_dx", opt->dx, "(0, inf)", "mm"));
+  PetscCall(CheckRange(comm, "-geom_m", opt->m, "[1, 10]", "", "-geom_m is the horizon over dx; a horizon below dx has no bonds"));
+  PetscCall(CheckRange(comm, "-geom_shell_layers", (double)opt->shell_layers, "[0, 20]"));
   const double delta = opt->Delta();
   if (s.type == SPECIMEN_CYLINDER) {
     PetscCheck(s.diameter > 2 * delta && s.height > 2 * delta, comm, PETSC_ERR_USER_INPUT,

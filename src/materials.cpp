@@ -1,6 +1,9 @@
 #include "pdshrink/materials.h"
 
 #include <cmath>
+#include <cstdio>
+
+#include "pdshrink/config.h"
 
 namespace pdshrink {
 
@@ -21,21 +24,6 @@ BondConstants Materials::Constants(double delta, double calibration) const
   return bc;
 }
 
-namespace {
-PetscErrorCode CheckPositive(MPI_Comm comm, const char *name, double v)
-{
-  PetscFunctionBeginUser;
-  PetscCheck(std::isfinite(v) && v > 0, comm, PETSC_ERR_USER_INPUT, "%s must be > 0, got %g", name, v);
-  PetscFunctionReturn(0);
-}
-PetscErrorCode CheckRange(MPI_Comm comm, const char *name, double v, double lo, double hi)
-{
-  PetscFunctionBeginUser;
-  PetscCheck(std::isfinite(v) && v >= lo && v <= hi, comm, PETSC_ERR_USER_INPUT, "%s must lie in [%g, %g], got %g", name, lo, hi, v);
-  PetscFunctionReturn(0);
-}
-} // namespace
-
 PetscErrorCode MaterialsProcessOptions(MPI_Comm comm, Materials *mat)
 {
   PasteParams     &p = mat->paste;
@@ -43,7 +31,7 @@ PetscErrorCode MaterialsProcessOptions(MPI_Comm comm, Materials *mat)
   ItzParams       &z = mat->itz;
   PetscFunctionBeginUser;
   PetscOptionsBegin(comm, "paste_", "Cement paste (paper Table 1)", "");
-  PetscCall(PetscOptionsReal("-E", "Young's modulus [MPa], > 0", "", p.E, &p.E, nullptr));
+  PetscCall(PetscOptionsReal("-E", "Young's modulus [MPa], (0, 1e7]", "", p.E, &p.E, nullptr));
   PetscCall(PetscOptionsReal("-nu", "Poisson's ratio [-], [0, 0.5); bond-based PD implies 0.25", "", p.nu, &p.nu, nullptr));
   PetscCall(PetscOptionsReal("-G0", "Energy release rate [N/mm], > 0", "", p.G0, &p.G0, nullptr));
   PetscCall(PetscOptionsReal("-rho", "Density [t/mm^3], > 0", "", p.rho, &p.rho, nullptr));
@@ -57,7 +45,7 @@ PetscErrorCode MaterialsProcessOptions(MPI_Comm comm, Materials *mat)
   PetscCall(PetscOptionsEnum("-hygral_pressure", "Pressure in the hygral stretch: bishop S P, or coussy int_0^P S dP'", "", HygralPressures, (PetscEnum)p.hygral, (PetscEnum *)&p.hygral, nullptr));
   PetscOptionsEnd();
   PetscOptionsBegin(comm, "agg_", "Aggregate (elastic, impermeable; paper Table 1)", "");
-  PetscCall(PetscOptionsReal("-E", "Young's modulus [MPa], > 0", "", a.E, &a.E, nullptr));
+  PetscCall(PetscOptionsReal("-E", "Young's modulus [MPa], (0, 1e7]", "", a.E, &a.E, nullptr));
   PetscCall(PetscOptionsReal("-nu", "Poisson's ratio [-], [0, 0.5)", "", a.nu, &a.nu, nullptr));
   PetscCall(PetscOptionsReal("-G0", "Energy release rate [N/mm], > 0", "", a.G0, &a.G0, nullptr));
   PetscCall(PetscOptionsReal("-rho", "Density [t/mm^3], > 0", "", a.rho, &a.rho, nullptr));
@@ -66,23 +54,27 @@ PetscErrorCode MaterialsProcessOptions(MPI_Comm comm, Materials *mat)
   PetscCall(PetscOptionsReal("-stiffness_factor", "ITZ micromodulus over the harmonic mean of paste and aggregate [-], (0, 10]", "", z.stiffness_factor, &z.stiffness_factor, nullptr));
   PetscCall(PetscOptionsReal("-strength_factor", "ITZ critical stretch over the paste's [-], (0, 10]", "", z.strength_factor, &z.strength_factor, nullptr));
   PetscOptionsEnd();
-  PetscCall(CheckPositive(comm, "-paste_E", p.E));
-  PetscCall(CheckRange(comm, "-paste_nu", p.nu, 0, 0.499));
-  PetscCall(CheckPositive(comm, "-paste_G0", p.G0));
-  PetscCall(CheckPositive(comm, "-paste_rho", p.rho));
-  PetscCall(CheckRange(comm, "-paste_porosity", p.phi, 1e-6, 0.999999));
-  PetscCheck(p.alpha > p.phi && p.alpha <= 1, comm, PETSC_ERR_USER_INPUT, "-paste_biot must lie in (porosity %g, 1], got %g", p.phi, p.alpha);
-  PetscCall(CheckPositive(comm, "-paste_viscosity", p.mu));
-  PetscCall(CheckPositive(comm, "-paste_permeability", p.k));
-  PetscCall(CheckPositive(comm, "-paste_Kf", p.Kf));
-  PetscCall(CheckPositive(comm, "-paste_Ks", p.Ks));
-  PetscCall(CheckRange(comm, "-paste_gamma_factor", p.gamma_factor, 1e-12, 10));
-  PetscCall(CheckPositive(comm, "-agg_E", a.E));
-  PetscCall(CheckRange(comm, "-agg_nu", a.nu, 0, 0.499));
-  PetscCall(CheckPositive(comm, "-agg_G0", a.G0));
-  PetscCall(CheckPositive(comm, "-agg_rho", a.rho));
-  PetscCall(CheckRange(comm, "-itz_stiffness_factor", z.stiffness_factor, 1e-12, 10));
-  PetscCall(CheckRange(comm, "-itz_strength_factor", z.strength_factor, 1e-12, 10));
+  PetscCall(CheckRange(comm, "-paste_E", p.E, "(0, 1e7]", "MPa"));
+  PetscCall(CheckRange(comm, "-paste_nu", p.nu, "[0, 0.5)"));
+  PetscCall(CheckRange(comm, "-paste_G0", p.G0, "(0, inf)", "N/mm"));
+  PetscCall(CheckRange(comm, "-paste_rho", p.rho, "(0, inf)", "t/mm^3"));
+  PetscCall(CheckRange(comm, "-paste_porosity", p.phi, "(0, 1)"));
+  {
+    char iv[64];
+    std::snprintf(iv, sizeof iv, "(%.17g, 1]", p.phi);
+    PetscCall(CheckRange(comm, "-paste_biot", p.alpha, iv, "", "the Biot coefficient exceeds the porosity -paste_porosity"));
+  }
+  PetscCall(CheckRange(comm, "-paste_viscosity", p.mu, "(0, inf)", "MPa s"));
+  PetscCall(CheckRange(comm, "-paste_permeability", p.k, "(0, inf)", "mm^2"));
+  PetscCall(CheckRange(comm, "-paste_Kf", p.Kf, "(0, inf)", "MPa"));
+  PetscCall(CheckRange(comm, "-paste_Ks", p.Ks, "(0, inf)", "MPa"));
+  PetscCall(CheckRange(comm, "-paste_gamma_factor", p.gamma_factor, "(0, 10]"));
+  PetscCall(CheckRange(comm, "-agg_E", a.E, "(0, 1e7]", "MPa"));
+  PetscCall(CheckRange(comm, "-agg_nu", a.nu, "[0, 0.5)"));
+  PetscCall(CheckRange(comm, "-agg_G0", a.G0, "(0, inf)", "N/mm"));
+  PetscCall(CheckRange(comm, "-agg_rho", a.rho, "(0, inf)", "t/mm^3"));
+  PetscCall(CheckRange(comm, "-itz_stiffness_factor", z.stiffness_factor, "(0, 10]"));
+  PetscCall(CheckRange(comm, "-itz_strength_factor", z.strength_factor, "(0, 10]"));
   PetscFunctionReturn(0);
 }
 

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstring>
 
+#include "pdshrink/config.h"
 #include "pdshrink/kernels_mech.h"
 #include "pdshrink/log.h"
 
@@ -53,16 +54,19 @@ PetscErrorCode MechProcessOptions(MPI_Comm comm, MechOptions *o)
   PetscCall(PetscOptionsBool("-point_groups", "both_ends with AVX-512: sweep groups of 8 points consecutive along x, rows padded to the full stencil, with contiguous loads instead of gathers (bitwise the same forces)", "", o->point_groups, &o->point_groups, nullptr));
   PetscCall(PetscOptionsEnum("-kernel", "Force sweep: each bond from both ends (partition-independent bits; AVX-512 when built for it), the same with the portable C kernel always, or each owned pair once", "", MechKernels, (PetscEnum)o->kernel, (PetscEnum *)&o->kernel, nullptr));
   PetscOptionsEnd();
-  PetscCheck(std::isfinite(o->rtol) && o->rtol > 0 && o->rtol < 1, comm, PETSC_ERR_USER_INPUT, "-mech_rtol %g is out of range (0, 1)", o->rtol);
-  PetscCheck(o->max_it >= 1, comm, PETSC_ERR_USER_INPUT, "-mech_max_it %" PetscInt_FMT " is out of range [1, inf)", o->max_it);
-  PetscCheck(std::isfinite(o->sf) && o->sf >= 1.02 && o->sf <= 100, comm, PETSC_ERR_USER_INPUT, "-mech_sf %g is out of range [1.02, 100] (below 1.02 ADR is unstable)", o->sf);
-  PetscCheck(o->monitor_every >= 1, comm, PETSC_ERR_USER_INPUT, "-mech_monitor_interval %" PetscInt_FMT " is out of range [1, inf)", o->monitor_every);
-  PetscCheck(o->max_passes >= 1, comm, PETSC_ERR_USER_INPUT, "-mech_max_passes %" PetscInt_FMT " is out of range [1, inf)", o->max_passes);
-  PetscCheck(std::isfinite(o->break_fraction) && o->break_fraction > 0 && o->break_fraction <= 1, comm, PETSC_ERR_USER_INPUT, "-mech_break_fraction %g is out of range (0, 1]",
-             o->break_fraction);
-  PetscCheck(std::isfinite(o->break_rtol) && o->break_rtol >= o->rtol && o->break_rtol <= 1, comm, PETSC_ERR_USER_INPUT, "-mech_break_rtol %g is out of range [-mech_rtol, 1] = [%g, 1]", o->break_rtol, o->rtol);
-  PetscCheck(o->break_interval >= 1, comm, PETSC_ERR_USER_INPUT, "-mech_break_interval %" PetscInt_FMT " is out of range [1, inf)", o->break_interval);
-  PetscCheck(o->break_max >= 0, comm, PETSC_ERR_USER_INPUT, "-mech_break_max %" PetscInt_FMT " is out of range [0, inf)", o->break_max);
+  PetscCall(CheckRange(comm, "-mech_rtol", o->rtol, "(0, 1)"));
+  PetscCall(CheckRange(comm, "-mech_max_it", (double)o->max_it, "[1, inf)"));
+  PetscCall(CheckRange(comm, "-mech_sf", o->sf, "[1.02, 100]", "", "below 1.02 ADR is unstable"));
+  PetscCall(CheckRange(comm, "-mech_monitor_interval", (double)o->monitor_every, "[1, inf)"));
+  PetscCall(CheckRange(comm, "-mech_max_passes", (double)o->max_passes, "[1, inf)"));
+  PetscCall(CheckRange(comm, "-mech_break_fraction", o->break_fraction, "(0, 1]"));
+  {
+    char iv[64];
+    std::snprintf(iv, sizeof iv, "[%.17g, 1]", o->rtol);
+    PetscCall(CheckRange(comm, "-mech_break_rtol", o->break_rtol, iv, "", "the range starts at -mech_rtol"));
+  }
+  PetscCall(CheckRange(comm, "-mech_break_interval", (double)o->break_interval, "[1, inf)"));
+  PetscCall(CheckRange(comm, "-mech_break_max", (double)o->break_max, "[0, inf)"));
   PetscFunctionReturn(0);
 }
 

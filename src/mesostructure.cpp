@@ -9,6 +9,8 @@
 #include <numeric>
 #include <sstream>
 
+#include "pdshrink/config.h"
+
 namespace pdshrink {
 
 namespace {
@@ -347,8 +349,10 @@ PetscErrorCode MesoProcessOptions(MPI_Comm comm, MesoOptions *opt, double dx)
   ShapeKind shape                    = opt->shapes.empty() ? SHAPE_SPHERE : opt->shapes[0];
 
   PetscFunctionBeginUser;
-  opt->gap_particles = 0.5 * dx;
-  opt->gap_surface   = 0.5 * dx;
+  if (dx > 0) { // dx <= 0: keep the gaps the caller set (pdshrink: the default scene's 0.1 mm)
+    opt->gap_particles = 0.5 * dx;
+    opt->gap_surface   = 0.5 * dx;
+  }
   // The array options print their first *n entries as defaults under -help (so those must be
   // set) and read at most *n values: pass the current values with -help, the capacity otherwise.
   PetscBool help = PETSC_FALSE;
@@ -378,9 +382,9 @@ PetscErrorCode MesoProcessOptions(MPI_Comm comm, MesoOptions *opt, double dx)
                                   &set_size_fr));
   PetscCall(PetscOptionsString("-vertex_file", "Convex particle(s): \"x y z\" per line, blank line between particles (shape hull)", "", file,
                                file, sizeof(file), &set_file));
-  PetscCall(PetscOptionsReal("-gap_particles", "Minimum gap between particles [mm], >= 0 (default dx/2)", "", opt->gap_particles,
+  PetscCall(PetscOptionsReal("-gap_particles", "Minimum gap between particles [mm], >= 0", "", opt->gap_particles,
                              &opt->gap_particles, nullptr));
-  PetscCall(PetscOptionsReal("-gap_surface", "Minimum gap from particles to the specimen surface [mm], >= 0 (default dx/2)", "",
+  PetscCall(PetscOptionsReal("-gap_surface", "Minimum gap from particles to the specimen surface [mm], >= 0", "",
                              opt->gap_surface, &opt->gap_surface, nullptr));
   PetscCall(PetscOptionsInt("-seed", "Seed of the placement random numbers [-], >= 0", "", opt->seed, &opt->seed, nullptr));
   PetscCall(PetscOptionsReal("-max_time", "Wall-time bound on the densification [s], > 0", "", opt->max_time, &opt->max_time, nullptr));
@@ -401,7 +405,7 @@ PetscErrorCode MesoProcessOptions(MPI_Comm comm, MesoOptions *opt, double dx)
   }
   double sum = 0.0;
   for (double f : opt->shape_fractions) {
-    PetscCheck(f >= 0.0 && f <= 1.0, comm, PETSC_ERR_USER_INPUT, "-meso_shape_fractions must lie in [0, 1], got %g", f);
+    PetscCall(CheckRange(comm, "-meso_shape_fractions", f, "[0, 1]"));
     sum += f;
   }
   PetscCheck(std::fabs(sum - 1.0) <= 1e-6, comm, PETSC_ERR_USER_INPUT, "-meso_shape_fractions must sum to 1, got %g", sum);
@@ -415,21 +419,22 @@ PetscErrorCode MesoProcessOptions(MPI_Comm comm, MesoOptions *opt, double dx)
   }
   sum = 0.0;
   for (std::size_t k = 0; k < opt->grading_sizes.size(); k++) {
-    PetscCheck(opt->grading_sizes[k] > 0.0, comm, PETSC_ERR_USER_INPUT, "-meso_grading_sizes must be positive [mm], got %g",
-               opt->grading_sizes[k]);
-    PetscCheck(opt->grading_fractions[k] >= 0.0, comm, PETSC_ERR_USER_INPUT, "-meso_grading_fractions must be >= 0, got %g",
-               opt->grading_fractions[k]);
+    PetscCall(CheckRange(comm, "-meso_grading_sizes", opt->grading_sizes[k], "(0, inf)", "mm"));
+    PetscCall(CheckRange(comm, "-meso_grading_fractions", opt->grading_fractions[k], "[0, 1]"));
     sum += opt->grading_fractions[k];
   }
   PetscCheck(opt->grading_sizes.empty() || std::fabs(sum - 1.0) <= 1e-6, comm, PETSC_ERR_USER_INPUT,
              "-meso_grading_fractions must sum to 1, got %g", sum);
-  PetscCheck(opt->fraction > 0.0 && opt->fraction < PACKING_BOUND, comm, PETSC_ERR_USER_INPUT,
-             "-meso_fraction must lie in (0, %g), got %g", PACKING_BOUND, opt->fraction);
-  PetscCheck(opt->diameter > 0.0, comm, PETSC_ERR_USER_INPUT, "-meso_diameter must be positive [mm], got %g", opt->diameter);
-  PetscCheck(opt->gap_particles >= 0.0, comm, PETSC_ERR_USER_INPUT, "-meso_gap_particles must be >= 0 [mm], got %g", opt->gap_particles);
-  PetscCheck(opt->gap_surface >= 0.0, comm, PETSC_ERR_USER_INPUT, "-meso_gap_surface must be >= 0 [mm], got %g", opt->gap_surface);
-  PetscCheck(opt->seed >= 0, comm, PETSC_ERR_USER_INPUT, "-meso_seed must be >= 0, got %d", (int)opt->seed);
-  PetscCheck(opt->max_time > 0.0, comm, PETSC_ERR_USER_INPUT, "-meso_max_time must be positive [s], got %g", opt->max_time);
+  {
+    char iv[64];
+    std::snprintf(iv, sizeof iv, "(0, %g)", PACKING_BOUND);
+    PetscCall(CheckRange(comm, "-meso_fraction", opt->fraction, iv));
+  }
+  PetscCall(CheckRange(comm, "-meso_diameter", opt->diameter, "(0, inf)", "mm"));
+  PetscCall(CheckRange(comm, "-meso_gap_particles", opt->gap_particles, "[0, inf)", "mm"));
+  PetscCall(CheckRange(comm, "-meso_gap_surface", opt->gap_surface, "[0, inf)", "mm"));
+  PetscCall(CheckRange(comm, "-meso_seed", (double)opt->seed, "[0, inf)"));
+  PetscCall(CheckRange(comm, "-meso_max_time", opt->max_time, "(0, inf)", "s"));
   const bool want_hull = std::find(opt->shapes.begin(), opt->shapes.end(), SHAPE_HULL) != opt->shapes.end();
   PetscCheck(!want_hull || set_file || !opt->vertex_file.empty(), comm, PETSC_ERR_USER_INPUT,
              "-meso_shape hull needs -meso_vertex_file FILE");

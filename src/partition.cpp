@@ -4,6 +4,7 @@
 
 #include <algorithm>
 
+#include "pdshrink/config.h"
 #include "pdshrink/log.h"
 
 namespace pdshrink {
@@ -21,9 +22,9 @@ PetscErrorCode PartitionProcessOptions(MPI_Comm comm, PartitionOptions *opt)
                              (PetscEnum *)&opt->balance, nullptr));
   PetscCall(PetscOptionsInt("-ufactor", "METIS load-imbalance tolerance: heaviest part / mean part <= 1 + ufactor/1000 [-], [1, 500]", "", opt->ufactor, &opt->ufactor, nullptr));
   PetscOptionsEnd();
-  PetscCheck(opt->ufactor >= 1 && opt->ufactor <= 500, comm, PETSC_ERR_USER_INPUT, "-part_ufactor must lie in [1, 500], got %" PetscInt_FMT, opt->ufactor);
-  PetscCheck(opt->block >= 1 && opt->block <= 16, comm, PETSC_ERR_USER_INPUT, "-part_block must lie in [1, 16], got %" PetscInt_FMT, opt->block);
-  PetscCheck(opt->seed >= 0, comm, PETSC_ERR_USER_INPUT, "-part_seed must be >= 0, got %" PetscInt_FMT, opt->seed);
+  PetscCall(CheckRange(comm, "-part_ufactor", (double)opt->ufactor, "[1, 500]"));
+  PetscCall(CheckRange(comm, "-part_block", (double)opt->block, "[1, 16]", "cells"));
+  PetscCall(CheckRange(comm, "-part_seed", (double)opt->seed, "[0, inf)"));
   PetscFunctionReturn(0);
 }
 

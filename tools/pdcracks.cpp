@@ -11,6 +11,7 @@ static const char help[] = "pdcracks: crack measures (MODEL.md) of every time st
 #include <unordered_set>
 #include <vector>
 
+#include "pdshrink/config.h"
 #include "pdshrink/cracks.h"
 #include "pdshrink/io.h"
 #include "pdshrink/log.h"
@@ -67,6 +68,9 @@ static PetscErrorCode Run()
   GeomOptions      geom;
   PartitionOptions part;
   Materials        mat;
+  MesoOptions      meso;
+  TimeOptions      time;
+  SetSceneDefaults(&geom, &meso, &mat, &time); // the same defaults as pdshrink's
   PetscCall(GeomProcessOptions(PETSC_COMM_WORLD, &geom));
   PetscCall(PartitionProcessOptions(PETSC_COMM_WORLD, &part));
   PetscCall(MaterialsProcessOptions(PETSC_COMM_WORLD, &mat));

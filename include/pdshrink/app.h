@@ -4,18 +4,17 @@
 
 namespace pdshrink {
 
-/// The options of the built-in default scene, inserted when pdshrink runs with no options.
-extern const char *const kDefaultScene;
-
-/// Error handler that prints user-input errors as one line on rank 0 ("pdshrink: error: ...")
-/// and defers to PETSc's traceback handler for everything else.
+/// Error handler: every error is one line "pdshrink: error: ..." where it is first raised (rank 0
+/// for a collective error; the raising rank for a rank-local one, which then ends the job with
+/// MPI_Abort so that no rank waits for it). No traceback. Non-input errors name the function.
 PetscErrorCode ErrorHandler(MPI_Comm comm, int line, const char *fun, const char *file, PetscErrorCode n, PetscErrorType p, const char *mess, void *ctx);
 
 /// Fail (collectively) on any option nobody read: a misspelled option is an error, not a silent
 /// default. Collective.
 PetscErrorCode CheckUnusedOptions(MPI_Comm comm, bool skip_solver_options);
 
-/// Run pdshrink on the options database. Collective.
-PetscErrorCode Run(MPI_Comm comm);
+/// Run pdshrink on the options database; scene says where the options came from (printed; null
+/// or empty: the built-in default scene). Collective.
+PetscErrorCode Run(MPI_Comm comm, const char *scene);
 
 } // namespace pdshrink

@@ -33,7 +33,8 @@ struct MesoOptions {
   double                 max_time = 60.0;         // wall-time bound on the densification [s]
 };
 
-/// Reads -meso_* in one options block and validates them. dx [mm] sets the default gaps (dx/2).
+/// Reads -meso_* in one options block and validates them. dx > 0 [mm] sets the default gaps
+/// (dx/2); dx <= 0 keeps the gaps already in opt (pdshrink: 0.1 mm, the default scene).
 /// Collective.
 PetscErrorCode MesoProcessOptions(MPI_Comm comm, MesoOptions *opt, double dx = 0.2);
 
