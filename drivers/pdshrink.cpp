@@ -84,15 +84,18 @@ char g_init_error[512] = "";
 int  g_init_lines      = 0;
 PetscErrorCode CaptureErrorPrintf(const char format[], ...)
 {
-  char    line[512];
+  char    line[256];
   va_list ap;
   va_start(ap, format);
   std::vsnprintf(line, sizeof line, format, ap);
   va_end(ap);
-  // PETSc writes a separator, then the message, then the version, the command line and the stack.
-  if (++g_init_lines <= 3 && !g_init_error[0] && !std::strstr(line, "----") && line[0] != '[') {
-    std::snprintf(g_init_error, sizeof g_init_error, "%s", line);
-    if (char *nl = std::strchr(g_init_error, '\n')) *nl = 0;
+  // PETSc writes a separator, the error class, the message, then a "See https://" line, the
+  // version, the command line and the stack: keep the class and the message.
+  if (std::strstr(line, "See https://") || std::strstr(line, "See http://")) g_init_lines = 99;
+  if (++g_init_lines <= 3 && !std::strstr(line, "----")) {
+    if (char *nl = std::strchr(line, '\n')) *nl = 0;
+    const size_t len = std::strlen(g_init_error);
+    std::snprintf(g_init_error + len, sizeof g_init_error - len, "%s%s", len ? ": " : "", line);
   }
   return 0;
 }

@@ -36,7 +36,10 @@ PetscErrorCode ErrorHandler(MPI_Comm comm, int line, const char *fun, const char
   }
   // An error raised on one rank only (PETSC_COMM_SELF) would leave the others waiting in the next
   // collective call: that rank reports it and ends the job at once.
-  const bool local = size > 1 && csize == 1;
+  // PETSc's options parsing raises its errors on PETSC_COMM_SELF, but every rank parses the same
+  // database and fails alike: those count as collective.
+  const bool parse = fun && !std::strncmp(fun, "PetscOptions", 12);
+  const bool local = size > 1 && csize == 1 && !parse;
   if (!rank || local) {
     char        what[640];
     const char *m = mess && mess[0] ? mess : "(no message)";
