@@ -9,7 +9,12 @@
 # Example, a coarse quick look (minutes):          tools/study.sh inputs/default.opts
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+case "${1:-}" in
+  -h|-help|--help) sed -n '2,9p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+  -*) echo "study.sh: error: the first argument is the scene file, got option '$1' (study.sh -h for usage)" >&2; exit 1 ;;
+esac
 SCENE="${1:-$ROOT/inputs/default.opts}"
+[ -r "$SCENE" ] || { echo "study.sh: error: scene file '$SCENE' cannot be read" >&2; exit 1; }
 shift || true
 SHAPES="${SHAPES:-sphere cube octahedron dodecahedron icosahedron}"
 SEEDS="${SEEDS:-1 2 3 4 5}"
