@@ -1,9 +1,11 @@
 #include "pdshrink/coupling.h"
 
+#include <algorithm>
 #include <csignal>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <string>
 #include <unordered_set>
 
 #include "pdshrink/config.h"
@@ -36,9 +38,22 @@ PetscErrorCode TimeProcessOptions(MPI_Comm comm, TimeOptions *opt)
   PetscFunctionBeginUser;
   for (size_t i = 0; i < opt->outputs.size(); ++i) outs[i] = opt->outputs[i];
   PetscCall(PetscOptionsHasHelp(nullptr, &help));
-  if (help) nout = (PetscInt)opt->outputs.size(); // -help prints the first nout entries: the whole default list
+  if (help) { // -help prints the first nout entries read: the whole list, given or default
+    const char *raw = nullptr;
+    PetscBool   found = PETSC_FALSE;
+    PetscCall(PetscOptionsFindPair(nullptr, nullptr, "-time_outputs", &raw, &found));
+    nout = (PetscInt)opt->outputs.size();
+    if (found && raw) {
+      nout = 1;
+      for (const char *c = raw; *c; ++c) nout += *c == ',';
+      nout = std::min<PetscInt>(nout, kMaxOutputTimes);
+    }
+  }
   PetscOptionsBegin(comm, "time_", "Coupled time loop, output and checkpoints", "");
-  PetscCall(PetscOptionsRealArray("-outputs", "Output times, comma list, increasing [s], each > 0, at most 1000", "", outs.data(), &nout, &set));
+  std::string text = "Output times, comma list, increasing [s], each > 0, at most 1000 (default";
+  for (size_t i = 0; i < opt->outputs.size(); ++i) text += (i ? "," : " ") + std::to_string((long long)opt->outputs[i]);
+  text += ")";
+  PetscCall(PetscOptionsRealArray("-outputs", text.c_str(), "", outs.data(), &nout, &set));
   PetscCall(PetscOptionsReal("-mech_dsp", "Re-equilibrate the mechanics when max |Delta(S P)| since the last equilibrium exceeds this [MPa], > 0", "", opt->mech_dsp, &opt->mech_dsp, nullptr));
   PetscCall(PetscOptionsReal("-interval_initial", "First coupling interval [s], > 0", "", opt->interval_initial, &opt->interval_initial, nullptr));
   PetscCall(PetscOptionsReal("-interval_max", "Largest coupling interval [s], > 0", "", opt->interval_max, &opt->interval_max, nullptr));
