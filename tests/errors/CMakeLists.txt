@@ -1,12 +1,19 @@
 # Bad input: each case must print one clear line naming the problem and exit non-zero, on any
-# number of ranks, without deadlock (TIMEOUT catches a hang).
+# number of ranks, without deadlock (TIMEOUT catches a hang). Files named in ARGS come from inputs/.
 set(ERR_DIR ${CMAKE_CURRENT_BINARY_DIR})
 function(pdshrink_error_case name np regex)
   add_test(NAME errors.${name}.np${np}
            COMMAND ${CMAKE_COMMAND} -DPDSHRINK=$<TARGET_FILE:pdshrink> -DMPIEXEC=${MPIEXEC_EXECUTABLE} -DNP=${np}
-                   "-DARGS=${ARGN}" "-DREGEX=${regex}" -DWORK=${ERR_DIR}/${name}
+                   "-DARGS=${ARGN}" "-DREGEX=${regex}" -DWORK=${ERR_DIR}/${name}.np${np}
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/check_error.cmake)
   set_tests_properties(errors.${name}.np${np} PROPERTIES ENVIRONMENT "${MPIEXEC_ENV}" TIMEOUT 60 LABELS errors PROCESSORS ${np})
+endfunction()
+function(pdcracks_error_case name np regex)
+  add_test(NAME errors.pdcracks_${name}.np${np}
+           COMMAND ${CMAKE_COMMAND} -DPDSHRINK=$<TARGET_FILE:pdcracks> -DPROGRAM_NAME=pdcracks -DMPIEXEC=${MPIEXEC_EXECUTABLE} -DNP=${np}
+                   "-DARGS=${ARGN}" "-DREGEX=${regex}" -DWORK=${ERR_DIR}/pdcracks_${name}.np${np}
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/check_error.cmake)
+  set_tests_properties(errors.pdcracks_${name}.np${np} PROPERTIES ENVIRONMENT "${MPIEXEC_ENV}" TIMEOUT 60 LABELS errors PROCESSORS ${np})
 endfunction()
 
 foreach(np 1 2 3)
@@ -24,16 +31,57 @@ pdshrink_error_case(unwritable_out 2 "-out_dir '/proc/pdshrink' cannot be create
 pdshrink_error_case(missing_options_file 2 "-options_file '/nonexistent/scene.opts' cannot be read" -options_file /nonexistent/scene.opts)
 pdshrink_error_case(shell_too_thin 3 "-geom_shell_layers 2 is too thin" -geom_dx 0.5 -geom_shell_layers 2 -meso_none)
 pdshrink_error_case(too_many_layers 2 "-geom_shell_layers must lie in \\[0, 20\\], got 50" -geom_shell_layers 50)
-pdshrink_error_case(bad_paste_E 2 "-paste_E must be > 0, got -5" -paste_E -5)
+pdshrink_error_case(bad_paste_E 2 "-paste_E must lie in \\(0, 1e\\+07\\] MPa, got -5" -paste_E -5)
 pdshrink_error_case(bad_biot 2 "-paste_biot must lie in" -paste_biot 0.2)
-pdshrink_error_case(bad_part_block 2 "-part_block must lie in \\[1, 16\\], got 0" -part_block 0)
+pdshrink_error_case(bad_part_block 2 "-part_block must lie in \\[1, 16\\] cells, got 0" -part_block 0)
 pdshrink_error_case(bad_part_ufactor 2 "-part_ufactor must lie in \\[1, 500\\], got 0" -part_ufactor 0)
 pdshrink_error_case(bad_part_balance 2 "Unknown option bonds for -part_balance" -part_balance bonds)
-pdshrink_error_case(bad_fixed_stress_its 2 "-time_fixed_stress_its, -1, is out of range, \\[0, 1000\\]" -time_fixed_stress_its -1)
-pdshrink_error_case(bad_fixed_stress_rtol 2 "-time_fixed_stress_rtol, 0\\.?, is out of range, \\(0, 1\\)" -time_fixed_stress_rtol 0)
-pdshrink_error_case(bad_fixed_stress_K 2 "-time_fixed_stress_K, -5\\.? MPa, must be >= 0" -time_fixed_stress_K -5)
+pdshrink_error_case(bad_fixed_stress_its 2 "-time_fixed_stress_its must lie in \\[0, 1000\\], got -1" -time_fixed_stress_its -1)
+pdshrink_error_case(bad_fixed_stress_rtol 2 "-time_fixed_stress_rtol must lie in \\(0, 1\\), got 0" -time_fixed_stress_rtol 0)
+pdshrink_error_case(bad_fixed_stress_K 2 "-time_fixed_stress_K must be >= 0 MPa, got -5" -time_fixed_stress_K -5)
 pdshrink_error_case(fixed_stress_one_way 2 "-time_fixed_stress_its 3 iterates the two-way split: it needs -time_coupling two_way" -time_fixed_stress_its 3 -time_coupling one_way -geom_diameter 4 -geom_height 4 -geom_dx 0.5 -meso_none)
 pdshrink_error_case(fixed_stress_explicit 2 "-time_fixed_stress_its 3 needs -flow_scheme implicit" -time_fixed_stress_its 3 -flow_scheme explicit -geom_diameter 4 -geom_height 4 -geom_dx 0.5 -meso_none)
 pdshrink_error_case(crack_flow_flow_only 2 "-flow_crack_flow cubic feeds the crack openings back to the flow: it needs -time_coupling two_way" -flow_crack_flow cubic -time_coupling flow_only -geom_diameter 4 -geom_height 4 -geom_dx 0.5 -meso_none)
 pdshrink_error_case(crack_flow_explicit 2 "-flow_crack_flow cubic needs -flow_scheme implicit" -flow_crack_flow cubic -flow_scheme explicit -geom_diameter 4 -geom_height 4 -geom_dx 0.5 -meso_none)
 pdshrink_error_case(restart_conflict 2 "-restart .* and -time_restart .* name different checkpoints: give one" -restart /tmp/a.h5 -time_restart /tmp/b.h5)
+
+# The configuration checked before any work (config.cpp): raw options, memory, runs that cannot
+# finish, zero loads. A tiny scene T where a run is needed.
+set(T -geom_diameter 3 -geom_height 3 -geom_dx 0.3 -meso_diameter 1 -meso_fraction 0.2 -meso_max_time 10 -time_outputs 10)
+set(outs 1)
+foreach(k RANGE 2 1001)
+  string(APPEND outs ",${k}")
+endforeach()
+string(REPEAT "p" 250 long_prefix)
+foreach(np 1 2)
+  pdshrink_error_case(value_missing_after_value ${np} "-paste_gamma_factor needs a value" -paste_gamma_factor 3 -paste_gamma_factor)
+  pdshrink_error_case(value_missing_in_file ${np} "-geom_dx needs a value" -options_file missing_value.opts)
+  pdshrink_error_case(seed_does_not_fit ${np} "-meso_seed 4294967298 does not fit an integer option" -meso_seed 4294967298)
+  pdshrink_error_case(max_it_does_not_fit ${np} "-mech_max_it 4294967297 does not fit an integer option" -mech_max_it 4294967297)
+  pdshrink_error_case(integer_too_long ${np} "-flow_max_it 99999999999999999999 does not fit an integer option" -flow_max_it 99999999999999999999)
+  pdshrink_error_case(integer_not_integer ${np} "-part_seed takes an integer, got '1.5'" -part_seed 1.5)
+  pdshrink_error_case(prefix_too_long ${np} "-out_prefix is 250 characters long: at most 200" -out_prefix ${long_prefix})
+  pdshrink_error_case(options_file_cycle ${np} "-options_file 'cycle_a.opts' includes itself" -options_file cycle_a.opts)
+  pdshrink_error_case(too_many_outputs ${np} "-time_outputs lists 1001 times: at most 1000" -time_outputs ${outs})
+  pdshrink_error_case(memory_estimate ${np} "the scene needs about .* GB .* but the machine has .* GB available" -geom_dx 0.01)
+  pdshrink_error_case(outputs_never_end ${np} "-time_outputs ends at 1e\\+300 s: at least .* flow steps" -time_outputs 1e300)
+  pdshrink_error_case(mech_dsp_livelock ${np} "-time_mech_dsp 1e-12 MPa: .* needs at least .* equilibria" -time_mech_dsp 1e-12)
+  pdshrink_error_case(zero_load_rh ${np} "-flow_rh 1: saturated air dries nothing" -flow_rh 1)
+  pdshrink_error_case(zero_load_faces ${np} "-geom_dry_faces none: no face dries" -geom_dry_faces none)
+  pdshrink_error_case(paste_E_huge ${np} "-paste_E must lie in \\(0, 1e\\+07\\] MPa, got 1e\\+300" -paste_E 1e300)
+  pdshrink_error_case(malformed_yaml ${np} "cannot read the options: .*YAML" -options_file_yaml malformed.yaml)
+  pdshrink_error_case(nan_rh ${np} "-flow_rh must lie in \\(0, 1\\], got nan" -flow_rh nan)
+  # Runtime failures: one line naming the phase, no traceback, no stall.
+  pdshrink_error_case(adr_not_converged ${np} "Mechanics ADR did not converge in -mech_max_it 2 iterations" ${T} -mech_max_it 2 -mech_error_if_not_converged)
+  pdshrink_error_case(packing_timeout ${np} "not reached within -meso_max_time 0.2 s" ${T} -meso_fraction 0.6 -meso_max_time 0.2)
+  pdshrink_error_case(flow_below_dt_min ${np} "flow step at t = 0.* s failed .* below -flow_dt_min 0.01 s" ${T} -flow_dS_max 1e-7 -flow_dt_min 0.01 -flow_dt_initial 0.01)
+  # pdcracks: the same one-line errors.
+  pdcracks_error_case(no_arguments ${np} "pdcracks: error: no -file given")
+  pdcracks_error_case(missing_file ${np} "-file '/nonexistent/x.h5' cannot be read" -file /nonexistent/x.h5)
+  pdcracks_error_case(not_hdf5 ${np} "-file 'not_hdf5.h5' is not an HDF5 file" -file not_hdf5.h5)
+  pdcracks_error_case(unknown_option ${np} "unknown option -fiel" -fiel x.h5)
+endforeach()
+foreach(np 1 2 3)
+  pdshrink_error_case(parse_error_names_option ${np} "-geom_dx: Input string abc has no numeric value" -geom_dx abc)
+  pdshrink_error_case(options_file_self ${np} "-options_file 'self_include.opts' includes itself" -options_file self_include.opts)
+endforeach()

@@ -1,0 +1,2 @@
+geom_dx: [0.3
+meso: {
