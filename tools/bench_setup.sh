@@ -12,7 +12,7 @@ tmp="$(mktemp -d)"
 trap 'rm -rf "$tmp"' EXIT
 for rep in $(seq "$REPS"); do
   for np in 1 2; do
-    mpirun --oversubscribe -n "$np" "$BIN" -geom_dx 0.2 -out_enable 0 -log_view >"$tmp/np$np.$rep" 2>&1
+    mpirun --oversubscribe -n "$np" "$BIN" -geom_diameter 9 -geom_height 18 -geom_dx 0.2 -meso_diameter 3 -paste_gamma_factor 1 -time_outputs 1800,3600,18000 -out_enable 0 -log_view >"$tmp/np$np.$rep" 2>&1
   done
 done
 median() { sort -g | awk '{a[NR]=$1} END {print a[int((NR+1)/2)]}'; }

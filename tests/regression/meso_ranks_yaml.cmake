@@ -2,7 +2,7 @@
 # YAML options file works like the command line.
 file(REMOVE_RECURSE ${WORK})
 file(MAKE_DIRECTORY ${WORK})
-file(WRITE ${WORK}/scene.yaml "run_mode: meso\ngeom_dx: 0.4\nmeso_shape: octahedron\nmeso_seed: 4\nmeso_gap_particles: 0.1\nmeso_gap_surface: 0.1\n")
+file(WRITE ${WORK}/scene.yaml "run_mode: meso\ngeom_diameter: 9\ngeom_height: 18\ngeom_dx: 0.4\nmeso_diameter: 3\nmeso_shape: octahedron\nmeso_seed: 4\nmeso_gap_particles: 0.1\nmeso_gap_surface: 0.1\n")
 foreach(np 1 3)
   execute_process(COMMAND ${MPIEXEC} --oversubscribe -n ${np} ${PDSHRINK} -options_file_yaml ${WORK}/scene.yaml -out_dir ${WORK}/np${np}
                   RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err TIMEOUT 300)
