@@ -103,6 +103,7 @@ PetscErrorCode CaptureErrorPrintf(const char format[], ...)
 
 int main(int argc, char **argv)
 {
+  pdshrink::InstallSetupStopHandlers(Rank0() ? 0 : 1);
   std::string scene;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "-options_file") || !std::strcmp(argv[i], "-options_file_yaml")) {

@@ -101,7 +101,7 @@ static PetscErrorCode PrintResources(MPI_Comm comm, const char *what, PetscLogDo
 }
 
 namespace {
-PetscMPIInt g_setup_rank = 0;
+int g_setup_rank = 0;
 /// A stop signal during set-up: nothing is computed yet, so there is nothing to checkpoint.
 void OnSetupSignal(int sig)
 {
@@ -113,6 +113,16 @@ void OnSetupSignal(int sig)
   _exit(128 + sig);
 }
 } // namespace
+
+void InstallSetupStopHandlers(int rank)
+{
+  g_setup_rank = rank;
+  struct sigaction sa;
+  std::memset(&sa, 0, sizeof sa);
+  sa.sa_handler = OnSetupSignal;
+  sigaction(SIGTERM, &sa, nullptr);
+  sigaction(SIGINT, &sa, nullptr);
+}
 
 PetscErrorCode Run(MPI_Comm comm, const char *scene)
 {
@@ -129,9 +139,11 @@ PetscErrorCode Run(MPI_Comm comm, const char *scene)
   PetscBool        help = PETSC_FALSE;
 
   PetscFunctionBeginUser;
-  PetscCallMPI(MPI_Comm_rank(comm, &g_setup_rank));
-  std::signal(SIGTERM, OnSetupSignal);
-  std::signal(SIGINT, OnSetupSignal);
+  {
+    PetscMPIInt rank;
+    PetscCallMPI(MPI_Comm_rank(comm, &rank));
+    InstallSetupStopHandlers(rank); // again: PetscInitialize installed its own
+  }
   PetscCall(LogRegister());
   PetscCall(PetscOptionsHasHelp(nullptr, &help));
   PetscCall(PetscLogStagePush(g_log.stage_setup));

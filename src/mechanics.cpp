@@ -31,7 +31,7 @@ PetscErrorCode MechProcessOptions(MPI_Comm comm, MechOptions *o)
   PetscFunctionBeginUser;
   PetscOptionsBegin(comm, "mech_", "Mechanics: bond-based PD with hygral free stretch, adaptive dynamic relaxation", "");
   // Default 1e-6: relative to the max-norm of the load at u = 0.
-  PetscCall(PetscOptionsReal("-rtol", "ADR relative residual, max norm of the force density over the load's, met at two successive iterates [-], (0, 1)", "", o->rtol, &o->rtol, nullptr));
+  PetscCall(PetscOptionsReal("-rtol", "ADR relative residual, max norm of the force density over the load's, met at two successive iterates [-], [1e-12, 1)", "", o->rtol, &o->rtol, nullptr));
   // Default 200000: a 9 x 18 mm cylinder at dx 0.2 needs a few thousand.
   PetscCall(PetscOptionsInt("-max_it", "ADR iterations per relaxation [-], >= 1", "", o->max_it, &o->max_it, nullptr));
   // Default 1.1 (MODEL.md): the Gershgorin bound of a bulk point is 1.02.
@@ -54,7 +54,7 @@ PetscErrorCode MechProcessOptions(MPI_Comm comm, MechOptions *o)
   PetscCall(PetscOptionsBool("-point_groups", "both_ends with AVX-512: sweep groups of 8 points consecutive along x, rows padded to the full stencil, with contiguous loads instead of gathers (bitwise the same forces)", "", o->point_groups, &o->point_groups, nullptr));
   PetscCall(PetscOptionsEnum("-kernel", "Force sweep: each bond from both ends (partition-independent bits; AVX-512 when built for it), the same with the portable C kernel always, or each owned pair once", "", MechKernels, (PetscEnum)o->kernel, (PetscEnum *)&o->kernel, nullptr));
   PetscOptionsEnd();
-  PetscCall(CheckRange(comm, "-mech_rtol", o->rtol, "(0, 1)"));
+  PetscCall(CheckRange(comm, "-mech_rtol", o->rtol, "[1e-12, 1)", "", "below 1e-12 the residual cannot fall under its round-off"));
   PetscCall(CheckRange(comm, "-mech_max_it", (double)o->max_it, "[1, inf)"));
   PetscCall(CheckRange(comm, "-mech_sf", o->sf, "[1.02, 100]", "", "below 1.02 ADR is unstable"));
   PetscCall(CheckRange(comm, "-mech_monitor_interval", (double)o->monitor_every, "[1, inf)"));

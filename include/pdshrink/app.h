@@ -13,6 +13,11 @@ PetscErrorCode ErrorHandler(MPI_Comm comm, int line, const char *fun, const char
 /// default. Collective.
 PetscErrorCode CheckUnusedOptions(MPI_Comm comm, bool skip_solver_options);
 
+/// Stop signals (SIGTERM, SIGINT) before the time loop: one line on rank `rank` 0 and exit code
+/// 128 + signal at once (nothing computed, nothing to checkpoint). Run installs it again after
+/// PetscInitialize and replaces it with the checkpointing handlers once the set-up is done.
+void InstallSetupStopHandlers(int rank);
+
 /// Run pdshrink on the options database; scene says where the options came from (printed; null
 /// or empty: the built-in default scene). Collective.
 PetscErrorCode Run(MPI_Comm comm, const char *scene);
