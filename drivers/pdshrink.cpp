@@ -16,8 +16,9 @@ static const char help[] =
   "Every option's default is the built-in default scene (inputs/default.opts); an options file\n"
   "or the command line overrides it option by option.\n"
   "Exit codes: 0 finished (or stopped by a signal or -time_stop_after after writing a checkpoint),\n"
-  "  1 error (one line 'pdshrink: error: ...'), 128+N stopped by signal N during set-up.\n\n";
+  "  1 error (one line 'pdshrink: error: ...'), 128+N stopped by signal N during set-up (mpirun reports 1).\n\n";
 
+#include <hdf5.h>
 #include <limits.h>
 #include <unistd.h>
 
@@ -130,6 +131,7 @@ int main(int argc, char **argv)
   PetscErrorPrintf = printf_default;
   if (ierr) return Fail("cannot read the options: %s", g_init_error[0] ? g_init_error : "PetscInitialize failed");
   PetscPushErrorHandler(pdshrink::ErrorHandler, nullptr);
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr); // no HDF5-DIAG stacks: the calls are checked and reported in one line
   ierr = pdshrink::Run(PETSC_COMM_WORLD, scene.c_str());
   // One PetscFinalize on every path (the run's objects are destroyed inside Run).
   const PetscErrorCode fin = PetscFinalize();

@@ -75,6 +75,7 @@ foreach(np 1 2)
   pdshrink_error_case(adr_not_converged ${np} "Mechanics ADR did not converge in -mech_max_it 2 iterations" ${T} -mech_max_it 2 -mech_error_if_not_converged)
   pdshrink_error_case(packing_timeout ${np} "not reached within -meso_max_time 0.2 s" ${T} -meso_fraction 0.6 -meso_max_time 0.2)
   pdshrink_error_case(flow_below_dt_min ${np} "flow step at t = 0.* s failed .* below -flow_dt_min 0.01 s" ${T} -flow_dS_max 1e-7 -flow_dt_min 0.01 -flow_dt_initial 0.01)
+  pdshrink_error_case(checkpoint_not_hdf5 ${np} "not_hdf5\\.h5" ${T} -time_restart not_hdf5.h5)
   # pdcracks: the same one-line errors.
   pdcracks_error_case(no_arguments ${np} "pdcracks: error: no -file given")
   pdcracks_error_case(missing_file ${np} "-file '/nonexistent/x.h5' cannot be read" -file /nonexistent/x.h5)
