@@ -1,14 +1,11 @@
 #include "pdshrink/coupling.h"
 
-#include <algorithm>
 #include <csignal>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
-#include <string>
 #include <unordered_set>
 
-#include "pdshrink/config.h"
 #include "pdshrink/log.h"
 
 namespace pdshrink {
@@ -30,90 +27,8 @@ void InstallStopHandlers()
   sigaction(SIGINT, &sa, nullptr);
 }
 
-PetscErrorCode TimeProcessOptions(MPI_Comm comm, TimeOptions *opt)
-{
-  std::vector<PetscReal> outs(kMaxOutputTimes + 1, 0.0);
-  PetscInt               nout = kMaxOutputTimes + 1; // one more than allowed: a longer list is an error, not cut
-  PetscBool              set  = PETSC_FALSE, help = PETSC_FALSE;
-  PetscFunctionBeginUser;
-  for (size_t i = 0; i < opt->outputs.size(); ++i) outs[i] = opt->outputs[i];
-  PetscCall(PetscOptionsHasHelp(nullptr, &help));
-  if (help) { // -help prints the first nout entries read: the whole list, given or default
-    const char *raw = nullptr;
-    PetscBool   found = PETSC_FALSE;
-    PetscCall(PetscOptionsFindPair(nullptr, nullptr, "-time_outputs", &raw, &found));
-    nout = (PetscInt)opt->outputs.size();
-    if (found && raw) {
-      nout = 1;
-      for (const char *c = raw; *c; ++c) nout += *c == ',';
-      nout = std::min<PetscInt>(nout, kMaxOutputTimes);
-    }
-  }
-  PetscOptionsBegin(comm, "time_", "Coupled time loop, output and checkpoints", "");
-  std::string text = "Output times, comma list, increasing [s], each > 0, at most 1000 (default";
-  for (size_t i = 0; i < opt->outputs.size(); ++i) text += (i ? "," : " ") + std::to_string((long long)opt->outputs[i]);
-  text += ")";
-  PetscCall(PetscOptionsRealArray("-outputs", text.c_str(), "", outs.data(), &nout, &set));
-  PetscCall(PetscOptionsReal("-mech_dsp", "Re-equilibrate the mechanics when max |Delta(S P)| since the last equilibrium exceeds this [MPa], > 0", "", opt->mech_dsp, &opt->mech_dsp, nullptr));
-  PetscCall(PetscOptionsReal("-interval_initial", "First coupling interval [s], > 0", "", opt->interval_initial, &opt->interval_initial, nullptr));
-  PetscCall(PetscOptionsReal("-interval_max", "Largest coupling interval [s], > 0", "", opt->interval_max, &opt->interval_max, nullptr));
-  PetscCall(PetscOptionsEnum("-coupling", "two_way (flow <-> mechanics), one_way (flow -> mechanics), flow_only", "", CouplingKinds, (PetscEnum)opt->coupling, (PetscEnum *)&opt->coupling, nullptr));
-  PetscCall(PetscOptionsReal("-checkpoint_interval", "Checkpoint every this many wall seconds [s], >= 0 (0: off)", "", opt->checkpoint_wall, &opt->checkpoint_wall, nullptr));
-  PetscCall(PetscOptionsReal("-checkpoint_sim_interval", "Checkpoint every this much simulated time [s], >= 0 (0: off)", "", opt->checkpoint_sim, &opt->checkpoint_sim, nullptr));
-  PetscCall(PetscOptionsReal("-progress_interval", "Progress line every this many wall seconds [s], >= 0", "", opt->progress_interval, &opt->progress_interval, nullptr));
-  PetscCall(PetscOptionsReal("-stop_after", "Checkpoint and stop after this wall time [s], >= 0 (0: off)", "", opt->stop_after_wall, &opt->stop_after_wall, nullptr));
-  PetscCall(PetscOptionsString("-restart", "Resume from this checkpoint file", "", opt->restart, opt->restart, sizeof opt->restart, nullptr));
-  PetscCall(PetscOptionsInt("-fixed_stress_its", "Fixed-stress passes per coupling interval [-], [0, 1000] (0: lagged split; > 0: every interval ends with an equilibrium)", "", opt->fixed_stress_its, &opt->fixed_stress_its, nullptr));
-  PetscCall(PetscOptionsReal("-fixed_stress_rtol", "Fixed-stress stop: max|P^{j+1} - P^j| <= rtol max|P| at the interval end [-], (0, 1)", "", opt->fixed_stress_rtol, &opt->fixed_stress_rtol, nullptr));
-  PetscCall(PetscOptionsReal("-fixed_stress_K", "Modulus K of the fixed-stress term (alpha^2 S^2/K)(P^{j+1} - P^j)/dt [MPa], >= 0 (0: paste E/(3(1 - 2 nu)), 10000 MPa at defaults)", "", opt->fixed_stress_K, &opt->fixed_stress_K, nullptr));
-  PetscCall(PetscOptionsBool("-fixed_stress_monitor", "Print the pressure change of every fixed-stress pass", "", opt->fixed_stress_monitor, &opt->fixed_stress_monitor, nullptr));
-  PetscOptionsEnd();
-  {
-    char      alias[PETSC_MAX_PATH_LEN] = "";
-    PetscBool aset                      = PETSC_FALSE;
-    PetscOptionsBegin(comm, nullptr, "Restart", "");
-    PetscCall(PetscOptionsString("-restart", "Resume from this checkpoint file (the same as -time_restart)", "", alias, alias, sizeof alias, &aset));
-    PetscOptionsEnd();
-    if (aset) {
-      PetscCheck(!opt->restart[0] || std::strcmp(opt->restart, alias) == 0, comm, PETSC_ERR_USER_INPUT, "-restart '%s' and -time_restart '%s' name different checkpoints: give one", alias, opt->restart);
-      std::snprintf(opt->restart, sizeof opt->restart, "%s", alias);
-    }
-  }
-  if (set) {
-    PetscCheck(nout > 0, comm, PETSC_ERR_USER_INPUT, "-time_outputs needs at least one time");
-    PetscCheck(nout <= kMaxOutputTimes, comm, PETSC_ERR_USER_INPUT, "-time_outputs lists more than %d times", kMaxOutputTimes);
-    opt->outputs.assign(outs.begin(), outs.begin() + nout);
-  }
-  for (size_t i = 0; i < opt->outputs.size(); ++i) {
-    PetscCall(CheckRange(comm, "-time_outputs", opt->outputs[i], "(0, inf)", "s"));
-    PetscCheck(std::isfinite(opt->outputs[i]), comm, PETSC_ERR_USER_INPUT, "-time_outputs must be finite, got %g", opt->outputs[i]);
-    PetscCheck(i == 0 || opt->outputs[i] > opt->outputs[i - 1], comm, PETSC_ERR_USER_INPUT, "-time_outputs must increase, got %g after %g", opt->outputs[i], opt->outputs[i - 1]);
-  }
-  PetscCall(CheckRange(comm, "-time_mech_dsp", opt->mech_dsp, "(0, inf)", "MPa"));
-  PetscCall(CheckRange(comm, "-time_interval_initial", opt->interval_initial, "(0, inf)", "s"));
-  PetscCall(CheckRange(comm, "-time_interval_max", opt->interval_max, "[0, inf)", "s"));
-  PetscCheck(opt->interval_max >= opt->interval_initial, comm, PETSC_ERR_USER_INPUT, "-time_interval_max must be >= -time_interval_initial %g s, got %g", opt->interval_initial, opt->interval_max);
-  PetscCall(CheckRange(comm, "-time_checkpoint_interval", opt->checkpoint_wall, "[0, inf)", "s"));
-  PetscCall(CheckRange(comm, "-time_checkpoint_sim_interval", opt->checkpoint_sim, "[0, inf)", "s"));
-  PetscCall(CheckRange(comm, "-time_progress_interval", opt->progress_interval, "[0, inf)", "s"));
-  PetscCall(CheckRange(comm, "-time_stop_after", opt->stop_after_wall, "[0, inf)", "s"));
-  PetscCall(CheckRange(comm, "-time_fixed_stress_its", (double)opt->fixed_stress_its, "[0, 1000]"));
-  PetscCall(CheckRange(comm, "-time_fixed_stress_rtol", opt->fixed_stress_rtol, "(0, 1)"));
-  PetscCall(CheckRange(comm, "-time_fixed_stress_K", opt->fixed_stress_K, "[0, inf)", "MPa"));
-  if (opt->restart[0]) {
-    PetscMPIInt rank;
-    int         ok = 1;
-    PetscCallMPI(MPI_Comm_rank(comm, &rank));
-    if (!rank) {
-      FILE *f = std::fopen(opt->restart, "rb");
-      ok      = f != nullptr;
-      if (f) std::fclose(f);
-    }
-    PetscCallMPI(MPI_Bcast(&ok, 1, MPI_INT, 0, comm));
-    PetscCheck(ok, comm, PETSC_ERR_USER_INPUT, "-time_restart '%s' cannot be read", opt->restart);
-  }
-  PetscFunctionReturn(0);
-}
+// TimeProcessOptions: src/config.cpp, with the other configuration checks.
+
 } // namespace pdshrink
 
 namespace pdshrink {
