@@ -26,70 +26,8 @@ void InstallStopHandlers()
   sigaction(SIGINT, &sa, nullptr);
 }
 
-PetscErrorCode TimeProcessOptions(MPI_Comm comm, TimeOptions *opt)
-{
-  PetscReal outs[64];
-  PetscInt  nout = 64;
-  PetscBool set  = PETSC_FALSE;
-  PetscFunctionBeginUser;
-  for (size_t i = 0; i < opt->outputs.size(); ++i) outs[i] = opt->outputs[i];
-  PetscOptionsBegin(comm, "time_", "Coupled time loop, output and checkpoints", "");
-  PetscCall(PetscOptionsRealArray("-outputs", "Output times, comma list, increasing [s], > 0", "", outs, &nout, &set));
-  PetscCall(PetscOptionsReal("-mech_dsp", "Re-equilibrate the mechanics when max |Delta(S P)| since the last equilibrium exceeds this [MPa], > 0", "", opt->mech_dsp, &opt->mech_dsp, nullptr));
-  PetscCall(PetscOptionsReal("-interval_initial", "First coupling interval [s], > 0", "", opt->interval_initial, &opt->interval_initial, nullptr));
-  PetscCall(PetscOptionsReal("-interval_max", "Largest coupling interval [s], > 0", "", opt->interval_max, &opt->interval_max, nullptr));
-  PetscCall(PetscOptionsEnum("-coupling", "two_way (flow <-> mechanics), one_way (flow -> mechanics), flow_only", "", CouplingKinds, (PetscEnum)opt->coupling, (PetscEnum *)&opt->coupling, nullptr));
-  PetscCall(PetscOptionsReal("-checkpoint_interval", "Checkpoint every this many wall seconds [s], >= 0 (0: off)", "", opt->checkpoint_wall, &opt->checkpoint_wall, nullptr));
-  PetscCall(PetscOptionsReal("-checkpoint_sim_interval", "Checkpoint every this much simulated time [s], >= 0 (0: off)", "", opt->checkpoint_sim, &opt->checkpoint_sim, nullptr));
-  PetscCall(PetscOptionsReal("-progress_interval", "Progress line every this many wall seconds [s], >= 0", "", opt->progress_interval, &opt->progress_interval, nullptr));
-  PetscCall(PetscOptionsReal("-stop_after", "Checkpoint and stop after this wall time [s], >= 0 (0: off)", "", opt->stop_after_wall, &opt->stop_after_wall, nullptr));
-  PetscCall(PetscOptionsString("-restart", "Resume from this checkpoint file", "", opt->restart, opt->restart, sizeof opt->restart, nullptr));
-  PetscCall(PetscOptionsInt("-fixed_stress_its", "Fixed-stress passes per coupling interval [-], [0, 1000] (0: lagged split; > 0: every interval ends with an equilibrium)", "", opt->fixed_stress_its, &opt->fixed_stress_its, nullptr));
-  PetscCall(PetscOptionsReal("-fixed_stress_rtol", "Fixed-stress stop: max|P^{j+1} - P^j| <= rtol max|P| at the interval end [-], (0, 1)", "", opt->fixed_stress_rtol, &opt->fixed_stress_rtol, nullptr));
-  PetscCall(PetscOptionsReal("-fixed_stress_K", "Modulus K of the fixed-stress term (alpha^2 S^2/K)(P^{j+1} - P^j)/dt [MPa], >= 0 (0: paste E/(3(1 - 2 nu)), 10000 MPa at defaults)", "", opt->fixed_stress_K, &opt->fixed_stress_K, nullptr));
-  PetscCall(PetscOptionsBool("-fixed_stress_monitor", "Print the pressure change of every fixed-stress pass", "", opt->fixed_stress_monitor, &opt->fixed_stress_monitor, nullptr));
-  PetscOptionsEnd();
-  {
-    char      alias[PETSC_MAX_PATH_LEN] = "";
-    PetscBool aset                      = PETSC_FALSE;
-    PetscOptionsBegin(comm, nullptr, "Restart", "");
-    PetscCall(PetscOptionsString("-restart", "Resume from this checkpoint file (the same as -time_restart)", "", alias, alias, sizeof alias, &aset));
-    PetscOptionsEnd();
-    if (aset) {
-      PetscCheck(!opt->restart[0] || std::strcmp(opt->restart, alias) == 0, comm, PETSC_ERR_USER_INPUT, "-restart '%s' and -time_restart '%s' name different checkpoints: give one", alias, opt->restart);
-      std::snprintf(opt->restart, sizeof opt->restart, "%s", alias);
-    }
-  }
-  if (set) {
-    PetscCheck(nout > 0, comm, PETSC_ERR_USER_INPUT, "-time_outputs needs at least one time");
-    opt->outputs.assign(outs, outs + nout);
-  }
-  for (size_t i = 0; i < opt->outputs.size(); ++i) {
-    PetscCheck(opt->outputs[i] > 0 && std::isfinite(opt->outputs[i]), comm, PETSC_ERR_USER_INPUT, "-time_outputs must be > 0 s, got %g", opt->outputs[i]);
-    PetscCheck(i == 0 || opt->outputs[i] > opt->outputs[i - 1], comm, PETSC_ERR_USER_INPUT, "-time_outputs must increase, got %g after %g", opt->outputs[i], opt->outputs[i - 1]);
-  }
-  PetscCheck(opt->mech_dsp > 0, comm, PETSC_ERR_USER_INPUT, "-time_mech_dsp must be > 0 MPa, got %g", opt->mech_dsp);
-  PetscCheck(opt->interval_initial > 0, comm, PETSC_ERR_USER_INPUT, "-time_interval_initial must be > 0 s, got %g", opt->interval_initial);
-  PetscCheck(opt->interval_max >= opt->interval_initial, comm, PETSC_ERR_USER_INPUT, "-time_interval_max must be >= -time_interval_initial, got %g", opt->interval_max);
-  PetscCheck(opt->checkpoint_wall >= 0 && opt->checkpoint_sim >= 0 && opt->progress_interval >= 0 && opt->stop_after_wall >= 0, comm, PETSC_ERR_USER_INPUT,
-             "-time_checkpoint_interval, -time_checkpoint_sim_interval, -time_progress_interval and -time_stop_after must be >= 0");
-  PetscCheck(opt->fixed_stress_its >= 0 && opt->fixed_stress_its <= 1000, comm, PETSC_ERR_USER_INPUT, "-time_fixed_stress_its, %" PetscInt_FMT ", is out of range, [0, 1000]", opt->fixed_stress_its);
-  PetscCheck(std::isfinite(opt->fixed_stress_rtol) && opt->fixed_stress_rtol > 0 && opt->fixed_stress_rtol < 1, comm, PETSC_ERR_USER_INPUT, "-time_fixed_stress_rtol, %g, is out of range, (0, 1)", opt->fixed_stress_rtol);
-  PetscCheck(std::isfinite(opt->fixed_stress_K) && opt->fixed_stress_K >= 0, comm, PETSC_ERR_USER_INPUT, "-time_fixed_stress_K, %g MPa, must be >= 0", opt->fixed_stress_K);
-  if (opt->restart[0]) {
-    PetscMPIInt rank;
-    int         ok = 1;
-    PetscCallMPI(MPI_Comm_rank(comm, &rank));
-    if (!rank) {
-      FILE *f = std::fopen(opt->restart, "rb");
-      ok      = f != nullptr;
-      if (f) std::fclose(f);
-    }
-    PetscCallMPI(MPI_Bcast(&ok, 1, MPI_INT, 0, comm));
-    PetscCheck(ok, comm, PETSC_ERR_USER_INPUT, "-time_restart '%s' cannot be read", opt->restart);
-  }
-  PetscFunctionReturn(0);
-}
+// TimeProcessOptions: src/config.cpp, with the other configuration checks.
+
 } // namespace pdshrink
 
 namespace pdshrink {
@@ -120,11 +58,7 @@ PetscErrorCode Simulation::Setup(MPI_Comm comm, const GeomOptions &geom, const P
     PetscCallMPI(MPI_Allreduce(&nagg, &all, 1, MPI_INT64_T, MPI_SUM, comm));
     PetscCall(MesoPrintSummary(comm, meso_, geom.specimen, (double)all * dom_.volume / geom.specimen.Volume()));
   }
-  PetscCheck(flow.crack_flow == CRACK_FLOW_NONE || topt_.coupling == COUPLING_TWO_WAY, comm, PETSC_ERR_USER_INPUT,
-             "-flow_crack_flow cubic feeds the crack openings back to the flow: it needs -time_coupling two_way");
-  PetscCheck(topt_.fixed_stress_its == 0 || topt_.coupling == COUPLING_TWO_WAY, comm, PETSC_ERR_USER_INPUT, "-time_fixed_stress_its %" PetscInt_FMT " iterates the two-way split: it needs -time_coupling two_way",
-             topt_.fixed_stress_its);
-  PetscCheck(topt_.fixed_stress_its == 0 || flow.scheme == FLOW_IMPLICIT, comm, PETSC_ERR_USER_INPUT, "-time_fixed_stress_its %" PetscInt_FMT " needs -flow_scheme implicit", topt_.fixed_stress_its);
+  // The options were checked against each other before any work (VerifyConfiguration, config.cpp).
   PetscCall(flow_.Setup(dom_, mat_, flow));
   if (topt_.coupling != COUPLING_FLOW_ONLY) PetscCall(mech_.Setup(dom_, mat_, mech));
   sp_eq_.assign(dom_.n_owned, 0.0);
