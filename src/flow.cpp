@@ -61,6 +61,7 @@ PetscErrorCode FlowProcessOptions(MPI_Comm comm, FlowOptions *o)
   PetscCall(PetscOptionsReal("-dt_max", "Largest implicit step [s], >= dt_min", "", o->dt_max, &o->dt_max, nullptr));
   PetscCall(PetscOptionsReal("-dt_initial", "First implicit step [s], [dt_min, dt_max]", "", o->dt_initial, &o->dt_initial, nullptr));
   PetscCall(PetscOptionsEnum("-kr_average", "Bond relative permeability from its endpoints", "", KrAverages, (PetscEnum)o->kr_average, (PetscEnum *)&o->kr_average, nullptr));
+  PetscCall(PetscOptionsEnum("-boundary", "Drying boundary: shell (P_env over the shell, first order), surface (P_env where each bond crosses the surface, Kirchhoff bond k_r), surface_mean (crossing point, -flow_kr_average)", "", FlowBoundaries, (PetscEnum)o->boundary, (PetscEnum *)&o->boundary, nullptr));
   PetscCall(PetscOptionsBool("-linear", "Linear diffusion for verification: k_r = 1, S = 1, constant storage", "", o->linear, &o->linear, nullptr));
   PetscCall(PetscOptionsReal("-storage", "Storage of the linear mode [1/MPa], >= 0 (0: C(P = 0) = 1.695e-4 at defaults)", "", o->storage, &o->storage, nullptr));
   PetscCall(PetscOptionsEnum("-crack_flow", "Flow along broken bonds: none, or cubic law: a broken bond uses k + w^3/(12 dx) [mm^2], w its opening [mm] (needs -time_coupling two_way, -flow_scheme implicit)", "", CrackFlows, (PetscEnum)o->crack_flow, (PetscEnum *)&o->crack_flow, nullptr));
@@ -125,6 +126,8 @@ PetscErrorCode Flow::Setup(const Domain &d, const Materials &mat, const FlowOpti
     S_env_ = st.S, kr_env_ = st.kr;
   }
   const double kappa = mat.Constants(d.delta, d.calibration).kappa;
+  kirchhoff_         = KirchhoffPotential(opt.retention);
+  surface_kirchhoff_ = opt.boundary == FLOW_BOUNDARY_SURFACE && !opt.linear;
   const double V     = d.volume;
 
   // Flow numbering of the owned paste points, contiguous per rank.
@@ -175,9 +178,11 @@ PetscErrorCode Flow::Setup(const Domain &d, const Materials &mat, const FlowOpti
         col = flow_of_[q];
         PetscCheck(col >= 0, PETSC_COMM_SELF, PETSC_ERR_PLIB, "paste partner without a flow index");
       } else PetscCheck(d.phase[q] == PHASE_SHELL, PETSC_COMM_SELF, PETSC_ERR_PLIB, "flow bond to an aggregate point");
+      // -flow_boundary surface*: P_env at the surface crossing, fraction theta of the bond (flow_boundary.h).
+      const double theta = col < 0 && opt.boundary != FLOW_BOUNDARY_SHELL ? std::max(kSurfaceThetaMin, SurfaceCrossingFraction(d.geom.specimen, &d.x[3 * l], &d.x[3 * q])) : 1.0;
       fb_partner_.push_back(q);
       fb_col_.push_back(col);
-      fb_coef_.push_back(a);
+      fb_coef_.push_back(a / theta);
       fb_domain_.push_back(b);
       sum += a;
     }
@@ -309,12 +314,12 @@ PetscErrorCode Flow::Residual(const std::vector<double> &P, double dt, double *n
     const double  Wi = WaterOf(Pi);
     W_try_[r]        = Wi;
     const double dW  = (Wi - W_old_[r]) * V;
-    double       flux = 0, q = 0, fabs_sum = 0;
+    double       flux = 0, q = 0, fabs_sum = 0, kK = -1; // kK: Kirchhoff k_r of the shell bonds, once per row
     for (int32_t b = row_start_[r]; b < row_start_[r + 1]; ++b) {
       const int32_t j   = fb_partner_[b];
       const bool    sh  = fb_col_[b] < 0;
       const double  Pj  = P[j];
-      const double  kb  = BondRelativePermeability(opt_.kr_average, kri, sh ? kr_env_ : kr_[j], Pi, Pj);
+      const double  kb  = sh && surface_kirchhoff_ ? (kK < 0 ? (kK = SurfaceMean(Pi, kri)) : kK) : BondRelativePermeability(opt_.kr_average, kri, sh ? kr_env_ : kr_[j], Pi, Pj);
       const double  f   = fb_eff_[b] * kb * (Pj - Pi);
       flux += f;
       fabs_sum += std::fabs(f);
@@ -357,12 +362,16 @@ PetscErrorCode Flow::AssembleJacobian(const std::vector<double> &P, double dt)
     const double  Pi = P[l], kri = kr_[l];
     const size_t d0 = k;
     ++k;
-    double diag = Cl_[l] * V / dt + (newton ? alpha_ * dSl_[l] * theta_dot_[r] * V : 0.0);
+    double diag = Cl_[l] * V / dt + (newton ? alpha_ * dSl_[l] * theta_dot_[r] * V : 0.0), kK = -1;
     for (int32_t b = row_start_[r]; b < row_start_[r + 1]; ++b) {
       const int32_t j   = fb_partner_[b];
       const bool    sh  = fb_col_[b] < 0;
       const double  Pj  = P[j], krj = sh ? kr_env_ : kr_[j];
       const double  a   = fb_eff_[b];
+      if (sh && surface_kirchhoff_) { // a [phi(P_i) - phi(P_env)]: derivative a k_r(P_i) exactly
+        diag += a * (newton ? kri : (kK < 0 ? (kK = SurfaceMean(Pi, kri)) : kK));
+        continue;
+      }
       const double  kb  = BondRelativePermeability(opt_.kr_average, kri, krj, Pi, Pj);
       double        off = -a * kb;
       diag += a * kb;
@@ -447,12 +456,13 @@ PetscErrorCode Flow::TryExplicit(double dt, PetscInt *nits)
   for (PetscInt r = 0; r < n_; ++r) {
     const int32_t l  = paste_[r];
     const double  Pi = P_[l], kri = kr_[l];
-    double        flux = 0, q = 0;
+    double        flux = 0, q = 0, kK = -1;
     for (int32_t b = row_start_[r]; b < row_start_[r + 1]; ++b) {
       const int32_t j  = fb_partner_[b];
       const bool    sh = fb_col_[b] < 0;
       const double  Pj = P_[j];
-      const double  f  = fb_eff_[b] * BondRelativePermeability(opt_.kr_average, kri, sh ? kr_env_ : kr_[j], Pi, Pj) * (Pj - Pi);
+      const double  kb = sh && surface_kirchhoff_ ? (kK < 0 ? (kK = SurfaceMean(Pi, kri)) : kK) : BondRelativePermeability(opt_.kr_average, kri, sh ? kr_env_ : kr_[j], Pi, Pj);
+      const double  f  = fb_eff_[b] * kb * (Pj - Pi);
       flux += f;
       if (sh) q += f;
     }
@@ -660,7 +670,7 @@ PetscErrorCode Flow::PlaneFlux(int axis, double position, double *q) const
       if (xi < position && xj > position) sign = 1;
       else if (sh && xj < position && xi > position) sign = -1;
       if (sign == 0) continue;
-      const double kb = BondRelativePermeability(opt_.kr_average, kr(l), kr(j), P_[l], P_[j]);
+      const double kb = sh && surface_kirchhoff_ ? SurfaceMean(P_[l], kr(l)) : BondRelativePermeability(opt_.kr_average, kr(l), kr(j), P_[l], P_[j]);
       Add(s, sign * fb_eff_[b] * kb * (P_[l] - P_[j]));
     }
   }

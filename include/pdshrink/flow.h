@@ -23,6 +23,7 @@
 #include <vector>
 
 #include "pdshrink/domain.h"
+#include "pdshrink/flow_boundary.h"
 #include "pdshrink/kernels_flow.h"
 #include "pdshrink/materials.h"
 
@@ -48,6 +49,7 @@ struct FlowOptions {
   double          dt_max      = 600;          // [s]
   double          dt_initial  = 0.01;         // [s]
   KrAverage       kr_average  = KR_ARITHMETIC;
+  FlowBoundary    boundary    = FLOW_BOUNDARY_SHELL; // drying-boundary treatment (flow_boundary.h)
   PetscBool       linear      = PETSC_FALSE; // k_r = 1, S = 1, constant storage (verification)
   double          storage     = 0;           // linear storage [1/MPa]; 0 = C(P = 0)
   CrackFlow       crack_flow  = CRACK_FLOW_NONE;
@@ -192,6 +194,14 @@ private:
   /// rounding to the closure of a small step.
   double         WaterOf(double P) const;
   double         ScaleFloor() const { return 1e-12 * pore_volume_; }
+  /// Bond k_r of a shell bond of a paste point at P_i (k_r kr_i) in -flow_boundary surface: the
+  /// Kirchhoff mean [phi(P_i) - phi(P_env)]/(P_i - P_env), so a kbar (P_env - P_i) = a [phi(P_env) - phi(P_i)].
+  double         SurfaceMean(double Pi, double kri) const
+  {
+    const double dq = -P_env_ - (-Pi);
+    if (!(std::fabs(dq) > 1e-9 * std::fabs(P_env_))) return kri;
+    return (kirchhoff_(-P_env_) - kirchhoff_(-Pi)) / dq;
+  }
 
   const Domain *d_ = nullptr;
   FlowOptions   opt_;
@@ -199,6 +209,8 @@ private:
   WaterContent  wc_;
   double        alpha_ = 0, phi_ = 0, k_over_mu_ = 0, C_lin_ = 0, pore_volume_ = 0;
   double        P_env_ = 0, S_env_ = 1, kr_env_ = 1, dt_stable_ = 0;
+  KirchhoffPotential kirchhoff_;
+  bool               surface_kirchhoff_ = false; // shell bonds in the Kirchhoff form (-flow_boundary surface, nonlinear)
 
   PetscInt              n_ = 0, N_ = 0, fstart_ = 0; // owned paste points, global, first flow index
   std::vector<int32_t>  paste_;                      // Domain local index of flow row r
