@@ -3,7 +3,7 @@
 // -geom_diameter (9 mm) drying through its lateral face with sealed ends, so the answer does not
 // depend on z and a short cylinder (-bench_layers lattice layers, H = layers dx) is the same 1D
 // radial problem as the 9 x 18 mm specimen with sealed ends. Reference: the independent
-// axisymmetric finite-volume solution (tests/common/fd_reference.h, -bench_fd_cells graded cells,
+// axisymmetric finite-volume solution (include/pdshrink/reference/fd_reference.h, -bench_fd_cells graded cells,
 // dt_rel = dS_max = -bench_fd_dt; with -bench_richardson also at half of that, extrapolated).
 // Loss per unit volume: PD water loss / (paste points dx^3), FD W0 - mean W.
 //
@@ -15,7 +15,7 @@
 #include <cstdio>
 #include <vector>
 
-#include "../tests/common/fd_reference.h"
+#include "pdshrink/reference/fd_reference.h"
 #include "pdshrink/flow.h"
 #include "pdshrink/log.h"
 

@@ -2,7 +2,7 @@
 // the surface-crossing fraction against hand values, the Kirchhoff potential against an
 // independent quadrature and against k_r (its derivative), the linear slab against erf (the
 // shell's delta/4 water deficit must vanish with the surface treatment) and the nonlinear sealed
-// cylinder against the independent axisymmetric FD reference (tests/common/fd_reference.h): the
+// cylinder against the independent axisymmetric FD reference (include/pdshrink/reference/fd_reference.h): the
 // surface treatment is within a tolerance of the reference and converges at a higher order in dx
 // than the shell.
 #include <gtest/gtest.h>
@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "analytic_diffusion.h"
-#include "fd_reference.h"
+#include "pdshrink/reference/fd_reference.h"
 #include "pdshrink/flow.h"
 #include "pdshrink/log.h"
 

@@ -1,6 +1,6 @@
 // Nonlinear drying of homogeneous paste (MODEL.md defaults: van Genuchten retention, Mualem k_r,
 // storage C(P), RH 50 %, 20 C): cylinders with sealed ends (axisymmetric, no z dependence) against
-// the fine 1D finite-volume reference (tests/common/fd_reference.h, 1000 graded cells), the early
+// the fine 1D finite-volume reference (include/pdshrink/reference/fd_reference.h, 1000 graded cells), the early
 // sqrt(t) law, boundedness and the water-volume closure of every step.
 //
 // The PD water loss differs from the local model by the nonlocal boundary layer of the drying
