@@ -318,8 +318,9 @@ PetscErrorCode VerifyConfiguration(MPI_Comm comm, const Configuration &c)
     PetscCheck(time.outputs[i] - time.outputs[i - 1] >= 1e-9 * time.outputs[i], comm, PETSC_ERR_USER_INPUT, "-time_outputs %.17g and %.17g are closer than 1e-9 of their value: no step can fall between them",
                time.outputs[i - 1], time.outputs[i]);
   const double P_env = KelvinPressure(flow.rh, flow.temperature);
-  PetscCheck(c.geom.specimen.drying_faces != 0, comm, PETSC_ERR_USER_INPUT, "-geom_dry_faces none: no face dries, so there is no load and nothing to compute; give at least one drying face");
-  PetscCheck(flow.rh < 1, comm, PETSC_ERR_USER_INPUT, "-flow_rh 1: saturated air dries nothing (P_env = 0), so there is no load and nothing to compute; give a humidity below 1");
+  // -geom_dry_faces none and -flow_rh 1 are valid: no load, every equilibrium is reached at once
+  // (the mechanics' exact zero-load test), so such a run finishes in a few flow steps
+  // (regression.zero_load).
   if (time.coupling != COUPLING_FLOW_ONLY) {
     const double n_eq = std::fabs(P_env) / time.mech_dsp; // equilibria the S P change alone requires
     PetscCheck(n_eq <= 1e5, comm, PETSC_ERR_USER_INPUT, "-time_mech_dsp %g MPa: the environment's |P_env| = %.4g MPa needs at least %.3g equilibria (at most 1e5); give a larger -time_mech_dsp", time.mech_dsp,
