@@ -30,6 +30,12 @@ file(GLOB PDSHRINK_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/*.cpp)
 # The convex-geometry code (GJK, SAT, densification) measured about 2x faster at -O2 than -O3.
 set_source_files_properties(${CMAKE_SOURCE_DIR}/src/shapes.cpp ${CMAKE_SOURCE_DIR}/src/mesostructure.cpp PROPERTIES COMPILE_OPTIONS "-O2")
 add_library(pdshrink_core ${PDSHRINK_SOURCES})
+# Version and git commit for the output files' attributes, refreshed at every build.
+add_custom_target(pdshrink_version_header
+  COMMAND ${CMAKE_COMMAND} -DSRC=${CMAKE_SOURCE_DIR} -DOUT=${CMAKE_BINARY_DIR}/generated/pdshrink_version.h -DVERSION=${PROJECT_VERSION} -P ${CMAKE_SOURCE_DIR}/cmake/version.cmake
+  BYPRODUCTS ${CMAKE_BINARY_DIR}/generated/pdshrink_version.h)
+add_dependencies(pdshrink_core pdshrink_version_header)
+target_include_directories(pdshrink_core PRIVATE ${CMAKE_BINARY_DIR}/generated)
 target_include_directories(pdshrink_core PUBLIC ${CMAKE_SOURCE_DIR}/include ${METIS_INCLUDE_DIR})
 target_compile_options(pdshrink_core PRIVATE ${PDSHRINK_WARN} ${PDSHRINK_FAST})
 target_link_libraries(pdshrink_core PUBLIC PkgConfig::PETSC MPI::MPI_CXX ${HDF5_C_LIBRARIES} Eigen3::Eigen ${METIS_LIBRARY})

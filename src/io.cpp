@@ -1,13 +1,13 @@
 #include "pdshrink/io.h"
 
-#include <sys/stat.h>
-#include <unistd.h>
-
-#include <cerrno>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
+#include <system_error>
 
 #include "pdshrink/log.h"
+#include "pdshrink_version.h"
 
 namespace pdshrink {
 
@@ -15,26 +15,104 @@ namespace {
 /// mkdir -p; returns 0 on success.
 int MakeDirs(const char *path)
 {
-  char buf[PETSC_MAX_PATH_LEN];
-  std::snprintf(buf, sizeof buf, "%s", path);
-  for (char *p = buf + 1; *p; ++p)
-    if (*p == '/') {
-      *p = 0;
-      if (mkdir(buf, 0755) && errno != EEXIST) return -1;
-      *p = '/';
-    }
-  if (mkdir(buf, 0755) && errno != EEXIST) return -1;
-  return 0;
+  std::error_code ec;
+  std::filesystem::create_directories(path, ec);
+  return !ec && std::filesystem::is_directory(path, ec) ? 0 : -1;
+}
+
+/// An HDF5 identifier closed when it goes out of scope.
+struct H5Id {
+  hid_t id = -1;
+  herr_t (*close)(hid_t);
+  H5Id(hid_t i, herr_t (*c)(hid_t)) : id(i), close(c) {}
+  ~H5Id()
+  {
+    if (id >= 0) close(id);
+  }
+  H5Id(const H5Id &)            = delete;
+  H5Id &operator=(const H5Id &) = delete;
+  operator hid_t() const { return id; }
+  bool ok() const { return id >= 0; }
+};
+
+/// Units and meaning of every field the output writes (README "Viewing the results").
+struct FieldInfo {
+  const char *name, *units, *description;
+};
+const FieldInfo kFields[] = {
+  {"coordinates", "mm", "reference position x y z; cylinder axis at x = y = 0, bottom face z = 0"},
+  {"connectivity", "1", "Polyvertex connectivity: cell i is point i"},
+  {"phase", "1", "phase code: 0 cement paste, 1 aggregate, 2 drying shell (boundary points, not material); -1 off the lattice"},
+  {"specimen", "1", "1 specimen (material) point, 0 drying-shell point or off the lattice"},
+  {"particle_id", "1", "aggregate index into /mesostructure, -1 for paste and shell"},
+  {"owner_rank", "1", "MPI rank that owned the point in the run that wrote the file"},
+  {"neighbours", "1", "number of stored bonds of the point"},
+  {"P", "MPa", "liquid pressure relative to atmospheric; negative = capillary suction (p_c = -P), shell: environment's Kelvin pressure"},
+  {"S", "1", "liquid saturation (1 saturated)"},
+  {"u", "mm", "displacement x y z"},
+  {"damage", "1", "1 - (intact / all bonds of the point, partial-volume weighted): 0 intact, 1 every bond broken"},
+  {"theta", "1", "nonlocal dilatation (volumetric strain, intact bonds); negative = contraction (shrinkage)"},
+  {"broken_pairs", "1", "broken bonds as pairs of natural point ids (row = one bond, lower id first)"},
+};
+const FieldInfo *Info(const std::string &name)
+{
+  for (const auto &f : kFields)
+    if (name == f.name) return &f;
+  return nullptr;
+}
+
+/// Write a scalar string attribute; returns < 0 on failure. Not collective by itself (the same
+/// value on every rank makes it a collective metadata write).
+herr_t StringAttr(hid_t obj, const char *name, const std::string &v)
+{
+  hid_t type = H5Tcopy(H5T_C_S1);
+  if (type < 0) return -1;
+  herr_t st = H5Tset_size(type, v.size() + 1);
+  hid_t  sp = H5Screate(H5S_SCALAR);
+  if (H5Aexists(obj, name) > 0) H5Adelete(obj, name);
+  hid_t att = st < 0 || sp < 0 ? -1 : H5Acreate2(obj, name, type, sp, H5P_DEFAULT, H5P_DEFAULT);
+  st        = att < 0 ? -1 : H5Awrite(att, type, v.c_str());
+  if (att >= 0) H5Aclose(att);
+  if (sp >= 0) H5Sclose(sp);
+  H5Tclose(type);
+  return st;
+}
+herr_t DoubleAttr(hid_t obj, const char *name, const double *v, hsize_t n)
+{
+  hid_t sp = n == 1 ? H5Screate(H5S_SCALAR) : H5Screate_simple(1, &n, nullptr);
+  if (sp < 0) return -1;
+  if (H5Aexists(obj, name) > 0) H5Adelete(obj, name);
+  hid_t  att = H5Acreate2(obj, name, H5T_NATIVE_DOUBLE, sp, H5P_DEFAULT, H5P_DEFAULT);
+  herr_t st  = att < 0 ? -1 : H5Awrite(att, H5T_NATIVE_DOUBLE, v);
+  if (att >= 0) H5Aclose(att);
+  H5Sclose(sp);
+  return st;
+}
+/// "units" and "description" of a dataset named after its last path component.
+herr_t DescribeDataset(hid_t file, const std::string &path)
+{
+  const FieldInfo *fi = Info(path.substr(path.rfind('/') + 1));
+  if (!fi) return 0;
+  hid_t ds = H5Dopen2(file, path.c_str(), H5P_DEFAULT);
+  if (ds < 0) return -1;
+  herr_t st = StringAttr(ds, "units", fi->units);
+  if (st >= 0) st = StringAttr(ds, "description", fi->description);
+  H5Dclose(ds);
+  return st;
 }
 /// Select rows [start, start + count) of a file space for this rank (none when count is 0) and
 /// return the matching memory space. Not collective.
-hid_t SelectRows(hid_t fs, int rank, const hsize_t start[2], const hsize_t count[2])
+hid_t SelectRows(hid_t fs, int rank, const hsize_t *start, const hsize_t *count)
 {
   hid_t ms = H5Screate_simple(rank, count, nullptr);
+  if (ms < 0) return ms;
   if (count[0] == 0) {
     H5Sselect_none(fs);
     H5Sselect_none(ms);
-  } else H5Sselect_hyperslab(fs, H5S_SELECT_SET, start, nullptr, count, nullptr);
+  } else if (H5Sselect_hyperslab(fs, H5S_SELECT_SET, start, nullptr, count, nullptr) < 0) {
+    H5Sclose(ms);
+    return -1;
+  }
   return ms;
 }
 
@@ -42,10 +120,13 @@ hid_t SelectRows(hid_t fs, int rank, const hsize_t start[2], const hsize_t count
 hid_t CollectiveTransfer()
 {
   hid_t xfer = H5Pcreate(H5P_DATASET_XFER);
-  H5Pset_dxpl_mpio(xfer, H5FD_MPIO_COLLECTIVE);
+  if (xfer >= 0) H5Pset_dxpl_mpio(xfer, H5FD_MPIO_COLLECTIVE);
   return xfer;
 }
 } // namespace
+
+const char *ProgramVersion() { return PDSHRINK_VERSION_STRING; }
+const char *ProgramCommit() { return PDSHRINK_GIT_COMMIT; }
 
 PetscErrorCode OutputProcessOptions(MPI_Comm comm, OutputOptions *opt)
 {
@@ -87,6 +168,19 @@ Output::~Output()
     if (from_[c]) VecDestroy(&from_[c]);
     if (to_[c]) VecDestroy(&to_[c]);
   }
+  for (int c = 0; c < 8; ++c) {
+    if (gsc_[c]) VecScatterDestroy(&gsc_[c]);
+    if (gto_[c]) VecDestroy(&gto_[c]);
+  }
+}
+
+PetscErrorCode Output::Collective(int ok, const char *what, const std::string &path) const
+{
+  int all = 0;
+  PetscFunctionBeginUser;
+  PetscCallMPI(MPI_Allreduce(&ok, &all, 1, MPI_INT, MPI_MIN, dom_->comm));
+  PetscCheck(all, dom_->comm, PETSC_ERR_FILE_WRITE, "%s %s failed (disk full or not writable?); the files hold the steps up to the last complete one", what, path.c_str());
+  PetscFunctionReturn(0);
 }
 
 PetscErrorCode Output::ScatterFor(PetscInt ncomp, Vec *from, Vec *to, VecScatter *sc)
@@ -119,6 +213,40 @@ PetscErrorCode Output::ScatterFor(PetscInt ncomp, Vec *from, Vec *to, VecScatter
   PetscFunctionReturn(0);
 }
 
+PetscErrorCode Output::GridScatterFor(PetscInt ncomp, bool specimen_only, Vec *from, Vec *to, VecScatter *sc)
+{
+  Vec        nto;
+  VecScatter nsc;
+  PetscFunctionBeginUser;
+  PetscCall(ScatterFor(ncomp, from, &nto, &nsc)); // the owned layout is shared
+  const int c = (int)(2 * ncomp) + (specimen_only ? 1 : 0);
+  if (!gsc_[c]) {
+    const Domain  &d   = *dom_;
+    const Lattice &lat = d.lattice;
+    const PetscInt plane = (PetscInt)lat.NI() * lat.NJ();
+    PetscInt       nkl = PETSC_DECIDE, NK = lat.NK();
+    PetscCall(PetscSplitOwnership(d.comm, &nkl, &NK)); // whole k planes per rank
+    PetscCall(VecCreateMPI(d.comm, ncomp * nkl * plane, ncomp * NK * plane, &gto_[c]));
+    std::vector<PetscInt> ifrom, ito;
+    for (PetscInt l = 0; l < d.n_owned; ++l) {
+      if (specimen_only && d.phase[l] == PHASE_SHELL) continue;
+      int i, j, k;
+      lat.CellOf(&d.x[3 * l], &i, &j, &k);
+      ifrom.push_back(d.rstart + l);
+      ito.push_back(((PetscInt)(k - lat.K0()) * lat.NJ() + (j - lat.J0())) * lat.NI() + (i - lat.I0()));
+    }
+    IS isf, ist;
+    PetscCall(ISCreateBlock(d.comm, ncomp, (PetscInt)ifrom.size(), ifrom.data(), PETSC_COPY_VALUES, &isf));
+    PetscCall(ISCreateBlock(d.comm, ncomp, (PetscInt)ito.size(), ito.data(), PETSC_COPY_VALUES, &ist));
+    PetscCall(VecScatterCreate(*from, isf, gto_[c], ist, &gsc_[c]));
+    PetscCall(ISDestroy(&isf));
+    PetscCall(ISDestroy(&ist));
+  }
+  *to = gto_[c];
+  *sc = gsc_[c];
+  PetscFunctionReturn(0);
+}
+
 PetscErrorCode Output::Attach(const Domain &dom)
 {
   PetscFunctionBeginUser;
@@ -126,41 +254,162 @@ PetscErrorCode Output::Attach(const Domain &dom)
   PetscFunctionReturn(0);
 }
 
-PetscErrorCode Output::Open(const Domain &dom, const OutputOptions &opt)
+PetscErrorCode Output::Open(const Domain &dom, const OutputOptions &opt, bool append, double keep_until)
 {
   PetscFunctionBeginUser;
-  dom_       = &dom;
-  h5_name_   = std::string(opt.prefix) + ".h5";
-  h5_path_   = std::string(opt.dir) + "/" + h5_name_;
-  xdmf_path_ = std::string(opt.dir) + "/" + opt.prefix + ".xmf";
-  hid_t fapl = H5Pcreate(H5P_FILE_ACCESS);
-  PetscCheck(fapl >= 0, dom.comm, PETSC_ERR_LIB, "H5Pcreate failed");
-  PetscCheck(H5Pset_fapl_mpio(fapl, dom.comm, MPI_INFO_NULL) >= 0, dom.comm, PETSC_ERR_LIB, "H5Pset_fapl_mpio failed");
-  file_ = H5Fcreate(h5_path_.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl);
-  H5Pclose(fapl);
-  int ok = file_ >= 0, all = 0;
-  PetscCallMPI(MPI_Allreduce(&ok, &all, 1, MPI_INT, MPI_MIN, dom.comm));
-  PetscCheck(all, dom.comm, PETSC_ERR_FILE_OPEN, "cannot create HDF5 file %s", h5_path_.c_str());
-  PetscCall(WriteOptionsAttribute(file_));
-  hid_t g = H5Gcreate2(file_, "/lattice", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
-  H5Gclose(g);
-  g = H5Gcreate2(file_, "/steps", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
-  H5Gclose(g);
-
-  const PetscInt      n = dom.n_owned;
-  std::vector<double> buf(3 * n);
-  for (PetscInt l = 0; l < 3 * n; ++l) buf[l] = dom.x[l];
-  PetscCall(WriteStatic("coordinates", buf.data(), 3, false));
-  for (PetscInt l = 0; l < n; ++l) buf[l] = dom.phase[l];
-  PetscCall(WriteStatic("phase", buf.data(), 1, true));
-  for (PetscInt l = 0; l < n; ++l) buf[l] = dom.particle[l];
-  PetscCall(WriteStatic("particle_id", buf.data(), 1, true));
-  for (PetscInt l = 0; l < n; ++l) buf[l] = dom.rank;
-  PetscCall(WriteStatic("owner_rank", buf.data(), 1, true));
-  for (PetscInt l = 0; l < n; ++l) buf[l] = dom.bond_start[l + 1] - dom.bond_start[l];
-  PetscCall(WriteStatic("neighbours", buf.data(), 1, true));
+  dom_            = &dom;
+  dir_            = opt.dir;
+  h5_name_        = std::string(opt.prefix) + ".h5";
+  h5_path_        = dir_ + "/" + h5_name_;
+  xdmf_path_      = dir_ + "/" + opt.prefix + ".xmf";
+  grid_xdmf_path_ = dir_ + "/" + opt.prefix + "_grid.xmf";
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr); // failures are reported as one line, not an HDF5 stack
+  int exists = 0;
+  if (append && !dom.rank) {
+    std::error_code ec;
+    exists = std::filesystem::exists(h5_path_, ec) ? 1 : 0;
+  }
+  PetscCallMPI(MPI_Bcast(&exists, 1, MPI_INT, 0, dom.comm));
+  {
+    H5Id fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
+    int  ok = fapl.ok() && H5Pset_fapl_mpio(fapl, dom.comm, MPI_INFO_NULL) >= 0;
+    if (ok) file_ = exists ? H5Fopen(h5_path_.c_str(), H5F_ACC_RDWR, fapl) : H5Fcreate(h5_path_.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl);
+    int all = 0;
+    ok      = ok && file_ >= 0;
+    PetscCallMPI(MPI_Allreduce(&ok, &all, 1, MPI_INT, MPI_MIN, dom.comm));
+    PetscCheck(all, dom.comm, PETSC_ERR_FILE_OPEN, "cannot %s HDF5 file %s", exists ? "reopen (to append to it) the" : "create", h5_path_.c_str());
+  }
+  if (exists) {
+    int ok = H5Lexists(file_, "/lattice", H5P_DEFAULT) > 0 && H5Lexists(file_, "/lattice/coordinates", H5P_DEFAULT) > 0 && H5Lexists(file_, "/steps", H5P_DEFAULT) > 0;
+    if (ok) {
+      H5Id    ds(H5Dopen2(file_, "/lattice/coordinates", H5P_DEFAULT), H5Dclose);
+      H5Id    fs(ds.ok() ? H5Dget_space(ds) : -1, H5Sclose);
+      hsize_t dims[2] = {0, 0};
+      ok = fs.ok() && H5Sget_simple_extent_dims(fs, dims, nullptr) == 2 && dims[0] == (hsize_t)dom.n_global;
+    }
+    int all = 0;
+    PetscCallMPI(MPI_Allreduce(&ok, &all, 1, MPI_INT, MPI_MIN, dom.comm));
+    PetscCheck(all, dom.comm, PETSC_ERR_FILE_UNEXPECTED, "cannot append to %s: it is not a pdshrink output of this lattice (%" PetscInt_FMT " points)", h5_path_.c_str(), dom.n_global);
+    PetscCall(ReadBackSteps(keep_until));
+  } else {
+    H5Id g1(H5Gcreate2(file_, "/lattice", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
+    H5Id g2(H5Gcreate2(file_, "/steps", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
+    H5Id g3(H5Gcreate2(file_, "/grid", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
+    PetscCall(Collective(g1.ok() && g2.ok() && g3.ok(), "creating the groups of", h5_path_));
+  }
+  // Self-description: program, version, commit, options, codes, the structured box.
+  {
+    const Lattice &lat = dom.lattice;
+    double         x0[3], shape[3] = {(double)lat.NK(), (double)lat.NJ(), (double)lat.NI()}, dx = lat.Dx();
+    lat.Coordinates(lat.I0(), lat.J0(), lat.K0(), x0);
+    int ok = StringAttr(file_, "program", "pdshrink") >= 0 && StringAttr(file_, "version", ProgramVersion()) >= 0 && StringAttr(file_, "git_commit", ProgramCommit()) >= 0;
+    ok     = ok && StringAttr(file_, "units", "mm, s, N, MPa (stress and pressure), tonne/mm^3") >= 0;
+    ok     = ok && StringAttr(file_, "phase_codes", "0 paste, 1 aggregate, 2 drying shell, -1 off the lattice (grid only)") >= 0;
+    ok     = ok && StringAttr(file_, "particle_codes", "particle_id >= 0: row of /mesostructure (shape code in /mesostructure/shape); -1: paste or shell") >= 0;
+    ok     = ok && DoubleAttr(file_, "grid_shape", shape, 3) >= 0 && DoubleAttr(file_, "grid_origin", x0, 3) >= 0 && DoubleAttr(file_, "grid_spacing", &dx, 1) >= 0;
+    PetscCall(Collective(ok, "writing the attributes of", h5_path_));
+    PetscCall(WriteOptionsAttribute(file_));
+  }
+  PetscCall(WriteStaticFields());
+  if (!dom.rank) {
+    std::error_code ec;
+    last_size_ = std::filesystem::file_size(h5_path_, ec);
+  }
   PetscCall(WriteXdmf());
   PetscFunctionReturn(0);
+}
+
+PetscErrorCode Output::WriteStaticFields()
+{
+  PetscFunctionBeginUser;
+  const Domain       &dom = *dom_;
+  const PetscInt      n   = dom.n_owned;
+  std::vector<double> buf(3 * n);
+  static_.clear();
+  // Fields a file already holds (append) stay as they are.
+  auto have = [&](const char *path) { return H5Lexists(file_, path, H5P_DEFAULT) > 0; };
+  if (!have("/lattice/coordinates")) {
+    for (PetscInt l = 0; l < 3 * n; ++l) buf[l] = dom.x[l];
+    PetscCall(WriteStatic("coordinates", buf.data(), 3, false));
+  }
+  struct Static {
+    const char *name;
+    double (*value)(const Domain &, PetscInt);
+  };
+  const Static fields[] = {
+    {"connectivity", [](const Domain &d, PetscInt l) { return (double)d.natural[l]; }},
+    {"phase", [](const Domain &d, PetscInt l) { return (double)d.phase[l]; }},
+    {"specimen", [](const Domain &d, PetscInt l) { return d.phase[l] == PHASE_SHELL ? 0.0 : 1.0; }},
+    {"particle_id", [](const Domain &d, PetscInt l) { return (double)d.particle[l]; }},
+    {"owner_rank", [](const Domain &d, PetscInt) { return (double)d.rank; }},
+    {"neighbours", [](const Domain &d, PetscInt l) { return (double)(d.bond_start[l + 1] - d.bond_start[l]); }},
+  };
+  for (const auto &s : fields) {
+    const std::string path = std::string("/lattice/") + s.name;
+    for (PetscInt l = 0; l < n; ++l) buf[l] = s.value(dom, l);
+    if (!have(path.c_str())) PetscCall(WriteStatic(s.name, buf.data(), 1, true));
+    else if (std::strcmp(s.name, "connectivity")) static_.push_back({s.name, path, 1, true});
+    const bool grid = !std::strcmp(s.name, "phase") || !std::strcmp(s.name, "specimen");
+    if (grid && !have(("/grid/" + std::string(s.name)).c_str())) {
+      if (!have("/grid")) {
+        H5Id g(H5Gcreate2(file_, "/grid", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
+        PetscCall(Collective(g.ok(), "creating /grid in", h5_path_));
+      }
+      PetscCall(WriteGrid("/grid/" + std::string(s.name), buf.data(), 1, false, s.name[0] == 'p' ? -1.0 : 0.0, s.name));
+    }
+  }
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Output::ReadBackSteps(double keep_until)
+{
+  PetscFunctionBeginUser;
+  steps_.clear();
+  H5G_info_t info;
+  int        ok = H5Gget_info_by_name(file_, "/steps", &info, H5P_DEFAULT) >= 0;
+  PetscCall(Collective(ok, "reading the steps of", h5_path_));
+  // Step groups are named by their index, so name order is step order; the first step that is
+  // incomplete (no "complete" attribute) or later than keep_until ends the kept run.
+  bool dropping = false;
+  for (hsize_t s = 0; s < info.nlinks; ++s) {
+    char grp[64];
+    std::snprintf(grp, sizeof grp, "/steps/%06d", (int)s);
+    StepRecord rec{0.0, grp, {}};
+    bool       keep = !dropping && H5Lexists(file_, grp, H5P_DEFAULT) > 0;
+    if (keep) {
+      H5Id g(H5Gopen2(file_, grp, H5P_DEFAULT), H5Gclose);
+      keep = g.ok() && H5Aexists(g, "complete") > 0 && H5Aexists(g, "time") > 0;
+      if (keep) {
+        H5Id att(H5Aopen(g, "time", H5P_DEFAULT), H5Aclose);
+        keep = att.ok() && H5Aread(att, H5T_NATIVE_DOUBLE, &rec.time) >= 0 && rec.time <= keep_until * (1 + 1e-12);
+      }
+      for (const char *name : {"P", "S", "u", "damage", "theta"}) {
+        const std::string path = rec.group + "/" + name;
+        if (!keep || H5Lexists(file_, path.c_str(), H5P_DEFAULT) <= 0) continue;
+        H5Id    ds(H5Dopen2(file_, path.c_str(), H5P_DEFAULT), H5Dclose);
+        H5Id    fs(ds.ok() ? H5Dget_space(ds) : -1, H5Sclose);
+        hsize_t dims[2] = {0, 1};
+        const int nd = fs.ok() ? H5Sget_simple_extent_dims(fs, dims, nullptr) : -1;
+        keep = nd >= 1 && dims[0] == (hsize_t)dom_->n_global;
+        rec.fields.push_back({name, path, nd == 2 ? (PetscInt)dims[1] : 1, false});
+      }
+    }
+    if (keep) steps_.push_back(rec);
+    else {
+      dropping = true;
+      if (H5Lexists(file_, grp, H5P_DEFAULT) > 0) ok = ok && H5Ldelete(file_, grp, H5P_DEFAULT) >= 0;
+    }
+  }
+  PetscCall(Collective(ok, "dropping the steps after the restart time from", h5_path_));
+  PetscCall(PetscPrintf(dom_->comm, "Output: appending to %s after its %zu step(s) up to t = %g s\n", h5_path_.c_str(), steps_.size(), steps_.empty() ? 0.0 : steps_.back().time));
+  PetscFunctionReturn(0);
+}
+
+std::vector<double> Output::StepTimes() const
+{
+  std::vector<double> t;
+  for (const auto &s : steps_) t.push_back(s.time);
+  return t;
 }
 
 PetscErrorCode Output::WriteNatural(hid_t file, const std::string &path, const double *owned, PetscInt ncomp, bool as_int)
@@ -180,15 +429,16 @@ PetscErrorCode Output::WriteNatural(hid_t file, const std::string &path, const d
   PetscCall(VecGetOwnershipRange(to, &lo, &hi));
   PetscCheck(lo % ncomp == 0 && hi % ncomp == 0, PETSC_COMM_SELF, PETSC_ERR_PLIB, "natural layout splits a point");
 
-  const hsize_t      N = (hsize_t)dom_->n_global, nc = (hsize_t)ncomp;
-  const hsize_t      dims[2] = {N, nc}, start[2] = {(hsize_t)(lo / ncomp), 0}, count[2] = {(hsize_t)((hi - lo) / ncomp), nc};
-  const int          rankd = ncomp == 1 ? 1 : 2;
-  const hid_t        type  = as_int ? H5T_NATIVE_INT32 : H5T_NATIVE_DOUBLE;
-  hid_t              fs    = H5Screate_simple(rankd, dims, nullptr);
-  hid_t              ds    = H5Dcreate2(file, path.c_str(), type, fs, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
-  PetscCheck(ds >= 0, PETSC_COMM_SELF, PETSC_ERR_LIB, "H5Dcreate2 failed for %s", path.c_str());
-  hid_t              ms    = SelectRows(fs, rankd, start, count);
-  hid_t              xfer  = CollectiveTransfer();
+  const hsize_t N = (hsize_t)dom_->n_global, nc = (hsize_t)ncomp;
+  const hsize_t dims[2] = {N, nc}, start[2] = {(hsize_t)(lo / ncomp), 0}, count[2] = {(hsize_t)((hi - lo) / ncomp), nc};
+  const int     rankd = ncomp == 1 ? 1 : 2;
+  const hid_t   type  = as_int ? H5T_NATIVE_INT32 : H5T_NATIVE_DOUBLE;
+  H5Id          fs(H5Screate_simple(rankd, dims, nullptr), H5Sclose);
+  H5Id          ds(fs.ok() ? H5Dcreate2(file, path.c_str(), type, fs, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT) : -1, H5Dclose);
+  PetscCall(Collective(ds.ok(), "creating dataset", path));
+  H5Id ms(SelectRows(fs, rankd, start, count), H5Sclose);
+  H5Id xfer(CollectiveTransfer(), H5Pclose);
+  PetscCall(Collective(ms.ok() && xfer.ok(), "selecting the rows of", path));
   const PetscScalar *b;
   PetscCall(VecGetArrayRead(to, &b));
   herr_t st;
@@ -198,15 +448,51 @@ PetscErrorCode Output::WriteNatural(hid_t file, const std::string &path, const d
     st = H5Dwrite(ds, type, ms, fs, xfer, ib.data());
   } else st = H5Dwrite(ds, type, ms, fs, xfer, b);
   PetscCall(VecRestoreArrayRead(to, &b));
-  H5Pclose(xfer);
-  H5Sclose(ms);
-  H5Sclose(fs);
-  H5Dclose(ds);
-  PetscCheck(st >= 0, PETSC_COMM_SELF, PETSC_ERR_LIB, "H5Dwrite failed for %s", path.c_str());
+  PetscCall(Collective(st >= 0, "writing", path));
   PetscCall(PetscLogEventEnd(g_log.output_write, 0, 0, 0, 0));
   PetscFunctionReturn(0);
 }
 
+PetscErrorCode Output::WriteGrid(const std::string &path, const double *owned, PetscInt ncomp, bool specimen_only, double fill, const char *name)
+{
+  Vec        from, to;
+  VecScatter sc;
+  PetscFunctionBeginUser;
+  PetscCall(PetscLogEventBegin(g_log.output_write, 0, 0, 0, 0));
+  PetscCall(GridScatterFor(ncomp, specimen_only, &from, &to, &sc));
+  PetscScalar *a;
+  PetscCall(VecGetArray(from, &a));
+  for (PetscInt i = 0; i < ncomp * dom_->n_owned; ++i) a[i] = owned[i];
+  PetscCall(VecRestoreArray(from, &a));
+  PetscInt lo, hi;
+  PetscCall(VecGetOwnershipRange(to, &lo, &hi));
+  PetscCall(VecGetArray(to, &a));
+  for (PetscInt i = 0; i < hi - lo; ++i) a[i] = fill; // off the lattice (and the shell): fill
+  PetscCall(VecRestoreArray(to, &a));
+  PetscCall(VecScatterBegin(sc, from, to, INSERT_VALUES, SCATTER_FORWARD));
+  PetscCall(VecScatterEnd(sc, from, to, INSERT_VALUES, SCATTER_FORWARD));
+  const Lattice &lat   = dom_->lattice;
+  const hsize_t  plane = (hsize_t)lat.NI() * lat.NJ() * ncomp;
+  const hsize_t  dims[4] = {(hsize_t)lat.NK(), (hsize_t)lat.NJ(), (hsize_t)lat.NI(), (hsize_t)ncomp};
+  const hsize_t  start[4] = {(hsize_t)lo / plane, 0, 0, 0}, count[4] = {(hsize_t)(hi - lo) / plane, dims[1], dims[2], dims[3]};
+  const int      rankd = ncomp == 1 ? 3 : 4;
+  H5Id           fs(H5Screate_simple(rankd, dims, nullptr), H5Sclose);
+  H5Id           ds(fs.ok() ? H5Dcreate2(file_, path.c_str(), H5T_NATIVE_DOUBLE, fs, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT) : -1, H5Dclose);
+  PetscCall(Collective(ds.ok(), "creating dataset", path));
+  H5Id ms(SelectRows(fs, rankd, start, count), H5Sclose);
+  H5Id xfer(CollectiveTransfer(), H5Pclose);
+  PetscCall(Collective(ms.ok() && xfer.ok(), "selecting the planes of", path));
+  const PetscScalar *b;
+  PetscCall(VecGetArrayRead(to, &b));
+  const herr_t st = H5Dwrite(ds, H5T_NATIVE_DOUBLE, ms, fs, xfer, b);
+  PetscCall(VecRestoreArrayRead(to, &b));
+  PetscCall(Collective(st >= 0, "writing", path));
+  const FieldInfo *fi = Info(name);
+  int              ok = !fi || (StringAttr(ds, "units", fi->units) >= 0 && StringAttr(ds, "description", fi->description) >= 0);
+  PetscCall(Collective(ok, "describing", path));
+  PetscCall(PetscLogEventEnd(g_log.output_write, 0, 0, 0, 0));
+  PetscFunctionReturn(0);
+}
 PetscErrorCode Output::ReadNatural(hid_t file, const std::string &path, PetscInt ncomp, double *owned)
 {
   Vec        from, to;
@@ -254,22 +540,36 @@ PetscErrorCode Output::WriteStatic(const char *name, const double *owned, PetscI
   PetscFunctionBeginUser;
   const std::string path = std::string("/lattice/") + name;
   PetscCall(Write(path, owned, ncomp, as_int));
-  if (std::strcmp(name, "coordinates")) static_.push_back({name, path, ncomp, as_int});
+  PetscCall(Collective(DescribeDataset(file_, path) >= 0, "describing", path));
+  if (std::strcmp(name, "coordinates") && std::strcmp(name, "connectivity")) static_.push_back({name, path, ncomp, as_int});
   PetscFunctionReturn(0);
 }
 
 PetscErrorCode Output::BeginStep(double time)
 {
   PetscFunctionBeginUser;
+  // Room for the step? An estimate (the last step's growth, or the field sizes for the first)
+  // checked before anything is written, so a full disk leaves the files as they are.
+  const Lattice &lat  = dom_->lattice;
+  const double   need = 1.25 * std::max(step_bytes_, 8.0 * 7 * ((double)dom_->n_global + (double)lat.NI() * lat.NJ() * lat.NK())) + 65536;
+  double         avail = 1e300;
+  if (!dom_->rank) {
+    std::error_code ec;
+    const auto      sp = std::filesystem::space(dir_, ec);
+    if (!ec) avail = (double)sp.available;
+  }
+  PetscCallMPI(MPI_Bcast(&avail, 1, MPI_DOUBLE, 0, dom_->comm));
+  PetscCheck(avail >= need, dom_->comm, PETSC_ERR_FILE_WRITE, "no room in %s for the output at t = %g s: about %.0f kB needed, %.0f kB free; %s holds the %zu earlier step(s)", dir_.c_str(), time, need / 1024,
+             avail / 1024, h5_path_.c_str(), steps_.size());
   char grp[64];
   std::snprintf(grp, sizeof grp, "/steps/%06d", (int)steps_.size());
-  hid_t g   = H5Gcreate2(file_, grp, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
-  hid_t sp  = H5Screate(H5S_SCALAR);
-  hid_t att = H5Acreate2(g, "time", H5T_NATIVE_DOUBLE, sp, H5P_DEFAULT, H5P_DEFAULT);
-  H5Awrite(att, H5T_NATIVE_DOUBLE, &time); // collective metadata write: every rank passes the same value
-  H5Aclose(att);
-  H5Sclose(sp);
-  H5Gclose(g);
+  H5Id g(H5Gcreate2(file_, grp, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
+  int  ok = g.ok() && DoubleAttr(g, "time", &time, 1) >= 0 && StringAttr(g, "time_units", "s") >= 0; // the same value on every rank: a collective metadata write
+  if (ok) {
+    H5Id gg(H5Gcreate2(g, "grid", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
+    ok = gg.ok();
+  }
+  PetscCall(Collective(ok, "creating step group", std::string(grp)));
   steps_.push_back({time, grp, {}});
   PetscFunctionReturn(0);
 }
@@ -280,6 +580,8 @@ PetscErrorCode Output::WriteStepField(const char *name, const double *owned, Pet
   PetscCheck(!steps_.empty(), PETSC_COMM_SELF, PETSC_ERR_ORDER, "WriteStepField before BeginStep");
   const std::string path = steps_.back().group + "/" + name;
   PetscCall(Write(path, owned, ncomp, as_int));
+  PetscCall(Collective(DescribeDataset(file_, path) >= 0, "describing", path));
+  PetscCall(WriteGrid(steps_.back().group + "/grid/" + name, owned, ncomp, true, NAN, name));
   steps_.back().fields.push_back({name, path, ncomp, as_int});
   PetscFunctionReturn(0);
 }
@@ -288,7 +590,9 @@ PetscErrorCode Output::WriteStepPairs(const char *name, const std::vector<int64_
 {
   PetscFunctionBeginUser;
   PetscCheck(!steps_.empty(), PETSC_COMM_SELF, PETSC_ERR_ORDER, "WriteStepPairs before BeginStep");
-  PetscCall(WritePairs(file_, steps_.back().group + "/" + name, pairs));
+  const std::string path = steps_.back().group + "/" + name;
+  PetscCall(WritePairs(file_, path, pairs));
+  PetscCall(Collective(DescribeDataset(file_, path) >= 0, "describing", path));
   PetscFunctionReturn(0);
 }
 
@@ -300,22 +604,16 @@ PetscErrorCode Output::WritePairs(hid_t file, const std::string &path, const std
   if (!dom_->rank) off = 0;
   PetscCallMPI(MPI_Allreduce(&nloc, &ntot, 1, MPI_INT64_T, MPI_SUM, dom_->comm));
   const hsize_t dims[2] = {(hsize_t)ntot, 2}, start[2] = {(hsize_t)off, 0}, count[2] = {(hsize_t)nloc, 2};
-  hid_t         fs = H5Screate_simple(2, dims, nullptr);
-  hid_t         ds = H5Dcreate2(file, path.c_str(), H5T_NATIVE_INT64, fs, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
-  PetscCheck(ds >= 0, PETSC_COMM_SELF, PETSC_ERR_LIB, "H5Dcreate2 failed for %s", path.c_str());
-  if (ntot == 0) { // an empty dataset: nothing to write
-    H5Sclose(fs);
-    H5Dclose(ds);
-    PetscFunctionReturn(0);
-  }
-  hid_t        ms = SelectRows(fs, 2, start, count), xfer = CollectiveTransfer();
+  H5Id          fs(H5Screate_simple(2, dims, nullptr), H5Sclose);
+  H5Id          ds(fs.ok() ? H5Dcreate2(file, path.c_str(), H5T_NATIVE_INT64, fs, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT) : -1, H5Dclose);
+  PetscCall(Collective(ds.ok(), "creating dataset", path));
+  if (ntot == 0) PetscFunctionReturn(0); // an empty dataset: nothing to write
+  H5Id ms(SelectRows(fs, 2, start, count), H5Sclose);
+  H5Id xfer(CollectiveTransfer(), H5Pclose);
+  PetscCall(Collective(ms.ok() && xfer.ok(), "selecting the rows of", path));
   int64_t      dummy[2] = {0, 0};
   const herr_t st       = H5Dwrite(ds, H5T_NATIVE_INT64, ms, fs, xfer, nloc ? pairs.data() : dummy);
-  H5Pclose(xfer);
-  H5Sclose(ms);
-  H5Sclose(fs);
-  H5Dclose(ds);
-  PetscCheck(st >= 0, PETSC_COMM_SELF, PETSC_ERR_LIB, "H5Dwrite failed for %s", path.c_str());
+  PetscCall(Collective(st >= 0, "writing", path));
   PetscFunctionReturn(0);
 }
 
@@ -324,23 +622,33 @@ PetscErrorCode Output::WriteOptionsAttribute(hid_t file)
   char *copts = nullptr;
   PetscFunctionBeginUser;
   PetscCall(PetscOptionsGetAll(nullptr, &copts));
-  const char *all = copts ? copts : "";
-  hid_t       type = H5Tcopy(H5T_C_S1);
-  H5Tset_size(type, std::strlen(all) + 1);
-  hid_t sp  = H5Screate(H5S_SCALAR);
-  hid_t att = H5Acreate2(file, "options", type, sp, H5P_DEFAULT, H5P_DEFAULT);
-  H5Awrite(att, type, all);
-  H5Aclose(att);
-  H5Sclose(sp);
-  H5Tclose(type);
+  const int ok = StringAttr(file, "options", copts ? copts : "") >= 0;
   PetscCall(PetscFree(copts));
+  PetscCall(Collective(ok, "writing the options attribute of", h5_path_));
   PetscFunctionReturn(0);
 }
 
 PetscErrorCode Output::EndStep()
 {
   PetscFunctionBeginUser;
-  H5Fflush(file_, H5F_SCOPE_GLOBAL);
+  PetscCheck(!steps_.empty(), PETSC_COMM_SELF, PETSC_ERR_ORDER, "EndStep before BeginStep");
+  int ok;
+  {
+    H5Id         g(H5Gopen2(file_, steps_.back().group.c_str(), H5P_DEFAULT), H5Gclose);
+    const double one = 1;
+    ok               = g.ok() && DoubleAttr(g, "complete", &one, 1) >= 0;
+  }
+  ok = ok && H5Fflush(file_, H5F_SCOPE_GLOBAL) >= 0;
+  PetscCall(Collective(ok, "flushing", h5_path_));
+  if (!dom_->rank) { // the growth of this step, for the next room check
+    std::error_code ec;
+    const uintmax_t size = std::filesystem::file_size(h5_path_, ec);
+    if (!ec) {
+      step_bytes_ = size > last_size_ ? (double)(size - last_size_) : step_bytes_;
+      last_size_  = size;
+    }
+  }
+  PetscCallMPI(MPI_Bcast(&step_bytes_, 1, MPI_DOUBLE, 0, dom_->comm));
   PetscCall(WriteXdmf());
   PetscFunctionReturn(0);
 }
@@ -350,51 +658,9 @@ PetscErrorCode Output::Close()
   PetscFunctionBeginUser;
   if (file_ < 0) PetscFunctionReturn(0);
   PetscCall(WriteXdmf());
-  H5Fclose(file_);
-  file_ = -1;
-  PetscFunctionReturn(0);
-}
-
-PetscErrorCode Output::WriteXdmf()
-{
-  PetscFunctionBeginUser;
-  if (dom_->rank != 0) PetscFunctionReturn(0);
-  const long long N   = (long long)dom_->n_global;
-  std::string     tmp = xdmf_path_ + ".tmp";
-  FILE           *f   = std::fopen(tmp.c_str(), "w");
-  PetscCheck(f, PETSC_COMM_SELF, PETSC_ERR_FILE_OPEN, "cannot write %s", tmp.c_str());
-  auto item = [&](const FieldRecord &r) {
-    std::fprintf(f, "      <Attribute Name=\"%s\" AttributeType=\"%s\" Center=\"Node\">\n", r.name.c_str(), r.ncomp == 3 ? "Vector" : "Scalar");
-    std::fprintf(f, "        <DataItem Dimensions=\"%lld%s\" NumberType=\"%s\" Precision=\"%d\" Format=\"HDF\">%s:%s</DataItem>\n", N, r.ncomp == 3 ? " 3" : "", r.as_int ? "Int" : "Float",
-                 r.as_int ? 4 : 8, h5_name_.c_str(), r.path.c_str());
-    std::fprintf(f, "      </Attribute>\n");
-  };
-  auto grid_head = [&](const char *name) {
-    std::fprintf(f, "    <Grid Name=\"%s\" GridType=\"Uniform\">\n", name);
-    std::fprintf(f, "      <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"%lld\" NodesPerElement=\"1\"/>\n", N);
-    std::fprintf(f, "      <Geometry GeometryType=\"XYZ\">\n");
-    std::fprintf(f, "        <DataItem Dimensions=\"%lld 3\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">%s:/lattice/coordinates</DataItem>\n", N, h5_name_.c_str());
-    std::fprintf(f, "      </Geometry>\n");
-  };
-  std::fprintf(f, "<?xml version=\"1.0\" ?>\n<Xdmf Version=\"3.0\">\n  <Domain>\n");
-  if (steps_.empty()) {
-    grid_head("lattice");
-    for (const auto &r : static_) item(r);
-    std::fprintf(f, "    </Grid>\n");
-  } else {
-    std::fprintf(f, "    <Grid Name=\"time series\" GridType=\"Collection\" CollectionType=\"Temporal\">\n");
-    for (const auto &s : steps_) {
-      grid_head(s.group.c_str());
-      std::fprintf(f, "      <Time Value=\"%.17g\"/>\n", s.time);
-      for (const auto &r : static_) item(r);
-      for (const auto &r : s.fields) item(r);
-      std::fprintf(f, "    </Grid>\n");
-    }
-    std::fprintf(f, "    </Grid>\n");
-  }
-  std::fprintf(f, "  </Domain>\n</Xdmf>\n");
-  std::fclose(f);
-  PetscCheck(std::rename(tmp.c_str(), xdmf_path_.c_str()) == 0, PETSC_COMM_SELF, PETSC_ERR_FILE_WRITE, "cannot rename %s", tmp.c_str());
+  const herr_t st = H5Fclose(file_);
+  file_           = -1;
+  PetscCall(Collective(st >= 0, "closing", h5_path_));
   PetscFunctionReturn(0);
 }
 

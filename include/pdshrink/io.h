@@ -2,13 +2,26 @@
 /// Output (options prefix -out_): parallel HDF5 written collectively in natural lattice order,
 /// with an XDMF file (Polyvertex topology) that ParaView opens.
 ///
-/// Layout of <dir>/<prefix>.h5:
-///   /lattice/coordinates (N x 3), /lattice/phase, /lattice/particle_id, /lattice/owner_rank,
-///   /lattice/neighbours       static fields, written once
-///   /steps/000000/<field>      time series; attribute "time" [s] on each step group
-/// Each rank scatters its owned values to a contiguous natural-order slab and writes that slab.
-/// The XDMF file is rewritten (temporary name, then rename) after every step, so a killed run
-/// leaves a readable time series up to its last completed step.
+/// Layout of <dir>/<prefix>.h5 (every dataset carries the string attributes "units" and
+/// "description"; the file carries "program", "version", "git_commit", "options", "units",
+/// "phase_codes", "particle_codes" and the lattice box "grid_shape" (nk nj ni), "grid_origin"
+/// (x y z of box point 0) [mm], "grid_spacing" [mm]; step groups carry "time" [s] and "complete"):
+///   /lattice/coordinates (N x 3), /lattice/connectivity (0..N-1), /lattice/phase,
+///   /lattice/specimen (1 specimen, 0 drying shell), /lattice/particle_id, /lattice/owner_rank,
+///   /lattice/neighbours         static point fields, written once
+///   /grid/phase, /grid/specimen  the same on the structured lattice box (nk x nj x ni; -1 / 0 off the lattice)
+///   /steps/000000/<field>        time series; attribute "time" [s] on each step group
+///   /steps/000000/grid/<field>   the step's fields on the box, NaN off the specimen
+/// Two XDMF files index it: <prefix>.xmf (points, one Polyvertex cell per point) and
+/// <prefix>_grid.xmf (3DCoRectMesh of the box, for Slice, Contour and volume rendering).
+/// Each rank scatters its owned values to a contiguous natural-order slab (whole k planes for the
+/// box) and writes that slab. Every HDF5 call is checked and every failure is a collective error.
+/// The XDMF files are rewritten (temporary name, then rename) after every complete step, so a
+/// failed or killed run leaves them indexing the steps up to its last complete one.
+///
+/// Append (restart): Open(dom, opt, true, t) reopens an existing .h5 written for the same lattice,
+/// keeps its steps with time <= t (later ones, written after the checkpoint, are unlinked) and
+/// continues the numbering; the XDMF files are rebuilt from the steps found in the .h5.
 #include <hdf5.h>
 
 #include <cstdint>
@@ -25,6 +38,10 @@ struct OutputOptions {
   PetscBool enable                  = PETSC_TRUE;
 };
 
+/// Program version and git commit compiled in (CMake generates them at build time).
+const char *ProgramVersion();
+const char *ProgramCommit();
+
 /// Read -out_* options; create the folder and check that it is writable. Collective.
 PetscErrorCode OutputProcessOptions(MPI_Comm comm, OutputOptions *opt);
 
@@ -34,7 +51,10 @@ public:
   /// Bind to a Domain without creating a file (for checkpoint reading/writing). Collective.
   PetscErrorCode Attach(const Domain &dom);
   /// Create the file and write the static lattice fields. Collective.
-  PetscErrorCode Open(const Domain &dom, const OutputOptions &opt);
+  /// append: reopen the existing .h5 of this prefix instead (it must hold the same lattice), keep
+  /// its steps with time <= keep_until (later steps are unlinked) and append after them; no file
+  /// yet means a fresh one. Collective.
+  PetscErrorCode Open(const Domain &dom, const OutputOptions &opt, bool append = false, double keep_until = 1e300);
   /// Write a per-point field to any open parallel HDF5 file, in natural order. Collective.
   PetscErrorCode WriteNatural(hid_t file, const std::string &path, const double *owned, PetscInt ncomp, bool as_int);
   /// Write rows of int64 pairs from every rank, concatenated in rank order. Collective.
@@ -57,6 +77,9 @@ public:
   /// Write the XDMF index and close the file. Collective.
   PetscErrorCode Close();
   hid_t          File() const { return file_; }
+  /// Output times of the steps in the file (including steps kept from an appended run).
+  std::vector<double> StepTimes() const;
+  std::string    GridXdmfPath() const { return grid_xdmf_path_; }
   std::string    H5Path() const { return h5_path_; }
   std::string    XdmfPath() const { return xdmf_path_; }
 
@@ -73,16 +96,30 @@ private:
   };
   PetscErrorCode Write(const std::string &path, const double *owned, PetscInt ncomp, bool as_int) { return WriteNatural(file_, path, owned, ncomp, as_int); }
   PetscErrorCode WriteXdmf();
+  std::string    XdmfText(bool grid) const;
   PetscErrorCode ScatterFor(PetscInt ncomp, Vec *from, Vec *to, VecScatter *sc);
+  /// Scatter to the structured box (k planes split over ranks); specimen_only leaves shell points
+  /// at the fill value. Collective.
+  PetscErrorCode GridScatterFor(PetscInt ncomp, bool specimen_only, Vec *from, Vec *to, VecScatter *sc);
+  PetscErrorCode WriteGrid(const std::string &path, const double *owned, PetscInt ncomp, bool specimen_only, double fill, const char *name);
+  PetscErrorCode WriteStaticFields();
+  PetscErrorCode ReadBackSteps(double keep_until);
+  /// Every rank's ok flag reduced; a failure on any rank is an error on all. Collective.
+  PetscErrorCode Collective(int ok, const char *what, const std::string &path) const;
 
   const Domain            *dom_ = nullptr;
   hid_t                    file_ = -1;
-  std::string              h5_path_, h5_name_, xdmf_path_;
+  std::string              dir_, h5_path_, h5_name_, xdmf_path_, grid_xdmf_path_;
+  double                   step_bytes_ = 0; // file growth of the last step [bytes]
+  uintmax_t                last_size_  = 0;
   std::vector<FieldRecord> static_;
   std::vector<StepRecord>  steps_;
   // Natural-order scatter per component count (index = ncomp).
   Vec        from_[4] = {nullptr, nullptr, nullptr, nullptr}, to_[4] = {nullptr, nullptr, nullptr, nullptr};
   VecScatter sc_[4]   = {nullptr, nullptr, nullptr, nullptr};
+  // Structured-box scatter, index 2 * ncomp + specimen_only (ncomp 1 or 3).
+  Vec        gto_[8] = {};
+  VecScatter gsc_[8]   = {};
 };
 
 } // namespace pdshrink
