@@ -51,3 +51,8 @@ foreach(script ${REGRESSION_SCRIPTS})
 endforeach()
 
 add_subdirectory(errors)
+
+# Needs ParaView (pvbatch) and xvfb-run: exit 77 (no pvbatch) is a skip, with its message.
+if(TEST regression.paraview_readers)
+  set_tests_properties(regression.paraview_readers PROPERTIES SKIP_RETURN_CODE 77)
+endif()
