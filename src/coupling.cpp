@@ -348,6 +348,8 @@ PetscErrorCode Simulation::WriteOutput(double t)
     PetscCall(PrintCracks(comm_, t, rep));
   }
   reports_.push_back(rep);
+  out_times_.push_back(t);
+  out_water_loss_.push_back(flow_.WaterLoss());
   if (oopt_.enable) {
     PetscCall(out_.BeginStep(t));
     PetscCall(out_.WriteStepField("P", flow_.Pressure(), 1, false));
@@ -513,6 +515,7 @@ PetscErrorCode Simulation::Run()
   if (csv_) std::fclose(csv_);
   csv_ = nullptr;
   if (oopt_.enable) PetscCall(out_.Close());
+  PetscCall(PrintRunSummary());
   PetscFunctionReturn(0);
 }
 

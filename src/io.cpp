@@ -125,6 +125,11 @@ hid_t CollectiveTransfer()
 }
 } // namespace
 
+// No HDF5 clean-up at exit: after an error one rank may exit while another is still in a
+// collective call, and closing an MPI-IO file at exit is collective (it hangs). Files are closed
+// explicitly on every normal path. Runs before main, so before any other HDF5 call.
+static const herr_t kNoHdf5Atexit = H5dont_atexit();
+
 const char *ProgramVersion() { return PDSHRINK_VERSION_STRING; }
 const char *ProgramCommit() { return PDSHRINK_GIT_COMMIT; }
 
@@ -174,11 +179,15 @@ Output::~Output()
   }
 }
 
-PetscErrorCode Output::Collective(int ok, const char *what, const std::string &path) const
+PetscErrorCode Output::Collective(int ok, const char *what, const std::string &path)
 {
   int all = 0;
   PetscFunctionBeginUser;
   PetscCallMPI(MPI_Allreduce(&ok, &all, 1, MPI_INT, MPI_MIN, dom_->comm));
+  // A failed write leaves HDF5's collective state unknown (one rank may have left a collective
+  // call early): the file is abandoned, not closed, so no rank waits in a flush that the others
+  // never join. What the last complete step flushed stays on disk; the XDMF files index it.
+  if (!all) file_ = -1;
   PetscCheck(all, dom_->comm, PETSC_ERR_FILE_WRITE, "%s %s failed (disk full or not writable?); the files hold the steps up to the last complete one", what, path.c_str());
   PetscFunctionReturn(0);
 }
@@ -477,7 +486,8 @@ PetscErrorCode Output::WriteGrid(const std::string &path, const double *owned, P
   const hsize_t  start[4] = {(hsize_t)lo / plane, 0, 0, 0}, count[4] = {(hsize_t)(hi - lo) / plane, dims[1], dims[2], dims[3]};
   const int      rankd = ncomp == 1 ? 3 : 4;
   H5Id           fs(H5Screate_simple(rankd, dims, nullptr), H5Sclose);
-  H5Id           ds(fs.ok() ? H5Dcreate2(file_, path.c_str(), H5T_NATIVE_DOUBLE, fs, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT) : -1, H5Dclose);
+  // Single precision on the box: a view for the eye (the point fields keep double precision).
+  H5Id           ds(fs.ok() ? H5Dcreate2(file_, path.c_str(), H5T_IEEE_F32LE, fs, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT) : -1, H5Dclose);
   PetscCall(Collective(ds.ok(), "creating dataset", path));
   H5Id ms(SelectRows(fs, rankd, start, count), H5Sclose);
   H5Id xfer(CollectiveTransfer(), H5Pclose);
@@ -551,7 +561,7 @@ PetscErrorCode Output::BeginStep(double time)
   // Room for the step? An estimate (the last step's growth, or the field sizes for the first)
   // checked before anything is written, so a full disk leaves the files as they are.
   const Lattice &lat  = dom_->lattice;
-  const double   need = 1.25 * std::max(step_bytes_, 8.0 * 7 * ((double)dom_->n_global + (double)lat.NI() * lat.NJ() * lat.NK())) + 65536;
+  const double   need = 1.25 * (step_bytes_ > 0 ? step_bytes_ : 8.0 * 7 * dom_->n_global + 4.0 * 7 * lat.NI() * lat.NJ() * lat.NK()) + 65536; // 7 values per point (P S u damage theta), doubles; the box in floats
   double         avail = 1e300;
   if (!dom_->rank) {
     std::error_code ec;
@@ -559,6 +569,10 @@ PetscErrorCode Output::BeginStep(double time)
     if (!ec) avail = (double)sp.available;
   }
   PetscCallMPI(MPI_Bcast(&avail, 1, MPI_DOUBLE, 0, dom_->comm));
+  if (avail < need) { // close the file while it is whole (collective), then the error
+    H5Fclose(file_);
+    file_ = -1;
+  }
   PetscCheck(avail >= need, dom_->comm, PETSC_ERR_FILE_WRITE, "no room in %s for the output at t = %g s: about %.0f kB needed, %.0f kB free; %s holds the %zu earlier step(s)", dir_.c_str(), time, need / 1024,
              avail / 1024, h5_path_.c_str(), steps_.size());
   char grp[64];

@@ -2,7 +2,7 @@
 # pdshrink set-up: install Debian's packages (idempotent), configure, build, then run or test.
 #
 #   tools/setup.sh run     install, build, run `mpirun -n 2 pdshrink` on the built-in default scene
-#   tools/setup.sh test    install, build, run the test suite with ctest
+#   tools/setup.sh test    install (with the optional viewing set), build, run the test suite with ctest
 #   tools/setup.sh build   install and build only
 #   tools/setup.sh deps    install the Debian packages only
 #
@@ -17,14 +17,18 @@ MODE="${1:-build}"
 
 PACKAGES=(cmake make g++ pkg-config petsc-dev libopenmpi-dev openmpi-bin libhdf5-openmpi-dev
           libeigen3-dev libmetis-dev libgtest-dev python3 python3-numpy python3-h5py python3-matplotlib)
+# Optional, installed for `test` (the ParaView reader test and the figure tools; without them
+# the ParaView test is skipped with a message): ParaView's pvbatch, a virtual X server, SciPy.
+VIEW_PACKAGES=(paraview python3-paraview xvfb python3-scipy)
 
 deps() {
-  local missing=()
-  for p in "${PACKAGES[@]}"; do
+  local missing=() want=("${PACKAGES[@]}")
+  [ "${WITH_VIEW:-0}" = 1 ] && want+=("${VIEW_PACKAGES[@]}")
+  for p in "${want[@]}"; do
     dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
   done
   if [ ${#missing[@]} -eq 0 ]; then
-    echo "setup: all ${#PACKAGES[@]} Debian packages present"
+    echo "setup: all ${#want[@]} Debian packages present"
     return
   fi
   local SUDO=""
@@ -52,7 +56,7 @@ case "$MODE" in
     mpirun --oversubscribe -n "$NP" "$BUILD_DIR/pdshrink" "${@:2}"
     ;;
   test)
-    deps; build
+    WITH_VIEW=1 deps; build
     cd "$BUILD_DIR"
     ctest --output-on-failure -j "$JOBS" "${@:2}"
     ;;

@@ -103,6 +103,8 @@ private:
   PetscErrorCode WriteCheckpoint(double t);
   PetscErrorCode ReadCheckpoint(const char *path);
   PetscErrorCode Progress(double t, bool force);
+  /// End of the run: the crack measures and water loss per output time, and the files written.
+  PetscErrorCode PrintRunSummary() const;
   PetscErrorCode BrokenDomainBonds(std::vector<uint8_t> *broken) const;
   PetscErrorCode LocalDisplacement(std::vector<double> *u) const;
   PetscErrorCode BrokenPairs(std::vector<int64_t> *pairs) const;
@@ -135,6 +137,7 @@ private:
   PetscLogDouble      progress_wall0_ = 0;
   PetscInt            n_equilibria_run0_ = 0; // equilibria before this run (restart)
   std::vector<CrackReport> reports_;
+  std::vector<double> out_times_, out_water_loss_; // output times of this run and the water loss at each [s], [mm^3]
   FixedStressStats    fs_;
   FILE               *csv_ = nullptr;
 };

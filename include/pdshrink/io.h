@@ -105,7 +105,7 @@ private:
   PetscErrorCode WriteStaticFields();
   PetscErrorCode ReadBackSteps(double keep_until);
   /// Every rank's ok flag reduced; a failure on any rank is an error on all. Collective.
-  PetscErrorCode Collective(int ok, const char *what, const std::string &path) const;
+  PetscErrorCode Collective(int ok, const char *what, const std::string &path);
 
   const Domain            *dom_ = nullptr;
   hid_t                    file_ = -1;

@@ -92,12 +92,13 @@ for xmf in xmfs:
                 expect(np.allclose(p0, [x[0], y[0], z[0]]) and np.allclose(d.GetPoint(npts - 1), [x[-1], y[-1], z[-1]]), f"{tag}: box corners {p0}")
                 ph = a["phase"].ravel()
                 expect(np.array_equal(ph[flat], run.lattice["phase"]) and np.count_nonzero(ph == -1) == npts - N, f"{tag}: box phase")
-                expect(np.array_equal(a["specimen"].ravel()[flat], spec.astype(float)), f"{tag}: box specimen mask")
+                expect(np.array_equal(a["specimen"].ravel()[flat], spec.astype(np.float32)), f"{tag}: box specimen mask")
                 for k, v in ref.items():
                     g = a[k].reshape((npts,) + v.shape[1:])
                     off = np.ones(npts, bool)
                     off[flat[spec]] = False
-                    expect(np.array_equal(g[flat[spec]], v[spec]) and np.all(np.isnan(g[off])), f"{tag} t={t:g}: box array {k}")
+                    # The box holds single precision: equal to the point value rounded to float32.
+                    expect(g.dtype == np.float32 and np.array_equal(g[flat[spec]], v[spec].astype(np.float32)) and np.all(np.isnan(g[off])), f"{tag} t={t:g}: box array {k}")
                 print(f"{tag} t={t:g}: {npts} points, {ncell} cells, {len(a)} arrays equal at the specimen points, NaN elsewhere")
 print(f"paraview readers: {'ok' if not failures else 'FAILED'} ({checks} checks, {len(failures)} failures)")
 sys.exit(1 if failures else 0)

@@ -1,0 +1,41 @@
+// The end of a run's console output (Simulation::PrintRunSummary): a table of the crack measures
+// and the water loss per output time, and the paths of the files written.
+#include <cstdio>
+#include <string>
+
+#include "pdshrink/coupling.h"
+
+namespace pdshrink {
+
+PetscErrorCode Simulation::PrintRunSummary() const
+{
+  PetscFunctionBeginUser;
+  if (!out_times_.empty()) {
+    PetscCall(PetscPrintf(comm_, "Cracks and water loss per output time of this run (crack measures of MODEL.md; damaged: specimen points with D >= %g):\n", reports_.front().damage_threshold));
+    PetscCall(PetscPrintf(comm_, "  %10s %11s %11s %11s %11s %11s %10s %9s %14s\n", "t [s]", "L_c [mm]", "A_c [mm2]", "V_c [mm3]", "w [um]", "L_c*w [mm2]", "broken", "damaged", "water loss [mm3]"));
+    for (size_t k = 0; k < out_times_.size(); ++k) {
+      const CrackMeasure &m = reports_[k].region[CRACK_TOTAL];
+      PetscCall(PetscPrintf(comm_, "  %10.5g %11.5g %11.5g %11.5g %11.4g %11.5g %10lld %9lld %14.6g\n", out_times_[k], m.length, m.area, m.volume, 1e3 * m.width, m.length * m.width, (long long)m.bonds,
+                            (long long)reports_[k].damaged_points, out_water_loss_[k]));
+    }
+  }
+  if (oopt_.enable) {
+    // Every file of this run that exists now (rank 0 looks; the paths are the same on all ranks).
+    const std::string base = std::string(oopt_.dir) + "/" + oopt_.prefix;
+    const std::string files[] = {out_.H5Path(), out_.XdmfPath(), out_.GridXdmfPath(), base + "_cracks.csv", base + "_checkpoint.h5"};
+    const char *const what[]  = {"fields (HDF5)", "points view for ParaView (XDMF)", "lattice-box view for ParaView (XDMF)", "crack measures per output time", "checkpoint (-time_restart)"};
+    PetscCall(PetscPrintf(comm_, "Files written:\n"));
+    for (int k = 0; k < 5; ++k) {
+      int exists = 0;
+      if (!dom_.rank) {
+        FILE *f = std::fopen(files[k].c_str(), "rb");
+        exists  = f != nullptr;
+        if (f) std::fclose(f);
+      }
+      if (exists) PetscCall(PetscPrintf(comm_, "  %-40s %s\n", files[k].c_str(), what[k]));
+    }
+  }
+  PetscFunctionReturn(0);
+}
+
+} // namespace pdshrink
