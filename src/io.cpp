@@ -279,6 +279,7 @@ PetscErrorCode Output::Open(const Domain &dom, const OutputOptions &opt, bool ap
     exists = std::filesystem::exists(h5_path_, ec) ? 1 : 0;
   }
   PetscCallMPI(MPI_Bcast(&exists, 1, MPI_INT, 0, dom.comm));
+  appended_ = exists != 0;
   {
     H5Id fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
     int  ok = fapl.ok() && H5Pset_fapl_mpio(fapl, dom.comm, MPI_INFO_NULL) >= 0;

@@ -80,6 +80,8 @@ public:
   /// Output times of the steps in the file (including steps kept from an appended run).
   std::vector<double> StepTimes() const;
   std::string    GridXdmfPath() const { return grid_xdmf_path_; }
+  /// True when Open reopened an existing file (append); its /mesostructure is already there.
+  bool           Appended() const { return appended_; }
   std::string    H5Path() const { return h5_path_; }
   std::string    XdmfPath() const { return xdmf_path_; }
 
@@ -111,6 +113,7 @@ private:
   hid_t                    file_ = -1;
   std::string              dir_, h5_path_, h5_name_, xdmf_path_, grid_xdmf_path_;
   double                   step_bytes_ = 0; // file growth of the last step [bytes]
+  bool                     appended_   = false;
   uintmax_t                last_size_  = 0;
   std::vector<FieldRecord> static_;
   std::vector<StepRecord>  steps_;
