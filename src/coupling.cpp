@@ -135,8 +135,8 @@ PetscErrorCode Simulation::Setup(MPI_Comm comm, const GeomOptions &geom, const P
   interval_ = topt_.interval_initial;
   if (topt_.restart[0]) PetscCall(ReadCheckpoint(topt_.restart));
   if (oopt_.enable) {
-    PetscCall(out_.Open(dom_, oopt_));
-    if (have_meso_) PetscCall(MesoWriteHDF5(out_.File(), meso_));
+    PetscCall(out_.Open(dom_, oopt_, topt_.restart[0] != 0, flow_.Time())); // a restart appends to the run it continues
+    if (have_meso_ && !out_.Appended()) PetscCall(MesoWriteHDF5(out_.File(), meso_));
     if (!dom_.rank) {
       const std::string path = std::string(oopt_.dir) + "/" + oopt_.prefix + "_cracks.csv";
       csv_                   = std::fopen(path.c_str(), "w");
