@@ -78,10 +78,9 @@ PetscErrorCode Simulation::Setup(MPI_Comm comm, const GeomOptions &geom, const P
     }
   }
   if (oopt_.enable) {
-    bool created = true;
-    if (topt_.restart[0]) PetscCall(out_.Reopen(dom_, oopt_, last_output_t_, &created)); // append to the run it continues
-    else PetscCall(out_.Open(dom_, oopt_));
-    if (created && have_meso_) PetscCall(MesoWriteHDF5(out_.File(), meso_));
+    // A restart appends to the run it continues: the steps up to its last output are kept.
+    PetscCall(out_.Open(dom_, oopt_, topt_.restart[0] != 0, last_output_t_));
+    if (have_meso_ && !out_.Appended()) PetscCall(MesoWriteHDF5(out_.File(), meso_));
     PetscCall(csv_.Open(comm_, std::string(oopt_.dir) + "/" + oopt_.prefix + "_cracks.csv", csv_rows_));
   }
   PetscFunctionReturn(0);
@@ -281,6 +280,8 @@ PetscErrorCode Simulation::WriteOutput(double t)
     PetscCall(PrintCracks(comm_, t, rep));
   }
   reports_.push_back(rep);
+  out_times_.push_back(t);
+  out_water_loss_.push_back(flow_.WaterLoss());
   if (oopt_.enable) {
     PetscCall(out_.BeginStep(t));
     PetscCall(out_.WriteStepField("P", flow_.Pressure(), 1, false));
@@ -445,6 +446,7 @@ PetscErrorCode Simulation::Run()
                           fs_.intervals, fs_.passes, fs_.intervals ? (double)fs_.passes / fs_.intervals : 0.0, fs_.unconverged, topt_.fixed_stress_its, fs_.max_rel_change, fs_.max_ratio, fs_.max_imbalance));
   PetscCall(csv_.Close());
   if (oopt_.enable) PetscCall(out_.Close());
+  PetscCall(PrintRunSummary());
   PetscFunctionReturn(0);
 }
 
