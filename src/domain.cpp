@@ -157,7 +157,7 @@ PetscErrorCode Domain::BuildBonds(const PhaseFunction *phases)
       if (p < 0) p = -1 - renum[-1 - p];
   }
 
-  // Shell check (MODEL.md): every flow partner of a paste point must exist. Collective.
+  // Shell check (docs/model.md §2.2): every flow partner of a paste point must exist. Collective.
   int64_t missing_all = 0;
   PetscCallMPI(MPI_Allreduce(&missing, &missing_all, 1, MPI_INT64_T, MPI_SUM, comm));
   PetscCheck(missing_all == 0, comm, PETSC_ERR_USER_INPUT,

@@ -41,7 +41,7 @@ PetscErrorCode MaterialsProcessOptions(MPI_Comm comm, Materials *mat)
   PetscCall(PetscOptionsReal("-permeability", "Intrinsic permeability k [mm^2], > 0", "", p.k, &p.k, nullptr));
   PetscCall(PetscOptionsReal("-Kf", "Fluid bulk modulus [MPa], > 0", "", p.Kf, &p.Kf, nullptr));
   PetscCall(PetscOptionsReal("-Ks", "Solid-grain bulk modulus [MPa], > 0 (K/(1-alpha) = 27000 at defaults)", "", p.Ks, &p.Ks, nullptr));
-  PetscCall(PetscOptionsReal("-gamma_factor", "gamma = factor (1-2nu)/E: 1 (MODEL.md default) or 3 (other reading) [-], (0, 10]", "", p.gamma_factor, &p.gamma_factor, nullptr));
+  PetscCall(PetscOptionsReal("-gamma_factor", "gamma = factor (1-2nu)/E: 3 (the scenes' reading, docs/model.md §8.1) or 1 [-], (0, 10]", "", p.gamma_factor, &p.gamma_factor, nullptr));
   PetscCall(PetscOptionsEnum("-hygral_pressure", "Pressure in the hygral stretch: bishop S P, or coussy int_0^P S dP'", "", HygralPressures, (PetscEnum)p.hygral, (PetscEnum *)&p.hygral, nullptr));
   PetscOptionsEnd();
   PetscOptionsBegin(comm, "agg_", "Aggregate (elastic, impermeable; paper Table 1)", "");

@@ -35,7 +35,7 @@ PetscErrorCode MechProcessOptions(MPI_Comm comm, MechOptions *o)
   PetscCall(PetscOptionsReal("-rtol", "ADR relative residual, max norm of the force density over the load's, met at two successive iterates [-], [1e-12, 1)", "", o->rtol, &o->rtol, nullptr));
   // Default 200000: a 9 x 18 mm cylinder at dx 0.2 needs a few thousand.
   PetscCall(PetscOptionsInt("-max_it", "ADR iterations per relaxation [-], >= 1", "", o->max_it, &o->max_it, nullptr));
-  // Default 1.1 (MODEL.md): the Gershgorin bound of a bulk point is 1.02.
+  // Default 1.1 (docs/model.md §3.6): the Gershgorin bound of a bulk point is 1.02.
   PetscCall(PetscOptionsReal("-sf", "Fictitious-mass safety factor SF in lambda = SF/4 sum c g beta V/|xi| [-], [1.02, 100]", "", o->sf, &o->sf, nullptr));
   PetscCall(PetscOptionsBool("-monitor", "Print the ADR residual norm (max norm) [N/mm^3] and damping [-]", "", o->monitor, &o->monitor, nullptr));
   PetscCall(PetscOptionsInt("-monitor_interval", "Print every n-th ADR iteration [-], >= 1", "", o->monitor_every, &o->monitor_every, nullptr));

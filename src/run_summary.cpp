@@ -11,7 +11,7 @@ PetscErrorCode Simulation::PrintRunSummary() const
 {
   PetscFunctionBeginUser;
   if (!out_times_.empty()) {
-    PetscCall(PetscPrintf(comm_, "Cracks and water loss per output time of this run (crack measures of MODEL.md; damaged: specimen points with D >= %g):\n", reports_.front().damage_threshold));
+    PetscCall(PetscPrintf(comm_, "Cracks and water loss per output time of this run (crack measures of docs/model.md §7; damaged: specimen points with D >= %g):\n", reports_.front().damage_threshold));
     PetscCall(PetscPrintf(comm_, "  %10s %11s %11s %11s %11s %11s %10s %9s %14s\n", "t [s]", "L_c [mm]", "A_c [mm2]", "V_c [mm3]", "w [um]", "L_c*w [mm2]", "broken", "damaged", "water loss [mm3]"));
     for (size_t k = 0; k < out_times_.size(); ++k) {
       const CrackMeasure &m = reports_[k].region[CRACK_TOTAL];

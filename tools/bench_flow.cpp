@@ -64,7 +64,7 @@ int main(int argc, char **argv)
   PetscCall(PartitionProcessOptions(PETSC_COMM_WORLD, &p));
   PetscCall(MaterialsProcessOptions(PETSC_COMM_WORLD, &mat));
   PetscCall(FlowProcessOptions(PETSC_COMM_WORLD, &fo));
-  // Output times of MODEL.md; the explicit run is timed over the first 20 s.
+  // The paper's output times (docs/model.md §5.3); the explicit run is timed over the first 20 s.
   PetscReal t_end = 18000, t_expl = 20, ref_dS = 0.002, dS_list[8] = {0.05, 0.02, 0.005};
   PetscInt  n_dS  = 8;
   PetscBool set_list;

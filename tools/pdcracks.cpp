@@ -1,4 +1,4 @@
-static const char help[] = "pdcracks: crack measures (MODEL.md) of every time step of a pdshrink output file.\n"
+static const char help[] = "pdcracks: crack measures (docs/model.md §7) of every time step of a pdshrink output file.\n"
                            "  mpirun -n 2 pdcracks -file results/x/pdshrink.h5 [-csv cracks.csv]\n"
                            "  -file FILE   a pdshrink output (.h5) with u, P, S and broken_pairs at every step\n"
                            "  -csv FILE    also write the crack table (one row per step, the columns of pdshrink's _cracks.csv\n"

@@ -1,5 +1,5 @@
 #pragma once
-/// Adaptive dynamic relaxation (Kilic & Madenci 2010; MODEL.md "Mechanics"), the mechanics'
+/// Adaptive dynamic relaxation (Kilic & Madenci 2010; docs/model.md §3.6), the mechanics'
 /// solver of record, as an EquilibriumSolver:
 ///
 ///   lambda_i = SF/4 sum_j c_ij g_ij beta_ij V_j/|xi_ij|                (fictitious mass, Dt = 1)

@@ -1,5 +1,5 @@
 #pragma once
-/// Bond breaking (MODEL.md "Mechanics"): a bond breaks irreversibly when its mechanical stretch
+/// Bond breaking (docs/model.md §3.4): a bond breaks irreversibly when its mechanical stretch
 /// s - s* reaches s0 of its class. The tests (at equilibrium, or fused into a force sweep), the
 /// marks on the bond operator's storage and the counts and released energies.
 #include <functional>

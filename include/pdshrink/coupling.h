@@ -3,7 +3,7 @@
 /// the mechanics is re-equilibrated (relax, break, re-relax) whenever the largest change of S P
 /// since the last equilibrium exceeds -time_mech_dsp, and at every output time; the lagged
 /// dilatation rate theta_dot = [theta(u^k; psi^k) - theta(u^{k-1}; psi^k)]/(t_k - t_{k-1}) enters
-/// the following flow steps as -alpha S theta_dot (MODEL.md "Coupling in time").
+/// the following flow steps as -alpha S theta_dot (docs/model.md §5).
 ///
 /// Fixed-stress split (-time_fixed_stress_its N > 0): every coupling interval ends with an
 /// equilibrium, and the interval [t_eq, t] is iterated to convergence of the split: the first pass

@@ -1,5 +1,5 @@
 #pragma once
-/// Crack measures (MODEL.md, "Crack measures"): from the broken mechanical bonds, each pair counted
+/// Crack measures (docs/model.md §7): from the broken mechanical bonds, each pair counted
 /// once with weight w_ij = g_ij V_i V_j beta_ij:
 ///   area A = sum w / beta_A,  volume V = sum w max(0, |y_j - y_i| - (1 + s*_ij)|xi|) / beta_V,
 ///   average width V/A, length A/dx,

@@ -1,5 +1,5 @@
 #pragma once
-/// Unsaturated moisture flow in peridynamic form (paper Eqs 6-11, MODEL.md "Flow"), options
+/// Unsaturated moisture flow in peridynamic form (paper Eqs 6-11, docs/model.md §4), options
 /// prefix -flow_ (the KSP uses the same prefix: -flow_ksp_type, -flow_pc_type).
 ///
 /// Unknown: liquid pressure P [MPa] at PASTE points only (aggregates are impermeable, SHELL points
@@ -91,16 +91,13 @@ struct FlowPass {
   double                           q_shell_dt = 0, imbalance = 0; // sums over the steps of dt Q_shell and split_imbalance [mm^3]
 };
 
-/// Cubic-law conductance factors of the broken bonds (MODEL.md "Flow", crack_flow = cubic): per
+/// Cubic-law conductance factors of the broken bonds (docs/model.md §4.7): per
 /// Domain CSR bond, f = (k + w^3/(12 dx))/k with w = BondOpening (kernels_bond.h) =
 /// max(0, |y_j - y_i| - (1 + s*_ij)|xi_ij|), y = x + u, s*_ij = h_i + h_j; f = 1 on intact bonds.
 /// broken: per CSR bond, nonzero when the mechanical bond is broken. u: 3 per local point, h: the
 /// half free stretch per local point, owned and ghosts up to date (Mechanics::LocalDisplacement,
 /// LocalHalfFreeStretch). k [mm^2], lengths [mm]. Not collective.
 void CubicLawFactors(const Domain &d, const uint8_t *broken, const double *u, const double *h, double k, std::vector<double> *f);
-/// The same with u and h packed as {u_x, u_y, u_z, h} per local point (kept for the tests that build
-/// such arrays; the mechanics' own state is private). Not collective.
-void CubicLawFactors(const Domain &d, const uint8_t *broken, const double *u4, double k, std::vector<double> *f);
 
 /// The state a restart needs to continue a run bitwise: pressure, the extrapolation history, the
 /// step controller and the preconditioner's schedule and data (pc_dt = 0: rebuilt at the next

@@ -1,5 +1,5 @@
 #pragma once
-/// Drying-boundary treatment of the flow (option -flow_boundary, MODEL.md "Flow"). Pure math and
+/// Drying-boundary treatment of the flow (option -flow_boundary, docs/model.md §4.5). Pure math and
 /// geometry: no PETSc objects, no MPI.
 ///
 ///   shell         every paste-shell bond sees the shell point at P_env: the ambient pressure is

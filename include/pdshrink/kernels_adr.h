@@ -13,7 +13,7 @@
 
 namespace pdshrink {
 
-/// ADR fictitious mass contribution of one bond (Kilic & Madenci 2010 with the MODEL.md
+/// ADR fictitious mass contribution of one bond (Kilic & Madenci 2010 with the docs/model.md §3.6
 /// Gershgorin bound): lambda_i = 1/4 SF sum_j c g beta V / |xi|, psi not applied.
 inline double FictitiousMassTerm(double c, double g, double volume, double beta, double length) { return c * g * beta * volume / length; }
 /// ADR damping (Kilic & Madenci 2010): c = 2 sqrt(num/den), num = sum u K u, den = sum u^2;

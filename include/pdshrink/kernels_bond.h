@@ -3,7 +3,7 @@
 /// per-bond quantities of the diagnostics (pure math over raw arrays: no PETSc, no MPI).
 /// Units: mm, N, MPa; force densities in N/mm^3.
 ///
-/// Bond force density on i from j (MODEL.md "Mechanics", paper Eqs 12-16):
+/// Bond force density on i from j (docs/model.md §3.1, paper Eqs 12-16):
 ///   f_ij = c_ij g_ij psi_ij (s_ij - s*_ij) V_j beta_ij e_ij,   s = (|xi+eta| - |xi|)/|xi|,
 ///   e = (xi+eta)/|xi+eta|.  With k_b = c g psi V beta (one float per bond, 0 when broken) and
 ///   y = xi + eta, r = |y|:  f = k (s - s*) y/r = k [1/|xi| - (1 + s*)/r] y,
@@ -22,7 +22,7 @@
 /// formed as xi + (u_j - u_i) and 1 + (h_i + h_j), so the two directed copies of a bond see the
 /// same |y| and stretch bit for bit (identical break decisions on both ranks of a cut bond).
 ///
-/// Sweep kernels used by the bond operator (tools/NOTES_mech.md has the measurements):
+/// Sweep kernels used by the bond operator (docs/NOTES_mech.md has the measurements):
 ///   MechForceBothEndsRows   portable; each bond from both ends, full rows (interior points: every
 ///                           stencil entry, in stencil order) read xi and 1/|xi| contiguously from a
 ///                           structure-of-arrays table (MechRowTable).

@@ -1,7 +1,7 @@
 #pragma once
 /// Bond-breaking kernels (pure math: no PETSc, no MPI). A bond breaks irreversibly when its
 /// mechanical stretch s - s* (BondMechanicalStretch, kernels_bond.h) reaches the critical stretch
-/// s0 of its class (MODEL.md "Mechanics"); it then releases CriticalBondEnergy.
+/// s0 of its class (docs/model.md §3.4); it then releases CriticalBondEnergy.
 #include <cstdint>
 #include <vector>
 #ifdef __AVX512F__

@@ -2,7 +2,7 @@
 /// Pointwise flow kernels (pure math: no PETSc, no MPI). Units: MPa, 1/MPa, K.
 ///
 /// Liquid pressure P [MPa] is the unknown; capillary pressure p_c = -P. Drying keeps P <= 0;
-/// for P > 0 the medium is saturated: S = 1, k_r = 1, C = C(0) (MODEL.md "Flow").
+/// for P > 0 the medium is saturated: S = 1, k_r = 1, C = C(0) (docs/model.md §4.2).
 ///
 ///   van Genuchten retention (paper Eq 19):  x = (eps p_c)^n,  S = (1 + x)^(-m),  S = 1 for p_c <= 0
 ///   Mualem relative permeability (Eq 10):   k_r = sqrt(S) [1 - (1 - S^(1/m))^m]^2
@@ -157,7 +157,7 @@ inline void BondRelativePermeabilityWeights(KrAverage avg, double kr_i, double k
   }
 }
 
-/// Cubic-law conductance factor of a broken bond (MODEL.md crack_flow = cubic): the bond uses
+/// Cubic-law conductance factor of a broken bond (docs/model.md §4.7): the bond uses
 /// k + w^3/(12 dx) instead of k, i.e. a_ij times (k + w^3/(12 dx))/k. w: opening [mm] (>= 0),
 /// dx: lattice spacing [mm], k: intrinsic permeability [mm^2].
 inline double CubicLawFactor(double w, double dx, double k) { return 1.0 + w * w * w / (12.0 * dx * k); }

@@ -1,7 +1,7 @@
 #pragma once
 /// Specimen options (-geom_) and the simple cubic lattice of material and drying-shell points.
 ///
-/// Lattice convention (MODEL.md): cylinder points at x = i dx, y = j dx, z = (k + 1/2) dx, so the
+/// Lattice convention (docs/model.md §2.1): cylinder points at x = i dx, y = j dx, z = (k + 1/2) dx, so the
 /// axis passes through a point; box points at cell centres ((i,j,k) + 1/2) dx. Natural order is
 /// lexicographic in (k, j, i) over active points (specimen and shell). Each (j,k) row of active
 /// points is one contiguous i interval, so a row table of O(n_j n_k) entries maps (i,j,k) to its

@@ -1,5 +1,5 @@
 #pragma once
-/// Material parameters (options prefixes -paste_, -agg_, -itz_), paper Table 1, MODEL.md units:
+/// Material parameters (options prefixes -paste_, -agg_, -itz_), paper Table 1, docs/model.md §1.1 units:
 /// mm, s, N, MPa, tonne/mm^3. Derived PD constants per bond class are computed here once.
 #include "pdshrink/domain.h"
 #include "pdshrink/kernels_flow.h"
@@ -20,7 +20,7 @@ struct PasteParams {
   double k = 1e-14;         // intrinsic permeability [mm^2]
   double Kf = 2200;         // fluid bulk modulus [MPa]
   double Ks = 27000;        // solid-grain bulk modulus [MPa] (= K/(1-alpha))
-  double gamma_factor = 1;  // gamma = gamma_factor (1 - 2 nu)/E (MODEL.md: 1 or 3)
+  double gamma_factor = 1;  // gamma = gamma_factor (1 - 2 nu)/E (docs/model.md §8.1: 1 or 3)
   HygralPressure hygral = HYGRAL_BISHOP;
   double K() const { return E / (3 * (1 - 2 * nu)); }
   double Gamma() const { return gamma_factor * (1 - 2 * nu) / E; }
@@ -51,7 +51,7 @@ struct Materials {
   BondConstants Constants(double delta, double calibration) const;
 };
 
-/// The hygral law (MODEL.md "Mechanics"), the one place it is computed: a paste point at liquid
+/// The hygral law (docs/model.md §3.3), the one place it is computed: a paste point at liquid
 /// pressure P [MPa] and saturation S [-] has the hygral pressure
 ///   pi = S P                                   (Bishop, -paste_hygral_pressure bishop)
 ///   pi = int_0^P S dP' = -int_0^{-P} S dp_c    (Coussy, for P < 0; pi = P for P >= 0)

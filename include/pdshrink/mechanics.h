@@ -1,6 +1,6 @@
 #pragma once
-/// Bond-based peridynamic mechanics with a hygral free stretch (options prefix -mech_). MODEL.md
-/// "Mechanics"; Kilic & Madenci 2010.
+/// Bond-based peridynamic mechanics with a hygral free stretch (options prefix -mech_), docs/model.md
+/// §3; Kilic & Madenci 2010.
 ///
 ///   f_ij = c_ij g_ij psi_ij (s_ij - s*_ij) V_j beta_ij e_ij,   s*_ij = h_i + h_j,
 ///   h = alpha gamma pi/2 on paste points (HalfFreeStretch, materials.h), 0 elsewhere.

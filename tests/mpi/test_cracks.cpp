@@ -45,10 +45,10 @@ struct Synthetic {
     u.assign(3 * nloc, 0.0);
     for (PetscInt l = 0; l < nloc; ++l) disp(&d.x[3 * l], &u[3 * l]);
   }
-  CrackReport Measure(const double *sstar_half = nullptr)
+  CrackReport Measure(const double *h = nullptr)
   {
     CrackReport r;
-    EXPECT_EQ(0, MeasureCracks(d, broken.data(), u.data(), sstar_half, &r));
+    EXPECT_EQ(0, MeasureCracks(d, broken.data(), u.data(), h, &r));
     return r;
   }
 };
@@ -159,7 +159,7 @@ TEST(Cracks, OpeningAgainstFreeStretch)
              for (int a = 0; a < 3; ++a) u[a] = ss * (x[a] - 2.0);
              u[2] += x[2] > 2.0 ? 0.5 * w : -0.5 * w;
            });
-  std::vector<double> half(s.d.n_owned + s.d.n_ghost, ss);
+  std::vector<double> half(s.d.n_owned + s.d.n_ghost, 0.5 * ss); // h = s*/2 per point, so s*_ij = h_i + h_j = ss
   const CrackMeasure  t = s.Measure(half.data()).region[CRACK_TOTAL];
   EXPECT_NEAR(t.area, 16.0, 0.01 * 16.0);
   EXPECT_NEAR(t.volume, 16.0 * w, 0.01 * 16.0 * w);

@@ -182,9 +182,9 @@ TEST(FlowBoundary, LinearSlabHasNoBoundaryLayer)
   for (int k = 0; k < 2; ++k) EXPECT_LT(std::fabs(surf[1][k]), 0.5 * std::fabs(surf[0][k]));
 }
 
-// Nonlinear drying (MODEL.md defaults, RH 50 %) of a sealed cylinder R 1.5 mm against the FD
+// Nonlinear drying (docs/model.md §4 defaults, RH 50 %) of a sealed cylinder R 1.5 mm against the FD
 // reference (1000 graded cells, dt_rel = dS_max = 0.0025: time error ~2.5e-4 relative,
-// NOTES_flowref.md). Both PD runs use dS_max 0.005 (time error ~ -2.6e-3 relative, bench_flow).
+// docs/NOTES_flowref.md). Both PD runs use dS_max 0.005 (time error ~ -2.6e-3 relative, bench_flow).
 TEST(FlowBoundary, SealedCylinderSurfaceBeatsShell)
 {
   const double              R     = 1.5;

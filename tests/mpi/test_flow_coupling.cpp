@@ -1,4 +1,4 @@
-// The coupling term -alpha S thetadot of the flow (MODEL.md "Coupling"; Flow::SetDilatationRate)
+// The coupling term -alpha S thetadot of the flow (docs/model.md §5.2; Flow::SetDilatationRate)
 // against hand values, and the water balance with it computed from the state, not from the
 // quantity the nonlinear loop stops on:
 //  - sealed box, uniform contraction thetadot = -r: the pores are squeezed, P rises above 0, where

@@ -1,4 +1,4 @@
-// Crack flow by the cubic law (MODEL.md "Flow", -flow_crack_flow cubic): a sealed box in the
+// Crack flow by the cubic law (docs/model.md §4.7, -flow_crack_flow cubic): a sealed box in the
 // linear mode with one planar crack z = z0 of prescribed opening w (u_z jumps by w across the
 // plane, all flow bonds crossing it broken) and a linear pressure P = G (z - z0). The flux through
 // the plane must equal the hand formula from the stencil alone,
@@ -15,7 +15,22 @@
 #include "pdshrink/flow.h"
 #include "pdshrink/log.h"
 
+
 using namespace pdshrink;
+
+namespace {
+/// The test builds u and h packed as {u_x, u_y, u_z, h} per local point; the library takes them apart.
+void CubicLawFactorsPacked(const Domain &d, const uint8_t *broken, const std::vector<double> &u4, double k, std::vector<double> *f)
+{
+  const size_t        nloc = u4.size() / 4;
+  std::vector<double> u(3 * nloc), h(nloc);
+  for (size_t l = 0; l < nloc; ++l) {
+    for (int a = 0; a < 3; ++a) u[3 * l + a] = u4[4 * l + a];
+    h[l] = u4[4 * l + 3];
+  }
+  CubicLawFactors(d, broken, u.data(), h.data(), k, f);
+}
+} // namespace
 
 namespace {
 
@@ -98,7 +113,7 @@ TEST(CrackFlow, CubicLawPlaneConductance)
     u4[4 * l + 3] = 0.5 * sstar; // h = s*_i/2, s*_ij = h_i + h_j
   }
   std::vector<double> fac;
-  CubicLawFactors(d, broken.data(), u4.data(), b.mat.paste.k, &fac);
+  CubicLawFactorsPacked(d, broken.data(), u4, b.mat.paste.k, &fac);
   double fmax = 0;
   for (double x : fac) fmax = std::max(fmax, x);
   MPI_Allreduce(MPI_IN_PLACE, &fmax, 1, MPI_DOUBLE, MPI_MAX, PETSC_COMM_WORLD);
@@ -145,7 +160,7 @@ TEST(CrackFlow, FactorsAreSymmetricAndOneOnIntactBonds)
     for (int a = 0; a < 3; ++a) u4[4 * l + a] = 1e-3 * d.x[3 * l + a] + 1e-4 * std::sin(7.0 * d.x[3 * l] + 3.0 * d.x[3 * l + 1] + a * d.x[3 * l + 2]);
   for (PetscInt l = 0; l < nloc; ++l) u4[4 * l + 3] = 1e-4 * std::cos(d.x[3 * l + 2]);
   std::vector<double> fac;
-  CubicLawFactors(d, broken.data(), u4.data(), b.mat.paste.k, &fac);
+  CubicLawFactorsPacked(d, broken.data(), u4, b.mat.paste.k, &fac);
   // f_ij == f_ji bitwise for owned pairs.
   PetscInt pairs = 0, above = 0;
   for (PetscInt l = 0; l < d.n_owned; ++l)
@@ -162,7 +177,7 @@ TEST(CrackFlow, FactorsAreSymmetricAndOneOnIntactBonds)
   EXPECT_GT(pairs, 0);
   EXPECT_GT(above, 0);
   std::vector<uint8_t> none(d.bond_partner.size(), 0);
-  CubicLawFactors(d, none.data(), u4.data(), b.mat.paste.k, &fac);
+  CubicLawFactorsPacked(d, none.data(), u4, b.mat.paste.k, &fac);
   for (double x : fac) EXPECT_EQ(x, 1.0);
   EXPECT_DOUBLE_EQ(CubicLawFactor(0.0, 0.2, 1e-14), 1.0);
   EXPECT_NEAR(CubicLawFactor(1e-3, 0.2, 1e-14), 1.0 + 1e-9 / (12 * 0.2 * 1e-14), 1e-9);

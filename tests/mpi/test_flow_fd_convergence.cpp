@@ -1,4 +1,4 @@
-// Nonlinear drying of homogeneous paste (MODEL.md defaults: van Genuchten retention, Mualem k_r,
+// Nonlinear drying of homogeneous paste (docs/model.md §4 defaults: van Genuchten retention, Mualem k_r,
 // storage C(P), RH 50 %, 20 C): cylinders with sealed ends (axisymmetric, no z dependence) against
 // the fine 1D finite-volume reference (include/pdshrink/reference/fd_reference.h, 1000 graded cells): halving
 // dx (and delta) shrinks the PD - FD difference (time error kept small by dS_max = 0.005).

@@ -1,7 +1,7 @@
 // Linear diffusion (k_r = 1, S = 1, constant storage C(0)) of the PD flow against analytic
 // solutions (Crank 1975): a finite cylinder drying on every face (Bessel x Fourier product) with
 // dx refinement at fixed m and m refinement at fixed dx, and a slab drying on one face against
-// erf at early times. Diffusivity D = k/(mu C(0)) = 0.0590 mm^2/s at the MODEL.md defaults.
+// erf at early times. Diffusivity D = k/(mu C(0)) = 0.0590 mm^2/s at the docs/model.md §4.3 defaults.
 #include <gtest/gtest.h>
 
 #include <cmath>

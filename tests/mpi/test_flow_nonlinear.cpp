@@ -1,10 +1,10 @@
-// Nonlinear drying of homogeneous paste (MODEL.md defaults: van Genuchten retention, Mualem k_r,
+// Nonlinear drying of homogeneous paste (docs/model.md §4 defaults: van Genuchten retention, Mualem k_r,
 // storage C(P), RH 50 %, 20 C): cylinders with sealed ends (axisymmetric, no z dependence) against
 // the fine 1D finite-volume reference (include/pdshrink/reference/fd_reference.h, 1000 graded cells), the early
 // sqrt(t) law, boundedness and the water-volume closure of every step.
 //
 // The PD water loss differs from the local model by the nonlocal boundary layer of the drying
-// shell (first order in delta, MODEL.md "Drying conditions") plus the time error of backward Euler
+// shell (first order in delta, docs/model.md §4.5, §8.4) plus the time error of backward Euler
 // at dS_max = 0.02 (first order in the step; -1.5 % on the R 2 mm cylinder of test_flow_explicit,
 // its bound 2 %). Instead of pinning the gap, the test runs dx = 0.3 and 0.2 mm at fixed m and
 // requires: the gap shrinks with dx, and the loss extrapolated to delta = 0 at the first order of

@@ -1,7 +1,7 @@
 // Uniaxial tension of a free bar along the lattice axis x: end tractions (body-force densities on
 // the end slabs, self-equilibrated, rigid modes removed) against sigma_x / E[100], E[100] = 0.924 E
 // for bond-based PD on a simple cubic lattice with the linear partial-volume factor and the lattice
-// calibration (MODEL.md). Two sections, with and without the surface correction.
+// calibration (docs/model.md §2.4). Two sections, with and without the surface correction.
 #include <gtest/gtest.h>
 
 #include "mech_test_util.h"

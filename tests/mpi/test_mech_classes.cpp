@@ -1,5 +1,5 @@
 // Bond classes, damage, dilatation and the lattice's elastic constants against hand values
-// (MODEL.md "Phases and bond classes", "Lattice calibration", "Breaking", "Coupling").
+// (docs/model.md §3.2, §2.4, §3.4, §5).
 //
 // Classes: a bar of two aggregate particles and paste (x < 0.8 particle 0, x < 1.6 particle 1,
 // else paste), no surface correction (g = 1). Under the uniform stretch u = eps x every bond has
@@ -18,7 +18,7 @@
 // u_x = k x^2/2, u_x = k y^2/2 and u_x = k x y give C11, C44 and C12 + C44 from the production
 // kernel. Reference: the stencil sums C11 = 1/2 c sum beta V xi_x^4/|xi|^3, C12 = C44 = 1/2 c sum
 // beta V xi_x^2 xi_y^2/|xi|^3; then E[100] = (C11 - C12)(C11 + 2 C12)/(C11 + C12) and
-// 1/E[111] = S11 - 2/3 (S11 - S12 - S44/2), which MODEL.md states as 0.924 E and 1.050 E, and the
+// 1/E[111] = S11 - 2/3 (S11 - S12 - S44/2), which docs/model.md §2.4 states as 0.924 E and 1.050 E, and the
 // bulk modulus (C11 + 2 C12)/3 = K = 10000 MPa exactly (the calibration). Geometric nonlinearity
 // enters at the strain k x ~ 3e-6: tolerance 1e-4 relative against the stencil sums.
 #include <gtest/gtest.h>
@@ -50,7 +50,7 @@ TEST(MechClasses, StiffnessStrengthDamageDilatation)
   ASSERT_EQ(mechtest::BuildBox(PETSC_COMM_WORLD, 2.4, 1.2, 1.2, 0.2, 0, false, &ph, &d), 0);
   Materials           mat;
   const BondConstants bc = mat.Constants(d.delta, d.calibration);
-  // Hand constants (MODEL.md), not the Materials ones.
+  // Hand constants (docs/model.md §3.2), not the Materials ones.
   const double d4 = std::pow(d.delta, 4), cp = d.calibration * 12 * mat.paste.E / (M_PI * d4), ca = d.calibration * 12 * mat.agg.E / (M_PI * d4);
   const double ch[3] = {cp, ca, 2 * cp * ca / (cp + ca)};
   const double sp = std::sqrt(5 * mat.paste.G0 / (6 * mat.paste.E * d.delta)), sa = std::sqrt(5 * mat.agg.G0 / (6 * mat.agg.E * d.delta));
@@ -59,7 +59,7 @@ TEST(MechClasses, StiffnessStrengthDamageDilatation)
     EXPECT_NEAR(bc.c[k] / ch[k], 1.0, 1e-14) << "class " << k;
     EXPECT_NEAR(bc.s0[k] / s0h[k], 1.0, 1e-14) << "class " << k;
   }
-  EXPECT_NEAR(sp, 1.66e-3 * std::sqrt(0.2 / d.dx), 0.01e-3); // MODEL.md at delta = 3.015 x 0.2
+  EXPECT_NEAR(sp, 1.66e-3 * std::sqrt(0.2 / d.dx), 0.01e-3); // docs/model.md §3.2 at delta = 3.015 x 0.2
   // Per-class pair sums |xi| V^2 beta (directed / 2) and pair counts, classified here.
   double  S[3] = {0, 0, 0};
   int64_t npairs[4] = {0, 0, 0, 0}; // classes, then aggregate-aggregate pairs of two particles
@@ -208,7 +208,7 @@ TEST(MechLattice, CubicConstantsE100E111)
   PetscPrintf(PETSC_COMM_WORLD, "  kernel: C11 %.2f, C12 %.2f, C44 %.2f MPa; E[100] = %.4f E, E[111] = %.4f E, K = %.3f MPa (stencil: %.4f, %.4f)\n", k11, k12, k44, E100(k11, k12) / E,
               E111(k11, k12, k44) / E, (k11 + 2 * k12) / 3, E100(C11, C12) / E, E111(C11, C12, C12) / E);
   // Kernel against the stencil sums (round-off and the 1e-4 nonlinearity), then the stencil against
-  // MODEL.md's three digits (0.9239 and 1.0495 here: within the rounding of the last digit).
+  // docs/model.md's three digits (0.9239 and 1.0495 here: within the rounding of the last digit).
   EXPECT_NEAR(E100(k11, k12) / E100(C11, C12), 1.0, 1e-4);
   EXPECT_NEAR(E111(k11, k12, k44) / E111(C11, C12, C12), 1.0, 1e-4);
   EXPECT_NEAR(E100(C11, C12) / E, 0.924, 0.001);

@@ -3,7 +3,7 @@
 // plane x = const between two layers (d_x cells of points per offset with d_x > 0, 1/dx^2 points
 // per unit area), the energy per unit area of a bulk plane is
 //   G = 1/2 c s0^2 dx^4 sum_{s: d_x > 0} d_x beta_s |xi_s|,
-// which is 0.967 G0 with the linear partial-volume factor and the lattice calibration (MODEL.md).
+// which is 0.967 G0 with the linear partial-volume factor and the lattice calibration (docs/model.md §2.4).
 // A notched bar pulled apart by prescribed end displacements must break exactly the bonds of one
 // plane, so the energy of the broken bonds per unit area equals the plane sum.
 #include <gtest/gtest.h>

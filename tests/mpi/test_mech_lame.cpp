@@ -6,7 +6,7 @@
 // The Domain has no sphere specimen: the sphere r <= b is cut from a box with the keep mask of
 // Mechanics::Setup (bonds leaving it dropped, surface correction recomputed for the sphere).
 // Compared: the elastic part u_r - eps* r in the matrix (r >= a + delta) and u_r in the inclusion
-// (r <= a - delta). ctest runs dx 0.3 (-lame_dx 0.2 / 0.15 for the finer runs, see NOTES_mech.md).
+// (r <= a - delta). ctest runs dx 0.3 (-lame_dx 0.2 / 0.15 for the finer runs, see docs/NOTES_mech.md).
 #include <gtest/gtest.h>
 
 #include "mech_test_util.h"

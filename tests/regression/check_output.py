@@ -2,7 +2,7 @@
 
 Checks: every XDMF DataItem points at an existing dataset of the stated shape; the lattice
 datasets are identical across the given runs (natural order, any rank count); coordinates follow
-the lattice convention of MODEL.md (x, y = i dx, z = (k + 1/2) dx) and are in natural (k, j, i)
+the lattice convention of docs/model.md §2.1 (x, y = i dx, z = (k + 1/2) dx) and are in natural (k, j, i)
 order; the point counts match an independent count; owner_rank differs between runs only in
 value, and its range is [0, ranks).
 """

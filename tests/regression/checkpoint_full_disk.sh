@@ -1,14 +1,16 @@
 #!/usr/bin/env bash
 # A checkpoint that cannot be written (full disk) is one clear error on every rank, without a
 # hang or a crash, and the previous checkpoint stays intact with no temporary file left. Scene S
-# of issue 17 with outputs at 2 and 4 s into an 800 KB tmpfs: the 2 s checkpoint fits, the 4 s
-# one does not (sizes measured: .h5 after two steps 494 KB, checkpoint 245 KB). Needs permission
+# S with outputs at 2 and 4 s into a 1450 KB tmpfs: the 2 s output and checkpoint fit, and so does
+# the 4 s output (its room check asks for about 540 KB), but not the 4 s checkpoint (sizes measured: .h5 after one
+# step 607 KB and after two 992 KB, checkpoint 245 KB, so 1.24 MB are used before the second
+# checkpoint's temporary file). Needs permission
 # to mount a tmpfs (root); otherwise the test says so and passes.
 #   checkpoint_full_disk.sh PDSHRINK MPIEXEC PYTHON SRC WORK
 set -uo pipefail
 PDSHRINK=$1 MPIEXEC=$2 PYTHON=$3 SRC=$4 WORK=$5
 rm -rf "$WORK" && mkdir -p "$WORK/disk"
-if ! mount -t tmpfs -o size=800k tmpfs "$WORK/disk" 2> /dev/null; then echo "skipped: cannot mount a tmpfs here"; exit 0; fi
+if ! mount -t tmpfs -o size=1450k tmpfs "$WORK/disk" 2> /dev/null; then echo "skipped: cannot mount a tmpfs here"; exit 0; fi
 trap 'umount "$WORK/disk"' EXIT
 S=(-geom_diameter 3 -geom_height 3 -geom_dx 0.3 -meso_diameter 1 -meso_fraction 0.2 -meso_max_time 10
    -paste_gamma_factor 3 -time_progress_interval 0 -time_checkpoint_interval 0 -time_outputs 2,4)

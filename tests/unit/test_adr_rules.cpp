@@ -1,4 +1,4 @@
-// The adaptive-dynamic-relaxation rules of MODEL.md (Kilic & Madenci 2010, Dt = 1) in the
+// The adaptive-dynamic-relaxation rules of docs/model.md §3.6 (Kilic & Madenci 2010, Dt = 1) in the
 // production kernels of kernels_mech.h, against hand values and on a small system with a known
 // answer:
 //  - damping c = 2 sqrt(u K u / u u): c = 0 when the quotient is not positive (or no dof moved),

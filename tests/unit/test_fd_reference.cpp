@@ -1,6 +1,6 @@
 // 1D finite-volume drying reference (include/pdshrink/reference/fd_reference.h): the linear limit against the
 // analytic solutions, mass closure, self-convergence of the nonlinear mass-loss curve (moderate vs
-// twice finer, and vs the fine reference of tools/NOTES_flowref.md), and early sqrt(t) mass loss.
+// twice finer, and vs the fine reference of docs/NOTES_flowref.md), and early sqrt(t) mass loss.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -51,7 +51,7 @@ TEST(FdReference, NonlinearConvergenceAndClosure)
 {
   fdref::FdReference coarse(Moderate(0)), fine(Moderate(1));
   // fine reference: N = 1000, grading 1000, dt_rel = dS_max = 0.005 and 0.0025, Richardson-extrapolated
-  // in time (space error at N = 1000 is 1e-6 relative); uncertainty ~1e-5 (tools/NOTES_flowref.md)
+  // in time (space error at N = 1000 is 1e-6 relative); uncertainty ~1e-5 (docs/NOTES_flowref.md)
   const double times[3] = {1800, 3600, 18000};
   const double ref[3]   = {6.333160e-02, 8.350675e-02, 1.392342e-01};
   double       err_c[3], err_f[3];

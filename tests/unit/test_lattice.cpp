@@ -1,4 +1,4 @@
-// Lattice, stencil and bond counts against the values MODEL.md states for the paper's cylinder.
+// Lattice, stencil and bond counts against the values docs/model.md §2 states for the paper's cylinder.
 #include <gtest/gtest.h>
 
 #include <cmath>
