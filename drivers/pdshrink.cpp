@@ -1,22 +1,21 @@
-static const char help[] =
-  "pdshrink: drying-shrinkage cracking of concrete at the meso scale with a coupled 3D\n"
-  "hydro-mechanical bond-based peridynamic model.\n\n"
-  "Flow (paste points, liquid pressure P [MPa], p_c = -P):\n"
-  "  dW(P)/dt = sum_j kappa g k_r (P_j - P_i)/|xi| V_j beta_j - alpha S dtheta/dt,\n"
-  "  kappa = 6k/(pi mu delta^4), van Genuchten S(p_c), Mualem k_r.\n"
-  "Mechanics (bond-based PD, quasi-static by adaptive dynamic relaxation):\n"
-  "  f_ij = c g psi (s - s*) e V_j beta_j,  s* = alpha gamma (S_i P_i + S_j P_j)/2,\n"
-  "  a bond breaks when s - s* >= s0.\n"
-  "Units: mm, s, N, MPa, tonne/mm^3.\n\n"
-  "Runs:\n"
-  "  mpirun -n 2 pdshrink                              built-in default scene\n"
-  "  mpirun -n 2 pdshrink -options_file inputs/FILE    a scene from inputs/\n"
-  "  pdshrink -help                                    every option with unit and range\n"
-  "  mpirun -n 2 pdshrink -log_view                    time per phase\n"
-  "Every option's default is the built-in default scene (inputs/default.opts); an options file\n"
-  "or the command line overrides it option by option.\n"
-  "Exit codes: 0 finished (or stopped by a signal or -time_stop_after after writing a checkpoint),\n"
-  "  1 error (one line 'pdshrink: error: ...'), 128+N stopped by signal N during set-up (mpirun reports 1).\n\n";
+static const char help[] = "pdshrink: drying-shrinkage cracking of concrete at the meso scale with a coupled 3D\n"
+                           "hydro-mechanical bond-based peridynamic model.\n\n"
+                           "Flow (paste points, liquid pressure P [MPa], p_c = -P):\n"
+                           "  dW(P)/dt = sum_j kappa g k_r (P_j - P_i)/|xi| V_j beta_j - alpha S dtheta/dt,\n"
+                           "  kappa = 6k/(pi mu delta^4), van Genuchten S(p_c), Mualem k_r.\n"
+                           "Mechanics (bond-based PD, quasi-static by adaptive dynamic relaxation):\n"
+                           "  f_ij = c g psi (s - s*) e V_j beta_j,  s* = alpha gamma (S_i P_i + S_j P_j)/2,\n"
+                           "  a bond breaks when s - s* >= s0.\n"
+                           "Units: mm, s, N, MPa, tonne/mm^3.\n\n"
+                           "Runs:\n"
+                           "  mpirun -n 2 pdshrink                              built-in default scene\n"
+                           "  mpirun -n 2 pdshrink -options_file inputs/FILE    a scene from inputs/\n"
+                           "  pdshrink -help                                    every option with unit and range\n"
+                           "  mpirun -n 2 pdshrink -log_view                    time per phase\n"
+                           "Every option's default is the built-in default scene (inputs/default.opts); an options file\n"
+                           "or the command line overrides it option by option.\n"
+                           "Exit codes: 0 finished (or stopped by a signal or -time_stop_after after writing a checkpoint),\n"
+                           "  1 error (one line 'pdshrink: error: ...'), 128+N stopped by signal N during set-up (mpirun reports 1).\n\n";
 
 #include <hdf5.h>
 #include <limits.h>
@@ -81,8 +80,8 @@ int CheckOptionsFile(const char *opt, const char *path, std::set<std::string> *o
 
 /// The first message of an error inside PetscInitialize (malformed options or YAML file), kept to
 /// print as one line instead of PETSc's traceback.
-char g_init_error[512] = "";
-int  g_init_lines      = 0;
+char           g_init_error[512] = "";
+int            g_init_lines      = 0;
 PetscErrorCode CaptureErrorPrintf(const char format[], ...)
 {
   char    line[256];
@@ -126,9 +125,9 @@ int main(int argc, char **argv)
 
   // Malformed options files fail inside PetscInitialize: one line, not PETSc's traceback.
   PetscErrorCode (*printf_default)(const char[], ...) = PetscErrorPrintf;
-  PetscErrorPrintf = CaptureErrorPrintf;
-  PetscErrorCode ierr = PetscInitialize(&argc, &argv, nullptr, help);
-  PetscErrorPrintf = printf_default;
+  PetscErrorPrintf                                    = CaptureErrorPrintf;
+  PetscErrorCode ierr                                 = PetscInitialize(&argc, &argv, nullptr, help);
+  PetscErrorPrintf                                    = printf_default;
   if (ierr) return Fail("cannot read the options: %s", g_init_error[0] ? g_init_error : "PetscInitialize failed");
   PetscPushErrorHandler(pdshrink::ErrorHandler, nullptr);
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr); // no HDF5-DIAG stacks: the calls are checked and reported in one line

@@ -31,7 +31,7 @@ void AdrReduce(void *in, void *inout, int *len, MPI_Datatype *)
 bool Invert3(const double a[9], double inv[9])
 {
   const double c0 = a[4] * a[8] - a[5] * a[7], c1 = a[5] * a[6] - a[3] * a[8], c2 = a[3] * a[7] - a[4] * a[6];
-  const double det = a[0] * c0 + a[1] * c1 + a[2] * c2;
+  const double det   = a[0] * c0 + a[1] * c1 + a[2] * c2;
   const double scale = std::fabs(a[0]) + std::fabs(a[4]) + std::fabs(a[8]);
   if (!(std::fabs(det) > 1e-12 * scale * scale * scale)) return false;
   const double id = 1.0 / det;
@@ -65,13 +65,13 @@ PetscErrorCode AdrSolver::Setup(const BondOperator &op, const MechOptions &opt)
     PetscCallMPI(MPI_Type_commit(&g_adr_type));
     PetscCallMPI(MPI_Op_create(AdrReduce, 1, &g_adr_op));
   }
-  opt_ = opt;
-  const Domain  &dom = op.Dom();
-  const PetscInt n   = op.NumOwned();
-  const auto    &st  = dom.stencil.entries;
-  const auto    &bc  = op.Constants();
+  opt_                  = opt;
+  const Domain  &dom    = op.Dom();
+  const PetscInt n      = op.NumOwned();
+  const auto    &st     = dom.stencil.entries;
+  const auto    &bc     = op.Constants();
   const auto    &active = op.Active();
-  const int32_t *start = op.Start();
+  const int32_t *start  = op.Start();
   // Fictitious mass: every mechanical bond, broken or not (psi not applied).
   lambda_.assign(n, 0.0);
   for (PetscInt i = 0; i < n; ++i) {
@@ -124,12 +124,12 @@ PetscErrorCode AdrSolver::ProjectRigid(const BondOperator &op, double *v) const
 {
   PetscFunctionBeginUser;
   // Translation t = mean(v), rotation omega = J^-1 sum r x v (linearised), v -= t + omega x r.
-  const double *X      = op.Dom().x.data();
-  const auto   &active = op.Active();
+  const double *X       = op.Dom().x.data();
+  const auto   &active  = op.Active();
   double        acc[12] = {0};
   for (PetscInt i = 0; i < op.NumOwned(); ++i) {
     if (!active[i]) continue;
-    const double *w = &v[3 * i];
+    const double *w    = &v[3 * i];
     const double  r[3] = {X[3 * i] - xbar_[0], X[3 * i + 1] - xbar_[1], X[3 * i + 2] - xbar_[2]};
     const double  m[3] = {r[1] * w[2] - r[2] * w[1], r[2] * w[0] - r[0] * w[2], r[0] * w[1] - r[1] * w[0]};
     for (int a = 0; a < 3; ++a) {
@@ -230,8 +230,11 @@ PetscErrorCode AdrSolver::Equilibrate(BondOperator &op, const MechLoad &load, Bo
   if (n_broken) *n_broken = broken_here;
   const MechConvergedReason reason = stats_.reason;
   if (opt_.converged_reason)
-    PetscCall(PetscPrintf(comm, "Mechanics ADR %s due to %s iterations %" PetscInt_FMT " (residual %g, load %g N/mm^3)\n", reason > 0 ? "converged" : reason == MECH_INTERRUPTED ? "stopped" : "diverged", MechConvergedReasonName(reason),
-                          stats_.iterations, stats_.residual, stats_.load));
+    PetscCall(PetscPrintf(comm, "Mechanics ADR %s due to %s iterations %" PetscInt_FMT " (residual %g, load %g N/mm^3)\n",
+                          reason > 0                   ? "converged"
+                          : reason == MECH_INTERRUPTED ? "stopped"
+                                                       : "diverged",
+                          MechConvergedReasonName(reason), stats_.iterations, stats_.residual, stats_.load));
   PetscCheck(reason != MECH_DIVERGED_MAX_IT || !opt_.error_if_not_converged, comm, PETSC_ERR_NOT_CONVERGED,
              "Mechanics ADR did not converge in -mech_max_it %" PetscInt_FMT " iterations: residual %g > -mech_rtol %g x load %g N/mm^3", opt_.max_it, stats_.residual, opt_.rtol, stats_.load);
   PetscFunctionReturn(0);
@@ -247,8 +250,8 @@ PetscErrorCode AdrSolver::Iterate(BondOperator &op, const MechLoad &load, BondBr
   auto          &f    = op.Force();
   PetscCall(op.Evaluate(body));
   const double  tol = opt_.rtol * stats_.load, btol = opt_.break_rtol * stats_.load;
-  const double *X   = op.Dom().x.data();
-  double        c   = 0;
+  const double *X          = op.Dom().x.data();
+  double        c          = 0;
   bool          just_broke = false; // f_prev_ is from the old bond set: keep c for one iteration
   bool          first      = true;  // no velocity step taken yet
   int           below      = 0;     // successive iterates with r <= tol
@@ -274,9 +277,9 @@ PetscErrorCode AdrSolver::Iterate(BondOperator &op, const MechLoad &load, BondBr
     red[6]             = (interrupt_ && interrupt_()) ? 1.0 : 0.0;
     red[2 * kAdrPairs] = bad ? INFINITY : r;
     PetscCall(Allreduce(comm, red));
-    r                 = red[2 * kAdrPairs];
-    stats_.residual   = r;
-    stats_.iterations = it;
+    r                             = red[2 * kAdrPairs];
+    stats_.residual               = r;
+    stats_.iterations             = it;
     const PetscInt64 fused_broken = (PetscInt64)red[4] / 2; // pairs broken by this f's sweep
     if (fused_broken) {
       *n_broken += fused_broken;
@@ -286,7 +289,8 @@ PetscErrorCode AdrSolver::Iterate(BondOperator &op, const MechLoad &load, BondBr
     if (!std::isfinite(r) || !std::isfinite(red[0])) {
       PetscCall(Restore(op));
       stats_.reason = MECH_DIVERGED_NANORINF;
-      SETERRQ(comm, PETSC_ERR_FP, "Mechanics ADR diverged: non-finite force at iteration %" PetscInt_FMT " (load norm %g N/mm^3, -mech_sf %g); u restored to its value at entry", it, stats_.load, opt_.sf);
+      SETERRQ(comm, PETSC_ERR_FP, "Mechanics ADR diverged: non-finite force at iteration %" PetscInt_FMT " (load norm %g N/mm^3, -mech_sf %g); u restored to its value at entry", it, stats_.load,
+              opt_.sf);
     }
     if (red[6] > 0) {
       stats_.reason = MECH_INTERRUPTED;

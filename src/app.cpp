@@ -44,7 +44,7 @@ PetscErrorCode ErrorHandler(MPI_Comm comm, int line, const char *fun, const char
     char        what[640];
     const char *m = mess && mess[0] ? mess : "(no message)";
     // PETSc's own parse errors do not name the option: find the option holding that value.
-    char        val[256] = "", opt[160] = "";
+    char val[256] = "", opt[160] = "";
     if (std::sscanf(m, "Input string %255s has no", val) == 1 || std::sscanf(m, "Unknown logical value: %255s", val) == 1) {
       char *all = nullptr;
       if (!PetscOptionsGetAll(nullptr, &all) && all) {
@@ -69,8 +69,9 @@ PetscErrorCode CheckUnusedOptions(MPI_Comm comm, bool skip_solver_options)
   PetscFunctionBeginUser;
   PetscCall(PetscOptionsLeftGet(nullptr, &N, &names, &values));
   // Options PETSc itself reads only at PetscFinalize or on demand.
-  static const char *const late[] = {"log_view", "log_view_memory", "log_all", "log_trace", "options_left", "malloc_dump", "malloc_debug", "memory_view", "objects_dump", "options_view", "check_pointer_intensity", nullptr};
-  const char *unknown = nullptr;
+  static const char *const late[]  = {"log_view",     "log_view_memory",         "log_all", "log_trace", "options_left", "malloc_dump", "malloc_debug", "memory_view", "objects_dump",
+                                      "options_view", "check_pointer_intensity", nullptr};
+  const char              *unknown = nullptr;
   for (PetscInt i = 0; i < N && !unknown; ++i) {
     bool ok = false;
     for (int k = 0; late[k]; ++k)
@@ -106,9 +107,10 @@ int g_setup_rank = 0;
 void OnSetupSignal(int sig)
 {
   if (!g_setup_rank) {
-    char m[160];
+    char      m[160];
     const int len = std::snprintf(m, sizeof m, "pdshrink: stopped by signal %d during set-up: nothing computed yet, no checkpoint written (exit code %d)\n", sig, 128 + sig);
-    if (len > 0 && write(2, m, (size_t)len) < 0) {}
+    if (len > 0 && write(2, m, (size_t)len) < 0) {
+    }
   }
   _exit(128 + sig);
 }
@@ -126,17 +128,17 @@ void InstallSetupStopHandlers(int rank)
 
 PetscErrorCode Run(MPI_Comm comm, const char *scene)
 {
-  Configuration    c;
-  GeomOptions     &geom = c.geom;
+  Configuration     c;
+  GeomOptions      &geom = c.geom;
   PartitionOptions &part = c.part;
-  OutputOptions   &out  = c.out;
-  Materials       &mat  = c.mat;
-  MesoOptions     &meso = c.meso;
-  FlowOptions     &flow = c.flow;
-  MechOptions     &mech = c.mech;
-  TimeOptions     &time = c.time;
-  RunMode          mode = RUN_SIMULATE;
-  PetscBool        help = PETSC_FALSE;
+  OutputOptions    &out  = c.out;
+  Materials        &mat  = c.mat;
+  MesoOptions      &meso = c.meso;
+  FlowOptions      &flow = c.flow;
+  MechOptions      &mech = c.mech;
+  TimeOptions      &time = c.time;
+  RunMode           mode = RUN_SIMULATE;
+  PetscBool         help = PETSC_FALSE;
 
   PetscFunctionBeginUser;
   {
@@ -216,7 +218,7 @@ PetscErrorCode Run(MPI_Comm comm, const char *scene)
     PetscFunctionReturn(0);
   }
 
-  Simulation sim;
+  Simulation     sim;
   PetscLogDouble t0, t1, t2;
   PetscCall(PetscTime(&t0));
   PetscCall(sim.Setup(comm, geom, part, mat, with_meso ? &meso : nullptr, flow, mech, time, out));

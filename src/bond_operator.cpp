@@ -22,13 +22,13 @@ BondOperator::~BondOperator()
 PetscErrorCode BondOperator::Setup(const Domain &dom, const Materials &mat, const MechOptions &opt, const std::function<bool(const double *x)> &keep)
 {
   PetscFunctionBeginUser;
-  dom_          = &dom;
-  kernel_       = opt.kernel;
-  point_groups_ = opt.point_groups;
-  comm_         = dom.comm;
-  bc_           = mat.Constants(dom.delta, dom.calibration);
-  n_            = dom.n_owned;
-  n_local_      = dom.n_owned + dom.n_ghost;
+  dom_            = &dom;
+  kernel_         = opt.kernel;
+  point_groups_   = opt.point_groups;
+  comm_           = dom.comm;
+  bc_             = mat.Constants(dom.delta, dom.calibration);
+  n_              = dom.n_owned;
+  n_local_        = dom.n_owned + dom.n_ghost;
   const double V  = dom.volume;
   const auto  &st = dom.stencil.entries;
   PetscCheck(st.size() <= 256, comm_, PETSC_ERR_SUP, "the stencil has %zu entries; the mechanics stores a one-byte stencil index per bond", st.size());
@@ -114,8 +114,8 @@ PetscErrorCode BondOperator::KeptSurfaceCorrection(const std::vector<uint8_t> &k
   PetscFunctionBeginUser;
   // Energy method (Madenci & Oterkus) under u = eps x_a e_a, bond energy ~ beta V xi_a^4/|xi|^3,
   // over the kept bonds; reference = the same sum of a bulk point.
-  const Domain &d  = *dom_;
-  const auto   &st = d.stencil.entries;
+  const Domain &d       = *dom_;
+  const auto   &st      = d.stencil.entries;
   double        bulk[3] = {0, 0, 0};
   for (const auto &e : st)
     for (int a = 0; a < 3; ++a) bulk[a] += e.beta * d.volume * std::pow(e.d[a] * d.dx, 4) / std::pow(e.length, 3);
@@ -193,8 +193,8 @@ void BondOperator::BuildPointGroups()
   // The state copy in lattice order: one stretch of slots per lattice line (j, k) of the local
   // points, from 7 cells before its first local point to 7 after its last (so the 8 partner slots of
   // any lane block overlapping the line stay in it), holes zero; then 8 zero slots.
-  constexpr int        kPad = kMechLanes - 1;
-  const Lattice       &lat  = dom_->lattice;
+  constexpr int        kPad     = kMechLanes - 1;
+  const Lattice       &lat      = dom_->lattice;
   auto                 line_key = [](int j, int k) { return (((int64_t)k + (1 << 20)) << 21) | ((int64_t)j + (1 << 20)); };
   std::vector<int64_t> line(n_local_);
   std::vector<int>     ci(n_local_);
@@ -243,7 +243,7 @@ void BondOperator::BuildPointGroups()
   for (const Line &L : lines) {
     std::vector<int32_t> cell(L.hi - L.lo + 1, -1); // owned local index per cell of the line
     const int            j = (int)((L.key & ((1 << 21) - 1)) - (1 << 20)), k = (int)((L.key >> 21) - (1 << 20));
-    auto it = std::lower_bound(lex_perm.begin(), lex_perm.end(), L.key, [&](int32_t a, int64_t key) { return line[a] < key; });
+    auto                 it = std::lower_bound(lex_perm.begin(), lex_perm.end(), L.key, [&](int32_t a, int64_t key) { return line[a] < key; });
     for (; it != lex_perm.end() && line[*it] == L.key; ++it)
       if (*it < n_ && start_[*it + 1] > start_[*it]) cell[ci[*it] - L.lo] = *it; // owned, with bonds
     for (int x = L.lo; x <= L.hi; ++x) {

@@ -11,22 +11,22 @@ namespace pdshrink {
 
 void BondBreaking::Setup(const BondOperator &op, const MechOptions &opt)
 {
-  fraction_       = opt.break_fraction;
-  max_            = opt.break_max;
-  pair_once_      = opt.kernel == MECH_KERNEL_PAIR_ONCE;
-  fused_          = opt.break_mode == MECH_BREAK_DURING && opt.break_fused && opt.break_fraction >= 1 && opt.break_max == 0 && !pair_once_;
-  n_broken_total_ = op.NumPairsBrokenAtSetup();
+  fraction_         = opt.break_fraction;
+  max_              = opt.break_max;
+  pair_once_        = opt.kernel == MECH_KERNEL_PAIR_ONCE;
+  fused_            = opt.break_mode == MECH_BREAK_DURING && opt.break_fused && opt.break_fraction >= 1 && opt.break_max == 0 && !pair_once_;
+  n_broken_total_   = op.NumPairsBrokenAtSetup();
   broken_energy_[0] = broken_energy_[1] = 0;
 }
 
 void BondBreaking::MarkBroken(BondOperator &op, int32_t b)
 {
-  const Domain &d  = op.Dom();
-  const auto   &e  = d.stencil.entries[op.StencilIndex()[b]];
-  const double  V  = d.volume;
-  const uint8_t c  = op.Class()[b];
-  const float   g  = op.SurfaceFactor()[b];
-  op.Broken()[b]   = 1;
+  const Domain &d = op.Dom();
+  const auto   &e = d.stencil.entries[op.StencilIndex()[b]];
+  const double  V = d.volume;
+  const uint8_t c = op.Class()[b];
+  const float   g = op.SurfaceFactor()[b];
+  op.Broken()[b]  = 1;
   op.ZeroBond(op.RowOf(b), b);
   const double wg = CriticalBondEnergy(op.Constants().c[c], g, op.Constants().s0[c], e.length) * V * V * e.beta;
   broken_energy_[0] += wg;
@@ -37,7 +37,7 @@ PetscErrorCode BondBreaking::Break(BondOperator &op, PetscInt64 *n_broken)
 {
   PetscFunctionBeginUser;
   PetscCall(PetscLogEventBegin(g_log.mech_break, 0, 0, 0, 0));
-  const MPI_Comm comm = op.Comm();
+  const MPI_Comm comm  = op.Comm();
   const int32_t *start = op.Start(), *partner = op.Partner();
   const uint8_t *stencil = op.StencilIndex(), *cls = op.Class();
   const auto    &broken = op.Broken();

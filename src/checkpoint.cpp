@@ -50,7 +50,7 @@ hid_t Collective()
 /// Owned values (Domain order) <-> a natural-order Vec split into whole points.
 struct NaturalScatter {
   Vec        from = nullptr, to = nullptr;
-  VecScatter sc   = nullptr;
+  VecScatter sc = nullptr;
   PetscInt   lo = 0, hi = 0; // natural rows of this rank
   ~NaturalScatter()
   {
@@ -112,17 +112,14 @@ H5Checked::~H5Checked()
   }
 }
 
-PetscErrorCode H5Checked::Check(bool ok, const char *what, const char *object)
-{
-  return CheckAll(comm_, ok, PETSC_ERR_FILE_OPEN, "checkpoint %s: %s %s failed", path_.c_str(), what, object);
-}
+PetscErrorCode H5Checked::Check(bool ok, const char *what, const char *object) { return CheckAll(comm_, ok, PETSC_ERR_FILE_OPEN, "checkpoint %s: %s %s failed", path_.c_str(), what, object); }
 
 PetscErrorCode H5Checked::Create(MPI_Comm comm, const std::string &path)
 {
   H5Quiet q;
   PetscFunctionBeginUser;
   comm_ = comm, path_ = path;
-  H5Id fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
+  H5Id       fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
   const bool ok = fapl.id >= 0 && H5Pset_fapl_mpio(fapl.id, comm, MPI_INFO_NULL) >= 0;
   if (ok) file_ = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.id);
   PetscCall(CheckAll(comm_, file_ >= 0, PETSC_ERR_FILE_OPEN, "cannot create checkpoint %s", path.c_str()));
@@ -134,7 +131,7 @@ PetscErrorCode H5Checked::Open(MPI_Comm comm, const std::string &path)
   H5Quiet q;
   PetscFunctionBeginUser;
   comm_ = comm, path_ = path;
-  H5Id fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
+  H5Id       fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
   const bool ok = fapl.id >= 0 && H5Pset_fapl_mpio(fapl.id, comm, MPI_INFO_NULL) >= 0;
   if (ok) file_ = H5Fopen(path.c_str(), H5F_ACC_RDONLY, fapl.id);
   PetscCall(CheckAll(comm_, file_ >= 0, PETSC_ERR_USER_INPUT, "-time_restart %s is not a readable HDF5 file", path.c_str()));
@@ -190,9 +187,9 @@ PetscErrorCode H5Checked::WriteAttr(const char *group, const char *name, double 
 {
   H5Quiet q;
   PetscFunctionBeginUser;
-  H5Id   sp(H5Screate(H5S_SCALAR), H5Sclose);
-  H5Id   att(sp.id >= 0 ? H5Acreate_by_name(file_, group, name, H5T_NATIVE_DOUBLE, sp.id, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT) : -1, H5Aclose);
-  herr_t st = att.id >= 0 ? H5Awrite(att.id, H5T_NATIVE_DOUBLE, &v) : -1;
+  H5Id              sp(H5Screate(H5S_SCALAR), H5Sclose);
+  H5Id              att(sp.id >= 0 ? H5Acreate_by_name(file_, group, name, H5T_NATIVE_DOUBLE, sp.id, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT) : -1, H5Aclose);
+  herr_t            st  = att.id >= 0 ? H5Awrite(att.id, H5T_NATIVE_DOUBLE, &v) : -1;
   const std::string obj = std::string(group) + " attribute " + name;
   PetscCall(Check(st >= 0, "writing", obj.c_str()));
   PetscFunctionReturn(0);
@@ -202,7 +199,7 @@ PetscErrorCode H5Checked::HasAttr(const char *group, const char *name, bool *has
 {
   H5Quiet q;
   PetscFunctionBeginUser;
-  const htri_t e = H5Aexists_by_name(file_, group, name, H5P_DEFAULT);
+  const htri_t e   = H5Aexists_by_name(file_, group, name, H5P_DEFAULT);
   int          loc = e > 0, all = 0;
   PetscCallMPI(MPI_Allreduce(&loc, &all, 1, MPI_INT, MPI_MIN, comm_));
   *has = all != 0;
@@ -216,16 +213,17 @@ PetscErrorCode H5Checked::ReadAttr(const char *group, const char *name, double l
   bool has;
   PetscCall(HasAttr(group, name, &has));
   PetscCall(CheckAll(comm_, has, PETSC_ERR_USER_INPUT, "checkpoint %s: attribute %s/%s is missing", path_.c_str(), group, name));
-  H5Id         att(H5Aopen_by_name(file_, group, name, H5P_DEFAULT, H5P_DEFAULT), H5Aclose);
-  H5Id         type(att.id >= 0 ? H5Aget_type(att.id) : -1, H5Tclose);
-  H5Id         sp(att.id >= 0 ? H5Aget_space(att.id) : -1, H5Sclose);
-  const auto   cls = type.id >= 0 ? H5Tget_class(type.id) : H5T_NO_CLASS;
-  const bool   ok  = (cls == H5T_FLOAT || cls == H5T_INTEGER) && sp.id >= 0 && H5Sget_simple_extent_npoints(sp.id) == 1;
+  H5Id       att(H5Aopen_by_name(file_, group, name, H5P_DEFAULT, H5P_DEFAULT), H5Aclose);
+  H5Id       type(att.id >= 0 ? H5Aget_type(att.id) : -1, H5Tclose);
+  H5Id       sp(att.id >= 0 ? H5Aget_space(att.id) : -1, H5Sclose);
+  const auto cls = type.id >= 0 ? H5Tget_class(type.id) : H5T_NO_CLASS;
+  const bool ok  = (cls == H5T_FLOAT || cls == H5T_INTEGER) && sp.id >= 0 && H5Sget_simple_extent_npoints(sp.id) == 1;
   PetscCall(CheckAll(comm_, ok, PETSC_ERR_USER_INPUT, "checkpoint %s: attribute %s/%s is not one number", path_.c_str(), group, name));
   double x = NAN;
   PetscCall(Check(H5Aread(att.id, H5T_NATIVE_DOUBLE, &x) >= 0, "reading attribute", name));
   const bool in = std::isfinite(x) && (lo_open ? x > lo : x >= lo) && x <= hi && (!integer || x == std::floor(x));
-  PetscCall(CheckAll(comm_, in, PETSC_ERR_USER_INPUT, "checkpoint %s: attribute %s/%s = %g is out of range, %s%g, %g]%s", path_.c_str(), group, name, x, lo_open ? "(" : "[", lo, hi, integer ? " (an integer)" : ""));
+  PetscCall(CheckAll(comm_, in, PETSC_ERR_USER_INPUT, "checkpoint %s: attribute %s/%s = %g is out of range, %s%g, %g]%s", path_.c_str(), group, name, x, lo_open ? "(" : "[", lo, hi,
+                     integer ? " (an integer)" : ""));
   *v = x;
   PetscFunctionReturn(0);
 }
@@ -274,8 +272,8 @@ PetscErrorCode H5Checked::ReadNatural(const Domain &d, const char *path, PetscIn
   const int  nd      = fs.id >= 0 ? H5Sget_simple_extent_ndims(fs.id) : -1;
   hsize_t    dims[2] = {0, 1};
   const bool shaped  = nd >= 1 && nd <= 2 && H5Sget_simple_extent_dims(fs.id, dims, nullptr) >= 0 && dims[0] == (hsize_t)d.n_global && (nd == 1 ? 1 : (PetscInt)dims[1]) == ncomp;
-  PetscCall(CheckAll(comm_, shaped && type.id >= 0 && H5Tget_class(type.id) == H5T_FLOAT, PETSC_ERR_USER_INPUT, "checkpoint %s: dataset %s is not %" PetscInt_FMT " x %" PetscInt_FMT " floating-point values", path_.c_str(), path,
-                     d.n_global, ncomp));
+  PetscCall(CheckAll(comm_, shaped && type.id >= 0 && H5Tget_class(type.id) == H5T_FLOAT, PETSC_ERR_USER_INPUT,
+                     "checkpoint %s: dataset %s is not %" PetscInt_FMT " x %" PetscInt_FMT " floating-point values", path_.c_str(), path, d.n_global, ncomp));
   const int     rk       = ncomp == 1 ? 1 : 2;
   const hsize_t start[2] = {(hsize_t)ns.lo, 0}, count[2] = {(hsize_t)(ns.hi - ns.lo), (hsize_t)ncomp};
   H5Id          ms(H5Screate_simple(rk, count, nullptr), H5Sclose), xfer(Collective(), H5Pclose);
@@ -353,11 +351,11 @@ PetscErrorCode H5Checked::WriteString(const char *group, const char *name, const
 {
   H5Quiet q;
   PetscFunctionBeginUser;
-  H5Id       type(H5Tcopy(H5T_C_S1), H5Tclose);
-  const bool sized = type.id >= 0 && H5Tset_size(type.id, v.size() + 1) >= 0;
-  H5Id       sp(H5Screate(H5S_SCALAR), H5Sclose);
-  H5Id       att(sized && sp.id >= 0 ? H5Acreate_by_name(file_, group, name, type.id, sp.id, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT) : -1, H5Aclose);
-  const bool ok = att.id >= 0 && H5Awrite(att.id, type.id, v.c_str()) >= 0;
+  H5Id              type(H5Tcopy(H5T_C_S1), H5Tclose);
+  const bool        sized = type.id >= 0 && H5Tset_size(type.id, v.size() + 1) >= 0;
+  H5Id              sp(H5Screate(H5S_SCALAR), H5Sclose);
+  H5Id              att(sized && sp.id >= 0 ? H5Acreate_by_name(file_, group, name, type.id, sp.id, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT) : -1, H5Aclose);
+  const bool        ok  = att.id >= 0 && H5Awrite(att.id, type.id, v.c_str()) >= 0;
   const std::string obj = std::string(group) + " attribute " + name;
   PetscCall(Check(ok, "writing", obj.c_str()));
   PetscFunctionReturn(0);
@@ -370,9 +368,9 @@ PetscErrorCode H5Checked::ReadString(const char *group, const char *name, std::s
   bool has;
   PetscCall(HasAttr(group, name, &has));
   PetscCall(CheckAll(comm_, has, PETSC_ERR_USER_INPUT, "checkpoint %s: attribute %s/%s is missing", path_.c_str(), group, name));
-  H5Id         att(H5Aopen_by_name(file_, group, name, H5P_DEFAULT, H5P_DEFAULT), H5Aclose);
-  H5Id         type(att.id >= 0 ? H5Aget_type(att.id) : -1, H5Tclose);
-  const bool   ok = type.id >= 0 && H5Tget_class(type.id) == H5T_STRING && !H5Tis_variable_str(type.id);
+  H5Id       att(H5Aopen_by_name(file_, group, name, H5P_DEFAULT, H5P_DEFAULT), H5Aclose);
+  H5Id       type(att.id >= 0 ? H5Aget_type(att.id) : -1, H5Tclose);
+  const bool ok = type.id >= 0 && H5Tget_class(type.id) == H5T_STRING && !H5Tis_variable_str(type.id);
   PetscCall(CheckAll(comm_, ok, PETSC_ERR_USER_INPUT, "checkpoint %s: attribute %s/%s is not a fixed-length string", path_.c_str(), group, name));
   std::vector<char> buf(H5Tget_size(type.id) + 1, 0);
   PetscCall(Check(H5Aread(att.id, type.id, buf.data()) >= 0, "reading attribute", name));
@@ -396,11 +394,12 @@ PetscErrorCode ProblemRecordOf(const Domain &d, const MesoOptions *meso, size_t 
 {
   PetscFunctionBeginUser;
   rec->clear();
-  auto add = [&](const char *name, double v) { rec->push_back({name, v}); };
-  const GeomOptions &g = d.geom;
+  auto               add = [&](const char *name, double v) { rec->push_back({name, v}); };
+  const GeomOptions &g   = d.geom;
   add("geom_type", g.specimen.type), add("geom_diameter", g.specimen.diameter), add("geom_height", g.specimen.height);
   add("geom_lx", g.specimen.lx), add("geom_ly", g.specimen.ly), add("geom_lz", g.specimen.lz), add("geom_dry_faces", g.specimen.drying_faces);
-  add("geom_dx", g.dx), add("geom_m", g.m), add("geom_shell_layers", (double)g.shell_layers), add("geom_volume", g.volume), add("geom_calibrate", g.calibrate), add("geom_surface_correction", g.surface_corr);
+  add("geom_dx", g.dx), add("geom_m", g.m), add("geom_shell_layers", (double)g.shell_layers), add("geom_volume", g.volume), add("geom_calibrate", g.calibrate),
+    add("geom_surface_correction", g.surface_corr);
   add("meso", meso ? 1 : 0);
   if (meso) {
     add("meso_seed", (double)meso->seed), add("meso_fraction", meso->fraction), add("meso_diameter", meso->diameter);
@@ -423,7 +422,8 @@ PetscErrorCode ProblemRecordOf(const Domain &d, const MesoOptions *meso, size_t 
   solver("flow_scheme", flow.scheme), solver("flow_nonlinear", flow.nonlinear), solver("flow_kr_slope_cap", flow.kr_slope_cap), solver("flow_dt_explicit", flow.dt_explicit);
   solver("flow_dS_max", flow.dS_max), solver("flow_dt_max", flow.dt_max), solver("flow_atol", flow.atol), solver("flow_max_it", (double)flow.max_it), solver("flow_extrapolate", flow.extrapolate);
   solver("flow_lag_preconditioner", (double)flow.pc_lag);
-  solver("mech_rtol", mech.rtol), solver("mech_sf", mech.sf), solver("mech_break_fraction", mech.break_fraction), solver("mech_break_max", (double)mech.break_max), solver("mech_break_mode", mech.break_mode);
+  solver("mech_rtol", mech.rtol), solver("mech_sf", mech.sf), solver("mech_break_fraction", mech.break_fraction), solver("mech_break_max", (double)mech.break_max),
+    solver("mech_break_mode", mech.break_mode);
   solver("mech_break_rtol", mech.break_rtol), solver("mech_break_interval", (double)mech.break_interval), solver("mech_break_fused", mech.break_fused), solver("mech_remove_rigid", mech.remove_rigid);
   solver("mech_kernel", mech.kernel), solver("mech_max_passes", (double)mech.max_passes);
   solver("time_mech_dsp", time.mech_dsp), solver("time_interval_max", time.interval_max);
@@ -467,7 +467,8 @@ PetscErrorCode CheckProblem(H5Checked &f, const ProblemRecord &rec)
       continue;
     }
     PetscCheck(has, f.Comm(), PETSC_ERR_USER_INPUT, "checkpoint %s belongs to another problem: it does not record %s (this run: %g)", f.Path().c_str(), e.name.c_str(), e.value);
-    SETERRQ(f.Comm(), PETSC_ERR_USER_INPUT, "checkpoint %s belongs to another problem: %s is %.10g there, %.10g here (restart with the options it was written with)", f.Path().c_str(), e.name.c_str(), v, e.value);
+    SETERRQ(f.Comm(), PETSC_ERR_USER_INPUT, "checkpoint %s belongs to another problem: %s is %.10g there, %.10g here (restart with the options it was written with)", f.Path().c_str(), e.name.c_str(),
+            v, e.value);
   }
   PetscFunctionReturn(0);
 }
@@ -561,7 +562,7 @@ PetscErrorCode Simulation::ReadCheckpoint(const char *path)
   PetscCall(f.ReadAttr(S, "time", 0, 1e300, false, false, &t));
   PetscCall(f.ReadAttr(S, "t_eq", 0, t, false, false, &t_eq_));
   PetscCall(f.ReadAttr(S, "interval", 0, 1e300, true, false, &interval_));
-  interval_ = std::min(interval_, topt_.interval_max); // -time_interval_max may have changed
+  interval_ = std::min(interval_, topt_.interval_max);              // -time_interval_max may have changed
   PetscCall(f.ReadAttr(S, "next_output", 0, 1e9, false, true, &v)); // the stored list's counter: checked, not used
   PetscCall(f.ReadAttr(S, "last_output_time", -1, t, false, false, &last_output_t_));
   PetscCall(f.ReadAttr(S, "n_equilibria", 0, 1e15, false, true, &v));
@@ -610,9 +611,7 @@ PetscErrorCode Simulation::ReadCheckpoint(const char *path)
   // before the checkpoint; an output at the checkpoint time is still due when its equilibrium
   // was interrupted (or when the list gained it).
   next_output_ = 0;
-  while (next_output_ < (PetscInt)topt_.outputs.size() &&
-         (topt_.outputs[next_output_] <= last_output_t_ * (1 + 1e-12) || topt_.outputs[next_output_] < t * (1 - 1e-12)))
-    ++next_output_;
+  while (next_output_ < (PetscInt)topt_.outputs.size() && (topt_.outputs[next_output_] <= last_output_t_ * (1 + 1e-12) || topt_.outputs[next_output_] < t * (1 - 1e-12))) ++next_output_;
 
   PetscCall(flow_.SetHistory(hist));
   PetscCall(flow_.RestorePreconditioner(hist));

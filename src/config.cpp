@@ -36,12 +36,26 @@ void SetSceneDefaults(GeomOptions *geom, MesoOptions *meso, Materials *mat, Time
 
 namespace {
 // Boolean options of pdshrink: the only ones that may appear without a value.
-const char *const kFlags[] = {"time_fixed_stress_monitor", "flow_linear", "flow_extrapolate", "flow_monitor", "out_enable", "geom_calibrate", "geom_surface_correction",
-                              "mech_monitor", "mech_converged_reason", "mech_error_if_not_converged", "mech_break_fused", "mech_remove_rigid", "mech_point_groups", "meso_none",
-                              "part_contiguous", nullptr};
+const char *const kFlags[] = {"time_fixed_stress_monitor",
+                              "flow_linear",
+                              "flow_extrapolate",
+                              "flow_monitor",
+                              "out_enable",
+                              "geom_calibrate",
+                              "geom_surface_correction",
+                              "mech_monitor",
+                              "mech_converged_reason",
+                              "mech_error_if_not_converged",
+                              "mech_break_fused",
+                              "mech_remove_rigid",
+                              "mech_point_groups",
+                              "meso_none",
+                              "part_contiguous",
+                              nullptr};
 // Integer options of pdshrink (PetscInt: 32 bits).
-const char *const kIntegers[] = {"time_fixed_stress_its", "flow_max_it", "flow_lag_preconditioner", "geom_shell_layers", "mech_max_it", "mech_monitor_interval", "mech_max_passes",
-                                 "mech_break_max", "mech_break_interval", "meso_seed", "part_block", "part_seed", "part_ufactor", nullptr};
+const char *const kIntegers[] = {"time_fixed_stress_its", "flow_max_it",    "flow_lag_preconditioner", "geom_shell_layers", "mech_max_it", "mech_monitor_interval",
+                                 "mech_max_passes",       "mech_break_max", "mech_break_interval",     "meso_seed",         "part_block",  "part_seed",
+                                 "part_ufactor",          nullptr};
 // Families of pdshrink's options (the flow solver's PETSc options excepted).
 const char *const kFamilies[] = {"geom_", "part_", "out_", "paste_", "agg_", "itz_", "meso_", "flow_", "mech_", "time_", "run_", nullptr};
 
@@ -65,14 +79,14 @@ bool IsPdshrinkOption(const char *name)
 // after it. false when it is not an integer or does not fit [INT_MIN, INT_MAX].
 bool ParseInt(const char *s, long long *v, bool *overflow)
 {
-  *overflow = false;
+  *overflow     = false;
   const char *p = s;
   while (*p == ' ') ++p;
   const bool  neg  = *p == '-';
   const char *q    = (*p == '-' || *p == '+') ? p + 1 : p;
   const int   base = (q[0] == '0' && (q[1] == 'x' || q[1] == 'X')) ? 16 : 10;
   if (!*q || *q == ' ') return false;
-  errno = 0;
+  errno                  = 0;
   char              *end = nullptr;
   unsigned long long u   = std::strtoull(q, &end, base);
   if (end == q) return false;
@@ -163,12 +177,12 @@ PetscErrorCode TimeProcessOptions(MPI_Comm comm, TimeOptions *opt)
 {
   std::vector<PetscReal> outs(kMaxOutputTimes + 1, 0.0);
   PetscInt               nout = kMaxOutputTimes + 1; // one more than allowed: a longer list is an error, not cut
-  PetscBool              set  = PETSC_FALSE, help = PETSC_FALSE;
+  PetscBool              set = PETSC_FALSE, help = PETSC_FALSE;
   PetscFunctionBeginUser;
   for (size_t i = 0; i < opt->outputs.size(); ++i) outs[i] = opt->outputs[i];
   PetscCall(PetscOptionsHasHelp(nullptr, &help));
   if (help) { // -help prints the first nout entries read: the whole list, given or default
-    const char *raw = nullptr;
+    const char *raw   = nullptr;
     PetscBool   found = PETSC_FALSE;
     PetscCall(PetscOptionsFindPair(nullptr, nullptr, "-time_outputs", &raw, &found));
     nout = (PetscInt)opt->outputs.size();
@@ -192,9 +206,12 @@ PetscErrorCode TimeProcessOptions(MPI_Comm comm, TimeOptions *opt)
   PetscCall(PetscOptionsReal("-progress_interval", "Progress line every this many wall seconds [s], >= 0", "", opt->progress_interval, &opt->progress_interval, nullptr));
   PetscCall(PetscOptionsReal("-stop_after", "Checkpoint and stop after this wall time [s], >= 0 (0: off)", "", opt->stop_after_wall, &opt->stop_after_wall, nullptr));
   PetscCall(PetscOptionsString("-restart", "Resume from this checkpoint file", "", opt->restart, opt->restart, sizeof opt->restart, nullptr));
-  PetscCall(PetscOptionsInt("-fixed_stress_its", "Fixed-stress passes per coupling interval [-], [0, 1000] (0: lagged split; > 0: every interval ends with an equilibrium)", "", opt->fixed_stress_its, &opt->fixed_stress_its, nullptr));
-  PetscCall(PetscOptionsReal("-fixed_stress_rtol", "Fixed-stress stop: max|P^{j+1} - P^j| <= rtol max|P| at the interval end [-], (0, 1)", "", opt->fixed_stress_rtol, &opt->fixed_stress_rtol, nullptr));
-  PetscCall(PetscOptionsReal("-fixed_stress_K", "Modulus K of the fixed-stress term (alpha^2 S^2/K)(P^{j+1} - P^j)/dt [MPa], >= 0 (0: paste E/(3(1 - 2 nu)), 10000 MPa at defaults)", "", opt->fixed_stress_K, &opt->fixed_stress_K, nullptr));
+  PetscCall(PetscOptionsInt("-fixed_stress_its", "Fixed-stress passes per coupling interval [-], [0, 1000] (0: lagged split; > 0: every interval ends with an equilibrium)", "", opt->fixed_stress_its,
+                            &opt->fixed_stress_its, nullptr));
+  PetscCall(
+    PetscOptionsReal("-fixed_stress_rtol", "Fixed-stress stop: max|P^{j+1} - P^j| <= rtol max|P| at the interval end [-], (0, 1)", "", opt->fixed_stress_rtol, &opt->fixed_stress_rtol, nullptr));
+  PetscCall(PetscOptionsReal("-fixed_stress_K", "Modulus K of the fixed-stress term (alpha^2 S^2/K)(P^{j+1} - P^j)/dt [MPa], >= 0 (0: paste E/(3(1 - 2 nu)), 10000 MPa at defaults)", "",
+                             opt->fixed_stress_K, &opt->fixed_stress_K, nullptr));
   PetscCall(PetscOptionsBool("-fixed_stress_monitor", "Print the pressure change of every fixed-stress pass", "", opt->fixed_stress_monitor, &opt->fixed_stress_monitor, nullptr));
   PetscOptionsEnd();
   {
@@ -204,7 +221,8 @@ PetscErrorCode TimeProcessOptions(MPI_Comm comm, TimeOptions *opt)
     PetscCall(PetscOptionsString("-restart", "Resume from this checkpoint file (the same as -time_restart)", "", alias, alias, sizeof alias, &aset));
     PetscOptionsEnd();
     if (aset) {
-      PetscCheck(!opt->restart[0] || std::strcmp(opt->restart, alias) == 0, comm, PETSC_ERR_USER_INPUT, "-restart '%s' and -time_restart '%s' name different checkpoints: give one", alias, opt->restart);
+      PetscCheck(!opt->restart[0] || std::strcmp(opt->restart, alias) == 0, comm, PETSC_ERR_USER_INPUT, "-restart '%s' and -time_restart '%s' name different checkpoints: give one", alias,
+                 opt->restart);
       std::snprintf(opt->restart, sizeof opt->restart, "%s", alias);
     }
   }
@@ -249,11 +267,11 @@ double EstimateMemory(const Configuration &c, double *n_points, double *n_bonds)
   const GeomOptions &g = c.geom;
   const Specimen    &s = g.specimen;
   const double       t = (double)g.shell_layers * g.dx, dx3 = g.dx * g.dx * g.dx;
-  const double       outer = s.type == SPECIMEN_CYLINDER ? M_PI * 0.25 * (s.diameter + 2 * t) * (s.diameter + 2 * t) * (s.height + 2 * t) : (s.lx + 2 * t) * (s.ly + 2 * t) * (s.lz + 2 * t);
-  const double       m = g.BondReach() / g.dx;
+  const double       outer   = s.type == SPECIMEN_CYLINDER ? M_PI * 0.25 * (s.diameter + 2 * t) * (s.diameter + 2 * t) * (s.height + 2 * t) : (s.lx + 2 * t) * (s.ly + 2 * t) * (s.lz + 2 * t);
+  const double       m       = g.BondReach() / g.dx;
   const double       stencil = 4.0 / 3.0 * M_PI * m * m * m; // bonds per bulk point
-  *n_points = outer / dx3;
-  *n_bonds  = s.Volume() / dx3 * stencil; // directed bonds of the specimen points
+  *n_points                  = outer / dx3;
+  *n_bonds                   = s.Volume() / dx3 * stencil; // directed bonds of the specimen points
   // Measured on the default scene (13,754 points, 643,244 directed mechanical bonds, 108 MB on
   // one rank, of which about 45 MB are the MPI/PETSc/HDF5 libraries): 100 bytes per directed
   // bond (bond data of mechanics and flow, the flow matrix) and 300 bytes per point.
@@ -270,8 +288,8 @@ PetscErrorCode VerifyConfiguration(MPI_Comm comm, const Configuration &c)
              "-flow_crack_flow cubic feeds the crack openings back to the flow: it needs -time_coupling two_way");
   PetscCheck(flow.crack_flow == CRACK_FLOW_NONE || flow.scheme == FLOW_IMPLICIT, comm, PETSC_ERR_USER_INPUT,
              "-flow_crack_flow cubic needs -flow_scheme implicit: the crack conductance w^3/(12 dx) has no forward-Euler step bound");
-  PetscCheck(time.fixed_stress_its == 0 || time.coupling == COUPLING_TWO_WAY, comm, PETSC_ERR_USER_INPUT, "-time_fixed_stress_its %" PetscInt_FMT " iterates the two-way split: it needs -time_coupling two_way",
-             time.fixed_stress_its);
+  PetscCheck(time.fixed_stress_its == 0 || time.coupling == COUPLING_TWO_WAY, comm, PETSC_ERR_USER_INPUT,
+             "-time_fixed_stress_its %" PetscInt_FMT " iterates the two-way split: it needs -time_coupling two_way", time.fixed_stress_its);
   PetscCheck(time.fixed_stress_its == 0 || flow.scheme == FLOW_IMPLICIT, comm, PETSC_ERR_USER_INPUT, "-time_fixed_stress_its %" PetscInt_FMT " needs -flow_scheme implicit", time.fixed_stress_its);
   // The meso-structure fits the specimen (particle count, inscribed spheres within the gaps).
   if (!c.meso.none) PetscCall(MesoCheckOptions(comm, c.meso, c.geom.specimen));
@@ -315,16 +333,16 @@ PetscErrorCode VerifyConfiguration(MPI_Comm comm, const Configuration &c)
              "-time_outputs ends at %g s: at least %.3g flow steps of -flow_dt_max %g s or coupling intervals of -time_interval_max %g s (at most 1e7); give an earlier end", t_end, steps,
              flow.scheme == FLOW_IMPLICIT ? flow.dt_max : flow.dt_explicit, time.interval_max);
   for (size_t i = 1; i < time.outputs.size(); ++i)
-    PetscCheck(time.outputs[i] - time.outputs[i - 1] >= 1e-9 * time.outputs[i], comm, PETSC_ERR_USER_INPUT, "-time_outputs %.17g and %.17g are closer than 1e-9 of their value: no step can fall between them",
-               time.outputs[i - 1], time.outputs[i]);
+    PetscCheck(time.outputs[i] - time.outputs[i - 1] >= 1e-9 * time.outputs[i], comm, PETSC_ERR_USER_INPUT,
+               "-time_outputs %.17g and %.17g are closer than 1e-9 of their value: no step can fall between them", time.outputs[i - 1], time.outputs[i]);
   const double P_env = KelvinPressure(flow.rh, flow.temperature);
   // -geom_dry_faces none and -flow_rh 1 are valid: no load, every equilibrium is reached at once
   // (the mechanics' exact zero-load test), so such a run finishes in a few flow steps
   // (regression.zero_load).
   if (time.coupling != COUPLING_FLOW_ONLY) {
     const double n_eq = std::fabs(P_env) / time.mech_dsp; // equilibria the S P change alone requires
-    PetscCheck(n_eq <= 1e5, comm, PETSC_ERR_USER_INPUT, "-time_mech_dsp %g MPa: the environment's |P_env| = %.4g MPa needs at least %.3g equilibria (at most 1e5); give a larger -time_mech_dsp", time.mech_dsp,
-               std::fabs(P_env), n_eq);
+    PetscCheck(n_eq <= 1e5, comm, PETSC_ERR_USER_INPUT, "-time_mech_dsp %g MPa: the environment's |P_env| = %.4g MPa needs at least %.3g equilibria (at most 1e5); give a larger -time_mech_dsp",
+               time.mech_dsp, std::fabs(P_env), n_eq);
   }
 
   // Options the scene ignores: one warning line each.
@@ -333,7 +351,7 @@ PetscErrorCode VerifyConfiguration(MPI_Comm comm, const Configuration &c)
     bool        ignored;
     const char *why;
   };
-  const bool     box = c.geom.specimen.type == SPECIMEN_BOX, mech = time.coupling != COUPLING_FLOW_ONLY;
+  const bool       box = c.geom.specimen.type == SPECIMEN_BOX, mech = time.coupling != COUPLING_FLOW_ONLY;
   const Irrelevant list[] = {
     {"-geom_diameter", box, "the specimen is a box"},
     {"-geom_height", box, "the specimen is a box"},

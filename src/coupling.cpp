@@ -32,8 +32,8 @@ void InstallStopHandlers()
 
 namespace pdshrink {
 
-PetscErrorCode Simulation::Setup(MPI_Comm comm, const GeomOptions &geom, const PartitionOptions &part, const Materials &mat, const MesoOptions *meso, const FlowOptions &flow,
-                                 const MechOptions &mech, const TimeOptions &time, const OutputOptions &out)
+PetscErrorCode Simulation::Setup(MPI_Comm comm, const GeomOptions &geom, const PartitionOptions &part, const Materials &mat, const MesoOptions *meso, const FlowOptions &flow, const MechOptions &mech,
+                                 const TimeOptions &time, const OutputOptions &out)
 {
   PetscFunctionBeginUser;
   comm_ = comm;
@@ -72,8 +72,8 @@ PetscErrorCode Simulation::Setup(MPI_Comm comm, const GeomOptions &geom, const P
     if (next_output_ >= (PetscInt)topt_.outputs.size()) {
       // A finished run: every output time is at or before the checkpoint. Leave its files alone.
       nothing_to_do_ = true;
-      PetscCall(PetscPrintf(comm_, "pdshrink: nothing to do: every output time (the last %g s) is at or before the checkpoint's last output (%g s); the files in %s are left as they are\n", topt_.outputs.back(),
-                            last_output_t_, oopt_.dir));
+      PetscCall(PetscPrintf(comm_, "pdshrink: nothing to do: every output time (the last %g s) is at or before the checkpoint's last output (%g s); the files in %s are left as they are\n",
+                            topt_.outputs.back(), last_output_t_, oopt_.dir));
       PetscFunctionReturn(0);
     }
   }
@@ -198,7 +198,7 @@ PetscErrorCode Simulation::IterateFixedStress(double t, const FlowHistory &h_eq,
     FlowPass next;
     PetscCall(flow_.Replay(h_eq, *pass, beta, &next));
     std::swap(*pass, next);
-    P = flow_.Pressure();
+    P             = flow_.Pressure();
     double loc[2] = {0, 0}, glob[2];
     for (PetscInt l = 0; l < n; ++l) {
       if (dom_.phase[l] != PHASE_PASTE) continue;
@@ -213,8 +213,8 @@ PetscErrorCode Simulation::IterateFixedStress(double t, const FlowHistory &h_eq,
     if (j > 0 && prev > 0) fs_.max_ratio = std::max(fs_.max_ratio, change / prev);
     imbalance = std::fabs(pass->imbalance) / std::max(std::fabs(pass->q_shell_dt), 1e-300);
     if (topt_.fixed_stress_monitor)
-      PetscCall(PetscPrintf(comm_, "fixed-stress t %.6g s pass %" PetscInt_FMT ": max|dP| %.6e MPa (rel %.3e), ratio to the previous pass %.4f, water-balance miss %.3e of the interval's loss\n", t, j + 1,
-                            change, pmax > 0 ? change / pmax : 0.0, j > 0 && prev > 0 ? change / prev : 0.0, imbalance));
+      PetscCall(PetscPrintf(comm_, "fixed-stress t %.6g s pass %" PetscInt_FMT ": max|dP| %.6e MPa (rel %.3e), ratio to the previous pass %.4f, water-balance miss %.3e of the interval's loss\n", t,
+                            j + 1, change, pmax > 0 ? change / pmax : 0.0, j > 0 && prev > 0 ? change / prev : 0.0, imbalance));
     if (change <= topt_.fixed_stress_rtol * pmax) {
       converged = true;
       break;
@@ -266,9 +266,9 @@ PetscErrorCode Simulation::WriteOutput(double t)
 {
   PetscFunctionBeginUser;
   PetscCall(PetscLogStagePush(g_log.stage_output));
-  const PetscInt      n    = dom_.n_owned;
-  const PetscInt      nloc = n + dom_.n_ghost;
-  std::vector<double> u, buf(n);
+  const PetscInt       n    = dom_.n_owned;
+  const PetscInt       nloc = n + dom_.n_ghost;
+  std::vector<double>  u, buf(n);
   std::vector<uint8_t> broken;
   PetscCall(LocalDisplacement(&u));
   PetscCall(BrokenDomainBonds(&broken));
@@ -338,8 +338,9 @@ PetscErrorCode Simulation::Progress(double t, bool force)
   char left_s[32] = "?";
   if (left >= 0) std::snprintf(left_s, sizeof left_s, "~%.0f s", left);
   const PetscInt64 nb = topt_.coupling == COUPLING_FLOW_ONLY ? 0 : mech_.NumBrokenPairs();
-  PetscCall(PetscPrintf(comm_, "t %9.4g s (%5.1f %%)  flow dt %8.3g s  steps %" PetscInt_FMT "  flow its %" PetscInt_FMT "/%" PetscInt_FMT "  equilibria %" PetscInt_FMT "  force sweeps %" PetscInt_FMT
-                               "  broken %" PetscInt64_FMT "  wall %.1f s  left %s\n",
+  PetscCall(PetscPrintf(comm_,
+                        "t %9.4g s (%5.1f %%)  flow dt %8.3g s  steps %" PetscInt_FMT "  flow its %" PetscInt_FMT "/%" PetscInt_FMT "  equilibria %" PetscInt_FMT "  force sweeps %" PetscInt_FMT
+                        "  broken %" PetscInt64_FMT "  wall %.1f s  left %s\n",
                         t, 100 * t / t_end, flow_.LastStep().dt, flow_.Totals().steps, flow_.Totals().nonlinear_its, flow_.Totals().linear_its, n_equilibria_, adr_its_, nb, elapsed, left_s));
   PetscFunctionReturn(0);
 }
@@ -409,8 +410,8 @@ PetscErrorCode Simulation::Run()
       // A stop signal arrived during the equilibrium: checkpoint its iterate and stop.
       if (oopt_.enable) PetscCall(WriteCheckpoint(t));
       PetscCall(Progress(t, true));
-      PetscCall(PetscPrintf(comm_, "pdshrink: stopped by a signal during the equilibrium at t = %g s; resume with -time_restart %s/%s_checkpoint.h5 (it finishes that equilibrium first)\n", t, oopt_.dir,
-                            oopt_.prefix));
+      PetscCall(PetscPrintf(comm_, "pdshrink: stopped by a signal during the equilibrium at t = %g s; resume with -time_restart %s/%s_checkpoint.h5 (it finishes that equilibrium first)\n", t,
+                            oopt_.dir, oopt_.prefix));
       break;
     }
     if (at_out) {
@@ -441,9 +442,11 @@ PetscErrorCode Simulation::Run()
     PetscCall(Progress(t, at_out));
   }
   if (fs)
-    PetscCall(PetscPrintf(comm_, "Fixed-stress split: %" PetscInt_FMT " intervals, %" PetscInt_FMT " passes after the first (%.2f per interval), %" PetscInt_FMT " stopped at -time_fixed_stress_its %" PetscInt_FMT
-                                 " above rtol; largest final relative P change %.3e, largest ratio of successive P changes %.4f, largest water-balance miss of a final pass %.3e of its loss\n",
-                          fs_.intervals, fs_.passes, fs_.intervals ? (double)fs_.passes / fs_.intervals : 0.0, fs_.unconverged, topt_.fixed_stress_its, fs_.max_rel_change, fs_.max_ratio, fs_.max_imbalance));
+    PetscCall(
+      PetscPrintf(comm_,
+                  "Fixed-stress split: %" PetscInt_FMT " intervals, %" PetscInt_FMT " passes after the first (%.2f per interval), %" PetscInt_FMT " stopped at -time_fixed_stress_its %" PetscInt_FMT
+                  " above rtol; largest final relative P change %.3e, largest ratio of successive P changes %.4f, largest water-balance miss of a final pass %.3e of its loss\n",
+                  fs_.intervals, fs_.passes, fs_.intervals ? (double)fs_.passes / fs_.intervals : 0.0, fs_.unconverged, topt_.fixed_stress_its, fs_.max_rel_change, fs_.max_ratio, fs_.max_imbalance));
   PetscCall(csv_.Close());
   if (oopt_.enable) PetscCall(out_.Close());
   PetscCall(PrintRunSummary());

@@ -56,7 +56,7 @@ PetscErrorCode MeasureCracks(const Domain &d, const uint8_t *broken, const doubl
   auto near_aggregate = [&](PetscInt l, const StencilEntry &e) {
     int ci, cj, ck;
     d.lattice.CellOf(&d.x[3 * l], &ci, &cj, &ck);
-    int base[3], pc = 0;
+    int       base[3], pc = 0;
     const int c[3] = {ci, cj, ck};
     for (int a = 0; a < 3; ++a) {
       const int fl = e.d[a] >= 0 ? e.d[a] / 2 : -((1 - e.d[a]) / 2); // floor(d/2)
@@ -85,8 +85,8 @@ PetscErrorCode MeasureCracks(const Domain &d, const uint8_t *broken, const doubl
       // Each pair once: owned pairs from the smaller local index, cross-rank pairs from the smaller global index.
       const PetscInt gl = d.rstart + l, gq = q < d.n_owned ? d.rstart + q : d.ghosts[q - d.n_owned];
       if (gq < gl) continue;
-      const double w = (double)d.g_mech[b] * d.volume * d.volume * e.beta;
-      double open = 0;
+      const double w    = (double)d.g_mech[b] * d.volume * d.volume * e.beta;
+      double       open = 0;
       if (u) {
         const double xi[3] = {e.d[0] * d.dx, e.d[1] * d.dx, e.d[2] * d.dx};
         open               = BondOpening(xi, &u[3 * l], &u[3 * q], h ? h[l] + h[q] : 0.0, e.length);
@@ -132,8 +132,9 @@ PetscErrorCode PrintCracks(MPI_Comm comm, double time, const CrackReport &rep)
 {
   PetscFunctionBeginUser;
   const CrackMeasure &t = rep.region[CRACK_TOTAL];
-  PetscCall(PetscPrintf(comm, "Cracks at t = %g s: length %.4g mm, area %.4g mm^2, volume %.4g mm^3, mean width %.4g mm, L*w %.4g mm^2, %" PetscInt64_FMT " broken bonds, %" PetscInt64_FMT " points with D >= %g\n",
-                        time, t.length, t.area, t.volume, t.width, t.length * t.width, (PetscInt64)t.bonds, (PetscInt64)rep.damaged_points, rep.damage_threshold));
+  PetscCall(PetscPrintf(
+    comm, "Cracks at t = %g s: length %.4g mm, area %.4g mm^2, volume %.4g mm^3, mean width %.4g mm, L*w %.4g mm^2, %" PetscInt64_FMT " broken bonds, %" PetscInt64_FMT " points with D >= %g\n", time,
+    t.length, t.area, t.volume, t.width, t.length * t.width, (PetscInt64)t.bonds, (PetscInt64)rep.damaged_points, rep.damage_threshold));
   for (int r = 0; r < 3; ++r) {
     const CrackMeasure &m = rep.region[r];
     PetscCall(PetscPrintf(comm, "  %-15s length %.4g mm, volume %.4g mm^3, mean width %.4g mm, %" PetscInt64_FMT " bonds\n", CrackRegionNames[r], m.length, m.volume, m.width, (PetscInt64)m.bonds));

@@ -39,9 +39,9 @@ PetscErrorCode DDAllreduce(MPI_Comm comm, double *pairs, int n)
 PetscErrorCode DDSum(MPI_Comm comm, const double *local, int n, double *sums)
 {
   PetscFunctionBeginUser;
-  double buf[16];
+  double              buf[16];
   std::vector<double> big;
-  double *p = buf;
+  double             *p = buf;
   if (2 * n > 16) big.resize(2 * (size_t)n), p = big.data();
   for (int i = 0; i < 2 * n; ++i) p[i] = local[i];
   PetscCall(DDAllreduce(comm, p, n));

@@ -77,9 +77,9 @@ PetscErrorCode Domain::BuildBonds(const PhaseFunction *phases)
     lo[2] = std::min(lo[2], c.k), hi[2] = std::max(hi[2], c.k);
   }
   for (int a = 0; a < 3; ++a) lo[a] -= R, hi[a] += R;
-  const int64_t gi = hi[0] - lo[0] + 1, gj = hi[1] - lo[1] + 1, gk = hi[2] - lo[2] + 1;
+  const int64_t        gi = hi[0] - lo[0] + 1, gj = hi[1] - lo[1] + 1, gk = hi[2] - lo[2] + 1;
   std::vector<int32_t> grid((size_t)(gi * gj * gk));
-  auto                 at = [&](int i, int j, int k) -> int32_t & { return grid[((size_t)(k - lo[2]) * gj + (j - lo[1])) * gi + (i - lo[0])]; };
+  auto                 at = [&](int i, int j, int k) -> int32_t                 &{ return grid[((size_t)(k - lo[2]) * gj + (j - lo[1])) * gi + (i - lo[0])]; };
   for (int k = lo[2]; k <= hi[2]; ++k)
     for (int j = lo[1]; j <= hi[1]; ++j)
       for (int i = lo[0]; i <= hi[0]; ++i) at(i, j, k) = lattice.NaturalId(i, j, k) < 0 ? -2 : -1;
@@ -185,11 +185,11 @@ PetscErrorCode Domain::BuildBonds(const PhaseFunction *phases)
   x.resize(3 * (size_t)nloc);
   for (PetscInt l = 0; l < n_owned; ++l) lattice.Coordinates(cells[l].i, cells[l].j, cells[l].k, &x[3 * l]);
   for (PetscInt r = 0; r < n_ghost; ++r) {
-    const Cell &c = ghost_cells[order[r]];
+    const Cell    &c = ghost_cells[order[r]];
     const PetscInt l = n_owned + r;
-    natural[l]     = lattice.NaturalId(c.i, c.j, c.k);
-    phase[l]       = ghost_phase[order[r]];
-    particle[l]    = ghost_particle[order[r]];
+    natural[l]       = lattice.NaturalId(c.i, c.j, c.k);
+    phase[l]         = ghost_phase[order[r]];
+    particle[l]      = ghost_particle[order[r]];
     lattice.Coordinates(c.i, c.j, c.k, &x[3 * l]);
   }
 
@@ -235,7 +235,7 @@ PetscErrorCode Domain::SurfaceCorrection()
   // Energy method (Madenci & Oterkus): mechanics under u = eps x_a e_a gives a bond energy
   // proportional to beta V xi_a^4/|xi|^3; flow under P = x_a gives beta V xi_a^2/|xi|. The
   // reference is the same discrete sum of a bulk point, so g = 1 in the bulk.
-  const int ns = (int)stencil.entries.size();
+  const int ns        = (int)stencil.entries.size();
   double    bulk_m[3] = {0, 0, 0}, bulk_f[3] = {0, 0, 0};
   for (int s = 0; s < ns; ++s) {
     const auto &e = stencil.entries[s];
@@ -293,8 +293,8 @@ PetscErrorCode Domain::SurfaceCorrection()
   PetscCall(VecGetArrayRead(lf, &af));
   for (PetscInt l = 0; l < n_owned; ++l)
     for (int32_t b = bond_start[l]; b < bond_start[l + 1]; ++b) {
-      const int32_t q = bond_partner[b];
-      const int     s = bond_stencil[b];
+      const int32_t q  = bond_partner[b];
+      const int     s  = bond_stencil[b];
       double        sm = 0, sf = 0;
       for (int a = 0; a < 3; ++a) {
         const double n  = nrm[3 * s + a];
@@ -331,8 +331,9 @@ PetscErrorCode Domain::PrintSummary() const
                         (PetscInt64)n_specimen_points, (PetscInt64)n_shell_points, geom.shell_layers, n_global, (PetscInt64)n_shell_without_bond));
   PetscCall(PetscPrintf(comm, "Bonds: %" PetscInt64_FMT " mechanical, %" PetscInt64_FMT " flow (pairs)\n", (PetscInt64)n_bonds_mech, (PetscInt64)n_bonds_flow));
   const double mean_owned = (double)sm[0] / size, mean_bonds = (double)sm[2] / size;
-  PetscCall(PetscPrintf(comm, "Partition: %d ranks, load imbalance %.3f (points) %.3f (bonds), edge cut %" PetscInt64_FMT " bond pairs (%.2f %%), ghosts per rank %" PetscInt64_FMT "..%" PetscInt64_FMT "\n", size,
-                        mx[0] / mean_owned, mx[2] / mean_bonds, (PetscInt64)cut_pairs, 100.0 * (double)cut_pairs / std::max<double>(1.0, (double)(n_bonds_mech + n_bonds_flow)), mn[1], mx[1]));
+  PetscCall(PetscPrintf(comm,
+                        "Partition: %d ranks, load imbalance %.3f (points) %.3f (bonds), edge cut %" PetscInt64_FMT " bond pairs (%.2f %%), ghosts per rank %" PetscInt64_FMT "..%" PetscInt64_FMT "\n",
+                        size, mx[0] / mean_owned, mx[2] / mean_bonds, (PetscInt64)cut_pairs, 100.0 * (double)cut_pairs / std::max<double>(1.0, (double)(n_bonds_mech + n_bonds_flow)), mn[1], mx[1]));
   PetscFunctionReturn(0);
 }
 

@@ -42,8 +42,8 @@ PetscErrorCode Flow::Setup(const Domain &d, const Materials &mat, const FlowOpti
   PetscCheck(!d_, d.comm, PETSC_ERR_ARG_WRONGSTATE, "Flow::Setup called twice");
   PetscCheck(opt.crack_flow == CRACK_FLOW_NONE || opt.scheme == FLOW_IMPLICIT, d.comm, PETSC_ERR_USER_INPUT,
              "-flow_crack_flow cubic needs -flow_scheme implicit: the crack conductance w^3/(12 dx) has no forward-Euler step bound");
-  d_   = &d;
-  opt_ = opt;
+  d_                    = &d;
+  opt_                  = opt;
   const PasteParams &pp = mat.paste;
   sp_.phi = pp.phi, sp_.alpha = pp.alpha, sp_.Ks = pp.Ks, sp_.Kf = pp.Kf;
   wc_        = WaterContent(opt.retention, sp_);
@@ -96,15 +96,15 @@ PetscErrorCode Flow::Setup(const Domain &d, const Materials &mat, const FlowOpti
   // Flow bonds per row with a_ij = kappa g beta V_j V_i / |xi|; the Gershgorin row sum of C^-1 A.
   row_start_.assign(n_ + 1, 0);
   fb_partner_.clear(), fb_col_.clear(), fb_coef_.clear(), fb_domain_.clear();
-  double                max_row = 0;
+  double max_row = 0;
   for (PetscInt r = 0; r < n_; ++r) {
     const int32_t l   = paste_[r];
     double        sum = 0;
     for (int32_t b = d.bond_start[l]; b < d.bond_start[l + 1]; ++b) {
       if (!(d.bond_flags[b] & BOND_FLOW)) continue;
-      const int32_t       q = d.bond_partner[b];
-      const StencilEntry &e = d.stencil.entries[d.bond_stencil[b]];
-      const double        a = kappa * (double)d.g_flow[b] * e.beta * V * V / e.length;
+      const int32_t       q   = d.bond_partner[b];
+      const StencilEntry &e   = d.stencil.entries[d.bond_stencil[b]];
+      const double        a   = kappa * (double)d.g_flow[b] * e.beta * V * V / e.length;
       PetscInt            col = -1;
       if (d.phase[q] == PHASE_PASTE) {
         col = flow_of_[q];
@@ -246,16 +246,16 @@ PetscErrorCode Flow::Residual(const std::vector<double> &P, double dt, double *n
   for (PetscInt r = 0; r < n_; ++r) {
     const int32_t l  = paste_[r];
     const double  Pi = P[l], kri = kr_[l];
-    const double  Wi = WaterOf(Pi);
-    W_try_[r]        = Wi;
-    const double dW  = (Wi - W_old_[r]) * V;
+    const double  Wi  = WaterOf(Pi);
+    W_try_[r]         = Wi;
+    const double dW   = (Wi - W_old_[r]) * V;
     double       flux = 0, q = 0, fabs_sum = 0, kK = -1; // kK: Kirchhoff k_r of the shell bonds, once per row
     for (int32_t b = row_start_[r]; b < row_start_[r + 1]; ++b) {
-      const int32_t j   = fb_partner_[b];
-      const bool    sh  = fb_col_[b] < 0;
-      const double  Pj  = P[j];
-      const double  kb  = sh && surface_kirchhoff_ ? (kK < 0 ? (kK = SurfaceMean(Pi, kri)) : kK) : BondRelativePermeability(opt_.kr_average, kri, sh ? kr_env_ : kr_[j], Pi, Pj);
-      const double  f   = fb_eff_[b] * kb * (Pj - Pi);
+      const int32_t j  = fb_partner_[b];
+      const bool    sh = fb_col_[b] < 0;
+      const double  Pj = P[j];
+      const double  kb = sh && surface_kirchhoff_ ? (kK < 0 ? (kK = SurfaceMean(Pi, kri)) : kK) : BondRelativePermeability(opt_.kr_average, kri, sh ? kr_env_ : kr_[j], Pi, Pj);
+      const double  f  = fb_eff_[b] * kb * (Pj - Pi);
       flux += f;
       fabs_sum += std::fabs(f);
       if (sh) q += f;
@@ -278,7 +278,7 @@ PetscErrorCode Flow::Residual(const std::vector<double> &P, double dt, double *n
   }
   PetscCall(VecRestoreArray(r_, &ra));
   double loc[3] = {n1, fl, 0}, glob[3];
-  double qs[2] = {acc_[4], acc_[5]};
+  double qs[2]  = {acc_[4], acc_[5]};
   PetscCallMPI(MPI_Allreduce(loc, glob, 2, MPI_DOUBLE, MPI_SUM, d_->comm));
   PetscCall(ReduceCompensated(d_->comm, qs, 1, &glob[2]));
   *norm1 = glob[0], *floor = 8 * glob[1], *q_dt = glob[2];
@@ -295,20 +295,20 @@ PetscErrorCode Flow::AssembleJacobian(const std::vector<double> &P, double dt)
   for (PetscInt r = 0; r < n_; ++r) {
     const int32_t l  = paste_[r];
     const double  Pi = P[l], kri = kr_[l];
-    const size_t d0 = k;
+    const size_t  d0 = k;
     ++k;
     double diag = Cl_[l] * V / dt + (newton ? alpha_ * dSl_[l] * theta_dot_[r] * V : 0.0), kK = -1;
     for (int32_t b = row_start_[r]; b < row_start_[r + 1]; ++b) {
-      const int32_t j   = fb_partner_[b];
-      const bool    sh  = fb_col_[b] < 0;
-      const double  Pj  = P[j], krj = sh ? kr_env_ : kr_[j];
-      const double  a   = fb_eff_[b];
+      const int32_t j  = fb_partner_[b];
+      const bool    sh = fb_col_[b] < 0;
+      const double  Pj = P[j], krj = sh ? kr_env_ : kr_[j];
+      const double  a = fb_eff_[b];
       if (sh && surface_kirchhoff_) { // a [phi(P_i) - phi(P_env)]: derivative a k_r(P_i) exactly
         diag += a * (newton ? kri : (kK < 0 ? (kK = SurfaceMean(Pi, kri)) : kK));
         continue;
       }
-      const double  kb  = BondRelativePermeability(opt_.kr_average, kri, krj, Pi, Pj);
-      double        off = -a * kb;
+      const double kb  = BondRelativePermeability(opt_.kr_average, kri, krj, Pi, Pj);
+      double       off = -a * kb;
       diag += a * kb;
       if (newton) {
         double wi, wj;
@@ -440,7 +440,7 @@ PetscErrorCode Flow::StepChange(double *dS) const
   PetscFunctionBeginUser;
   for (PetscInt r = 0; r < n_; ++r) {
     const int32_t l = paste_[r];
-    m = std::max(m, opt_.linear ? std::fabs(P_try_[l] - P_[l]) / std::fabs(P_env_) : std::fabs(Sl_[l] - S_[l]));
+    m               = std::max(m, opt_.linear ? std::fabs(P_try_[l] - P_[l]) / std::fabs(P_env_) : std::fabs(Sl_[l] - S_[l]));
   }
   PetscCallMPI(MPI_Allreduce(&m, dS, 1, MPI_DOUBLE, MPI_MAX, d_->comm));
   PetscFunctionReturn(0);
@@ -458,9 +458,9 @@ PetscErrorCode Flow::Accept(double t_new, double dt, PetscInt nits, PetscInt lit
   FlowStepStats &s = last_;
   s.t = t_new, s.dt = dt, s.nonlinear_its = nits, s.linear_its = lits, s.rejected = rejected;
   PetscCall(StepChange(&s.dS));
-  s.q_shell_dt  = sums[2];
-  s.closure     = c[0] + c[1];
-  s.closure_rel = std::fabs(s.closure) / std::max(std::fabs(sums[2]), ScaleFloor());
+  s.q_shell_dt      = sums[2];
+  s.closure         = c[0] + c[1];
+  s.closure_rel     = std::fabs(s.closure) / std::max(std::fabs(sums[2]), ScaleFloor());
   s.split_imbalance = sums[3];
   totals_.steps++;
   totals_.rejected += rejected;
@@ -473,7 +473,7 @@ PetscErrorCode Flow::Accept(double t_new, double dt, PetscInt nits, PetscInt lit
   have_prev_ = true;
   dt_prev_   = dt;
   ++pc_age_;
-  W_old_     = W_try_;
+  W_old_ = W_try_;
   for (PetscInt r = 0; r < n_; ++r) S_[paste_[r]] = Sl_[paste_[r]];
   t_ = t_new;
   if (rec_) {
@@ -484,7 +484,8 @@ PetscErrorCode Flow::Accept(double t_new, double dt, PetscInt nits, PetscInt lit
     for (PetscInt r = 0; r < n_; ++r) rec_->P.back()[r] = P_[paste_[r]];
   }
   if (opt_.monitor)
-    PetscCall(PetscPrintf(d_->comm, "flow step %4" PetscInt_FMT " t %.6e s dt %.4e s  its %" PetscInt_FMT "/%" PetscInt_FMT " rejected %" PetscInt_FMT "  max|dS| %.3e  dtQ %.6e mm^3  closure %.3e (rel %.2e)\n",
+    PetscCall(PetscPrintf(d_->comm,
+                          "flow step %4" PetscInt_FMT " t %.6e s dt %.4e s  its %" PetscInt_FMT "/%" PetscInt_FMT " rejected %" PetscInt_FMT "  max|dS| %.3e  dtQ %.6e mm^3  closure %.3e (rel %.2e)\n",
                           totals_.steps, t_, dt, nits, lits, rejected, s.dS, s.q_shell_dt, s.closure, s.closure_rel));
   PetscFunctionReturn(0);
 }
@@ -533,8 +534,8 @@ PetscErrorCode Flow::Advance(double t_target)
       planned             = dt * shrink;
       if (opt_.monitor)
         PetscCall(PetscPrintf(comm, "flow step rejected at t %.6e s, dt %.4e s: %s; retry with %.4e s\n", t_, dt, ok ? "max|dS| above -flow_dS_max" : "nonlinear solve failed", planned));
-      PetscCheck(planned >= opt_.dt_min, comm, PETSC_ERR_CONV_FAILED,
-                 "flow step at t = %g s failed down to dt = %g s (%s), below -flow_dt_min %g s", t_, dt, ok ? "max|dS| above -flow_dS_max" : "nonlinear solve did not converge in -flow_max_it iterations", opt_.dt_min);
+      PetscCheck(planned >= opt_.dt_min, comm, PETSC_ERR_CONV_FAILED, "flow step at t = %g s failed down to dt = %g s (%s), below -flow_dt_min %g s", t_, dt,
+                 ok ? "max|dS| above -flow_dS_max" : "nonlinear solve did not converge in -flow_max_it iterations", opt_.dt_min);
     }
     PetscCall(PetscLogEventEnd(g_log.flow_step, 0, 0, 0, 0));
   }
@@ -551,7 +552,7 @@ PetscErrorCode Flow::Replay(const FlowHistory &start, const FlowPass &ref, doubl
   const double dt_plan = dt_next_;
   FlowPass    *rec     = rec_;
   PetscCall(SetHistory(start));
-  *out = FlowPass();
+  *out       = FlowPass();
   rec_       = out;
   stab_beta_ = beta;
   for (size_t k = 0; k < ref.t.size(); ++k) {

@@ -19,7 +19,8 @@ PetscErrorCode FlowProcessOptions(MPI_Comm comm, FlowOptions *o)
   PetscCall(PetscOptionsReal("-rh", "Ambient relative humidity [-], (0, 1]", "", o->rh, &o->rh, nullptr));
   PetscCall(PetscOptionsReal("-temperature", "Temperature of the Kelvin law [K], [250, 400]", "", o->temperature, &o->temperature, nullptr));
   PetscCall(PetscOptionsEnum("-scheme", "Time integration: backward Euler (adaptive) or forward Euler (fixed dt)", "", FlowSchemes, (PetscEnum)o->scheme, (PetscEnum *)&o->scheme, nullptr));
-  PetscCall(PetscOptionsEnum("-nonlinear", "Implicit nonlinear solver: Newton with capped dk_r/dP, or modified Picard (Celia 1990, symmetric matrix)", "", FlowNonlinears, (PetscEnum)o->nonlinear, (PetscEnum *)&o->nonlinear, nullptr));
+  PetscCall(PetscOptionsEnum("-nonlinear", "Implicit nonlinear solver: Newton with capped dk_r/dP, or modified Picard (Celia 1990, symmetric matrix)", "", FlowNonlinears, (PetscEnum)o->nonlinear,
+                             (PetscEnum *)&o->nonlinear, nullptr));
   PetscCall(PetscOptionsReal("-kr_slope_cap", "Newton: cap of |dk_r/dP| [1/MPa], > 0", "", o->kr_slope_cap, &o->kr_slope_cap, nullptr));
   // The paper's explicit step.
   PetscCall(PetscOptionsReal("-dt_explicit", "Forward Euler step [s], (0, stability limit] (the limit is computed at setup)", "", o->dt_explicit, &o->dt_explicit, nullptr));
@@ -28,10 +29,14 @@ PetscErrorCode FlowProcessOptions(MPI_Comm comm, FlowOptions *o)
   PetscCall(PetscOptionsReal("-dt_max", "Largest implicit step [s], >= dt_min", "", o->dt_max, &o->dt_max, nullptr));
   PetscCall(PetscOptionsReal("-dt_initial", "First implicit step [s], [dt_min, dt_max]", "", o->dt_initial, &o->dt_initial, nullptr));
   PetscCall(PetscOptionsEnum("-kr_average", "Bond relative permeability from its endpoints", "", KrAverages, (PetscEnum)o->kr_average, (PetscEnum *)&o->kr_average, nullptr));
-  PetscCall(PetscOptionsEnum("-boundary", "Drying boundary: shell (P_env over the shell, first order), surface (P_env where each bond crosses the surface, Kirchhoff bond k_r), surface_mean (crossing point, -flow_kr_average)", "", FlowBoundaries, (PetscEnum)o->boundary, (PetscEnum *)&o->boundary, nullptr));
+  PetscCall(PetscOptionsEnum(
+    "-boundary", "Drying boundary: shell (P_env over the shell, first order), surface (P_env where each bond crosses the surface, Kirchhoff bond k_r), surface_mean (crossing point, -flow_kr_average)",
+    "", FlowBoundaries, (PetscEnum)o->boundary, (PetscEnum *)&o->boundary, nullptr));
   PetscCall(PetscOptionsBool("-linear", "Linear diffusion for verification: k_r = 1, S = 1, constant storage", "", o->linear, &o->linear, nullptr));
   PetscCall(PetscOptionsReal("-storage", "Storage of the linear mode [1/MPa], >= 0 (0: C(P = 0) = 1.695e-4 at defaults)", "", o->storage, &o->storage, nullptr));
-  PetscCall(PetscOptionsEnum("-crack_flow", "Flow along broken bonds: none, or cubic law: a broken bond uses k + w^3/(12 dx) [mm^2], w its opening [mm] (needs -time_coupling two_way, -flow_scheme implicit)", "", CrackFlows, (PetscEnum)o->crack_flow, (PetscEnum *)&o->crack_flow, nullptr));
+  PetscCall(PetscOptionsEnum("-crack_flow",
+                             "Flow along broken bonds: none, or cubic law: a broken bond uses k + w^3/(12 dx) [mm^2], w its opening [mm] (needs -time_coupling two_way, -flow_scheme implicit)", "",
+                             CrackFlows, (PetscEnum)o->crack_flow, (PetscEnum *)&o->crack_flow, nullptr));
   PetscCall(PetscOptionsReal("-atol", "Nonlinear stop: dt ||R||_1 <= atol max(|dt Q_shell|, 1e-12 sum phi V) [-], (0, 1e-2]", "", o->atol, &o->atol, nullptr));
   PetscCall(PetscOptionsInt("-max_it", "Nonlinear iterations per step before the step is rejected [-], [1, 1000]", "", o->max_it, &o->max_it, nullptr));
   PetscCall(PetscOptionsBool("-extrapolate", "Initial guess of a step by linear extrapolation of the last two states", "", o->extrapolate, &o->extrapolate, nullptr));

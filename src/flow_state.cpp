@@ -72,8 +72,8 @@ void CubicLawFactors(const Domain &d, const uint8_t *broken, const double *u, co
   for (PetscInt l = 0; l < d.n_owned; ++l)
     for (int32_t b = d.bond_start[l]; b < d.bond_start[l + 1]; ++b) {
       if (!broken[b] || !(d.bond_flags[b] & BOND_FLOW)) continue;
-      const int32_t       q = d.bond_partner[b];
-      const StencilEntry &e = d.stencil.entries[d.bond_stencil[b]];
+      const int32_t       q     = d.bond_partner[b];
+      const StencilEntry &e     = d.stencil.entries[d.bond_stencil[b]];
       const double        xi[3] = {e.d[0] * d.dx, e.d[1] * d.dx, e.d[2] * d.dx};
       const double        w     = BondOpening(xi, &u[3 * l], &u[3 * q], h[l] + h[q], e.length);
       (*f)[b]                   = CubicLawFactor(w, d.dx, k);
@@ -94,8 +94,8 @@ PetscErrorCode Flow::SetPressure(const double *P_owned)
   PetscCall(UpdateGhosts(P_));
   EvaluateStates(P_);
   for (PetscInt r = 0; r < n_; ++r) {
-    W_old_[r]        = WaterOf(P_[paste_[r]]);
-    S_[paste_[r]]    = Sl_[paste_[r]];
+    W_old_[r]     = WaterOf(P_[paste_[r]]);
+    S_[paste_[r]] = Sl_[paste_[r]];
   }
   P_prev_    = P_;
   have_prev_ = false;

@@ -31,8 +31,8 @@ struct H5Id {
   }
   H5Id(const H5Id &)            = delete;
   H5Id &operator=(const H5Id &) = delete;
-  operator hid_t() const { return id; }
-  bool ok() const { return id >= 0; }
+        operator hid_t() const { return id; }
+  bool  ok() const { return id >= 0; }
 };
 
 /// Units and meaning of every field the output writes (README "Viewing the results").
@@ -232,8 +232,8 @@ PetscErrorCode Output::GridScatterFor(PetscInt ncomp, bool specimen_only, Vec *f
   PetscCall(ScatterFor(ncomp, from, &nto, &nsc)); // the owned layout is shared
   const int c = (int)(2 * ncomp) + (specimen_only ? 1 : 0);
   if (!gsc_[c]) {
-    const Domain  &d   = *dom_;
-    const Lattice &lat = d.lattice;
+    const Domain  &d     = *dom_;
+    const Lattice &lat   = d.lattice;
     const PetscInt plane = (PetscInt)lat.NI() * lat.NJ();
     PetscInt       nkl = PETSC_DECIDE, NK = lat.NK();
     PetscCall(PetscSplitOwnership(d.comm, &nkl, &NK)); // whole k planes per rank
@@ -297,7 +297,7 @@ PetscErrorCode Output::Open(const Domain &dom, const OutputOptions &opt, bool ap
       H5Id    ds(H5Dopen2(file_, "/lattice/coordinates", H5P_DEFAULT), H5Dclose);
       H5Id    fs(ds.ok() ? H5Dget_space(ds) : -1, H5Sclose);
       hsize_t dims[2] = {0, 0};
-      ok = fs.ok() && H5Sget_simple_extent_dims(fs, dims, nullptr) == 2 && dims[0] == (hsize_t)dom.n_global;
+      ok              = fs.ok() && H5Sget_simple_extent_dims(fs, dims, nullptr) == 2 && dims[0] == (hsize_t)dom.n_global;
     }
     int all = 0;
     PetscCallMPI(MPI_Allreduce(&ok, &all, 1, MPI_INT, MPI_MIN, dom.comm));
@@ -398,11 +398,11 @@ PetscErrorCode Output::ReadBackSteps(double keep_until)
       for (const char *name : {"P", "S", "u", "damage", "theta"}) {
         const std::string path = rec.group + "/" + name;
         if (!keep || H5Lexists(file_, path.c_str(), H5P_DEFAULT) <= 0) continue;
-        H5Id    ds(H5Dopen2(file_, path.c_str(), H5P_DEFAULT), H5Dclose);
-        H5Id    fs(ds.ok() ? H5Dget_space(ds) : -1, H5Sclose);
-        hsize_t dims[2] = {0, 1};
-        const int nd = fs.ok() ? H5Sget_simple_extent_dims(fs, dims, nullptr) : -1;
-        keep = nd >= 1 && dims[0] == (hsize_t)dom_->n_global;
+        H5Id      ds(H5Dopen2(file_, path.c_str(), H5P_DEFAULT), H5Dclose);
+        H5Id      fs(ds.ok() ? H5Dget_space(ds) : -1, H5Sclose);
+        hsize_t   dims[2] = {0, 1};
+        const int nd      = fs.ok() ? H5Sget_simple_extent_dims(fs, dims, nullptr) : -1;
+        keep              = nd >= 1 && dims[0] == (hsize_t)dom_->n_global;
         rec.fields.push_back({name, path, nd == 2 ? (PetscInt)dims[1] : 1, false});
       }
     }
@@ -483,14 +483,14 @@ PetscErrorCode Output::WriteGrid(const std::string &path, const double *owned, P
   PetscCall(VecRestoreArray(to, &a));
   PetscCall(VecScatterBegin(sc, from, to, INSERT_VALUES, SCATTER_FORWARD));
   PetscCall(VecScatterEnd(sc, from, to, INSERT_VALUES, SCATTER_FORWARD));
-  const Lattice &lat   = dom_->lattice;
-  const hsize_t  plane = (hsize_t)lat.NI() * lat.NJ() * ncomp;
-  const hsize_t  dims[4] = {(hsize_t)lat.NK(), (hsize_t)lat.NJ(), (hsize_t)lat.NI(), (hsize_t)ncomp};
+  const Lattice &lat      = dom_->lattice;
+  const hsize_t  plane    = (hsize_t)lat.NI() * lat.NJ() * ncomp;
+  const hsize_t  dims[4]  = {(hsize_t)lat.NK(), (hsize_t)lat.NJ(), (hsize_t)lat.NI(), (hsize_t)ncomp};
   const hsize_t  start[4] = {(hsize_t)lo / plane, 0, 0, 0}, count[4] = {(hsize_t)(hi - lo) / plane, dims[1], dims[2], dims[3]};
   const int      rankd = ncomp == 1 ? 3 : 4;
   H5Id           fs(H5Screate_simple(rankd, dims, nullptr), H5Sclose);
   // Single precision on the box: a view for the eye (the point fields keep double precision).
-  H5Id           ds(fs.ok() ? H5Dcreate2(file_, path.c_str(), H5T_IEEE_F32LE, fs, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT) : -1, H5Dclose);
+  H5Id ds(fs.ok() ? H5Dcreate2(file_, path.c_str(), H5T_IEEE_F32LE, fs, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT) : -1, H5Dclose);
   PetscCall(Collective(ds.ok(), "creating dataset", path));
   H5Id ms(SelectRows(fs, rankd, start, count), H5Sclose);
   H5Id xfer(CollectiveTransfer(), H5Pclose);
@@ -517,9 +517,9 @@ PetscErrorCode Output::ReadNatural(hid_t file, const std::string &path, PetscInt
   hid_t ds = H5Dopen2(file, path.c_str(), H5P_DEFAULT);
   int   ok = ds >= 0, all = 0;
   if (ok) {
-    hid_t         fs = H5Dget_space(ds);
-    const int     nd = H5Sget_simple_extent_ndims(fs);
-    hsize_t       dims[2] = {0, 1};
+    hid_t     fs      = H5Dget_space(ds);
+    const int nd      = H5Sget_simple_extent_ndims(fs);
+    hsize_t   dims[2] = {0, 1};
     H5Sget_simple_extent_dims(fs, dims, nullptr);
     ok = (hsize_t)dom_->n_global == dims[0] && (nd == 1 ? 1 : (PetscInt)dims[1]) == ncomp;
     H5Sclose(fs);
@@ -563,9 +563,10 @@ PetscErrorCode Output::BeginStep(double time)
   PetscFunctionBeginUser;
   // Room for the step? An estimate (the last step's growth, or the field sizes for the first)
   // checked before anything is written, so a full disk leaves the files as they are.
-  const Lattice &lat  = dom_->lattice;
-  const double   need = 1.25 * (step_bytes_ > 0 ? step_bytes_ : 8.0 * 7 * dom_->n_global + 4.0 * 7 * lat.NI() * lat.NJ() * lat.NK()) + 65536; // 7 values per point (P S u damage theta), doubles; the box in floats
-  double         avail = 1e300;
+  const Lattice &lat = dom_->lattice;
+  const double   need =
+    1.25 * (step_bytes_ > 0 ? step_bytes_ : 8.0 * 7 * dom_->n_global + 4.0 * 7 * lat.NI() * lat.NJ() * lat.NK()) + 65536; // 7 values per point (P S u damage theta), doubles; the box in floats
+  double avail = 1e300;
   if (!dom_->rank) {
     std::error_code ec;
     const auto      sp = std::filesystem::space(dir_, ec);
@@ -576,8 +577,8 @@ PetscErrorCode Output::BeginStep(double time)
     H5Fclose(file_);
     file_ = -1;
   }
-  PetscCheck(avail >= need, dom_->comm, PETSC_ERR_FILE_WRITE, "no room in %s for the output at t = %g s: about %.0f kB needed, %.0f kB free; %s holds the %zu earlier step(s)", dir_.c_str(), time, need / 1024,
-             avail / 1024, h5_path_.c_str(), steps_.size());
+  PetscCheck(avail >= need, dom_->comm, PETSC_ERR_FILE_WRITE, "no room in %s for the output at t = %g s: about %.0f kB needed, %.0f kB free; %s holds the %zu earlier step(s)", dir_.c_str(), time,
+             need / 1024, avail / 1024, h5_path_.c_str(), steps_.size());
   char grp[64];
   std::snprintf(grp, sizeof grp, "/steps/%06d", (int)steps_.size());
   H5Id g(H5Gcreate2(file_, grp, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);

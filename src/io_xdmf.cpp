@@ -50,8 +50,8 @@ std::string Output::XdmfText(bool grid) const
     put("      <Attribute Name=\"%s\" AttributeType=\"%s\" Center=\"Node\">\n", name.c_str(), ncomp == 3 ? "Vector" : "Scalar");
     if (grid) put("        <DataItem Dimensions=\"%s%s\" NumberType=\"Float\" Precision=\"4\" Format=\"HDF\">%s:%s</DataItem>\n", box, ncomp == 3 ? " 3" : "", h5_name_.c_str(), path.c_str());
     else
-      put("        <DataItem Dimensions=\"%lld%s\" NumberType=\"%s\" Precision=\"%d\" Format=\"HDF\">%s:%s</DataItem>\n", N, ncomp == 3 ? " 3" : "", as_int ? "Int" : "Float", as_int ? 4 : 8, h5_name_.c_str(),
-          path.c_str());
+      put("        <DataItem Dimensions=\"%lld%s\" NumberType=\"%s\" Precision=\"%d\" Format=\"HDF\">%s:%s</DataItem>\n", N, ncomp == 3 ? " 3" : "", as_int ? "Int" : "Float", as_int ? 4 : 8,
+          h5_name_.c_str(), path.c_str());
     put("      </Attribute>\n");
   };
   auto grid_head = [&](const char *name) {

@@ -8,11 +8,11 @@
 namespace pdshrink {
 
 const char *const SpecimenTypeNames[] = {"cylinder", "box", "SpecimenType", "SPECIMEN_", nullptr};
-const char *const PartialVolumes[] = {"linear", "full", "linear_extended", "PartialVolume", "PV_", nullptr};
+const char *const PartialVolumes[]    = {"linear", "full", "linear_extended", "PartialVolume", "PV_", nullptr};
 
 namespace {
 enum DryFace { DRY_ALL, DRY_NONE, DRY_BOTTOM, DRY_TOP, DRY_LATERAL, DRY_XMIN, DRY_XMAX, DRY_YMIN, DRY_YMAX };
-const char *const DryFaces[] = {"all", "none", "bottom", "top", "lateral", "xmin", "xmax", "ymin", "ymax", "DryFace", "DRY_", nullptr};
+const char *const DryFaces[]    = {"all", "none", "bottom", "top", "lateral", "xmin", "xmax", "ymin", "ymax", "DryFace", "DRY_", nullptr};
 const unsigned    DryFaceBits[] = {FACE_ALL, 0u, FACE_ZMIN, FACE_ZMAX, FACE_LATERAL, FACE_XMIN, FACE_XMAX, FACE_YMIN, FACE_YMAX};
 } // namespace
 
@@ -20,8 +20,8 @@ PetscErrorCode GeomProcessOptions(MPI_Comm comm, GeomOptions *opt)
 {
   Specimen &s = opt->specimen;
   PetscEnum faces[16];
-  PetscInt  nfaces = 16;
-  PetscBool help   = PETSC_FALSE;
+  PetscInt  nfaces    = 16;
+  PetscBool help      = PETSC_FALSE;
   PetscBool set_faces = PETSC_FALSE;
 
   PetscFunctionBeginUser;
@@ -49,7 +49,8 @@ PetscErrorCode GeomProcessOptions(MPI_Comm comm, GeomOptions *opt)
   if (set_faces) {
     s.drying_faces = 0;
     for (PetscInt f = 0; f < nfaces; ++f) {
-      PetscCheck(s.type == SPECIMEN_BOX || (int)faces[f] < (int)DRY_XMIN, comm, PETSC_ERR_USER_INPUT, "-geom_dry_faces %s applies to a box only; a cylinder has bottom, top, lateral", DryFaces[faces[f]]);
+      PetscCheck(s.type == SPECIMEN_BOX || (int)faces[f] < (int)DRY_XMIN, comm, PETSC_ERR_USER_INPUT, "-geom_dry_faces %s applies to a box only; a cylinder has bottom, top, lateral",
+                 DryFaces[faces[f]]);
       s.drying_faces |= DryFaceBits[faces[f]];
     }
   }
@@ -58,8 +59,8 @@ PetscErrorCode GeomProcessOptions(MPI_Comm comm, GeomOptions *opt)
   PetscCall(CheckRange(comm, "-geom_shell_layers", (double)opt->shell_layers, "[0, 20]"));
   const double delta = opt->Delta();
   if (s.type == SPECIMEN_CYLINDER) {
-    PetscCheck(s.diameter > 2 * delta && s.height > 2 * delta, comm, PETSC_ERR_USER_INPUT,
-               "cylinder %g x %g mm (-geom_diameter x -geom_height) must exceed twice the horizon %g mm in each direction", (double)s.diameter, (double)s.height, delta);
+    PetscCheck(s.diameter > 2 * delta && s.height > 2 * delta, comm, PETSC_ERR_USER_INPUT, "cylinder %g x %g mm (-geom_diameter x -geom_height) must exceed twice the horizon %g mm in each direction",
+               (double)s.diameter, (double)s.height, delta);
   } else {
     PetscCheck(s.lx > 2 * delta && s.ly > 2 * delta && s.lz > 2 * delta, comm, PETSC_ERR_USER_INPUT,
                "box %g x %g x %g mm (-geom_lx, -geom_ly, -geom_lz) must exceed twice the horizon %g mm in each direction", (double)s.lx, (double)s.ly, (double)s.lz, delta);
@@ -184,8 +185,8 @@ PetscErrorCode Lattice::Build(const GeomOptions &opt)
   n_specimen_ = 0;
   for (int k = k0_; k < k0_ + nk_; ++k)
     for (int j = j0_; j < j0_ + nj_; ++j) {
-      Row &r = rows_[(size_t)(k - k0_) * nj_ + (j - j0_)];
-      r.offset = n_points_;
+      Row &r    = rows_[(size_t)(k - k0_) * nj_ + (j - j0_)];
+      r.offset  = n_points_;
       bool open = false, closed = false;
       for (int i = i0_; i < i0_ + ni_; ++i) {
         double x[3];

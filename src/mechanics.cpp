@@ -12,7 +12,7 @@
 namespace pdshrink {
 
 const char *const MechBreakModes[] = {"passes", "during", "MechBreakMode", "MECH_BREAK_", nullptr};
-const char *const MechKernels[] = {"both_ends", "pair_once", "both_ends_portable", "MechKernel", "MECH_KERNEL_", nullptr};
+const char *const MechKernels[]    = {"both_ends", "pair_once", "both_ends_portable", "MechKernel", "MECH_KERNEL_", nullptr};
 
 const char *MechConvergedReasonName(MechConvergedReason r)
 {
@@ -44,16 +44,25 @@ PetscErrorCode MechProcessOptions(MPI_Comm comm, MechOptions *o)
   // Default 100 relax/break passes per equilibrium.
   PetscCall(PetscOptionsInt("-max_passes", "Relax/break passes per RelaxAndBreak [-], >= 1", "", o->max_passes, &o->max_passes, nullptr));
   // Default 1: break every over-stretched bond found at equilibrium.
-  PetscCall(PetscOptionsReal("-break_fraction", "Fraction of the over-stretched bond pairs broken per pass, most over-stretched first [-], (0, 1]", "", o->break_fraction, &o->break_fraction, nullptr));
+  PetscCall(
+    PetscOptionsReal("-break_fraction", "Fraction of the over-stretched bond pairs broken per pass, most over-stretched first [-], (0, 1]", "", o->break_fraction, &o->break_fraction, nullptr));
   PetscCall(PetscOptionsInt("-break_max", "At most this many bond pairs broken per pass, 0 = no limit [-], >= 0", "", o->break_max, &o->break_max, nullptr));
-  PetscCall(PetscOptionsEnum("-break_mode", "When bonds break: after each relaxation to rtol (passes), or on the ADR iterate as it relaxes (during)", "", MechBreakModes, (PetscEnum)o->break_mode, (PetscEnum *)&o->break_mode, nullptr));
+  PetscCall(PetscOptionsEnum("-break_mode", "When bonds break: after each relaxation to rtol (passes), or on the ADR iterate as it relaxes (during)", "", MechBreakModes, (PetscEnum)o->break_mode,
+                             (PetscEnum *)&o->break_mode, nullptr));
   // Default 1e-2: the iterate is within 1 % of the load of equilibrium, past the dynamic overshoot.
   PetscCall(PetscOptionsReal("-break_rtol", "break_mode during: check bonds only once the residual is below this x the load [-], [rtol, 1]", "", o->break_rtol, &o->break_rtol, nullptr));
   PetscCall(PetscOptionsInt("-break_interval", "break_mode during: ADR iterations between bond checks [-], >= 1", "", o->break_interval, &o->break_interval, nullptr));
-  PetscCall(PetscOptionsBool("-break_fused", "break_mode during: test bonds inside the force sweep of a check iteration instead of a separate check and re-evaluation (not with -mech_break_fraction < 1, -mech_break_max or -mech_kernel pair_once)", "", o->break_fused, &o->break_fused, nullptr));
+  PetscCall(PetscOptionsBool("-break_fused",
+                             "break_mode during: test bonds inside the force sweep of a check iteration instead of a separate check and re-evaluation (not with -mech_break_fraction < 1, "
+                             "-mech_break_max or -mech_kernel pair_once)",
+                             "", o->break_fused, &o->break_fused, nullptr));
   PetscCall(PetscOptionsBool("-remove_rigid", "Remove rigid translation and rotation when no displacement is prescribed (free specimen)", "", o->remove_rigid, &o->remove_rigid, nullptr));
-  PetscCall(PetscOptionsBool("-point_groups", "both_ends with AVX-512: sweep groups of 8 points consecutive along x, rows padded to the full stencil, with contiguous loads instead of gathers (bitwise the same forces)", "", o->point_groups, &o->point_groups, nullptr));
-  PetscCall(PetscOptionsEnum("-kernel", "Force sweep: each bond from both ends (partition-independent bits; AVX-512 when built for it), the same with the portable C kernel always, or each owned pair once", "", MechKernels, (PetscEnum)o->kernel, (PetscEnum *)&o->kernel, nullptr));
+  PetscCall(PetscOptionsBool(
+    "-point_groups", "both_ends with AVX-512: sweep groups of 8 points consecutive along x, rows padded to the full stencil, with contiguous loads instead of gathers (bitwise the same forces)", "",
+    o->point_groups, &o->point_groups, nullptr));
+  PetscCall(PetscOptionsEnum("-kernel",
+                             "Force sweep: each bond from both ends (partition-independent bits; AVX-512 when built for it), the same with the portable C kernel always, or each owned pair once", "",
+                             MechKernels, (PetscEnum)o->kernel, (PetscEnum *)&o->kernel, nullptr));
   PetscOptionsEnd();
   PetscCall(CheckRange(comm, "-mech_rtol", o->rtol, "[1e-12, 1)", "", "below 1e-12 the residual cannot fall under its round-off"));
   PetscCall(CheckRange(comm, "-mech_max_it", (double)o->max_it, "[1, inf)"));
@@ -220,7 +229,7 @@ PetscErrorCode Mechanics::RelaxAndBreak(PetscInt *passes, PetscInt64 *n_broken)
   PetscFunctionBeginUser;
   PetscCheck(dom_, PETSC_COMM_SELF, PETSC_ERR_ORDER, "Mechanics::Setup() must come before RelaxAndBreak()");
   PetscInt64 total = 0, nb = 0;
-  PetscInt   p     = 0;
+  PetscInt   p = 0;
   if (opt_.break_mode == MECH_BREAK_DURING) {
     PetscCall(solver_->Equilibrate(op_, load_, &brk_, &total));
     if (passes) *passes = 1;
@@ -239,8 +248,9 @@ PetscErrorCode Mechanics::RelaxAndBreak(PetscInt *passes, PetscInt64 *n_broken)
   }
   if (nb) {
     PetscCall(Relax());
-    PetscCall(PetscPrintf(comm_, "WARNING: Mechanics::RelaxAndBreak hit -mech_max_passes %" PetscInt_FMT " with %" PetscInt64_FMT " bond pairs broken in the last pass; the state is relaxed but not crack-stable\n",
-                          opt_.max_passes, (PetscInt64)nb));
+    PetscCall(PetscPrintf(
+      comm_, "WARNING: Mechanics::RelaxAndBreak hit -mech_max_passes %" PetscInt_FMT " with %" PetscInt64_FMT " bond pairs broken in the last pass; the state is relaxed but not crack-stable\n",
+      opt_.max_passes, (PetscInt64)nb));
     p = opt_.max_passes;
   }
   if (passes) *passes = p;
@@ -270,9 +280,9 @@ PetscErrorCode Mechanics::MaxBondForce(double *fmax) const
   PetscFunctionBeginUser;
   const int32_t *start = op_.Start(), *partner = op_.Partner();
   const uint8_t *stencil = op_.StencilIndex();
-  const double  *u4 = op_.State();
-  const float   *k = op_.Coefficient();
-  double m = 0;
+  const double  *u4      = op_.State();
+  const float   *k       = op_.Coefficient();
+  double         m       = 0;
   for (PetscInt i = 0; i < n_; ++i)
     for (int32_t b = start[i]; b < start[i + 1]; ++b) {
       double       r;
@@ -290,7 +300,7 @@ PetscErrorCode Mechanics::ComputeDamage()
   const int32_t *start   = op_.Start();
   const uint8_t *stencil = op_.StencilIndex();
   const auto    &broken  = op_.Broken();
-  PetscScalar *d;
+  PetscScalar   *d;
   PetscCall(VecGetArray(damage_, &d));
   for (PetscInt i = 0; i < n_; ++i) {
     double intact = 0, total = 0;
@@ -310,10 +320,10 @@ PetscErrorCode Mechanics::ComputeDilatation()
   PetscFunctionBeginUser;
   const int32_t *start = op_.Start(), *partner = op_.Partner();
   const uint8_t *stencil = op_.StencilIndex();
-  const double  *u4 = op_.State();
-  const auto    &broken = op_.Broken();
-  PetscScalar *t;
-  const double V = dom_->volume;
+  const double  *u4      = op_.State();
+  const auto    &broken  = op_.Broken();
+  PetscScalar   *t;
+  const double   V = dom_->volume;
   PetscCall(VecGetArray(theta_, &t));
   for (PetscInt i = 0; i < n_; ++i) {
     double num = 0, wsum = 0;
@@ -336,12 +346,12 @@ PetscErrorCode Mechanics::StrainEnergy(double *W) const
   PetscFunctionBeginUser;
   const int32_t *start = op_.Start(), *partner = op_.Partner();
   const uint8_t *stencil = op_.StencilIndex();
-  const double  *u4 = op_.State();
-  const auto    &broken = op_.Broken();
-  const uint8_t *cls = op_.Class();
-  const float   *g = op_.SurfaceFactor();
-  double       acc[2] = {0, 0};
-  const double V      = dom_->volume;
+  const double  *u4      = op_.State();
+  const auto    &broken  = op_.Broken();
+  const uint8_t *cls     = op_.Class();
+  const float   *g       = op_.SurfaceFactor();
+  double         acc[2]  = {0, 0};
+  const double   V       = dom_->volume;
   for (PetscInt i = 0; i < n_; ++i)
     for (int32_t b = start[i]; b < start[i + 1]; ++b) {
       const auto  &e = dom_->stencil.entries[stencil[b]];
@@ -359,10 +369,10 @@ PetscErrorCode Mechanics::PlaneForce(int axis, double position, double force[3])
   PetscFunctionBeginUser;
   const int32_t *start = op_.Start(), *partner = op_.Partner();
   const uint8_t *stencil = op_.StencilIndex();
-  const double  *u4 = op_.State();
-  const float   *k = op_.Coefficient();
-  double       acc[6] = {0};
-  const double V      = dom_->volume;
+  const double  *u4      = op_.State();
+  const float   *k       = op_.Coefficient();
+  double         acc[6]  = {0};
+  const double   V       = dom_->volume;
   for (PetscInt i = 0; i < n_; ++i) {
     if (!(dom_->x[3 * i + axis] < position)) continue;
     for (int32_t b = start[i]; b < start[i + 1]; ++b) {

@@ -53,9 +53,9 @@ std::vector<PlacementItem> PlacementList(const MesoOptions &opt, const Specimen 
   if (sizes.empty()) sizes = {opt.diameter}, shares = {1.0};
   std::vector<PlacementItem> items;
   for (std::size_t k = 0; k < sizes.size(); k++) {
-    const double vk = M_PI * std::pow(sizes[k], 3) / 6.0;
-    const long   nk = std::lround(opt.fraction * specimen.Volume() * shares[k] / vk);
-    const int    ns = (int)opt.shapes.size();
+    const double        vk = M_PI * std::pow(sizes[k], 3) / 6.0;
+    const long          nk = std::lround(opt.fraction * specimen.Volume() * shares[k] / vk);
+    const int           ns = (int)opt.shapes.size();
     std::vector<long>   count(ns);
     std::vector<double> rem(ns);
     long                assigned = 0;
@@ -88,10 +88,7 @@ std::vector<PlacementItem> PlacementList(const MesoOptions &opt, const Specimen 
 /// no repair. (Growing each particle by its own local limit instead jams near 30 %.)
 class Packer {
 public:
-  Packer(const Specimen &specimen, double gap_particles, double gap_surface, std::uint64_t seed)
-    : spec_(specimen), gp_(gap_particles), gs_(gap_surface), rng_(seed)
-  {
-  }
+  Packer(const Specimen &specimen, double gap_particles, double gap_surface, std::uint64_t seed) : spec_(specimen), gp_(gap_particles), gs_(gap_surface), rng_(seed) {}
 
   /// Random sequential addition at growth factor g0 (half size makes it easy); false if stuck.
   bool Seed(const std::vector<PlacementItem> &items, const std::vector<std::shared_ptr<const ConvexBody>> &bodies, double g0)
@@ -188,10 +185,10 @@ private:
         if (!PairFeasible(q, p_[j], &warm_[skip * n + j])) return false;
       } else {
         // Cached direction is for (j, skip): flip it for (skip, j) and back.
-        Vec3 &w   = warm_[j * n + skip];
-        Vec3  dir = -w;
-        const bool ok = PairFeasible(q, p_[j], &dir);
-        w             = -dir;
+        Vec3      &w   = warm_[j * n + skip];
+        Vec3       dir = -w;
+        const bool ok  = PairFeasible(q, p_[j], &dir);
+        w              = -dir;
         if (!ok) return false;
       }
     }
@@ -244,8 +241,8 @@ private:
         }
         const Vec3   n  = (d.point_a - d.point_b) / (d.point_a - d.point_b).norm();
         const double ha = a.Support(-n).dot(-n) - a.center.dot(-n), hb = b.Support(n).dot(n) - b.center.dot(n);
-        const double f  = n.dot(a.center - b.center) - ha - hb;
-        e               = std::fmin(e, std::fmax((d.lower - gp_) / rr, (f - gp_) / (ha + hb)));
+        const double f = n.dot(a.center - b.center) - ha - hb;
+        e              = std::fmin(e, std::fmax((d.lower - gp_) / rr, (f - gp_) / (ha + hb)));
       }
     if (!(e > 0.0)) return;
     if (e >= cap) {
@@ -315,8 +312,7 @@ PetscErrorCode MesoReadVertexFile(MPI_Comm comm, const std::string &path, std::v
   }
   PetscCallMPI(MPI_Bcast(status, 2, MPI_INT, 0, comm));
   PetscCheck(status[0] != 1, comm, PETSC_ERR_FILE_OPEN, "-meso_vertex_file: cannot read '%s'", path.c_str());
-  PetscCheck(status[0] != 2, comm, PETSC_ERR_USER_INPUT, "-meso_vertex_file '%s', line %d: expected three numbers \"x y z\"",
-             path.c_str(), status[1]);
+  PetscCheck(status[0] != 2, comm, PETSC_ERR_USER_INPUT, "-meso_vertex_file '%s', line %d: expected three numbers \"x y z\"", path.c_str(), status[1]);
   int sizes[2] = {(int)counts.size(), (int)flat.size()};
   PetscCallMPI(MPI_Bcast(sizes, 2, MPI_INT, 0, comm));
   PetscCheck(sizes[0] > 0, comm, PETSC_ERR_USER_INPUT, "-meso_vertex_file '%s' holds no vertices", path.c_str());
@@ -332,8 +328,7 @@ PetscErrorCode MesoReadVertexFile(MPI_Comm comm, const std::string &path, std::v
     ConvexBody  b;
     std::string err;
     const bool  ok = MakeHullBody((*particles)[p], SHAPE_HULL, &b, &err);
-    PetscCheck(ok, comm, PETSC_ERR_USER_INPUT, "-meso_vertex_file '%s': particle %d is degenerate: %s", path.c_str(), (int)p + 1,
-               err.c_str());
+    PetscCheck(ok, comm, PETSC_ERR_USER_INPUT, "-meso_vertex_file '%s': particle %d is degenerate: %s", path.c_str(), (int)p + 1, err.c_str());
   }
   PetscFunctionReturn(0);
 }
@@ -343,8 +338,7 @@ PetscErrorCode MesoProcessOptions(MPI_Comm comm, MesoOptions *opt, double dx)
   PetscEnum shape_list[MAX_LIST];
   PetscReal shape_fr[MAX_LIST], sizes[MAX_LIST], size_fr[MAX_LIST];
   PetscInt  n_shapes = MAX_LIST, n_shape_fr = MAX_LIST, n_sizes = MAX_LIST, n_size_fr = MAX_LIST;
-  PetscBool set_shape = PETSC_FALSE, set_shapes = PETSC_FALSE, set_shape_fr = PETSC_FALSE, set_sizes = PETSC_FALSE,
-            set_size_fr = PETSC_FALSE, set_file = PETSC_FALSE;
+  PetscBool set_shape = PETSC_FALSE, set_shapes = PETSC_FALSE, set_shape_fr = PETSC_FALSE, set_sizes = PETSC_FALSE, set_size_fr = PETSC_FALSE, set_file = PETSC_FALSE;
   char      file[PETSC_MAX_PATH_LEN] = "";
   ShapeKind shape                    = opt->shapes.empty() ? SHAPE_SPHERE : opt->shapes[0];
 
@@ -373,19 +367,14 @@ PetscErrorCode MesoProcessOptions(MPI_Comm comm, MesoOptions *opt, double dx)
   PetscCall(PetscOptionsBool("-none", "No aggregates: homogeneous paste", "", opt->none, &opt->none, nullptr));
   PetscCall(PetscOptionsEnum("-shape", "Aggregate shape, all particles", "", ShapeKinds, (PetscEnum)shape, (PetscEnum *)&shape, &set_shape));
   PetscCall(PetscOptionsEnumArray("-shapes", "Mix of shapes (with -meso_shape_fractions)", "", ShapeKinds, shape_list, &n_shapes, &set_shapes));
-  PetscCall(PetscOptionsRealArray("-shape_fractions", "Share of the aggregate volume per shape of -meso_shapes [-], each in [0,1], sum 1", "",
-                                  shape_fr, &n_shape_fr, &set_shape_fr));
+  PetscCall(PetscOptionsRealArray("-shape_fractions", "Share of the aggregate volume per shape of -meso_shapes [-], each in [0,1], sum 1", "", shape_fr, &n_shape_fr, &set_shape_fr));
   PetscCall(PetscOptionsReal("-fraction", "Aggregate volume fraction [-], (0, 0.74)", "", opt->fraction, &opt->fraction, nullptr));
   PetscCall(PetscOptionsReal("-diameter", "Equivalent-sphere diameter of the aggregates [mm], > 0", "", opt->diameter, &opt->diameter, nullptr));
   PetscCall(PetscOptionsRealArray("-grading_sizes", "Size classes as equivalent diameters [mm], each > 0", "", sizes, &n_sizes, &set_sizes));
-  PetscCall(PetscOptionsRealArray("-grading_fractions", "Share of the aggregate volume per size class [-], sum 1", "", size_fr, &n_size_fr,
-                                  &set_size_fr));
-  PetscCall(PetscOptionsString("-vertex_file", "Convex particle(s): \"x y z\" per line, blank line between particles (shape hull)", "", file,
-                               file, sizeof(file), &set_file));
-  PetscCall(PetscOptionsReal("-gap_particles", "Minimum gap between particles [mm], >= 0", "", opt->gap_particles,
-                             &opt->gap_particles, nullptr));
-  PetscCall(PetscOptionsReal("-gap_surface", "Minimum gap from particles to the specimen surface [mm], >= 0", "",
-                             opt->gap_surface, &opt->gap_surface, nullptr));
+  PetscCall(PetscOptionsRealArray("-grading_fractions", "Share of the aggregate volume per size class [-], sum 1", "", size_fr, &n_size_fr, &set_size_fr));
+  PetscCall(PetscOptionsString("-vertex_file", "Convex particle(s): \"x y z\" per line, blank line between particles (shape hull)", "", file, file, sizeof(file), &set_file));
+  PetscCall(PetscOptionsReal("-gap_particles", "Minimum gap between particles [mm], >= 0", "", opt->gap_particles, &opt->gap_particles, nullptr));
+  PetscCall(PetscOptionsReal("-gap_surface", "Minimum gap from particles to the specimen surface [mm], >= 0", "", opt->gap_surface, &opt->gap_surface, nullptr));
   PetscCall(PetscOptionsInt("-seed", "Seed of the placement random numbers [-], >= 0", "", opt->seed, &opt->seed, nullptr));
   PetscCall(PetscOptionsReal("-max_time", "Wall-time bound on the densification [s], > 0", "", opt->max_time, &opt->max_time, nullptr));
   PetscOptionsEnd();
@@ -397,8 +386,8 @@ PetscErrorCode MesoProcessOptions(MPI_Comm comm, MesoOptions *opt, double dx)
     opt->shapes = {set_shape ? shape : SHAPE_HULL};
   }
   if (set_shape_fr) {
-    PetscCheck(n_shape_fr == (PetscInt)opt->shapes.size(), comm, PETSC_ERR_USER_INPUT,
-               "-meso_shape_fractions needs one value per shape of -meso_shapes (%d), got %d", (int)opt->shapes.size(), (int)n_shape_fr);
+    PetscCheck(n_shape_fr == (PetscInt)opt->shapes.size(), comm, PETSC_ERR_USER_INPUT, "-meso_shape_fractions needs one value per shape of -meso_shapes (%d), got %d", (int)opt->shapes.size(),
+               (int)n_shape_fr);
     opt->shape_fractions.assign(shape_fr, shape_fr + n_shape_fr);
   } else {
     opt->shape_fractions.assign(opt->shapes.size(), 1.0 / (double)opt->shapes.size());
@@ -411,8 +400,7 @@ PetscErrorCode MesoProcessOptions(MPI_Comm comm, MesoOptions *opt, double dx)
   PetscCheck(std::fabs(sum - 1.0) <= 1e-6, comm, PETSC_ERR_USER_INPUT, "-meso_shape_fractions must sum to 1, got %g", sum);
   if (set_sizes) {
     opt->grading_sizes.assign(sizes, sizes + n_sizes);
-    PetscCheck(set_size_fr && n_size_fr == n_sizes, comm, PETSC_ERR_USER_INPUT,
-               "-meso_grading_fractions needs one value per size of -meso_grading_sizes (%d)", (int)n_sizes);
+    PetscCheck(set_size_fr && n_size_fr == n_sizes, comm, PETSC_ERR_USER_INPUT, "-meso_grading_fractions needs one value per size of -meso_grading_sizes (%d)", (int)n_sizes);
     opt->grading_fractions.assign(size_fr, size_fr + n_size_fr);
   } else {
     PetscCheck(!set_size_fr, comm, PETSC_ERR_USER_INPUT, "-meso_grading_fractions given without -meso_grading_sizes");
@@ -423,8 +411,7 @@ PetscErrorCode MesoProcessOptions(MPI_Comm comm, MesoOptions *opt, double dx)
     PetscCall(CheckRange(comm, "-meso_grading_fractions", opt->grading_fractions[k], "[0, 1]"));
     sum += opt->grading_fractions[k];
   }
-  PetscCheck(opt->grading_sizes.empty() || std::fabs(sum - 1.0) <= 1e-6, comm, PETSC_ERR_USER_INPUT,
-             "-meso_grading_fractions must sum to 1, got %g", sum);
+  PetscCheck(opt->grading_sizes.empty() || std::fabs(sum - 1.0) <= 1e-6, comm, PETSC_ERR_USER_INPUT, "-meso_grading_fractions must sum to 1, got %g", sum);
   {
     char iv[64];
     std::snprintf(iv, sizeof iv, "(0, %g)", PACKING_BOUND);
@@ -436,8 +423,7 @@ PetscErrorCode MesoProcessOptions(MPI_Comm comm, MesoOptions *opt, double dx)
   PetscCall(CheckRange(comm, "-meso_seed", (double)opt->seed, "[0, inf)"));
   PetscCall(CheckRange(comm, "-meso_max_time", opt->max_time, "(0, inf)", "s"));
   const bool want_hull = std::find(opt->shapes.begin(), opt->shapes.end(), SHAPE_HULL) != opt->shapes.end();
-  PetscCheck(!want_hull || set_file || !opt->vertex_file.empty(), comm, PETSC_ERR_USER_INPUT,
-             "-meso_shape hull needs -meso_vertex_file FILE");
+  PetscCheck(!want_hull || set_file || !opt->vertex_file.empty(), comm, PETSC_ERR_USER_INPUT, "-meso_shape hull needs -meso_vertex_file FILE");
   PetscCheck(want_hull || !set_file, comm, PETSC_ERR_USER_INPUT, "-meso_vertex_file is given but no shape is hull");
   if (set_file) opt->vertex_file = file;
   if (want_hull) PetscCall(MesoReadVertexFile(comm, opt->vertex_file, &opt->hull_points));
@@ -453,13 +439,9 @@ PetscErrorCode MesoCheckOptions(MPI_Comm comm, const MesoOptions &opt, const Spe
   if (opt.none) PetscFunctionReturn(0);
   BuildBodies(opt, &bodies, &first_body);
   const std::vector<PlacementItem> items = PlacementList(opt, specimen, first_body);
-  PetscCheck(!items.empty(), comm, PETSC_ERR_USER_INPUT,
-             "-meso_fraction %g gives no particle of diameter %g mm in a specimen of %g mm^3", opt.fraction, opt.diameter,
-             specimen.Volume());
+  PetscCheck(!items.empty(), comm, PETSC_ERR_USER_INPUT, "-meso_fraction %g gives no particle of diameter %g mm in a specimen of %g mm^3", opt.fraction, opt.diameter, specimen.Volume());
   // The inscribed sphere must fit between the surface gaps: necessary in every orientation.
-  const double free_extent = (specimen.type == SPECIMEN_CYLINDER ? std::fmin(specimen.diameter, specimen.height)
-                                                                  : std::fmin(std::fmin(specimen.lx, specimen.ly), specimen.lz)) -
-                             2.0 * opt.gap_surface;
+  const double free_extent = (specimen.type == SPECIMEN_CYLINDER ? std::fmin(specimen.diameter, specimen.height) : std::fmin(std::fmin(specimen.lx, specimen.ly), specimen.lz)) - 2.0 * opt.gap_surface;
   for (const PlacementItem &it : items) {
     const double inscribed = 2.0 * it.sigma * bodies[it.body]->inradius;
     PetscCheck(inscribed <= free_extent, comm, PETSC_ERR_USER_INPUT,
@@ -525,7 +507,7 @@ void Mesostructure::Finalize()
     }
   }
   // Orientation order of the body z axis.
-  Mat3 q = Mat3::Zero();
+  Mat3 q    = Mat3::Zero();
   order_p2z = 0.0;
   for (const MesoParticle &p : particles) {
     const Vec3 u = p.geometry.rotation.col(2);
@@ -563,7 +545,7 @@ PetscErrorCode MesoGenerate(MPI_Comm comm, const MesoOptions &opt, const Specime
   std::vector<int>           first_body;
   std::vector<PlacementItem> items;
   // {status (0 ok, 1 RSA stuck, 2 time bound), reached fraction, time, sweeps, initial scale, starts}
-  double                     info[6] = {0, 0, 0, 0, 0, 0};
+  double info[6] = {0, 0, 0, 0, 0, 0};
 
   PetscFunctionBeginUser;
   *meso = Mesostructure();
@@ -571,14 +553,14 @@ PetscErrorCode MesoGenerate(MPI_Comm comm, const MesoOptions &opt, const Specime
   PetscCall(MesoCheckOptions(comm, opt, specimen));
   PetscCallMPI(MPI_Comm_rank(comm, &rank));
   BuildBodies(opt, &meso->bodies, &first_body);
-  items = PlacementList(opt, specimen, first_body);
+  items                 = PlacementList(opt, specimen, first_body);
   const std::size_t   n = items.size();
   std::vector<double> table(13 * n, 0.0); // centre (3), rotation (9, row-major), scale
   if (rank == 0) {
     PetscLogDouble t0, t1;
     PetscCall(PetscTime(&t0));
     Packer packer(specimen, opt.gap_particles, opt.gap_surface, (std::uint64_t)opt.seed);
-    double s0 = 0.5;
+    double s0     = 0.5;
     int    sweeps = 0, starts = 0;
     for (Packer::Outcome out = Packer::STALLED; out == Packer::STALLED; starts++) {
       while (!packer.Seed(items, meso->bodies, s0) && s0 > 0.05) s0 *= 0.8;
@@ -607,8 +589,7 @@ PetscErrorCode MesoGenerate(MPI_Comm comm, const MesoOptions &opt, const Specime
   PetscCallMPI(MPI_Bcast(info, 6, MPI_DOUBLE, 0, comm));
   double full_fraction = 0.0; // nominal fraction of the list at full size
   for (const PlacementItem &it : items) full_fraction += std::pow(it.sigma, 3) * meso->bodies[it.body]->volume / specimen.Volume();
-  PetscCheck(info[0] != 1, comm, PETSC_ERR_NOT_CONVERGED,
-             "meso: random sequential addition could not place %d particles even at 5%% of their size", (int)n);
+  PetscCheck(info[0] != 1, comm, PETSC_ERR_NOT_CONVERGED, "meso: random sequential addition could not place %d particles even at 5%% of their size", (int)n);
   PetscCheck(info[0] != 2, comm, PETSC_ERR_NOT_CONVERGED,
              "meso: target fraction %g (%d particles) not reached within -meso_max_time %g s: reached %g after %d sweeps "
              "(particles at %.1f%% of full size); lower -meso_fraction or the gaps",
@@ -660,11 +641,10 @@ PetscErrorCode MesoPrintSummary(MPI_Comm comm, const Mesostructure &meso, const 
   }
   double gp, gs;
   MesoMinimumGaps(meso, specimen, &gp, &gs);
-  PetscCall(PetscPrintf(comm, "Meso-structure: %d particles, placed in %.3f s (%d Monte Carlo sweeps from %.0f%% size, %d start%s)\n",
-                        (int)meso.particles.size(), meso.generation_time, meso.sweeps, 100.0 * meso.initial_scale, meso.starts,
-                        meso.starts == 1 ? "" : "s"));
+  PetscCall(PetscPrintf(comm, "Meso-structure: %d particles, placed in %.3f s (%d Monte Carlo sweeps from %.0f%% size, %d start%s)\n", (int)meso.particles.size(), meso.generation_time, meso.sweeps,
+                        100.0 * meso.initial_scale, meso.starts, meso.starts == 1 ? "" : "s"));
   for (int k = 0; k < NUM_SHAPE_KINDS; k++) {
-    int    count = 0;
+    int    count   = 0;
     double psi_min = INFINITY, psi_max = -INFINITY, vol = 0.0;
     for (const MesoParticle &p : meso.particles)
       if (p.kind == k) {
@@ -674,16 +654,12 @@ PetscErrorCode MesoPrintSummary(MPI_Comm comm, const Mesostructure &meso, const 
         psi_max = std::fmax(psi_max, p.sphericity);
       }
     if (!count) continue;
-    if (psi_max - psi_min < 1e-12)
-      PetscCall(PetscPrintf(comm, "  %-13s %4d particles, %9.3f mm^3, sphericity %.4f\n", ShapeKinds[k], count, vol, psi_min));
-    else
-      PetscCall(PetscPrintf(comm, "  %-13s %4d particles, %9.3f mm^3, sphericity %.4f..%.4f\n", ShapeKinds[k], count, vol, psi_min,
-                            psi_max));
+    if (psi_max - psi_min < 1e-12) PetscCall(PetscPrintf(comm, "  %-13s %4d particles, %9.3f mm^3, sphericity %.4f\n", ShapeKinds[k], count, vol, psi_min));
+    else PetscCall(PetscPrintf(comm, "  %-13s %4d particles, %9.3f mm^3, sphericity %.4f..%.4f\n", ShapeKinds[k], count, vol, psi_min, psi_max));
   }
   PetscCall(PetscPrintf(comm, "  volume fraction: nominal %.4f, lattice %.4f\n", meso.NominalFraction(specimen), lattice_fraction));
   PetscCall(PetscPrintf(comm, "  smallest gaps (exact, GJK): particle-particle %.4f mm, particle-surface %.4f mm\n", gp, gs));
-  PetscCall(PetscPrintf(comm, "  orientation order of the body z axis: <P2(cos theta_z)> = %.3f, largest eigenvalue of Q = %.3f\n",
-                        meso.order_p2z, meso.order_nematic));
+  PetscCall(PetscPrintf(comm, "  orientation order of the body z axis: <P2(cos theta_z)> = %.3f, largest eigenvalue of Q = %.3f\n", meso.order_p2z, meso.order_nematic));
   PetscFunctionReturn(0);
 }
 

@@ -18,8 +18,8 @@ PetscErrorCode PartitionProcessOptions(MPI_Comm comm, PartitionOptions *opt)
   PetscCall(PetscOptionsInt("-block", "Edge of the lattice blocks METIS partitions [cells], [1, 16]", "", opt->block, &opt->block, nullptr));
   PetscCall(PetscOptionsInt("-seed", "METIS random seed [-], >= 0", "", opt->seed, &opt->seed, nullptr));
   PetscCall(PetscOptionsBool("-contiguous", "Ask METIS for connected parts", "", opt->contiguous, &opt->contiguous, nullptr));
-  PetscCall(PetscOptionsEnum("-balance", "Vertex weights: lattice (1 + active lattice neighbours per cell) or stored (1 + the padded row of stencil lanes per specimen cell, 1 per shell cell)", "", PartBalances, (PetscEnum)opt->balance,
-                             (PetscEnum *)&opt->balance, nullptr));
+  PetscCall(PetscOptionsEnum("-balance", "Vertex weights: lattice (1 + active lattice neighbours per cell) or stored (1 + the padded row of stencil lanes per specimen cell, 1 per shell cell)", "",
+                             PartBalances, (PetscEnum)opt->balance, (PetscEnum *)&opt->balance, nullptr));
   PetscCall(PetscOptionsInt("-ufactor", "METIS load-imbalance tolerance: heaviest part / mean part <= 1 + ufactor/1000 [-], [1, 500]", "", opt->ufactor, &opt->ufactor, nullptr));
   PetscOptionsEnd();
   PetscCall(CheckRange(comm, "-part_ufactor", (double)opt->ufactor, "[1, 500]"));
@@ -36,11 +36,11 @@ PetscErrorCode Partition::Build(MPI_Comm comm, const PartitionOptions &opt, cons
   PetscCall(PetscLogEventBegin(g_log.partition, 0, 0, 0, 0));
   PetscCallMPI(MPI_Comm_rank(comm, &rank));
   PetscCallMPI(MPI_Comm_size(comm, &size));
-  lat_ = &lat;
-  bs_  = (int)opt.block;
-  nbi_ = (lat.NI() + bs_ - 1) / bs_;
-  nbj_ = (lat.NJ() + bs_ - 1) / bs_;
-  nbk_ = (lat.NK() + bs_ - 1) / bs_;
+  lat_             = &lat;
+  bs_              = (int)opt.block;
+  nbi_             = (lat.NI() + bs_ - 1) / bs_;
+  nbj_             = (lat.NJ() + bs_ - 1) / bs_;
+  nbk_             = (lat.NK() + bs_ - 1) / bs_;
   const int64_t nb = NumBlocks();
 
   // Active cells per block (every rank, O(N)).
@@ -49,7 +49,7 @@ PetscErrorCode Partition::Build(MPI_Comm comm, const PartitionOptions &opt, cons
   std::vector<int64_t> vertex_block; // non-empty blocks = graph vertices
   for (int64_t b = 0; b < nb; ++b)
     if (count[b]) vertex_block.push_back(b);
-  const int64_t nv = (int64_t)vertex_block.size();
+  const int64_t        nv = (int64_t)vertex_block.size();
   std::vector<int32_t> part(nv, 0);
 
   if (size > 1) {
@@ -63,8 +63,8 @@ PetscErrorCode Partition::Build(MPI_Comm comm, const PartitionOptions &opt, cons
       const bool           stored = opt.balance == PART_BALANCE_STORED;
       std::vector<int64_t> vertex_of(nb, -1);
       for (int64_t v = 0; v < nv; ++v) vertex_of[vertex_block[v]] = v;
-      const int rb = (st.reach_cells + bs_ - 1) / bs_, w = 2 * rb + 1;
-      std::vector<idx_t> xadj(1, 0), adj, adjw, vw(nv, 0);
+      const int            rb = (st.reach_cells + bs_ - 1) / bs_, w = 2 * rb + 1;
+      std::vector<idx_t>   xadj(1, 0), adj, adjw, vw(nv, 0);
       std::vector<int64_t> scratch((size_t)w * w * w, 0);
       std::vector<int>     touched;
       // slot_of[(local cell) * ns + s]: the neighbour-block slot that stencil entry s reaches from a
@@ -76,7 +76,7 @@ PetscErrorCode Partition::Build(MPI_Comm comm, const PartitionOptions &opt, cons
         for (int lj = 0; lj < bs_; ++lj)
           for (int li = 0; li < bs_; ++li)
             for (int s = 0; s < ns; ++s) {
-              const int *d = st.entries[s].d;
+              const int *d  = st.entries[s].d;
               const int  qi = fdiv(li + d[0], bs_) + rb, qj = fdiv(lj + d[1], bs_) + rb, qk = fdiv(lk + d[2], bs_) + rb;
               slot_of[((size_t)(lk * bs_ + lj) * bs_ + li) * ns + s] = (qk * w + qj) * w + qi;
             }
@@ -103,7 +103,7 @@ PetscErrorCode Partition::Build(MPI_Comm comm, const PartitionOptions &opt, cons
         vw[v] = (idx_t)weight;
         std::sort(touched.begin(), touched.end());
         for (int slot : touched) {
-          const int qi = slot % w, qj = (slot / w) % w, qk = slot / (w * w);
+          const int     qi = slot % w, qj = (slot / w) % w, qk = slot / (w * w);
           const int64_t pb = ((int64_t)(bk + qk - rb) * nbj_ + (bj + qj - rb)) * nbi_ + (bi + qi - rb);
           adj.push_back((idx_t)vertex_of[pb]);
           adjw.push_back((idx_t)scratch[slot]);
@@ -115,15 +115,15 @@ PetscErrorCode Partition::Build(MPI_Comm comm, const PartitionOptions &opt, cons
       idx_t nvtx = (idx_t)nv, ncon = 1, nparts = size, objval = 0;
       idx_t options[METIS_NOPTIONS];
       METIS_SetDefaultOptions(options);
-      options[METIS_OPTION_UFACTOR] = (idx_t)opt.ufactor;
-      options[METIS_OPTION_SEED]    = (idx_t)opt.seed;
-      options[METIS_OPTION_CONTIG]  = opt.contiguous ? 1 : 0;
+      options[METIS_OPTION_UFACTOR]   = (idx_t)opt.ufactor;
+      options[METIS_OPTION_SEED]      = (idx_t)opt.seed;
+      options[METIS_OPTION_CONTIG]    = opt.contiguous ? 1 : 0;
       options[METIS_OPTION_NUMBERING] = 0;
       std::vector<idx_t> p(nv, 0);
-      int status = METIS_PartGraphKway(&nvtx, &ncon, xadj.data(), adj.data(), vw.data(), nullptr, adjw.data(), &nparts, nullptr, nullptr, options, &objval, p.data());
+      int                status = METIS_PartGraphKway(&nvtx, &ncon, xadj.data(), adj.data(), vw.data(), nullptr, adjw.data(), &nparts, nullptr, nullptr, options, &objval, p.data());
       if (status != METIS_OK && opt.contiguous) { // a disconnected block graph cannot have connected parts
         options[METIS_OPTION_CONTIG] = 0;
-        status = METIS_PartGraphKway(&nvtx, &ncon, xadj.data(), adj.data(), vw.data(), nullptr, adjw.data(), &nparts, nullptr, nullptr, options, &objval, p.data());
+        status                       = METIS_PartGraphKway(&nvtx, &ncon, xadj.data(), adj.data(), vw.data(), nullptr, adjw.data(), &nparts, nullptr, nullptr, options, &objval, p.data());
       }
       metis_cut_ = status == METIS_OK ? (int64_t)objval / 1 : -1;
       for (int64_t v = 0; v < nv; ++v) part[v] = status == METIS_OK ? (int32_t)p[v] : (int32_t)((v * size) / nv);
@@ -147,7 +147,7 @@ PetscErrorCode Partition::Build(MPI_Comm comm, const PartitionOptions &opt, cons
   }
   rank_start_.assign(size + 1, 0);
   for (PetscMPIInt r = 0; r < size; ++r) rank_start_[r + 1] = rank_start_[r] + running[r];
-  n_owned_ = running[rank];
+  n_owned_           = running[rank];
   PetscInt min_owned = 0;
   PetscCallMPI(MPI_Allreduce(&n_owned_, &min_owned, 1, MPIU_INT, MPI_MIN, comm));
   PetscCheck(min_owned > 0, comm, PETSC_ERR_USER_INPUT, "a rank owns no points: too many ranks (%d) for %" PetscInt64_FMT " points", size, (PetscInt64)lat.NumPoints());
@@ -157,7 +157,7 @@ PetscErrorCode Partition::Build(MPI_Comm comm, const PartitionOptions &opt, cons
 
 PetscInt Partition::GlobalIndex(int i, int j, int k) const
 {
-  const int64_t b = BlockOf(i, j, k);
+  const int64_t b     = BlockOf(i, j, k);
   PetscInt      local = 0, found = -1;
   ForEachInBlock(b, [&](int ii, int jj, int kk, int64_t) {
     if (ii == i && jj == j && kk == k) found = local;

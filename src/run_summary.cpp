@@ -11,17 +11,18 @@ PetscErrorCode Simulation::PrintRunSummary() const
 {
   PetscFunctionBeginUser;
   if (!out_times_.empty()) {
-    PetscCall(PetscPrintf(comm_, "Cracks and water loss per output time of this run (crack measures of docs/model.md §7; damaged: specimen points with D >= %g):\n", reports_.front().damage_threshold));
+    PetscCall(
+      PetscPrintf(comm_, "Cracks and water loss per output time of this run (crack measures of docs/model.md §7; damaged: specimen points with D >= %g):\n", reports_.front().damage_threshold));
     PetscCall(PetscPrintf(comm_, "  %10s %11s %11s %11s %11s %11s %10s %9s %14s\n", "t [s]", "L_c [mm]", "A_c [mm2]", "V_c [mm3]", "w [um]", "L_c*w [mm2]", "broken", "damaged", "water loss [mm3]"));
     for (size_t k = 0; k < out_times_.size(); ++k) {
       const CrackMeasure &m = reports_[k].region[CRACK_TOTAL];
-      PetscCall(PetscPrintf(comm_, "  %10.5g %11.5g %11.5g %11.5g %11.4g %11.5g %10lld %9lld %14.6g\n", out_times_[k], m.length, m.area, m.volume, 1e3 * m.width, m.length * m.width, (long long)m.bonds,
-                            (long long)reports_[k].damaged_points, out_water_loss_[k]));
+      PetscCall(PetscPrintf(comm_, "  %10.5g %11.5g %11.5g %11.5g %11.4g %11.5g %10lld %9lld %14.6g\n", out_times_[k], m.length, m.area, m.volume, 1e3 * m.width, m.length * m.width,
+                            (long long)m.bonds, (long long)reports_[k].damaged_points, out_water_loss_[k]));
     }
   }
   if (oopt_.enable) {
     // Every file of this run that exists now (rank 0 looks; the paths are the same on all ranks).
-    const std::string base = std::string(oopt_.dir) + "/" + oopt_.prefix;
+    const std::string base    = std::string(oopt_.dir) + "/" + oopt_.prefix;
     const std::string files[] = {out_.H5Path(), out_.XdmfPath(), out_.GridXdmfPath(), base + "_cracks.csv", base + "_checkpoint.h5"};
     const char *const what[]  = {"fields (HDF5)", "points view for ParaView (XDMF)", "lattice-box view for ParaView (XDMF)", "crack measures per output time", "checkpoint (-time_restart)"};
     PetscCall(PetscPrintf(comm_, "Files written:\n"));

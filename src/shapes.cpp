@@ -8,8 +8,7 @@
 
 namespace pdshrink {
 
-const char *const ShapeKinds[] = {"sphere", "cube", "octahedron", "dodecahedron", "icosahedron", "hull",
-                                  "ShapeKind", "SHAPE_", nullptr};
+const char *const ShapeKinds[] = {"sphere", "cube", "octahedron", "dodecahedron", "icosahedron", "hull", "ShapeKind", "SHAPE_", nullptr};
 
 Vec3 ConvexBody::Support(const Vec3 &d) const
 {
@@ -62,8 +61,7 @@ std::vector<Vec3> RegularSolidVertices(ShapeKind kind)
   case SHAPE_ICOSAHEDRON:
     for (int i = 0; i < 4; i++) cyclic(0.0, i & 1 ? 1.0 : -1.0, (i & 2 ? 1.0 : -1.0) * phi);
     break;
-  default:
-    break;
+  default: break;
   }
   return v;
 }
@@ -75,7 +73,7 @@ double ChebyshevCenter(const std::vector<Plane> &planes, Vec3 *center)
   const int           m = (int)planes.size(), nv = 7, ncol = nv + m + 1;
   std::vector<double> T((std::size_t)(m + 1) * ncol, 0.0);
   std::vector<int>    basis(m);
-  auto                at = [&](int i, int j) -> double & { return T[(std::size_t)i * ncol + j]; };
+  auto                at = [&](int i, int j) -> double                &{ return T[(std::size_t)i * ncol + j]; };
   for (int i = 0; i < m; i++) {
     for (int k = 0; k < 3; k++) {
       at(i, k)     = planes[i].n[k];
@@ -292,7 +290,7 @@ bool MakeHullBody(const std::vector<Vec3> &points, ShapeKind kind, ConvexBody *b
   body->edge_dirs.clear();
   for (const auto &ef : edge_faces) {
     if (ef.second.size() == 2 && ef.second[0] == ef.second[1]) continue;
-    Vec3 d = (body->vertices[ef.first.second] - body->vertices[ef.first.first]).normalized();
+    Vec3 d   = (body->vertices[ef.first.second] - body->vertices[ef.first.first]).normalized();
     bool dup = false;
     for (const Vec3 &q : body->edge_dirs)
       if (std::fabs(q.dot(d)) > 1.0 - 1e-10) dup = true;
@@ -304,8 +302,7 @@ bool MakeHullBody(const std::vector<Vec3> &points, ShapeKind kind, ConvexBody *b
   return true;
 }
 
-bool MakeHullBodyEquivalent(const std::vector<Vec3> &points, double equivalent_diameter, ConvexBody *body,
-                            std::string *err)
+bool MakeHullBodyEquivalent(const std::vector<Vec3> &points, double equivalent_diameter, ConvexBody *body, std::string *err)
 {
   if (!MakeHullBody(points, SHAPE_HULL, body, err)) return false;
   ScaleBody(body, std::cbrt(M_PI * std::pow(equivalent_diameter, 3) / 6.0 / body->volume));
@@ -420,8 +417,8 @@ void ClosestOnSimplex(const Vec3 *w, int k, double lambda[4], unsigned *used)
         for (int j = r + 1; j < q; j++) t -= G[r][j] * mu[j];
         mu[r] = t / G[r][r];
       }
-      double                s  = 0.0;
-      bool                  ok = true;
+      double s  = 0.0;
+      bool   ok = true;
       for (int a = 1; a < m; a++) {
         lam[a] = mu[a - 1];
         s += mu[a - 1];
@@ -453,15 +450,15 @@ DistanceResult GJKDistance(const Particle &a, const Particle &b, double stop_abo
   int            k = 0;
   Vec3           v = warm && warm->squaredNorm() > 0.0 ? *warm : Vec3(a.center - b.center);
   if (v.squaredNorm() == 0.0) v = Vec3(1.0, 0.0, 0.0);
-  A[0] = a.CoreSupport(-v);
-  B[0] = b.CoreSupport(v);
-  W[0] = A[0] - B[0];
-  k    = 1;
-  v    = W[0];
+  A[0]             = a.CoreSupport(-v);
+  B[0]             = b.CoreSupport(v);
+  W[0]             = A[0] - B[0];
+  k                = 1;
+  v                = W[0];
   double lambda[4] = {1, 0, 0, 0};
   double lower     = 0.0;
   for (int it = 0; it < 200; it++) {
-    res.iterations = it + 1;
+    res.iterations  = it + 1;
     const double vv = v.squaredNorm();
     if (vv <= 1e-28 * size * size) {
       res.intersect = true;
@@ -482,7 +479,7 @@ DistanceResult GJKDistance(const Particle &a, const Particle &b, double stop_abo
     unsigned used = 0;
     double   lam[4];
     ClosestOnSimplex(W, k, lam, &used);
-    int  m = 0;
+    int  m  = 0;
     Vec3 nv = Vec3::Zero();
     for (int i = 0; i < k; i++) {
       if (!(used & (1u << i))) continue;
@@ -565,28 +562,22 @@ double SurfaceGap(const Particle &p, const Specimen &s)
   if (p.body->IsSphere()) {
     const Vec3  &c = p.center;
     const double r = p.Margin();
-    if (s.type == SPECIMEN_CYLINDER)
-      return std::fmin(s.Radius() - std::hypot(c[0], c[1]), std::fmin(c[2], s.height - c[2])) - r;
-    return std::fmin(std::fmin(std::fmin(c[0], s.lx - c[0]), std::fmin(c[1], s.ly - c[1])), std::fmin(c[2], s.lz - c[2])) -
-           r;
+    if (s.type == SPECIMEN_CYLINDER) return std::fmin(s.Radius() - std::hypot(c[0], c[1]), std::fmin(c[2], s.height - c[2])) - r;
+    return std::fmin(std::fmin(std::fmin(c[0], s.lx - c[0]), std::fmin(c[1], s.ly - c[1])), std::fmin(c[2], s.lz - c[2])) - r;
   }
   double gap = INFINITY;
   for (const Vec3 &v : p.WorldVertices()) {
-    if (s.type == SPECIMEN_CYLINDER)
-      gap = std::fmin(gap, std::fmin(s.Radius() - std::hypot(v[0], v[1]), std::fmin(v[2], s.height - v[2])));
-    else
-      gap = std::fmin(gap, std::fmin(std::fmin(std::fmin(v[0], s.lx - v[0]), std::fmin(v[1], s.ly - v[1])),
-                                     std::fmin(v[2], s.lz - v[2])));
+    if (s.type == SPECIMEN_CYLINDER) gap = std::fmin(gap, std::fmin(s.Radius() - std::hypot(v[0], v[1]), std::fmin(v[2], s.height - v[2])));
+    else gap = std::fmin(gap, std::fmin(std::fmin(std::fmin(v[0], s.lx - v[0]), std::fmin(v[1], s.ly - v[1])), std::fmin(v[2], s.lz - v[2])));
   }
   return gap;
 }
 
 Mat3 RandomRotation(std::mt19937_64 &rng)
 {
-  const double u1 = Uniform01(rng), u2 = Uniform01(rng), u3 = Uniform01(rng);
-  const double a = std::sqrt(1.0 - u1), b = std::sqrt(u1);
-  const Eigen::Quaterniond q(b * std::cos(2 * M_PI * u3), a * std::sin(2 * M_PI * u2), a * std::cos(2 * M_PI * u2),
-                             b * std::sin(2 * M_PI * u3));
+  const double             u1 = Uniform01(rng), u2 = Uniform01(rng), u3 = Uniform01(rng);
+  const double             a = std::sqrt(1.0 - u1), b = std::sqrt(u1);
+  const Eigen::Quaterniond q(b * std::cos(2 * M_PI * u3), a * std::sin(2 * M_PI * u2), a * std::cos(2 * M_PI * u2), b * std::sin(2 * M_PI * u3));
   return q.normalized().toRotationMatrix();
 }
 

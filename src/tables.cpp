@@ -20,7 +20,7 @@ std::string CrackCsvRow(double t, const CrackReport &rep, double water_loss)
 {
   char                buf[512];
   const CrackMeasure &m = rep.region[CRACK_TOTAL];
-  int                 k = std::snprintf(buf, sizeof buf, "%.10g,%.8g,%.8g,%.8g,%.8g,%.8g,%lld,%lld", t, m.length, m.area, m.volume, m.width, m.length * m.width, (long long)m.bonds, (long long)rep.damaged_points);
+  int k = std::snprintf(buf, sizeof buf, "%.10g,%.8g,%.8g,%.8g,%.8g,%.8g,%lld,%lld", t, m.length, m.area, m.volume, m.width, m.length * m.width, (long long)m.bonds, (long long)rep.damaged_points);
   for (int r = 0; r < 3; ++r) k += std::snprintf(buf + k, sizeof buf - k, ",%.8g,%.8g,%.8g", rep.region[r].length, rep.region[r].volume, rep.region[r].width);
   std::snprintf(buf + k, sizeof buf - k, ",%.10g\n", water_loss);
   return buf;
@@ -40,8 +40,8 @@ PetscErrorCode CrackCsv::Open(MPI_Comm comm, const std::string &path, const std:
   int ok = 1;
   if (!rank) {
     const std::string tmp = path + ".tmp", head = CrackCsvHeader();
-    FILE             *t   = std::fopen(tmp.c_str(), "w");
-    ok                    = t != nullptr;
+    FILE             *t = std::fopen(tmp.c_str(), "w");
+    ok                  = t != nullptr;
     if (ok) ok = std::fwrite(head.data(), 1, head.size(), t) == head.size() && std::fwrite(rows.data(), 1, rows.size(), t) == rows.size();
     if (t) ok = std::fclose(t) == 0 && ok;
     if (ok) ok = std::rename(tmp.c_str(), path.c_str()) == 0;
@@ -99,9 +99,9 @@ herr_t WriteDataset(hid_t group, const char *name, hid_t type, int rank, const h
 
 PetscErrorCode MesoWriteHDF5(hid_t file, const Mesostructure &meso)
 {
-  MPI_Comm    comm = MPI_COMM_SELF;
-  MPI_Info    info = MPI_INFO_NULL;
-  PetscMPIInt rank = 0;
+  MPI_Comm    comm     = MPI_COMM_SELF;
+  MPI_Info    info     = MPI_INFO_NULL;
+  PetscMPIInt rank     = 0;
   bool        parallel = false;
 
   PetscFunctionBeginUser;

@@ -24,7 +24,7 @@ namespace {
 
 struct Result {
   std::vector<double> loss; // water lost [mm^3] at the output times
-  double              wall = 0;
+  double              wall  = 0;
   PetscInt            steps = 0, nits = 0, lits = 0;
   double              closure = 0, dt_stable = 0;
 };
@@ -41,11 +41,11 @@ PetscErrorCode RunOne(const Domain &d, const Materials &mat, const FlowOptions &
     res->loss.push_back(f.WaterLoss());
   }
   PetscCallMPI(MPI_Barrier(d.comm));
-  res->wall    = MPI_Wtime() - t0;
-  res->steps   = f.Totals().steps;
-  res->nits    = f.Totals().nonlinear_its;
-  res->lits    = f.Totals().linear_its;
-  res->closure = f.Totals().max_closure_rel;
+  res->wall      = MPI_Wtime() - t0;
+  res->steps     = f.Totals().steps;
+  res->nits      = f.Totals().nonlinear_its;
+  res->lits      = f.Totals().linear_its;
+  res->closure   = f.Totals().max_closure_rel;
   res->dt_stable = f.ExplicitStableDt();
   PetscFunctionReturn(0);
 }
@@ -66,7 +66,7 @@ int main(int argc, char **argv)
   PetscCall(FlowProcessOptions(PETSC_COMM_WORLD, &fo));
   // The paper's output times (docs/model.md §5.3); the explicit run is timed over the first 20 s.
   PetscReal t_end = 18000, t_expl = 20, ref_dS = 0.002, dS_list[8] = {0.05, 0.02, 0.005};
-  PetscInt  n_dS  = 8;
+  PetscInt  n_dS = 8;
   PetscBool set_list;
   PetscOptionsBegin(PETSC_COMM_WORLD, "bench_", "Flow benchmark", "");
   PetscCall(PetscOptionsReal("-t_end", "Drying time [s], > 0", "", t_end, &t_end, nullptr));
@@ -89,7 +89,7 @@ int main(int argc, char **argv)
   // Reference: fine implicit, at the output times and at the explicit interval.
   FlowOptions fr = fo;
   fr.scheme = FLOW_IMPLICIT, fr.dS_max = ref_dS;
-  Result      ref, ref_e;
+  Result              ref, ref_e;
   std::vector<double> times_ref = times;
   times_ref.insert(times_ref.begin(), t_expl);
   {
@@ -122,7 +122,7 @@ int main(int argc, char **argv)
   }
   {
     FlowOptions fe = fo;
-    fe.scheme = FLOW_EXPLICIT;
+    fe.scheme      = FLOW_EXPLICIT;
     Result r;
     PetscCall(RunOne(d, mat, fe, times_expl, &r));
     snprintf(name, sizeof name, "explicit dt %g s (timed)", fe.dt_explicit);

@@ -116,11 +116,12 @@ int main(int argc, char **argv)
   if (!set_dx) n_dx = 3;
   if (!set_t) n_t = 3;
   if (!set_b) n_b = 3;
-  PetscCheck(diameter > 0 && n_dx > 0 && n_t > 0 && fd_cells >= 2 && fd_dt > 0 && fd_dt <= 0.1, PETSC_COMM_WORLD, PETSC_ERR_USER_INPUT, "bench_flow_boundary: need -geom_diameter > 0, dx and times, -bench_fd_cells >= 2, -bench_fd_dt in (0, 0.1]");
+  PetscCheck(diameter > 0 && n_dx > 0 && n_t > 0 && fd_cells >= 2 && fd_dt > 0 && fd_dt <= 0.1, PETSC_COMM_WORLD, PETSC_ERR_USER_INPUT,
+             "bench_flow_boundary: need -geom_diameter > 0, dx and times, -bench_fd_cells >= 2, -bench_fd_dt in (0, 0.1]");
   std::vector<double> times(times_a, times_a + n_t);
 
   // Reference (serial arithmetic, the same on every rank).
-  bool                ok = true;
+  bool                ok  = true;
   std::vector<double> ref = FdLoss(0.5 * diameter, fo, (int)fd_cells, fd_dt, times, &ok);
   if (richardson) {
     const std::vector<double> half = FdLoss(0.5 * diameter, fo, (int)fd_cells, 0.5 * fd_dt, times, &ok);
@@ -140,8 +141,8 @@ int main(int argc, char **argv)
     for (PetscInt i = 0; i < n_dx; ++i) {
       Run r;
       PetscCall(RunPd(diameter, dx_list[i], layers, (FlowBoundary)bnd[b], fo, times, &r));
-      PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%-13s %6.3f %8" PetscInt_FMT " %6" PetscInt_FMT " %7" PetscInt_FMT " %7" PetscInt_FMT " %9.1e %9.1f", FlowBoundaries[bnd[b]], (double)dx_list[i], r.points, r.steps, r.nits,
-                            r.lits, r.closure, r.wall));
+      PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%-13s %6.3f %8" PetscInt_FMT " %6" PetscInt_FMT " %7" PetscInt_FMT " %7" PetscInt_FMT " %9.1e %9.1f", FlowBoundaries[bnd[b]], (double)dx_list[i],
+                            r.points, r.steps, r.nits, r.lits, r.closure, r.wall));
       for (size_t k = 0; k < times.size(); ++k) {
         err[b * n_dx + i].push_back(r.loss[k] / ref[k] - 1);
         PetscCall(PetscPrintf(PETSC_COMM_WORLD, "  %+11.4e", r.loss[k] / ref[k] - 1));

@@ -52,16 +52,16 @@ PetscErrorCode Triad(MPI_Comm comm, size_t n, int reps, double *gbs)
 // The last entry is both_ends with the breaking test fused into the sweep (what every iteration of
 // -mech_break_mode during does), with s0 = inf so that no bond breaks and the sweeps stay comparable.
 // Entry 4 is both_ends without point groups (every row by the gather kernel).
-constexpr int kNumKernels = 5;
+constexpr int    kNumKernels           = 5;
 const MechKernel kKernels[kNumKernels] = {MECH_KERNEL_BOTH_ENDS, MECH_KERNEL_BOTH_ENDS_PORTABLE, MECH_KERNEL_PAIR_ONCE, MECH_KERNEL_BOTH_ENDS, MECH_KERNEL_BOTH_ENDS};
-constexpr int kFusedBreak = 3, kRowsOnly = 4;
+constexpr int    kFusedBreak = 3, kRowsOnly = 4;
 
 struct Row {
-  int    ranks, copies; // copies > 1: that many independent 1-rank runs at once (one per rank, MPI_COMM_SELF)
-  double ms[kNumKernels], rate[kNumKernels], triad, adr_s, adr_ms_it, adr_sweep_ms_it, maxrel, grouped;
-  PetscInt adr_its;
+  int        ranks, copies; // copies > 1: that many independent 1-rank runs at once (one per rank, MPI_COMM_SELF)
+  double     ms[kNumKernels], rate[kNumKernels], triad, adr_s, adr_ms_it, adr_sweep_ms_it, maxrel, grouped;
+  PetscInt   adr_its;
   PetscInt64 bonds, adr_sweeps;
-  int    avx512;
+  int        avx512;
   // Per-rank spread of the default kernel: own median sweep time and lane slots + row bonds (work units).
   double ms_rank_min, ms_rank_max, work_rank_min, work_rank_max;
 };
@@ -73,7 +73,7 @@ PetscErrorCode WriteLammpsData(const Domain &d, const char *path)
   PetscFunctionBeginUser;
   FILE *fp = std::fopen(path, "w");
   PetscCheck(fp, PETSC_COMM_SELF, PETSC_ERR_FILE_OPEN, "cannot write %s", path);
-  double lo[3] = {1e300, 1e300, 1e300}, hi[3] = {-1e300, -1e300, -1e300};
+  double     lo[3] = {1e300, 1e300, 1e300}, hi[3] = {-1e300, -1e300, -1e300};
   PetscInt64 n = 0;
   for (PetscInt i = 0; i < d.n_owned; ++i) {
     if (d.phase[i] == PHASE_SHELL) continue;
@@ -85,7 +85,7 @@ PetscErrorCode WriteLammpsData(const Domain &d, const char *path)
   const char *ax[3] = {"x", "y", "z"};
   for (int a = 0; a < 3; ++a) std::fprintf(fp, "%.9e %.9e %slo %shi\n", s * (lo[a] - pad), s * (hi[a] + pad), ax[a], ax[a]);
   std::fprintf(fp, "\nAtoms # peri\n\n");
-  const double V = std::pow(s * d.dx, 3);
+  const double V  = std::pow(s * d.dx, 3);
   PetscInt64   id = 0;
   for (PetscInt i = 0; i < d.n_owned; ++i)
     if (d.phase[i] != PHASE_SHELL) std::fprintf(fp, "%lld 1 %.9e 2000 %.9e %.9e %.9e\n", (long long)++id, V, s * d.x[3 * i], s * d.x[3 * i + 1], s * d.x[3 * i + 2]);
@@ -137,7 +137,7 @@ PetscErrorCode Interleaved(const GeomOptions &geom, const PartitionOptions &part
       if (one != MPI_COMM_NULL) m1.ForceSweep();
       double dt1 = MPI_Wtime() - t0;
       PetscCallMPI(MPI_Barrier(PETSC_COMM_WORLD));
-      t0         = MPI_Wtime();
+      t0 = MPI_Wtime();
       mn.ForceSweep();
       double dtn = MPI_Wtime() - t0;
       PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, &dtn, 1, MPI_DOUBLE, MPI_MAX, PETSC_COMM_WORLD));
@@ -150,8 +150,8 @@ PetscErrorCode Interleaved(const GeomOptions &geom, const PartitionOptions &part
   PetscFunctionReturn(0);
 }
 
-PetscErrorCode RunOn(MPI_Comm comm, const GeomOptions &geom, const PartitionOptions &part, const Materials &mat, const MechOptions &mopt, PetscInt sweeps, PetscBool adr,
-                     const char *lammps_data, Row *row)
+PetscErrorCode RunOn(MPI_Comm comm, const GeomOptions &geom, const PartitionOptions &part, const Materials &mat, const MechOptions &mopt, PetscInt sweeps, PetscBool adr, const char *lammps_data,
+                     Row *row)
 {
   PetscFunctionBeginUser;
   PetscMPIInt size;
@@ -163,7 +163,7 @@ PetscErrorCode RunOn(MPI_Comm comm, const GeomOptions &geom, const PartitionOpti
   PetscCall(d.PrintSummary());
   if (size == 1 && lammps_data && lammps_data[0]) PetscCall(WriteLammpsData(d, lammps_data));
   // Kernels alternate sweep by sweep (one Mechanics each), so load changes hit them alike.
-  Mechanics m[kNumKernels];
+  Mechanics           m[kNumKernels];
   std::vector<double> t[kNumKernels];
   for (int kern = 0; kern < kNumKernels; ++kern) {
     MechOptions o = mopt;
@@ -191,8 +191,8 @@ PetscErrorCode RunOn(MPI_Comm comm, const GeomOptions &geom, const PartitionOpti
     }
   {
     // Work of a rank's sweep: lane slots of its point groups plus the bonds of its remaining rows.
-    const double w = (double)(m[0].LocalGroupSlots() + m[0].LocalDirectedBonds() - m[0].LocalGroupedBonds());
-    const double ms = 1e3 * Median(own0);
+    const double w     = (double)(m[0].LocalGroupSlots() + m[0].LocalDirectedBonds() - m[0].LocalGroupedBonds());
+    const double ms    = 1e3 * Median(own0);
     double       mx[4] = {ms, w, -ms, -w}; // one MAX reduction gives both ends
     PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, mx, 4, MPI_DOUBLE, MPI_MAX, comm));
     row->ms_rank_max = mx[0], row->work_rank_max = mx[1], row->ms_rank_min = -mx[2], row->work_rank_min = -mx[3];
@@ -200,8 +200,8 @@ PetscErrorCode RunOn(MPI_Comm comm, const GeomOptions &geom, const PartitionOpti
   PetscInt64 loc[2] = {m[0].LocalDirectedBonds(), m[0].LocalGroupedBonds()}, globs[2];
   PetscCallMPI(MPI_Allreduce(loc, globs, 2, MPIU_INT64, MPI_SUM, comm));
   const PetscInt64 glob = globs[0];
-  row->bonds   = glob;
-  row->grouped = (double)globs[1] / (double)glob;
+  row->bonds            = glob;
+  row->grouped          = (double)globs[1] / (double)glob;
   for (int kern = 0; kern < kNumKernels; ++kern) {
     row->ms[kern]   = 1e3 * Median(t[kern]);
     row->rate[kern] = (double)glob / Median(t[kern]) / size;
@@ -216,13 +216,13 @@ PetscErrorCode RunOn(MPI_Comm comm, const GeomOptions &geom, const PartitionOpti
   }
   if (adr) {
     PetscCall(m[0].SetDisplacement(nullptr));
-    const PetscInt64 s0 = m[0].ForceSweeps();
+    const PetscInt64   s0 = m[0].ForceSweeps();
     PetscEventPerfInfo e0, e1;
     PetscCall(PetscLogEventGetPerfInfo(PETSC_DETERMINE, g_log.mech_force, &e0));
     PetscCallMPI(MPI_Barrier(comm));
     const double t0 = MPI_Wtime();
     PetscCall(m[0].Relax());
-    row->adr_s      = MPI_Wtime() - t0;
+    row->adr_s = MPI_Wtime() - t0;
     PetscCall(PetscLogEventGetPerfInfo(PETSC_DETERMINE, g_log.mech_force, &e1));
     double tf = e1.time - e0.time; // time in force evaluations during this relaxation (slowest rank)
     PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, &tf, 1, MPI_DOUBLE, MPI_MAX, comm));
@@ -248,8 +248,8 @@ int main(int argc, char **argv)
   Materials        mat;
   MechOptions      mopt;
   PetscInt         sweeps = 7;
-  PetscBool        adr    = PETSC_TRUE, copies = PETSC_TRUE;
-  PetscInt         interleave = 21;
+  PetscBool        adr = PETSC_TRUE, copies = PETSC_TRUE;
+  PetscInt         interleave                      = 21;
   char             lammps_data[PETSC_MAX_PATH_LEN] = "";
   PetscCall(GeomProcessOptions(PETSC_COMM_WORLD, &geom));
   PetscCall(PartitionProcessOptions(PETSC_COMM_WORLD, &part));
@@ -260,7 +260,8 @@ int main(int argc, char **argv)
   PetscCall(PetscOptionsBool("-adr", "Also time one ADR relaxation under a drying-like free-stretch gradient", "", adr, &adr, nullptr));
   PetscCall(PetscOptionsInt("-interleave", "Sweeps of the 1-rank / size-rank alternation that measures the efficiency side by side (0: skip) [-], >= 0", "", interleave, &interleave, nullptr));
   PetscCall(PetscOptionsBool("-copies", "Also time size independent 1-rank copies swept at once (the machine's scaling ceiling)", "", copies, &copies, nullptr));
-  PetscCall(PetscOptionsString("-lammps_data", "Write the specimen points as a LAMMPS atom_style peri data file (SI units) for tools/bench_lammps.sh", "", lammps_data, lammps_data, sizeof lammps_data, nullptr));
+  PetscCall(PetscOptionsString("-lammps_data", "Write the specimen points as a LAMMPS atom_style peri data file (SI units) for tools/bench_lammps.sh", "", lammps_data, lammps_data, sizeof lammps_data,
+                               nullptr));
   PetscOptionsEnd();
   PetscCheck(interleave >= 0, PETSC_COMM_WORLD, PETSC_ERR_USER_INPUT, "-bench_interleave %" PetscInt_FMT " is out of range [0, inf)", interleave);
   PetscCheck(sweeps >= 1, PETSC_COMM_WORLD, PETSC_ERR_USER_INPUT, "-bench_sweeps %" PetscInt_FMT " is out of range [1, inf)", sweeps);
@@ -300,7 +301,8 @@ int main(int argc, char **argv)
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "\nForce sweep, %" PetscInt64_FMT " directed mechanical bonds (median of %" PetscInt_FMT " sweeps, kernels alternated); load average %.2f %.2f %.2f\n",
                         (PetscInt64)rows[0].bonds, sweeps, load[0], load[1], load[2]));
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "both_ends = %s; max |F - F_portable|/max |F| = %.2e\n", rows[0].avx512 ? "AVX-512 (rsqrt14 + 2 Newton)" : "portable", rows[0].maxrel));
-  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "both_ends sweeps %.1f %% of the bonds in point groups (contiguous loads; -mech_point_groups) on 1 rank, %.1f %% on %d\n", 100 * rows[0].grouped, 100 * rows.back().grouped, rows.back().ranks));
+  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "both_ends sweeps %.1f %% of the bonds in point groups (contiguous loads; -mech_point_groups) on 1 rank, %.1f %% on %d\n", 100 * rows[0].grouped,
+                        100 * rows.back().grouped, rows.back().ranks));
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "ranks    | kernel              |     ms | bonds/s/core | eff  | triad GB/s\n"));
   const char *names[kNumKernels] = {"both_ends", "both_ends_portable", "pair_once", "both_ends+break", "both_ends rows only"};
   for (const Row &r : rows)
@@ -313,17 +315,18 @@ int main(int argc, char **argv)
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "(1 xN: N independent 1-rank copies swept at once, one per rank: what the cores' shared memory and caches allow.)\n"));
   for (const Row &r : rows)
     if (r.copies == 1 && r.ranks > 1)
-      PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%d ranks, both_ends per rank: own median sweep %.2f .. %.2f ms, work (lane slots + row bonds) %.4g .. %.4g (imbalance %.3f)\n", r.ranks,
-                            r.ms_rank_min, r.ms_rank_max, r.work_rank_min, r.work_rank_max, r.work_rank_max / r.work_rank_min));
+      PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%d ranks, both_ends per rank: own median sweep %.2f .. %.2f ms, work (lane slots + row bonds) %.4g .. %.4g (imbalance %.3f)\n", r.ranks, r.ms_rank_min,
+                            r.ms_rank_max, r.work_rank_min, r.work_rank_max, r.work_rank_max / r.work_rank_min));
   if (t_il[1] > 0)
-    PetscCall(PetscPrintf(PETSC_COMM_WORLD, "both_ends, 1 rank and %d ranks alternated sweep by sweep (median of %" PetscInt_FMT "): %.2f ms / %.2f ms, efficiency %.3f\n", size, interleave, 1e3 * t_il[0],
-                          1e3 * t_il[1], t_il[0] / (size * t_il[1])));
+    PetscCall(PetscPrintf(PETSC_COMM_WORLD, "both_ends, 1 rank and %d ranks alternated sweep by sweep (median of %" PetscInt_FMT "): %.2f ms / %.2f ms, efficiency %.3f\n", size, interleave,
+                          1e3 * t_il[0], 1e3 * t_il[1], t_il[0] / (size * t_il[1])));
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "(pair_once evaluates each owned pair once; its rate counts directed bonds = 2 x pairs for comparison.)\n"));
   if (adr) {
     PetscCall(PetscPrintf(PETSC_COMM_WORLD, "ADR (both_ends) | its | sweeps |     s  | ms/it | of which force evaluation | other\n"));
     for (const Row &r : rows)
-      if (r.copies == 1) PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%5d rank(s)   | %3d | %6d | %6.2f | %5.1f | %25.1f | %5.1f\n", r.ranks, (int)r.adr_its, (int)r.adr_sweeps, r.adr_s, r.adr_ms_it, r.adr_sweep_ms_it,
-                            r.adr_ms_it - r.adr_sweep_ms_it));
+      if (r.copies == 1)
+        PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%5d rank(s)   | %3d | %6d | %6.2f | %5.1f | %25.1f | %5.1f\n", r.ranks, (int)r.adr_its, (int)r.adr_sweeps, r.adr_s, r.adr_ms_it, r.adr_sweep_ms_it,
+                              r.adr_ms_it - r.adr_sweep_ms_it));
   }
   PetscCall(PetscFinalize());
   return 0;

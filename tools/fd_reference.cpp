@@ -14,27 +14,26 @@ using namespace pdshrink;
 
 namespace {
 
-const char help[] =
-  "fd_reference: 1D reference for drying of homogeneous paste, mixed-form backward Euler + Newton.\n"
-  "  dW(P)/dt = (1/r^j) d/dr(r^j k k_r(P)/mu dP/dr), P(R) = P_env = 135.05 MPa*ln(RH) (at 293.15 K), P(r,0) = P0\n"
-  "  j = 1: cylinder with sealed ends (lateral drying); j = 0: slab x in [0,L] drying at x = 0, sealed at L.\n"
-  "Options (units mm, s, MPa):\n"
-  "  --geometry cylinder|slab   (cylinder)\n"
-  "  --length L                 cylinder radius or slab thickness [mm] (4.5)\n"
-  "  --cells N                  finite-volume cells (2000)\n"
-  "  --grading G                largest/smallest cell, smallest at the drying face (1000)\n"
-  "  --rh RH --temperature T    face relative humidity [-] (0.5) and temperature [K] (293.15)\n"
-  "  --p0 P0                    initial pressure [MPa] (0)\n"
-  "  --k K --mu MU              permeability [mm^2] (1e-14), viscosity [MPa s] (1e-9)\n"
-  "  --kr-average arithmetic|harmonic|upwind   face k_r (arithmetic)\n"
-  "  --dt-initial DT --dt-rel F --ds-max DS --dt-max DTMAX   step control: first step [s] (1e-8),\n"
-  "                             dt <= F t (0.02), max |dS| per step (0.02), dt <= DTMAX [s] (200)\n"
-  "  --times t1,t2,...          output times [s] (60,300,600,1800,3600,7200,18000)\n"
-  "  --profile                  also print P at the cell centres at each output time\n"
-  "  --richardson               also run at dt-rel/2, ds-max/2 and print 2 M(dt/2) - M(dt) (backward Euler\n"
-  "                             is first order in time; the space error is ~1e-6 at 1000 cells)\n"
-  "  --help\n"
-  "Example: fd_reference --cells 1000 --richardson --times 1800,3600,18000 --profile\n";
+const char help[] = "fd_reference: 1D reference for drying of homogeneous paste, mixed-form backward Euler + Newton.\n"
+                    "  dW(P)/dt = (1/r^j) d/dr(r^j k k_r(P)/mu dP/dr), P(R) = P_env = 135.05 MPa*ln(RH) (at 293.15 K), P(r,0) = P0\n"
+                    "  j = 1: cylinder with sealed ends (lateral drying); j = 0: slab x in [0,L] drying at x = 0, sealed at L.\n"
+                    "Options (units mm, s, MPa):\n"
+                    "  --geometry cylinder|slab   (cylinder)\n"
+                    "  --length L                 cylinder radius or slab thickness [mm] (4.5)\n"
+                    "  --cells N                  finite-volume cells (2000)\n"
+                    "  --grading G                largest/smallest cell, smallest at the drying face (1000)\n"
+                    "  --rh RH --temperature T    face relative humidity [-] (0.5) and temperature [K] (293.15)\n"
+                    "  --p0 P0                    initial pressure [MPa] (0)\n"
+                    "  --k K --mu MU              permeability [mm^2] (1e-14), viscosity [MPa s] (1e-9)\n"
+                    "  --kr-average arithmetic|harmonic|upwind   face k_r (arithmetic)\n"
+                    "  --dt-initial DT --dt-rel F --ds-max DS --dt-max DTMAX   step control: first step [s] (1e-8),\n"
+                    "                             dt <= F t (0.02), max |dS| per step (0.02), dt <= DTMAX [s] (200)\n"
+                    "  --times t1,t2,...          output times [s] (60,300,600,1800,3600,7200,18000)\n"
+                    "  --profile                  also print P at the cell centres at each output time\n"
+                    "  --richardson               also run at dt-rel/2, ds-max/2 and print 2 M(dt/2) - M(dt) (backward Euler\n"
+                    "                             is first order in time; the space error is ~1e-6 at 1000 cells)\n"
+                    "  --help\n"
+                    "Example: fd_reference --cells 1000 --richardson --times 1800,3600,18000 --profile\n";
 
 std::vector<double> ParseList(const char *s)
 {
@@ -56,10 +55,10 @@ int main(int argc, char **argv)
   fdref::FdOptions    o;
   double              rh = 0.5, T = 293.15;
   bool                profile = false, richardson = false;
-  std::vector<double> times   = {60, 300, 600, 1800, 3600, 7200, 18000};
+  std::vector<double> times = {60, 300, 600, 1800, 3600, 7200, 18000};
   for (int i = 1; i < argc; ++i) {
     const std::string a    = argv[i];
-    auto              next = [&]() -> const char * {
+    auto              next = [&]() -> const char              *{
       if (i + 1 >= argc) {
         std::fprintf(stderr, "fd_reference: option %s needs a value\n", a.c_str());
         std::exit(2);
@@ -95,7 +94,8 @@ int main(int argc, char **argv)
     else if (a == "--kr-average") {
       const std::string v = next();
       int               k = 0;
-      for (; k < 3 && v != KrAverages[k]; ++k) {}
+      for (; k < 3 && v != KrAverages[k]; ++k) {
+      }
       if (k == 3) {
         std::fprintf(stderr, "fd_reference: --kr-average must be arithmetic, harmonic or upwind, got %s\n", v.c_str());
         return 2;
@@ -107,8 +107,7 @@ int main(int argc, char **argv)
     }
   }
   if (!(rh > 0 && rh <= 1) || o.cells < 2 || !(o.length > 0) || !(o.grading >= 1) || times.empty()) {
-    std::fprintf(stderr, "fd_reference: need RH in (0,1] (got %g), cells >= 2 (%d), length > 0 (%g), grading >= 1 (%g), times\n",
-                 rh, o.cells, o.length, o.grading);
+    std::fprintf(stderr, "fd_reference: need RH in (0,1] (got %g), cells >= 2 (%d), length > 0 (%g), grading >= 1 (%g), times\n", rh, o.cells, o.length, o.grading);
     return 2;
   }
   o.P_env = KelvinPressure(rh, T);
@@ -117,19 +116,16 @@ int main(int argc, char **argv)
   fdref::FdOptions   o2 = o;
   o2.dt_rel *= 0.5, o2.dS_max *= 0.5;
   fdref::FdReference fd2(richardson ? o2 : o);
-  std::printf("# geometry=%s length=%g cells=%d grading=%g (cells %.3e..%.3e mm) P_env=%.6f MPa P0=%g\n",
-              o.geometry == fdref::FD_CYLINDER ? "cylinder" : "slab", o.length, o.cells, o.grading, fd.SmallestCell(),
-              fd.LargestCell(), o.P_env, o.P0);
-  std::printf("t,mass_loss,outflow,front_depth_90,front_depth_50,front_depth_01,steps,newton_its%s\n",
-              richardson ? ",mass_loss_half_dt,mass_loss_extrapolated" : "");
+  std::printf("# geometry=%s length=%g cells=%d grading=%g (cells %.3e..%.3e mm) P_env=%.6f MPa P0=%g\n", o.geometry == fdref::FD_CYLINDER ? "cylinder" : "slab", o.length, o.cells, o.grading,
+              fd.SmallestCell(), fd.LargestCell(), o.P_env, o.P0);
+  std::printf("t,mass_loss,outflow,front_depth_90,front_depth_50,front_depth_01,steps,newton_its%s\n", richardson ? ",mass_loss_half_dt,mass_loss_extrapolated" : "");
   std::vector<std::vector<double>> profiles;
   for (double t : times) {
     if (!fd.AdvanceTo(t) || (richardson && !fd2.AdvanceTo(t))) {
       std::fprintf(stderr, "fd_reference: Newton failed before t = %g s\n", t);
       return 1;
     }
-    std::printf("%.10g,%.15e,%.15e,%.6e,%.6e,%.6e,%d,%ld", t, fd.MassLoss(), fd.Outflow(), fd.FrontDepth(0.9),
-                fd.FrontDepth(0.5), fd.FrontDepth(0.01), fd.Steps(), fd.NewtonIterations());
+    std::printf("%.10g,%.15e,%.15e,%.6e,%.6e,%.6e,%d,%ld", t, fd.MassLoss(), fd.Outflow(), fd.FrontDepth(0.9), fd.FrontDepth(0.5), fd.FrontDepth(0.01), fd.Steps(), fd.NewtonIterations());
     if (richardson) std::printf(",%.15e,%.15e", fd2.MassLoss(), 2.0 * fd2.MassLoss() - fd.MassLoss());
     std::printf("\n");
     if (profile) profiles.push_back(fd.Pressure());

@@ -67,8 +67,8 @@ static PetscErrorCode Run()
   {
     // The user's options only (the file's options are inserted below): anything unknown is an error.
     static const char *const known[] = {"file", "csv", "log_view", "log_view_memory", "options_left", "malloc_debug", "malloc_dump", "memory_view", nullptr};
-    PetscInt N;
-    char   **names, **values, bad[128] = "", empty[128] = "";
+    PetscInt                 N;
+    char                   **names, **values, bad[128] = "", empty[128] = "";
     PetscCall(PetscOptionsLeftGet(nullptr, &N, &names, &values));
     for (PetscInt i = 0; i < N; ++i) {
       bool ok = false;
@@ -111,8 +111,8 @@ static PetscErrorCode Run()
   FlowOptions fopt; // the retention curve of -paste_hygral_pressure coussy
   PetscCall(FlowProcessOptions(PETSC_COMM_WORLD, &fopt));
   const WaterContent wc(fopt.retention);
-  FilePhases ph;
-  Lattice    lat;
+  FilePhases         ph;
+  Lattice            lat;
   PetscCall(lat.Build(geom));
   ph.lat = &lat;
   ph.pid.resize(lat.NumPoints());
@@ -122,7 +122,7 @@ static PetscErrorCode Run()
   ph.lat = &dom.lattice;
   Output io;
   PetscCall(io.Attach(dom));
-  hsize_t      nsteps = 0;
+  hsize_t nsteps = 0;
   PetscCheck(H5Lexists(file, "/steps", H5P_DEFAULT) > 0, PETSC_COMM_WORLD, PETSC_ERR_FILE_UNEXPECTED, "%s has no /steps: a -run_mode lattice or meso output has no cracks", file_name);
   hid_t steps = H5Gopen2(file, "/steps", H5P_DEFAULT);
   H5Gget_num_objs(steps, &nsteps);
@@ -196,7 +196,7 @@ static PetscErrorCode Run()
       const std::string path = std::string(grp) + "/broken_pairs";
       hid_t             ds   = H5Dopen2(file, path.c_str(), H5P_DEFAULT);
       if (ds >= 0) {
-        hid_t   fs = H5Dget_space(ds);
+        hid_t   fs      = H5Dget_space(ds);
         hsize_t dims[2] = {0, 2};
         H5Sget_simple_extent_dims(fs, dims, nullptr);
         std::vector<int64_t> buf(2 * dims[0] + 2);
@@ -259,7 +259,7 @@ int main(int argc, char **argv)
   if (PetscInitialize(&argc, &argv, nullptr, help)) return 1;
   PetscPushErrorHandler(ErrorLine, nullptr);
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr); // no HDF5-DIAG stacks: every call is checked
-  const PetscErrorCode ierr = Run(); // objects are destroyed before PetscFinalize
+  const PetscErrorCode ierr = Run();           // objects are destroyed before PetscFinalize
   const PetscErrorCode fin  = PetscFinalize();
   return ierr || fin ? 1 : 0;
 }

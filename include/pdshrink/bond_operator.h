@@ -23,8 +23,8 @@ namespace pdshrink {
 
 class BondOperator {
 public:
-  BondOperator() = default;
-  BondOperator(const BondOperator &) = delete;
+  BondOperator()                                = default;
+  BondOperator(const BondOperator &)            = delete;
   BondOperator &operator=(const BondOperator &) = delete;
   ~BondOperator();
 
@@ -61,7 +61,7 @@ public:
   const float   *SurfaceFactor() const { return g_.data(); }
   const int32_t *DomainBond() const { return domain_bond_.data(); }
   /// {xi_x, xi_y, xi_z, 1/|xi|} of stencil entry s.
-  const double  *Table(int s) const { return &tab_[4 * (size_t)s]; }
+  const double *Table(int s) const { return &tab_[4 * (size_t)s]; }
   /// Per CSR bond: 1 = broken. Not collective.
   std::vector<uint8_t>       &Broken() { return broken_; }
   const std::vector<uint8_t> &Broken() const { return broken_; }
@@ -73,13 +73,13 @@ public:
   /// Copy k to the half CSR of the pair_once kernel (after a batch of ZeroBond). Not collective.
   void SyncHalf();
   /// Row of CSR bond b.
-  PetscInt RowOf(int32_t b) const;
+  PetscInt             RowOf(int32_t b) const;
   const Domain        &Dom() const { return *dom_; }
   const BondConstants &Constants() const { return bc_; }
   MPI_Comm             Comm() const { return comm_; }
   PetscInt64           NumPairs() const { return n_pairs_; }
   /// Pairs broken in the Domain (BOND_BROKEN) when the bonds were set up.
-  PetscInt64           NumPairsBrokenAtSetup() const { return n_broken_setup_; }
+  PetscInt64 NumPairsBrokenAtSetup() const { return n_broken_setup_; }
 
   // --- Sweep layout (benchmarks).
   PetscInt64 LocalDirectedBonds() const { return (PetscInt64)partner_.size(); }
@@ -92,7 +92,7 @@ private:
   PetscErrorCode KeptSurfaceCorrection(const std::vector<uint8_t> &kept, std::vector<double> *g) const;
   void           RebuildHalf();
   /// Find the point groups (MechPointGroups) and the remaining rows. Not collective.
-  void           BuildPointGroups();
+  void BuildPointGroups();
   /// Copy u4 into the structure-of-arrays state in lattice order (before a grouped sweep).
   void           FillGroupState();
   const uint8_t *oct() const { return oct_.empty() ? nullptr : oct_.data(); }
@@ -114,11 +114,11 @@ private:
   std::vector<uint8_t> hstencil_;
   std::vector<float>   hk_;
 
-  std::vector<double> tab_;    // 4 per stencil entry: xi, 1/|xi|
-  std::vector<double> rowtab_; // the same, structure of arrays padded to kMechLanes (MechRowTable)
-  int32_t             rowtab_n_ = -1;
-  std::vector<double> u4_;     // 4 per local point: u, h (storage of state_)
-  std::vector<double> f_, f_local_, scratch_;
+  std::vector<double>  tab_;    // 4 per stencil entry: xi, 1/|xi|
+  std::vector<double>  rowtab_; // the same, structure of arrays padded to kMechLanes (MechRowTable)
+  int32_t              rowtab_n_ = -1;
+  std::vector<double>  u4_; // 4 per local point: u, h (storage of state_)
+  std::vector<double>  f_, f_local_, scratch_;
   std::vector<uint8_t> active_;
   // Point groups (AVX-512 both_ends): lattice order of the local points, the groups and the rows
   // swept by the row kernel (all others).

@@ -41,13 +41,13 @@ private:
   /// Mark CSR bond b broken (k = 0) and add its critical energy to the broken-bond sums.
   void MarkBroken(BondOperator &op, int32_t b);
 
-  double     fraction_ = 1;
-  PetscInt64 max_      = 0;
-  bool       fused_ = false, pair_once_ = false;
-  PetscInt64 n_broken_total_ = 0;
-  double     broken_energy_[2] = {0, 0}; // local directed sums, with and without g
-  std::vector<int32_t>                     newly_broken_; // fused: CSR bonds broken by the last sweep (capacity kept)
-  std::vector<std::pair<int32_t, int64_t>> cand_;         // Break: candidates and their ratio bits (capacity kept)
+  double                                   fraction_ = 1;
+  PetscInt64                               max_      = 0;
+  bool                                     fused_ = false, pair_once_ = false;
+  PetscInt64                               n_broken_total_   = 0;
+  double                                   broken_energy_[2] = {0, 0}; // local directed sums, with and without g
+  std::vector<int32_t>                     newly_broken_;              // fused: CSR bonds broken by the last sweep (capacity kept)
+  std::vector<std::pair<int32_t, int64_t>> cand_;                      // Break: candidates and their ratio bits (capacity kept)
 };
 
 } // namespace pdshrink

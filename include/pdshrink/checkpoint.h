@@ -44,8 +44,8 @@ PetscErrorCode CheckAll(MPI_Comm comm, bool cond, PetscErrorCode code, const cha
 /// An open parallel HDF5 file with checked, collective helpers. Closes on destruction (every path).
 class H5Checked {
 public:
-  H5Checked() = default;
-  H5Checked(const H5Checked &) = delete;
+  H5Checked()                             = default;
+  H5Checked(const H5Checked &)            = delete;
   H5Checked &operator=(const H5Checked &) = delete;
   ~H5Checked();
   /// Create (truncate) or open read-only, with MPI-IO on comm. Collective.
@@ -54,7 +54,7 @@ public:
   /// Close and check that everything reached the file. Collective.
   PetscErrorCode Close();
   /// After a failed write: close without caring what reaches the file (collective, no error).
-  void           Abandon();
+  void               Abandon();
   hid_t              Id() const { return file_; }
   const std::string &Path() const { return path_; }
   MPI_Comm           Comm() const { return comm_; }
@@ -82,9 +82,9 @@ public:
 
 private:
   PetscErrorCode Check(bool ok, const char *what, const char *object);
-  MPI_Comm    comm_ = MPI_COMM_NULL;
-  std::string path_;
-  hid_t       file_ = -1;
+  MPI_Comm       comm_ = MPI_COMM_NULL;
+  std::string    path_;
+  hid_t          file_ = -1;
 };
 
 /// The record of the problem the run solves (collective: the lattice hashes are reduced).
@@ -93,8 +93,8 @@ struct Materials;
 struct FlowOptions;
 struct MechOptions;
 struct TimeOptions;
-PetscErrorCode ProblemRecordOf(const Domain &d, const MesoOptions *meso, size_t n_particles, const Materials &mat, const FlowOptions &flow, const MechOptions &mech,
-                               const TimeOptions &time, ProblemRecord *rec);
+PetscErrorCode ProblemRecordOf(const Domain &d, const MesoOptions *meso, size_t n_particles, const Materials &mat, const FlowOptions &flow, const MechOptions &mech, const TimeOptions &time,
+                               ProblemRecord *rec);
 PetscErrorCode WriteProblem(H5Checked &f, const ProblemRecord &rec);
 /// Refuse a checkpoint of another problem, naming the first value that differs; report changed
 /// solver settings. Collective.

@@ -51,29 +51,29 @@ enum CouplingKind { COUPLING_TWO_WAY, COUPLING_ONE_WAY, COUPLING_FLOW_ONLY };
 extern const char *const CouplingKinds[];
 
 struct TimeOptions {
-  std::vector<double> outputs = {1800, 3600, 18000}; // output times [s]
-  double       mech_dsp            = 2.0;  // re-equilibrate when max |Delta(S P)| exceeds this [MPa]
-  double       interval_initial    = 1.0;  // first coupling interval [s]
-  double       interval_max        = 600;  // largest coupling interval [s]
-  CouplingKind coupling            = COUPLING_TWO_WAY;
-  double       checkpoint_wall     = 600;  // checkpoint every this many wall seconds, 0 = off [s]
-  double       checkpoint_sim      = 0;    // and every this much simulated time, 0 = off [s]
-  double       progress_interval   = 5;    // progress line every this many wall seconds [s]
-  char         restart[PETSC_MAX_PATH_LEN] = "";
-  double       stop_after_wall     = 0;    // write a checkpoint and stop after this wall time, 0 = off [s]
-  PetscInt     fixed_stress_its    = 0;    // fixed-stress passes per coupling interval, 0 = off (lagged split) [-]
-  double       fixed_stress_rtol   = 1e-6; // stop when max|P^{j+1} - P^j| <= rtol max|P| [-]
-  double       fixed_stress_K      = 0;    // modulus K of the term alpha^2 S^2/K [MPa], 0 = paste E/(3(1 - 2 nu))
-  PetscBool    fixed_stress_monitor = PETSC_FALSE;
+  std::vector<double> outputs                     = {1800, 3600, 18000}; // output times [s]
+  double              mech_dsp                    = 2.0;                 // re-equilibrate when max |Delta(S P)| exceeds this [MPa]
+  double              interval_initial            = 1.0;                 // first coupling interval [s]
+  double              interval_max                = 600;                 // largest coupling interval [s]
+  CouplingKind        coupling                    = COUPLING_TWO_WAY;
+  double              checkpoint_wall             = 600; // checkpoint every this many wall seconds, 0 = off [s]
+  double              checkpoint_sim              = 0;   // and every this much simulated time, 0 = off [s]
+  double              progress_interval           = 5;   // progress line every this many wall seconds [s]
+  char                restart[PETSC_MAX_PATH_LEN] = "";
+  double              stop_after_wall             = 0;    // write a checkpoint and stop after this wall time, 0 = off [s]
+  PetscInt            fixed_stress_its            = 0;    // fixed-stress passes per coupling interval, 0 = off (lagged split) [-]
+  double              fixed_stress_rtol           = 1e-6; // stop when max|P^{j+1} - P^j| <= rtol max|P| [-]
+  double              fixed_stress_K              = 0;    // modulus K of the term alpha^2 S^2/K [MPa], 0 = paste E/(3(1 - 2 nu))
+  PetscBool           fixed_stress_monitor        = PETSC_FALSE;
 };
 
 /// Statistics of the fixed-stress split over the run.
 struct FixedStressStats {
-  PetscInt intervals = 0, passes = 0, unconverged = 0; // iterated intervals, flow passes after the first, intervals that hit N
-  double   max_ratio = 0;   // largest ratio of successive P changes, max|P^{j+1} - P^j| / max|P^j - P^{j-1}| [-]
-  double   max_rel_change = 0; // largest final relative P change of an interval [-]
-  double   max_imbalance  = 0; // largest |water-balance miss of the final pass| / |its dt Q_shell| [-]
-  std::vector<double> last_changes; // max|P^{j+1} - P^j| [MPa] of the last interval, j = 0, 1, ...
+  PetscInt            intervals = 0, passes = 0, unconverged = 0; // iterated intervals, flow passes after the first, intervals that hit N
+  double              max_ratio      = 0;                         // largest ratio of successive P changes, max|P^{j+1} - P^j| / max|P^j - P^{j-1}| [-]
+  double              max_rel_change = 0;                         // largest final relative P change of an interval [-]
+  double              max_imbalance  = 0;                         // largest |water-balance miss of the final pass| / |its dt Q_shell| [-]
+  std::vector<double> last_changes;                               // max|P^{j+1} - P^j| [MPa] of the last interval, j = 0, 1, ...
 };
 
 PetscErrorCode TimeProcessOptions(MPI_Comm comm, TimeOptions *opt);
@@ -84,12 +84,12 @@ void InstallStopHandlers();
 class Simulation {
 public:
   /// Everything the run needs, set up from the options database. Collective.
-  PetscErrorCode Setup(MPI_Comm comm, const GeomOptions &geom, const PartitionOptions &part, const Materials &mat, const MesoOptions *meso, const FlowOptions &flow,
-                       const MechOptions &mech, const TimeOptions &time, const OutputOptions &out);
+  PetscErrorCode Setup(MPI_Comm comm, const GeomOptions &geom, const PartitionOptions &part, const Materials &mat, const MesoOptions *meso, const FlowOptions &flow, const MechOptions &mech,
+                       const TimeOptions &time, const OutputOptions &out);
   /// Run from t = 0 (or the restart time) to the last output time. Collective.
   PetscErrorCode Run();
 
-  const Domain &GetDomain() const { return dom_; }
+  const Domain                   &GetDomain() const { return dom_; }
   const std::vector<CrackReport> &Reports() const { return reports_; }
   const Flow                     &GetFlow() const { return flow_; }
   const FixedStressStats         &FixedStress() const { return fs_; }
@@ -137,20 +137,20 @@ private:
   PetscInt            adr_its_restart_ = 0; // sweeps done before the restart (progress counter)
   // A stop signal during an equilibrium ends the relaxation at its iterate: the checkpoint then
   // holds that iterate and u of the last equilibrium, and the restart finishes the equilibrium.
-  bool                pending_eq_ = false;
-  std::vector<double> u_prev_eq_; // u at the last completed equilibrium (3 per owned point)
-  PetscLogDouble      wall_start_ = 0, last_progress_ = 0, last_checkpoint_ = 0;
-  double              t_start_ = 0, last_checkpoint_sim_ = 0, progress_t0_ = 0; // progress_t0_: first progress line's t in this run
-  PetscLogDouble      progress_wall0_ = 0;
-  PetscInt            n_equilibria_run0_ = 0; // equilibria before this run (restart)
+  bool                     pending_eq_ = false;
+  std::vector<double>      u_prev_eq_; // u at the last completed equilibrium (3 per owned point)
+  PetscLogDouble           wall_start_ = 0, last_progress_ = 0, last_checkpoint_ = 0;
+  double                   t_start_ = 0, last_checkpoint_sim_ = 0, progress_t0_ = 0; // progress_t0_: first progress line's t in this run
+  PetscLogDouble           progress_wall0_    = 0;
+  PetscInt                 n_equilibria_run0_ = 0; // equilibria before this run (restart)
   std::vector<CrackReport> reports_;
-  std::vector<double> out_times_, out_water_loss_; // output times of this run and the water loss at each [s], [mm^3]
-  FixedStressStats    fs_;
-  CrackCsv            csv_;
-  std::string         csv_rows_;           // the CSV rows written so far (recorded in checkpoints)
-  ProblemRecord       problem_;            // what this run solves (checkpoints are checked against it)
-  double              last_output_t_ = -1; // time of the last output written, -1 = none [s]
-  bool                nothing_to_do_ = false; // restarted after the last output time
+  std::vector<double>      out_times_, out_water_loss_; // output times of this run and the water loss at each [s], [mm^3]
+  FixedStressStats         fs_;
+  CrackCsv                 csv_;
+  std::string              csv_rows_;              // the CSV rows written so far (recorded in checkpoints)
+  ProblemRecord            problem_;               // what this run solves (checkpoints are checked against it)
+  double                   last_output_t_ = -1;    // time of the last output written, -1 = none [s]
+  bool                     nothing_to_do_ = false; // restarted after the last output time
 };
 
 } // namespace pdshrink

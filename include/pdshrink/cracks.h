@@ -17,16 +17,16 @@ enum CrackRegion { CRACK_SURFACE = 0, CRACK_NEAR_AGGREGATE = 1, CRACK_INTERNAL =
 extern const char *const CrackRegionNames[];
 
 struct CrackMeasure {
-  double  area = 0;   // [mm^2]
+  double  area   = 0; // [mm^2]
   double  volume = 0; // [mm^3]
   double  length = 0; // A / dx [mm] (the paper's "crack length")
-  double  width = 0;  // V / A [mm]
-  int64_t bonds = 0;  // broken bond pairs
+  double  width  = 0; // V / A [mm]
+  int64_t bonds  = 0; // broken bond pairs
 };
 
 struct CrackReport {
   CrackMeasure region[4];
-  int64_t      damaged_points = 0; // specimen points with D >= damage_threshold
+  int64_t      damaged_points   = 0; // specimen points with D >= damage_threshold
   double       damage_threshold = 0.3;
 };
 

@@ -26,8 +26,7 @@ inline void DDAdd(double *hi, double *lo, double b)
 /// the loop vectorises (one TwoSum latency per call instead of one per value); combine the lanes
 /// with DDCombine at the end. Like any double-double sum, the rounded total does not depend on the
 /// order (or the lane) in which the values came.
-template <int L>
-inline void DDAddLanes(double *__restrict hi, double *__restrict lo, const double *__restrict b)
+template <int L> inline void DDAddLanes(double *__restrict hi, double *__restrict lo, const double *__restrict b)
 {
   for (int l = 0; l < L; ++l) {
     const double s  = hi[l] + b[l];

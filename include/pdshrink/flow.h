@@ -38,27 +38,27 @@ extern const char *const CrackFlows[];
 
 /// Flow parameters (options prefix -flow_). Units: s, MPa, K.
 struct FlowOptions {
-  double          rh          = 0.5;    // ambient relative humidity [-], (0, 1]
-  double          temperature = 293.15; // [K]
-  FlowScheme      scheme      = FLOW_IMPLICIT;
-  FlowNonlinear   nonlinear   = FLOW_NEWTON;  // Newton (capped k_r slope) or modified Picard (symmetric)
+  double          rh           = 0.5;    // ambient relative humidity [-], (0, 1]
+  double          temperature  = 293.15; // [K]
+  FlowScheme      scheme       = FLOW_IMPLICIT;
+  FlowNonlinear   nonlinear    = FLOW_NEWTON; // Newton (capped k_r slope) or modified Picard (symmetric)
   double          kr_slope_cap = 1.0;         // Newton: cap of |dk_r/dP| [1/MPa]
-  double          dt_explicit = 0.1;          // forward Euler step [s], <= stability limit
-  double          dS_max      = 0.02;         // max |Delta S| per implicit step [-]
-  double          dt_min      = 1e-6;         // [s]
-  double          dt_max      = 600;          // [s]
-  double          dt_initial  = 0.01;         // [s]
-  KrAverage       kr_average  = KR_ARITHMETIC;
-  FlowBoundary    boundary    = FLOW_BOUNDARY_SHELL; // drying-boundary treatment (flow_boundary.h)
-  PetscBool       linear      = PETSC_FALSE; // k_r = 1, S = 1, constant storage (verification)
-  double          storage     = 0;           // linear storage [1/MPa]; 0 = C(P = 0)
-  CrackFlow       crack_flow  = CRACK_FLOW_NONE;
-  double          atol        = 1e-10; // closure tolerance relative to max(|dt Q_shell|, 1e-12 sum phi V) [-]
-  PetscInt        max_it      = 25;    // nonlinear iterations per step
-  PetscBool       extrapolate = PETSC_TRUE; // initial guess by linear extrapolation in time
-  PetscInt        pc_lag      = 20;         // -flow_lag_preconditioner: rebuild the PC every pc_lag steps, or when dt moved > 2x
-  PetscBool       monitor     = PETSC_FALSE;
-  RetentionParams retention;                // van Genuchten eps [1/MPa], n, m
+  double          dt_explicit  = 0.1;         // forward Euler step [s], <= stability limit
+  double          dS_max       = 0.02;        // max |Delta S| per implicit step [-]
+  double          dt_min       = 1e-6;        // [s]
+  double          dt_max       = 600;         // [s]
+  double          dt_initial   = 0.01;        // [s]
+  KrAverage       kr_average   = KR_ARITHMETIC;
+  FlowBoundary    boundary     = FLOW_BOUNDARY_SHELL; // drying-boundary treatment (flow_boundary.h)
+  PetscBool       linear       = PETSC_FALSE;         // k_r = 1, S = 1, constant storage (verification)
+  double          storage      = 0;                   // linear storage [1/MPa]; 0 = C(P = 0)
+  CrackFlow       crack_flow   = CRACK_FLOW_NONE;
+  double          atol         = 1e-10;      // closure tolerance relative to max(|dt Q_shell|, 1e-12 sum phi V) [-]
+  PetscInt        max_it       = 25;         // nonlinear iterations per step
+  PetscBool       extrapolate  = PETSC_TRUE; // initial guess by linear extrapolation in time
+  PetscInt        pc_lag       = 20;         // -flow_lag_preconditioner: rebuild the PC every pc_lag steps, or when dt moved > 2x
+  PetscBool       monitor      = PETSC_FALSE;
+  RetentionParams retention; // van Genuchten eps [1/MPa], n, m
 };
 
 /// Read -flow_* options (one block) and check their ranges. Collective.
@@ -66,15 +66,15 @@ PetscErrorCode FlowProcessOptions(MPI_Comm comm, FlowOptions *opt);
 
 /// Statistics of one accepted step.
 struct FlowStepStats {
-  double   t = 0, dt = 0;        // time at the end of the step, step [s]
-  PetscInt nonlinear_its = 0;    // Picard/Newton iterations (explicit: max local W-inversion iterations)
-  PetscInt linear_its    = 0;    // KSP iterations summed over the step
-  PetscInt rejected      = 0;    // rejected attempts before this step
-  double   dS            = 0;    // max |Delta S| (linear mode: |Delta P|/|P_env|) [-]
-  double   q_shell_dt    = 0;    // dt Q_shell: water volume entering from the shell [mm^3] (< 0 drying)
-  double   closure       = 0;    // water-volume closure error [mm^3]
-  double   closure_rel   = 0;    // closure / max(|dt Q_shell|, 1e-12 sum phi V) [-]
-  double   split_imbalance = 0;  // dt sum of the fixed-stress term [mm^3]: the water balance misses this (0 off the split)
+  double   t = 0, dt = 0;       // time at the end of the step, step [s]
+  PetscInt nonlinear_its   = 0; // Picard/Newton iterations (explicit: max local W-inversion iterations)
+  PetscInt linear_its      = 0; // KSP iterations summed over the step
+  PetscInt rejected        = 0; // rejected attempts before this step
+  double   dS              = 0; // max |Delta S| (linear mode: |Delta P|/|P_env|) [-]
+  double   q_shell_dt      = 0; // dt Q_shell: water volume entering from the shell [mm^3] (< 0 drying)
+  double   closure         = 0; // water-volume closure error [mm^3]
+  double   closure_rel     = 0; // closure / max(|dt Q_shell|, 1e-12 sum phi V) [-]
+  double   split_imbalance = 0; // dt sum of the fixed-stress term [mm^3]: the water balance misses this (0 off the split)
 };
 
 /// Totals over the run.
@@ -105,7 +105,7 @@ void CubicLawFactors(const Domain &d, const uint8_t *broken, const double *u, co
 /// Per-point arrays hold n_owned Domain values (non-paste entries 0).
 struct FlowHistory {
   double              t = 0, dt_next = 0, dt_prev = 0, loss = 0, pc_dt = 0;
-  PetscInt            pc_age = 0;
+  PetscInt            pc_age    = 0;
   bool                have_prev = false;
   std::vector<double> P, P_prev, pc_diag;
 };
@@ -200,23 +200,23 @@ private:
   /// Water content relative to saturation, W(P) - W(0) [-] (dW/dP = C), computed so that its
   /// rounding error is relative to itself, not to phi: nearly saturated points then add no
   /// rounding to the closure of a small step.
-  double         WaterOf(double P) const;
-  double         ScaleFloor() const { return 1e-12 * pore_volume_; }
+  double WaterOf(double P) const;
+  double ScaleFloor() const { return 1e-12 * pore_volume_; }
   /// Bond k_r of a shell bond of a paste point at P_i (k_r kr_i) in -flow_boundary surface: the
   /// Kirchhoff mean [phi(P_i) - phi(P_env)]/(P_i - P_env), so a kbar (P_env - P_i) = a [phi(P_env) - phi(P_i)].
-  double         SurfaceMean(double Pi, double kri) const
+  double SurfaceMean(double Pi, double kri) const
   {
     const double dq = -P_env_ - (-Pi);
     if (!(std::fabs(dq) > 1e-9 * std::fabs(P_env_))) return kri;
     return (kirchhoff_(-P_env_) - kirchhoff_(-Pi)) / dq;
   }
 
-  const Domain *d_ = nullptr;
-  FlowOptions   opt_;
-  StorageParams sp_;
-  WaterContent  wc_;
-  double        alpha_ = 0, phi_ = 0, k_over_mu_ = 0, C_lin_ = 0, pore_volume_ = 0;
-  double        P_env_ = 0, S_env_ = 1, kr_env_ = 1, dt_stable_ = 0;
+  const Domain      *d_ = nullptr;
+  FlowOptions        opt_;
+  StorageParams      sp_;
+  WaterContent       wc_;
+  double             alpha_ = 0, phi_ = 0, k_over_mu_ = 0, C_lin_ = 0, pore_volume_ = 0;
+  double             P_env_ = 0, S_env_ = 1, kr_env_ = 1, dt_stable_ = 0;
   KirchhoffPotential kirchhoff_;
   bool               surface_kirchhoff_ = false; // shell bonds in the Kirchhoff form (-flow_boundary surface, nonlinear)
 
@@ -230,26 +230,26 @@ private:
   std::vector<double>   fb_eff_;                     // f_ij a_ij, the conductance used [mm^3/(MPa s)]
 
   // State per Domain local point (owned then ghosts): P, and k_r, dk_r/dP, S, dS/dP, C.
-  std::vector<double> P_, P_old_, P_prev_, P_try_;
-  std::vector<double> kr_, dkr_, Sl_, dSl_, Cl_;
-  std::vector<double> S_;                       // per owned point, accessor
-  std::vector<double> W_old_, theta_dot_;       // per flow row: W(P^n) - W(0), thetadot [1/s]
-  std::vector<double> W_try_;                   // per flow row: W at the trial state
-  std::vector<double>   vals_;                  // matrix values in COO order
-  double                acc_[8] = {0, 0, 0, 0, 0, 0, 0, 0}; // per-rank double-double sums (hi, lo; ddsum.h) of dW V, alpha S dtheta V, dt Q, dt x fixed-stress term
-  const std::vector<double> *stab_ref_ = nullptr; // fixed-stress reference P per flow row, or null
-  double                stab_beta_ = 0;             // fixed-stress coefficient alpha^2/K [1/MPa]
-  FlowPass             *rec_       = nullptr;
-  double              t_ = 0, dt_next_ = 0, dt_prev_ = 0, loss_ = 0;
-  bool                have_prev_ = false;
-  double              pc_dt_     = 0; // dt of the last preconditioner build
-  PetscInt            pc_age_    = 0; // steps since then
-  std::vector<double> pc_diag_;       // per flow row: the matrix diagonal of the last build
-  std::vector<size_t> diag_pos_;      // per flow row: position of its diagonal in vals_
+  std::vector<double>        P_, P_old_, P_prev_, P_try_;
+  std::vector<double>        kr_, dkr_, Sl_, dSl_, Cl_;
+  std::vector<double>        S_;                                    // per owned point, accessor
+  std::vector<double>        W_old_, theta_dot_;                    // per flow row: W(P^n) - W(0), thetadot [1/s]
+  std::vector<double>        W_try_;                                // per flow row: W at the trial state
+  std::vector<double>        vals_;                                 // matrix values in COO order
+  double                     acc_[8]    = {0, 0, 0, 0, 0, 0, 0, 0}; // per-rank double-double sums (hi, lo; ddsum.h) of dW V, alpha S dtheta V, dt Q, dt x fixed-stress term
+  const std::vector<double> *stab_ref_  = nullptr;                  // fixed-stress reference P per flow row, or null
+  double                     stab_beta_ = 0;                        // fixed-stress coefficient alpha^2/K [1/MPa]
+  FlowPass                  *rec_       = nullptr;
+  double                     t_ = 0, dt_next_ = 0, dt_prev_ = 0, loss_ = 0;
+  bool                       have_prev_ = false;
+  double                     pc_dt_     = 0; // dt of the last preconditioner build
+  PetscInt                   pc_age_    = 0; // steps since then
+  std::vector<double>        pc_diag_;       // per flow row: the matrix diagonal of the last build
+  std::vector<size_t>        diag_pos_;      // per flow row: position of its diagonal in vals_
 
-  Vec Pg_ = nullptr;                 // ghosted Domain vector for the P exchange
-  Vec x_ = nullptr, r_ = nullptr;    // flow vectors: update, residual
-  Mat J_ = nullptr;
+  Vec Pg_ = nullptr;              // ghosted Domain vector for the P exchange
+  Vec x_ = nullptr, r_ = nullptr; // flow vectors: update, residual
+  Mat J_   = nullptr;
   KSP ksp_ = nullptr;
 
   FlowStepStats last_;

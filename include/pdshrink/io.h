@@ -79,11 +79,11 @@ public:
   hid_t          File() const { return file_; }
   /// Output times of the steps in the file (including steps kept from an appended run).
   std::vector<double> StepTimes() const;
-  std::string    GridXdmfPath() const { return grid_xdmf_path_; }
+  std::string         GridXdmfPath() const { return grid_xdmf_path_; }
   /// True when Open reopened an existing file (append); its /mesostructure is already there.
-  bool           Appended() const { return appended_; }
-  std::string    H5Path() const { return h5_path_; }
-  std::string    XdmfPath() const { return xdmf_path_; }
+  bool        Appended() const { return appended_; }
+  std::string H5Path() const { return h5_path_; }
+  std::string XdmfPath() const { return xdmf_path_; }
 
 private:
   struct FieldRecord {
@@ -109,7 +109,7 @@ private:
   /// Every rank's ok flag reduced; a failure on any rank is an error on all. Collective.
   PetscErrorCode Collective(int ok, const char *what, const std::string &path);
 
-  const Domain            *dom_ = nullptr;
+  const Domain            *dom_  = nullptr;
   hid_t                    file_ = -1;
   std::string              dir_, h5_path_, h5_name_, xdmf_path_, grid_xdmf_path_;
   double                   step_bytes_ = 0; // file growth of the last step [bytes]
@@ -119,10 +119,10 @@ private:
   std::vector<StepRecord>  steps_;
   // Natural-order scatter per component count (index = ncomp).
   Vec        from_[4] = {nullptr, nullptr, nullptr, nullptr}, to_[4] = {nullptr, nullptr, nullptr, nullptr};
-  VecScatter sc_[4]   = {nullptr, nullptr, nullptr, nullptr};
+  VecScatter sc_[4] = {nullptr, nullptr, nullptr, nullptr};
   // Structured-box scatter, index 2 * ncomp + specimen_only (ncomp 1 or 3).
   Vec        gto_[8] = {};
-  VecScatter gsc_[8]   = {};
+  VecScatter gsc_[8] = {};
 };
 
 } // namespace pdshrink

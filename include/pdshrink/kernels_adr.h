@@ -28,8 +28,7 @@ inline double AdrDamping(double num, double den)
 constexpr int kAdrLanes = 8;
 
 /// Double-double accumulators of the ADR passes: nq quantities of kAdrLanes lanes each.
-template <int NQ>
-struct AdrLaneSums {
+template <int NQ> struct AdrLaneSums {
   alignas(64) double hi[NQ][kAdrLanes] = {};
   alignas(64) double lo[NQ][kAdrLanes] = {};
   alignas(64) double t[NQ][kAdrLanes]  = {}; // this block's terms
@@ -66,12 +65,12 @@ inline void AdrLaneMasks(int32_t n, const uint8_t *__restrict fixed, const uint8
 /// (Kilic & Madenci 2010). Each term is the same IEEE expression as a per-dof loop's, and a
 /// double-double total does not depend on the lane a term came in, so the sums are those of any
 /// other order or partition.
-inline void AdrResidualSums(int32_t n, const double *__restrict f, const double *__restrict fp, const double *__restrict v, const double *__restrict u4,
-                            const double *__restrict lambda, const uint8_t *__restrict fixed, const uint8_t *__restrict fmask, bool sums, double *r_out, bool *bad_out,
-                            AdrLaneSums<2> *S)
+inline void AdrResidualSums(int32_t n, const double *__restrict f, const double *__restrict fp, const double *__restrict v, const double *__restrict u4, const double *__restrict lambda,
+                            const uint8_t *__restrict fixed, const uint8_t *__restrict fmask, bool sums, double *r_out, bool *bad_out, AdrLaneSums<2> *S)
 {
   alignas(64) double r8[kAdrLanes] = {}, bad8[kAdrLanes] = {};
-  auto term = [&](int32_t i, int a, int l) __attribute__((always_inline)) {
+  auto               term = [&](int32_t i, int a, int l) __attribute__((always_inline))
+  {
     const int32_t k  = 3 * i + a;
     const bool    fr = !fixed[k];
     const double  fa = std::fabs(f[k]);
@@ -98,8 +97,8 @@ inline void AdrResidualSums(int32_t n, const double *__restrict f, const double 
     for (int a = 0; a < 3; ++a) {
       const __m256i  j3 = _mm256_add_epi32(p3, _mm256_set1_epi32(3 * i0 + a)), j4 = _mm256_add_epi32(p4, _mm256_set1_epi32(4 * i0 + a));
       const __mmask8 fr = fmask[3 * (i0 / kAdrLanes) + a];
-      const __m512d  fk  = _mm512_mask_i32gather_pd(zero, live, j3, f, 8), fpk = _mm512_mask_i32gather_pd(zero, live, j3, fp, 8);
-      const __m512d  vk  = _mm512_mask_i32gather_pd(zero, live, j3, v, 8), u = _mm512_mask_i32gather_pd(zero, live, j4, u4, 8);
+      const __m512d  fk = _mm512_mask_i32gather_pd(zero, live, j3, f, 8), fpk = _mm512_mask_i32gather_pd(zero, live, j3, fp, 8);
+      const __m512d  vk = _mm512_mask_i32gather_pd(zero, live, j3, v, 8), u = _mm512_mask_i32gather_pd(zero, live, j4, u4, 8);
       const __m512d  fa  = _mm512_abs_pd(fk);
       const __mmask8 fin = _mm512_mask_cmp_pd_mask(fr, fa, inf, _CMP_LT_OQ);
       badm               = (__mmask8)(badm | (fr & ~fin));
@@ -127,7 +126,7 @@ inline void AdrResidualSums(int32_t n, const double *__restrict f, const double 
     S->Add();
   }
 #endif
-  double r = 0;
+  double r   = 0;
   bool   bad = false;
   for (int l = 0; l < kAdrLanes; ++l) r = r8[l] > r ? r8[l] : r, bad = bad || bad8[l] != 0;
   *r_out = r, *bad_out = bad;
@@ -136,17 +135,18 @@ inline void AdrResidualSums(int32_t n, const double *__restrict f, const double 
 /// ADR pass 2: v^{n+1/2} = a v^{n-1/2} + b F/lambda (first: F/(2 lambda)) on free dofs, 0 on
 /// fixed ones. rigid: the sums of v (quantities 0-2) and of r x v (3-5, r = x - xbar) over the
 /// active points; otherwise u += v here.
-inline void AdrVelocityStep(int32_t n, bool first, double a, double b, const double *__restrict f, const double *__restrict lambda, const uint8_t *__restrict fixed,
-                            const uint8_t *__restrict active, const uint8_t *__restrict fmask, const uint8_t *__restrict amask, const double *__restrict X, const double xbar[3],
-                            bool rigid, double *__restrict v, double *__restrict u4, AdrLaneSums<6> *S)
+inline void AdrVelocityStep(int32_t n, bool first, double a, double b, const double *__restrict f, const double *__restrict lambda, const uint8_t *__restrict fixed, const uint8_t *__restrict active,
+                            const uint8_t *__restrict fmask, const uint8_t *__restrict amask, const double *__restrict X, const double xbar[3], bool rigid, double *__restrict v, double *__restrict u4,
+                            AdrLaneSums<6> *S)
 {
   const double cx = xbar[0], cy = xbar[1], cz = xbar[2];
-  auto point = [&](int32_t i, int l) __attribute__((always_inline)) {
+  auto         point = [&](int32_t i, int l) __attribute__((always_inline))
+  {
     double w[3];
     for (int q = 0; q < 3; ++q) {
       const int32_t k = 3 * i + q;
-      w[q] = fixed[k] ? 0.0 : first ? f[k] / (2 * lambda[i]) : a * v[k] + b * f[k] / lambda[i];
-      v[k] = w[q];
+      w[q]            = fixed[k] ? 0.0 : first ? f[k] / (2 * lambda[i]) : a * v[k] + b * f[k] / lambda[i];
+      v[k]            = w[q];
     }
     if (rigid) {
       const bool   on = active[i];
@@ -162,7 +162,7 @@ inline void AdrVelocityStep(int32_t n, bool first, double a, double b, const dou
   const __m256i p3 = _mm256_setr_epi32(0, 3, 6, 9, 12, 15, 18, 21), p4 = _mm256_setr_epi32(0, 4, 8, 12, 16, 20, 24, 28);
   const __m512d va = _mm512_set1_pd(a), vb = _mm512_set1_pd(b), two = _mm512_set1_pd(2.0), zero = _mm512_setzero_pd();
   const __m512d c3[3] = {_mm512_set1_pd(cx), _mm512_set1_pd(cy), _mm512_set1_pd(cz)};
-  __m512d hs[6], ls[6];
+  __m512d       hs[6], ls[6];
   for (int q = 0; q < 6; ++q) hs[q] = ls[q] = zero;
   for (int32_t i0 = 0; i0 < n; i0 += kAdrLanes) {
     const int      L    = n - i0 < kAdrLanes ? n - i0 : kAdrLanes;
@@ -172,9 +172,10 @@ inline void AdrVelocityStep(int32_t n, bool first, double a, double b, const dou
     for (int q = 0; q < 3; ++q) {
       const __m256i  j3 = _mm256_add_epi32(p3, _mm256_set1_epi32(3 * i0 + q));
       const __mmask8 fm = fmask[3 * (i0 / kAdrLanes) + q];
-      const __m512d fk = _mm512_mask_i32gather_pd(zero, live, j3, f, 8);
-      const __m512d nv = first ? _mm512_div_pd(fk, _mm512_mul_pd(two, lam)) : _mm512_add_pd(_mm512_mul_pd(va, _mm512_mask_i32gather_pd(zero, live, j3, v, 8)), _mm512_div_pd(_mm512_mul_pd(vb, fk), lam));
-      w[q]             = _mm512_maskz_mov_pd((__mmask8)fm, nv);
+      const __m512d  fk = _mm512_mask_i32gather_pd(zero, live, j3, f, 8);
+      const __m512d  nv =
+        first ? _mm512_div_pd(fk, _mm512_mul_pd(two, lam)) : _mm512_add_pd(_mm512_mul_pd(va, _mm512_mask_i32gather_pd(zero, live, j3, v, 8)), _mm512_div_pd(_mm512_mul_pd(vb, fk), lam));
+      w[q] = _mm512_maskz_mov_pd((__mmask8)fm, nv);
       _mm512_mask_i32scatter_pd(v, live, j3, w[q], 8);
       if (rigid) x[q] = _mm512_sub_pd(_mm512_mask_i32gather_pd(zero, live, j3, X, 8), c3[q]);
       else {
@@ -207,8 +208,8 @@ inline void AdrVelocityStep(int32_t n, bool first, double a, double b, const dou
 
 /// ADR pass 3 of a free specimen: remove the rigid velocity t + om x r from the active points'
 /// v, then u += v on every owned point.
-inline void AdrRigidMove(int32_t n, const double t[3], const double om[3], const uint8_t *__restrict active, const double *__restrict X, const double xbar[3],
-                         double *__restrict v, double *__restrict u4)
+inline void AdrRigidMove(int32_t n, const double t[3], const double om[3], const uint8_t *__restrict active, const double *__restrict X, const double xbar[3], double *__restrict v,
+                         double *__restrict u4)
 {
   const double cx = xbar[0], cy = xbar[1], cz = xbar[2];
   for (int32_t i = 0; i < n; ++i) {

@@ -69,8 +69,8 @@ inline double BondForceFactor(const double *__restrict tab4, const double *__res
 inline double BondMechanicalStretch(const double *__restrict tab4, const double *__restrict ui, const double *__restrict uj, double *r_out)
 {
   const double yx = tab4[0] + (uj[0] - ui[0]), yy = tab4[1] + (uj[1] - ui[1]), yz = tab4[2] + (uj[2] - ui[2]);
-  const double r  = std::sqrt(yx * yx + yy * yy + yz * yz);
-  *r_out          = r;
+  const double r = std::sqrt(yx * yx + yy * yy + yz * yz);
+  *r_out         = r;
   return r * tab4[3] - 1.0 - (ui[3] + uj[3]);
 }
 
@@ -100,9 +100,9 @@ struct MechRowTable {
 /// Force density of every owned point i in [i0, i1), each bond evaluated from both ends, full rows
 /// with contiguous table loads (the portable kernel). scratch sx, sy, sz: 3 arrays of at least the
 /// padded stencil size (MechRowTable) or the longest row rounded up to kMechLanes.
-inline void MechForceBothEndsRows(int32_t i0, int32_t i1, const int32_t *__restrict start, const int32_t *__restrict partner, const uint8_t *__restrict stencil,
-                                  const float *__restrict k, const double *__restrict tab, const MechRowTable &rt, const double *__restrict u4, double *__restrict f,
-                                  double *__restrict sx, double *__restrict sy, double *__restrict sz, const MechBreakSink *brk = nullptr)
+inline void MechForceBothEndsRows(int32_t i0, int32_t i1, const int32_t *__restrict start, const int32_t *__restrict partner, const uint8_t *__restrict stencil, const float *__restrict k,
+                                  const double *__restrict tab, const MechRowTable &rt, const double *__restrict u4, double *__restrict f, double *__restrict sx, double *__restrict sy,
+                                  double *__restrict sz, const MechBreakSink       *brk = nullptr)
 {
   const double *__restrict tx = rt.x, *__restrict ty = rt.y, *__restrict tz = rt.z, *__restrict il = rt.inv_len;
   for (int32_t i = i0; i < i1; ++i) {
@@ -115,11 +115,11 @@ inline void MechForceBothEndsRows(int32_t i0, int32_t i1, const int32_t *__restr
       for (int32_t q = 0; q < m; ++q) {
         const int32_t j  = p[q];
         const double  yx = tx[q] + (u4[4 * j] - uxi), yy = ty[q] + (u4[4 * j + 1] - uyi), yz = tz[q] + (u4[4 * j + 2] - uzi);
-        const double  r  = std::sqrt(yx * yx + yy * yy + yz * yz);
-        const double  t  = (double)kp[q] * (il[q] - (1.0 + (hi + u4[4 * j + 3])) / r);
-        sx[q]            = t * yx;
-        sy[q]            = t * yy;
-        sz[q]            = t * yz;
+        const double  r = std::sqrt(yx * yx + yy * yy + yz * yz);
+        const double  t = (double)kp[q] * (il[q] - (1.0 + (hi + u4[4 * j + 3])) / r);
+        sx[q]           = t * yx;
+        sy[q]           = t * yy;
+        sz[q]           = t * yz;
       }
     } else {
       // A surface row: with rows in stencil order (rt.n > 0) bond q goes to the slot of its stencil
@@ -127,14 +127,14 @@ inline void MechForceBothEndsRows(int32_t i0, int32_t i1, const int32_t *__restr
       if (rt.n > 0)
         for (int32_t q = 0; q < rt.n; ++q) sx[q] = sy[q] = sz[q] = 0;
       for (int32_t q = 0; q < m; ++q) {
-        const int32_t j  = p[q];
-        const int     s  = sp[q], w = rt.n > 0 ? s : q;
+        const int32_t j = p[q];
+        const int     s = sp[q], w = rt.n > 0 ? s : q;
         const double  yx = tab[4 * s] + (u4[4 * j] - uxi), yy = tab[4 * s + 1] + (u4[4 * j + 1] - uyi), yz = tab[4 * s + 2] + (u4[4 * j + 2] - uzi);
-        const double  r  = std::sqrt(yx * yx + yy * yy + yz * yz);
-        const double  t  = (double)kp[q] * (tab[4 * s + 3] - (1.0 + (hi + u4[4 * j + 3])) / r);
-        sx[w]            = t * yx;
-        sy[w]            = t * yy;
-        sz[w]            = t * yz;
+        const double  r = std::sqrt(yx * yx + yy * yy + yz * yz);
+        const double  t = (double)kp[q] * (tab[4 * s + 3] - (1.0 + (hi + u4[4 * j + 3])) / r);
+        sx[w]           = t * yx;
+        sy[w]           = t * yy;
+        sz[w]           = t * yz;
       }
     }
     if (brk) {
@@ -186,9 +186,9 @@ inline double MechHSum8(__m512d v)
 inline __m512d MechRsqrt(__m512d x)
 {
   const __m512d th = _mm512_set1_pd(1.5), hx = _mm512_mul_pd(_mm512_set1_pd(0.5), x);
-  __m512d       y  = _mm512_maskz_rsqrt14_pd((__mmask8)0xFF, x);
-  y                = _mm512_mul_pd(y, _mm512_fnmadd_pd(_mm512_mul_pd(hx, y), y, th));
-  y                = _mm512_mul_pd(y, _mm512_fnmadd_pd(_mm512_mul_pd(hx, y), y, th));
+  __m512d       y = _mm512_maskz_rsqrt14_pd((__mmask8)0xFF, x);
+  y               = _mm512_mul_pd(y, _mm512_fnmadd_pd(_mm512_mul_pd(hx, y), y, th));
+  y               = _mm512_mul_pd(y, _mm512_fnmadd_pd(_mm512_mul_pd(hx, y), y, th));
   return y;
 }
 
@@ -222,9 +222,9 @@ inline MechBond8 MechRowBond8(__m256i j4, __m512d kk, __m512d tx, __m512d ty, __
 /// one by one and masked out of the sums).
 /// list (optional): the rows to sweep are list[i0 .. i1) instead of i0 .. i1.
 template <bool kBreak>
-inline void MechForceBothEndsAvx512T(int32_t i0, int32_t i1, const int32_t *__restrict start, const int32_t *__restrict partner, const uint8_t *__restrict stencil,
-                                     const float *__restrict k, const MechRowTable &rt, const double *__restrict u4, double *__restrict f, const MechBreakSink *brk,
-                                     const int32_t *__restrict list = nullptr, const uint8_t *__restrict oct = nullptr)
+inline void MechForceBothEndsAvx512T(int32_t i0, int32_t i1, const int32_t *__restrict start, const int32_t *__restrict partner, const uint8_t *__restrict stencil, const float *__restrict k,
+                                     const MechRowTable &rt, const double *__restrict u4, double *__restrict f, const MechBreakSink *brk, const int32_t *__restrict list = nullptr,
+                                     const uint8_t *__restrict oct = nullptr)
 {
   const int32_t noct = (rt.n + kMechLanes - 1) / kMechLanes;
   const __m512d zero = _mm512_setzero_pd();
@@ -233,9 +233,9 @@ inline void MechForceBothEndsAvx512T(int32_t i0, int32_t i1, const int32_t *__re
     const int32_t  i   = list ? list[ii] : ii;
     const __m512d  uxi = _mm512_set1_pd(u4[4 * i]), uyi = _mm512_set1_pd(u4[4 * i + 1]), uzi = _mm512_set1_pd(u4[4 * i + 2]), hi = _mm512_set1_pd(u4[4 * i + 3]);
     const int32_t  b0 = start[i], m = start[i + 1] - b0;
-    const int32_t *p  = partner + b0;
-    const uint8_t *sp = stencil + b0;
-    const float   *kp = k + b0;
+    const int32_t *p    = partner + b0;
+    const uint8_t *sp   = stencil + b0;
+    const float   *kp   = k + b0;
     const bool     full = m == rt.n;
     __m512d        ax = zero, ay = zero, az = zero;
     if (!full && oct) {
@@ -247,10 +247,10 @@ inline void MechForceBothEndsAvx512T(int32_t i0, int32_t i1, const int32_t *__re
       for (int32_t o = 0; o < noct; ++o) {
         const __mmask8 mk = om[o];
         if (!mk) continue;
-        const __m256i j4 = _mm256_slli_epi32(_mm256_maskz_expandloadu_epi32(mk, p + q), 2);
-        const __m512d kk = _mm512_maskz_cvtps_pd((__mmask8)0xFF, _mm256_maskz_expandloadu_ps(mk, kp + q));
-        const __m512d il = _mm512_loadu_pd(rt.inv_len + 8 * o);
-        const MechBond8 B = MechRowBond8(j4, kk, _mm512_loadu_pd(rt.x + 8 * o), _mm512_loadu_pd(rt.y + 8 * o), _mm512_loadu_pd(rt.z + 8 * o), il, uxi, uyi, uzi, hi, u4);
+        const __m256i   j4 = _mm256_slli_epi32(_mm256_maskz_expandloadu_epi32(mk, p + q), 2);
+        const __m512d   kk = _mm512_maskz_cvtps_pd((__mmask8)0xFF, _mm256_maskz_expandloadu_ps(mk, kp + q));
+        const __m512d   il = _mm512_loadu_pd(rt.inv_len + 8 * o);
+        const MechBond8 B  = MechRowBond8(j4, kk, _mm512_loadu_pd(rt.x + 8 * o), _mm512_loadu_pd(rt.y + 8 * o), _mm512_loadu_pd(rt.z + 8 * o), il, uxi, uyi, uzi, hi, u4);
         __mmask8        ma = mk;
         if (kBreak) {
           const __m512d  ms   = _mm512_fmsub_pd(_mm512_mul_pd(B.r2, B.ri), il, B.oh);
@@ -279,9 +279,9 @@ inline void MechForceBothEndsAvx512T(int32_t i0, int32_t i1, const int32_t *__re
       const int      rem = m - q;
       const __mmask8 mk  = rem >= kMechLanes ? (__mmask8)0xFF : (__mmask8)((1u << rem) - 1);
       // Masked-off lanes read partner 0 and stencil entry 0 (finite) with k = 0.
-      const __m256i  j4  = _mm256_slli_epi32(_mm256_maskz_loadu_epi32(mk, p + q), 2);
-      const __m512d  kk  = _mm512_maskz_cvtps_pd((__mmask8)0xFF, _mm256_maskz_loadu_ps(mk, kp + q));
-      __m512d        tx, ty, tz, il;
+      const __m256i j4 = _mm256_slli_epi32(_mm256_maskz_loadu_epi32(mk, p + q), 2);
+      const __m512d kk = _mm512_maskz_cvtps_pd((__mmask8)0xFF, _mm256_maskz_loadu_ps(mk, kp + q));
+      __m512d       tx, ty, tz, il;
       if (full) {
         tx = _mm512_loadu_pd(rt.x + q), ty = _mm512_loadu_pd(rt.y + q), tz = _mm512_loadu_pd(rt.z + q), il = _mm512_loadu_pd(rt.inv_len + q);
       } else {
@@ -293,7 +293,7 @@ inline void MechForceBothEndsAvx512T(int32_t i0, int32_t i1, const int32_t *__re
       __mmask8        ma = mk;
       if (kBreak) {
         // Prefilter on the smallest s0: the class lookup runs only for the rare candidate lanes.
-        const __m512d  ms = _mm512_fmsub_pd(_mm512_mul_pd(B.r2, B.ri), il, B.oh);
+        const __m512d  ms   = _mm512_fmsub_pd(_mm512_mul_pd(B.r2, B.ri), il, B.oh);
         const __mmask8 cand = _mm512_mask_cmp_pd_mask(mk, ms, s0min, _CMP_GE_OQ);
         const __mmask8 ov   = cand ? MechBreakMask(cand, kk, ms, brk->cls + b0 + q, s0t) : (__mmask8)0;
         if (ov) {
@@ -314,9 +314,9 @@ inline void MechForceBothEndsAvx512T(int32_t i0, int32_t i1, const int32_t *__re
 
 /// oct (rows in stencil order): per row ceil(ns/8) bytes, bit l of byte o set when entry 8 o + l is a
 /// bond of the row (MechStencilOctets); surface rows then sum in the padded order of the groups.
-inline void MechForceBothEndsAvx512(int32_t i0, int32_t i1, const int32_t *__restrict start, const int32_t *__restrict partner, const uint8_t *__restrict stencil,
-                                    const float *__restrict k, const MechRowTable &rt, const double *__restrict u4, double *__restrict f, const MechBreakSink *brk = nullptr,
-                                    const int32_t *__restrict list = nullptr, const uint8_t *__restrict oct = nullptr)
+inline void MechForceBothEndsAvx512(int32_t i0, int32_t i1, const int32_t *__restrict start, const int32_t *__restrict partner, const uint8_t *__restrict stencil, const float *__restrict k,
+                                    const MechRowTable &rt, const double *__restrict u4, double *__restrict f, const MechBreakSink *brk = nullptr, const int32_t *__restrict list = nullptr,
+                                    const uint8_t *__restrict oct = nullptr)
 {
   if (brk) MechForceBothEndsAvx512T<true>(i0, i1, start, partner, stencil, k, rt, u4, f, brk, list, oct);
   else MechForceBothEndsAvx512T<false>(i0, i1, start, partner, stencil, k, rt, u4, f, nullptr, list, oct);
@@ -333,13 +333,13 @@ inline void MechForceBothEndsAvx512(int32_t i0, int32_t i1, const int32_t *__res
 /// same padded order), so the forces are bitwise the same. A lane's force depends only on its own
 /// row, so they are bitwise the same for any partition too.
 struct MechPointGroups {
-  int32_t        n = 0, ns = 0;           // groups, stencil entries per (full) row
-  const int32_t *rows  = nullptr;         // 8 local row indices per group (-1: a dummy lane, k = 0)
-  const int32_t *self  = nullptr;         // SoA index of the group's first point
-  const int32_t *base  = nullptr;         // ns SoA indices per group: partner of lane 0 for entry q
-  const float   *k     = nullptr;         // 8 per (group, q): k of lane l (0 when broken)
-  const uint8_t *cls   = nullptr;         // 8 per (group, q): bond class (fused breaking)
-  const int32_t *start   = nullptr;       // CSR row starts and stencil entries (bond index of a broken lane)
+  int32_t        n = 0, ns = 0;     // groups, stencil entries per (full) row
+  const int32_t *rows    = nullptr; // 8 local row indices per group (-1: a dummy lane, k = 0)
+  const int32_t *self    = nullptr; // SoA index of the group's first point
+  const int32_t *base    = nullptr; // ns SoA indices per group: partner of lane 0 for entry q
+  const float   *k       = nullptr; // 8 per (group, q): k of lane l (0 when broken)
+  const uint8_t *cls     = nullptr; // 8 per (group, q): bond class (fused breaking)
+  const int32_t *start   = nullptr; // CSR row starts and stencil entries (bond index of a broken lane)
   const uint8_t *stencil = nullptr;
   const double  *ux = nullptr, *uy = nullptr, *uz = nullptr, *h = nullptr; // SoA state
 };
@@ -357,8 +357,7 @@ inline int32_t MechRowBond(const int32_t *start, const uint8_t *stencil, int32_t
   return lo;
 }
 
-template <bool kBreak>
-inline void MechForceGroupsAvx512T(const MechPointGroups &G, const MechRowTable &rt, double *__restrict f, const MechBreakSink *brk)
+template <bool kBreak> inline void MechForceGroupsAvx512T(const MechPointGroups &G, const MechRowTable &rt, double *__restrict f, const MechBreakSink *brk)
 {
   const __m512d one = _mm512_set1_pd(1.0), zero = _mm512_setzero_pd();
   const __m512d s0t = kBreak ? _mm512_load_pd(brk->s0) : zero, s0min = _mm512_set1_pd(kBreak ? MechMinS0(brk) : 0.0);
@@ -370,7 +369,8 @@ inline void MechForceGroupsAvx512T(const MechPointGroups &G, const MechRowTable 
     const float   *kq = G.k + (size_t)g * ns * kMechLanes;
     __m512d        ax[kMechLanes], ay[kMechLanes], az[kMechLanes];
     for (int r = 0; r < kMechLanes; ++r) ax[r] = ay[r] = az[r] = zero;
-    auto bond = [&](int32_t q, int r) __attribute__((always_inline)) {
+    auto bond = [&](int32_t q, int r) __attribute__((always_inline))
+    {
       const int32_t j  = bq[q];
       const __m512d kk = _mm512_maskz_cvtps_pd((__mmask8)0xFF, _mm256_loadu_ps(kq + (size_t)q * kMechLanes));
       const __m512d yx = _mm512_add_pd(_mm512_set1_pd(rt.x[q]), _mm512_sub_pd(_mm512_loadu_pd(G.ux + j), uxi));
@@ -402,9 +402,9 @@ inline void MechForceGroupsAvx512T(const MechPointGroups &G, const MechRowTable 
       for (int r = 0; r < kMechLanes; ++r) bond(q0 + r, r);
     }
     for (int32_t q = nfull; q < ns; ++q) bond(q, q - nfull);
-    const __m512d X = _mm512_add_pd(_mm512_add_pd(_mm512_add_pd(ax[0], ax[1]), _mm512_add_pd(ax[2], ax[3])), _mm512_add_pd(_mm512_add_pd(ax[4], ax[5]), _mm512_add_pd(ax[6], ax[7])));
-    const __m512d Y = _mm512_add_pd(_mm512_add_pd(_mm512_add_pd(ay[0], ay[1]), _mm512_add_pd(ay[2], ay[3])), _mm512_add_pd(_mm512_add_pd(ay[4], ay[5]), _mm512_add_pd(ay[6], ay[7])));
-    const __m512d Z = _mm512_add_pd(_mm512_add_pd(_mm512_add_pd(az[0], az[1]), _mm512_add_pd(az[2], az[3])), _mm512_add_pd(_mm512_add_pd(az[4], az[5]), _mm512_add_pd(az[6], az[7])));
+    const __m512d      X = _mm512_add_pd(_mm512_add_pd(_mm512_add_pd(ax[0], ax[1]), _mm512_add_pd(ax[2], ax[3])), _mm512_add_pd(_mm512_add_pd(ax[4], ax[5]), _mm512_add_pd(ax[6], ax[7])));
+    const __m512d      Y = _mm512_add_pd(_mm512_add_pd(_mm512_add_pd(ay[0], ay[1]), _mm512_add_pd(ay[2], ay[3])), _mm512_add_pd(_mm512_add_pd(ay[4], ay[5]), _mm512_add_pd(ay[6], ay[7])));
+    const __m512d      Z = _mm512_add_pd(_mm512_add_pd(_mm512_add_pd(az[0], az[1]), _mm512_add_pd(az[2], az[3])), _mm512_add_pd(_mm512_add_pd(az[4], az[5]), _mm512_add_pd(az[6], az[7])));
     alignas(64) double xs[kMechLanes], ys[kMechLanes], zs[kMechLanes];
     _mm512_store_pd(xs, X), _mm512_store_pd(ys, Y), _mm512_store_pd(zs, Z);
     const int32_t *rw = G.rows + 8 * (size_t)g;
@@ -422,9 +422,8 @@ constexpr bool kMechHaveAvx512 = false;
 /// entries receive contributions that the caller discards (cross-rank pairs are evaluated on both
 /// ranks). Not bitwise partition-independent: the accumulation order into f_j follows the
 /// numbering.
-inline void MechForcePairOnce(int32_t i0, int32_t i1, const int32_t *__restrict start, const int32_t *__restrict partner, const uint8_t *__restrict stencil,
-                              const float *__restrict k, const double *__restrict tab, const double *__restrict u4, double *__restrict f, double *__restrict sx,
-                              double *__restrict sy, double *__restrict sz)
+inline void MechForcePairOnce(int32_t i0, int32_t i1, const int32_t *__restrict start, const int32_t *__restrict partner, const uint8_t *__restrict stencil, const float *__restrict k,
+                              const double *__restrict tab, const double *__restrict u4, double *__restrict f, double *__restrict sx, double *__restrict sy, double *__restrict sz)
 {
   for (int32_t i = i0; i < i1; ++i) {
     const double   uxi = u4[4 * i], uyi = u4[4 * i + 1], uzi = u4[4 * i + 2], hi = u4[4 * i + 3];
@@ -436,11 +435,11 @@ inline void MechForcePairOnce(int32_t i0, int32_t i1, const int32_t *__restrict 
       const int32_t j  = p[q];
       const int     s  = sp[q];
       const double  yx = tab[4 * s] + (u4[4 * j] - uxi), yy = tab[4 * s + 1] + (u4[4 * j + 1] - uyi), yz = tab[4 * s + 2] + (u4[4 * j + 2] - uzi);
-      const double  r  = std::sqrt(yx * yx + yy * yy + yz * yz);
-      const double  t  = (double)kp[q] * (tab[4 * s + 3] - (1.0 + (hi + u4[4 * j + 3])) / r);
-      sx[q]            = t * yx;
-      sy[q]            = t * yy;
-      sz[q]            = t * yz;
+      const double  r = std::sqrt(yx * yx + yy * yy + yz * yz);
+      const double  t = (double)kp[q] * (tab[4 * s + 3] - (1.0 + (hi + u4[4 * j + 3])) / r);
+      sx[q]           = t * yx;
+      sy[q]           = t * yy;
+      sz[q]           = t * yz;
     }
     for (int32_t q = 0; q < m; ++q) {
       const int32_t j = p[q];

@@ -16,9 +16,9 @@ namespace pdshrink {
 /// before the next sweep. Both directed copies of a bond see the same stretch bits, so both ends
 /// break it in the same sweep on any partition.
 struct MechBreakSink {
-  const uint8_t        *cls = nullptr;                        // bond class per CSR bond
-  alignas(64) double    s0[8] = {0, 0, 0, 0, 0, 0, 0, 0};    // critical stretch per class
-  std::vector<int32_t> *out = nullptr;                         // CSR indices of the bonds broken
+  const uint8_t *cls        = nullptr;                  // bond class per CSR bond
+  alignas(64) double s0[8]  = {0, 0, 0, 0, 0, 0, 0, 0}; // critical stretch per class
+  std::vector<int32_t> *out = nullptr;                  // CSR indices of the bonds broken
 };
 
 /// The smallest critical stretch of the sink's classes (the breaking test's prefilter).

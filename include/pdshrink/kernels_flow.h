@@ -30,22 +30,16 @@ struct StorageParams {
 constexpr double kPcTiny = 1e-100;
 
 /// x = (eps p_c)^n, 0 for p_c <= 0. Not collective.
-inline double VanGenuchtenX(const RetentionParams &rp, double pc)
-{
-  return pc > 0 ? std::pow(rp.eps * pc, rp.n) : 0.0;
-}
+inline double VanGenuchtenX(const RetentionParams &rp, double pc) { return pc > 0 ? std::pow(rp.eps * pc, rp.n) : 0.0; }
 
 /// Saturation S(p_c) in (0, 1]; S = 1 for p_c <= 0.
-inline double Saturation(const RetentionParams &rp, double pc)
-{
-  return pc > 0 ? std::exp(-rp.m * std::log1p(VanGenuchtenX(rp, pc))) : 1.0;
-}
+inline double Saturation(const RetentionParams &rp, double pc) { return pc > 0 ? std::exp(-rp.m * std::log1p(VanGenuchtenX(rp, pc))) : 1.0; }
 
 /// |dS/dp_c| = m n S y / p_c with y = x/(1+x) [1/MPa]; 0 for p_c <= 0 (n > 1: continuous at 0).
 inline double SaturationSlope(const RetentionParams &rp, double pc)
 {
   if (!(pc > 0)) return 0.0;
-  pc = std::fmax(pc, kPcTiny);
+  pc             = std::fmax(pc, kPcTiny);
   const double x = VanGenuchtenX(rp, pc), S = std::exp(-rp.m * std::log1p(x));
   return rp.m * rp.n * S * (x / (1.0 + x)) / pc;
 }
@@ -70,10 +64,10 @@ inline double RelativePermeability(const RetentionParams &rp, double pc)
 inline double RelativePermeabilitySlope(const RetentionParams &rp, double pc, double cap = 0.0)
 {
   if (!(pc > 0)) return 0.0;
-  pc = std::fmax(pc, kPcTiny);
+  pc             = std::fmax(pc, kPcTiny);
   const double l = rp.n * std::log(rp.eps * pc), x = std::exp(l), S = std::exp(-rp.m * std::log1p(x));
   const double my = rp.m * LogY(l, x), ym = std::exp(my), B = -std::expm1(my), y = x / (1.0 + x);
-  const double s  = rp.m * rp.n * std::sqrt(S) / pc * (0.5 * B * B * y + 2.0 * B * ym / (1.0 + x));
+  const double s = rp.m * rp.n * std::sqrt(S) / pc * (0.5 * B * B * y + 2.0 * B * ym / (1.0 + x));
   return (cap > 0 && s > cap) ? cap : s;
 }
 
@@ -93,8 +87,7 @@ struct FlowPointState {
   double C;      // storage [1/MPa]
 };
 
-inline FlowPointState EvaluateFlowPoint(const RetentionParams &rp, const StorageParams &sp, double P,
-                                        double kr_slope_cap = 0.0)
+inline FlowPointState EvaluateFlowPoint(const RetentionParams &rp, const StorageParams &sp, double P, double kr_slope_cap = 0.0)
 {
   FlowPointState st{1.0, 0.0, 1.0, 0.0, 0.0};
   const double   pc = P < -kPcTiny ? -P : (P < 0 ? kPcTiny : 0.0);
@@ -138,8 +131,7 @@ inline double BondRelativePermeability(KrAverage avg, double kr_i, double kr_j, 
 }
 
 /// Partial derivatives of the bond k_r with respect to the endpoint k_r values (for Newton).
-inline void BondRelativePermeabilityWeights(KrAverage avg, double kr_i, double kr_j, double P_i, double P_j,
-                                            double *w_i, double *w_j)
+inline void BondRelativePermeabilityWeights(KrAverage avg, double kr_i, double kr_j, double P_i, double P_j, double *w_i, double *w_j)
 {
   switch (avg) {
   case KR_HARMONIC: {
@@ -180,7 +172,7 @@ class WaterContent {
 public:
   explicit WaterContent(const RetentionParams &rp = {}, const StorageParams &sp = {}) : rp_(rp), sp_(sp)
   {
-    q0_ = std::pow(kX0, 1.0 / rp_.n) / rp_.eps;
+    q0_       = std::pow(kX0, 1.0 / rp_.n) / rp_.eps;
     double c1 = 1.0, c2 = 1.0;
     for (int j = 0; j < kSeriesTerms; ++j) {
       c1_[j] = c1 / (rp_.n * j + 1.0);
@@ -256,7 +248,7 @@ private:
 
   void Series(double q, double *I1, double *I2) const
   {
-    const double x = VanGenuchtenX(rp_, q);
+    const double x  = VanGenuchtenX(rp_, q);
     double       s1 = 0, s2 = 0;
     for (int j = kSeriesTerms - 1; j >= 0; --j) {
       s1 = s1 * x + c1_[j];
@@ -269,10 +261,8 @@ private:
   void Panel(double a, double b, double *p1, double *p2) const
   {
     // 8-point Gauss-Legendre, nodes +-xi_k, weights w_k
-    static constexpr double xi[4] = {0.960289856497536231684, 0.796666477413626739592, 0.525532409916328985818,
-                                     0.183434642495649804939};
-    static constexpr double wi[4] = {0.101228536290376259153, 0.222381034453374470544, 0.313706645877887287338,
-                                     0.362683783378361982965};
+    static constexpr double xi[4] = {0.960289856497536231684, 0.796666477413626739592, 0.525532409916328985818, 0.183434642495649804939};
+    static constexpr double wi[4] = {0.101228536290376259153, 0.222381034453374470544, 0.313706645877887287338, 0.362683783378361982965};
     const double            c = 0.5 * (a + b), h = 0.5 * (b - a);
     double                  s1 = 0, s2 = 0;
     for (int k = 0; k < 4; ++k) {

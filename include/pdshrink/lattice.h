@@ -89,15 +89,15 @@ public:
   /// ignoring the shell thickness (used to detect a shell that is too thin).
   bool BeyondDryingFacesOnly(int i, int j, int k) const;
 
-  int64_t NumPoints() const { return n_points_; }
-  int64_t NumSpecimenPoints() const { return n_specimen_; }
-  int     I0() const { return i0_; }
-  int     J0() const { return j0_; }
-  int     K0() const { return k0_; }
-  int     NI() const { return ni_; }
-  int     NJ() const { return nj_; }
-  int     NK() const { return nk_; }
-  double  Dx() const { return dx_; }
+  int64_t         NumPoints() const { return n_points_; }
+  int64_t         NumSpecimenPoints() const { return n_specimen_; }
+  int             I0() const { return i0_; }
+  int             J0() const { return j0_; }
+  int             K0() const { return k0_; }
+  int             NI() const { return ni_; }
+  int             NJ() const { return nj_; }
+  int             NK() const { return nk_; }
+  double          Dx() const { return dx_; }
   const Specimen &GetSpecimen() const { return spec_; }
 
   /// Visit the active points in natural order: f(i, j, k, natural_id).
@@ -117,13 +117,13 @@ private:
     int     lo = 0, hi = -1;
     int64_t offset = 0;
   };
-  bool              InShell(const double x[3]) const;
-  Specimen          spec_;
-  double            dx_ = 0, off_[3] = {0, 0, 0};
-  double            shell_ = 0; // shell thickness n_s dx [mm]
-  int               i0_ = 0, j0_ = 0, k0_ = 0, ni_ = 0, nj_ = 0, nk_ = 0;
-  std::vector<Row>  rows_;
-  int64_t           n_points_ = 0, n_specimen_ = 0;
+  bool             InShell(const double x[3]) const;
+  Specimen         spec_;
+  double           dx_ = 0, off_[3] = {0, 0, 0};
+  double           shell_ = 0; // shell thickness n_s dx [mm]
+  int              i0_ = 0, j0_ = 0, k0_ = 0, ni_ = 0, nj_ = 0, nk_ = 0;
+  std::vector<Row> rows_;
+  int64_t          n_points_ = 0, n_specimen_ = 0;
 };
 
 } // namespace pdshrink

@@ -10,20 +10,20 @@ enum HygralPressure { HYGRAL_BISHOP, HYGRAL_COUSSY };
 extern const char *const HygralPressures[];
 
 struct PasteParams {
-  double E = 15000;         // Young's modulus [MPa]
-  double nu = 0.25;         // Poisson's ratio [-]
-  double G0 = 0.03;         // energy release rate [N/mm]
-  double rho = 1.53e-9;     // density [t/mm^3]
-  double phi = 0.35;        // porosity [-]
-  double alpha = 0.63;      // Biot coefficient [-]
-  double mu = 1e-9;         // fluid viscosity [MPa s]
-  double k = 1e-14;         // intrinsic permeability [mm^2]
-  double Kf = 2200;         // fluid bulk modulus [MPa]
-  double Ks = 27000;        // solid-grain bulk modulus [MPa] (= K/(1-alpha))
-  double gamma_factor = 1;  // gamma = gamma_factor (1 - 2 nu)/E (docs/model.md §8.1: 1 or 3)
-  HygralPressure hygral = HYGRAL_BISHOP;
-  double K() const { return E / (3 * (1 - 2 * nu)); }
-  double Gamma() const { return gamma_factor * (1 - 2 * nu) / E; }
+  double         E            = 15000;   // Young's modulus [MPa]
+  double         nu           = 0.25;    // Poisson's ratio [-]
+  double         G0           = 0.03;    // energy release rate [N/mm]
+  double         rho          = 1.53e-9; // density [t/mm^3]
+  double         phi          = 0.35;    // porosity [-]
+  double         alpha        = 0.63;    // Biot coefficient [-]
+  double         mu           = 1e-9;    // fluid viscosity [MPa s]
+  double         k            = 1e-14;   // intrinsic permeability [mm^2]
+  double         Kf           = 2200;    // fluid bulk modulus [MPa]
+  double         Ks           = 27000;   // solid-grain bulk modulus [MPa] (= K/(1-alpha))
+  double         gamma_factor = 1;       // gamma = gamma_factor (1 - 2 nu)/E (docs/model.md §8.1: 1 or 3)
+  HygralPressure hygral       = HYGRAL_BISHOP;
+  double         K() const { return E / (3 * (1 - 2 * nu)); }
+  double         Gamma() const { return gamma_factor * (1 - 2 * nu) / E; }
 };
 
 struct AggregateParams {
@@ -40,7 +40,7 @@ struct ItzParams {
 struct BondConstants {
   double c[3]  = {0, 0, 0}; // indexed by BondClass
   double s0[3] = {0, 0, 0};
-  double kappa = 0;         // flow micro-permeability 6k/(pi mu delta^4), calibrated [1/(MPa s mm^2)]
+  double kappa = 0; // flow micro-permeability 6k/(pi mu delta^4), calibrated [1/(MPa s mm^2)]
 };
 
 struct Materials {

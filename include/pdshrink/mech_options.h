@@ -30,23 +30,23 @@ const char *MechConvergedReasonName(MechConvergedReason r);
 
 /// Mechanics solver options (prefix -mech_).
 struct MechOptions {
-  double     rtol           = 1e-6;   // relative residual (max norm) [-], (0, 1)
-  PetscInt   max_it         = 200000; // ADR iterations per relaxation [-], >= 1
-  double     sf             = 1.1;    // fictitious-mass safety factor [-], >= 1.02
-  PetscBool  monitor        = PETSC_FALSE;
-  PetscInt   monitor_every  = 1;      // print every n-th iteration [-], >= 1
-  PetscBool  converged_reason = PETSC_FALSE;
-  PetscBool  error_if_not_converged = PETSC_TRUE;
-  PetscInt   max_passes     = 100;    // relax/break passes per RelaxAndBreak [-], >= 1
-  double     break_fraction = 1.0;    // fraction of the over-stretched bonds broken per pass [-], (0, 1]
-  PetscInt   break_max      = 0;      // at most this many pairs per pass, 0 = no limit [-]
-  MechBreakMode break_mode  = MECH_BREAK_DURING;
-  double     break_rtol     = 1e-2;   // during: break only once the residual is below this x load [-], [rtol, 1]
-  PetscInt   break_interval = 1;      // during: ADR iterations between break checks [-], >= 1
-  PetscBool  break_fused    = PETSC_TRUE; // during: test bonds inside the force sweep of a check iteration
-  PetscBool  point_groups   = PETSC_TRUE; // both_ends AVX-512: sweep groups of 8 x-consecutive points with contiguous loads
-  PetscBool  remove_rigid   = PETSC_TRUE; // remove rigid modes when no displacement is prescribed
-  MechKernel kernel         = MECH_KERNEL_BOTH_ENDS;
+  double        rtol                   = 1e-6;   // relative residual (max norm) [-], (0, 1)
+  PetscInt      max_it                 = 200000; // ADR iterations per relaxation [-], >= 1
+  double        sf                     = 1.1;    // fictitious-mass safety factor [-], >= 1.02
+  PetscBool     monitor                = PETSC_FALSE;
+  PetscInt      monitor_every          = 1; // print every n-th iteration [-], >= 1
+  PetscBool     converged_reason       = PETSC_FALSE;
+  PetscBool     error_if_not_converged = PETSC_TRUE;
+  PetscInt      max_passes             = 100; // relax/break passes per RelaxAndBreak [-], >= 1
+  double        break_fraction         = 1.0; // fraction of the over-stretched bonds broken per pass [-], (0, 1]
+  PetscInt      break_max              = 0;   // at most this many pairs per pass, 0 = no limit [-]
+  MechBreakMode break_mode             = MECH_BREAK_DURING;
+  double        break_rtol             = 1e-2;       // during: break only once the residual is below this x load [-], [rtol, 1]
+  PetscInt      break_interval         = 1;          // during: ADR iterations between break checks [-], >= 1
+  PetscBool     break_fused            = PETSC_TRUE; // during: test bonds inside the force sweep of a check iteration
+  PetscBool     point_groups           = PETSC_TRUE; // both_ends AVX-512: sweep groups of 8 x-consecutive points with contiguous loads
+  PetscBool     remove_rigid           = PETSC_TRUE; // remove rigid modes when no displacement is prescribed
+  MechKernel    kernel                 = MECH_KERNEL_BOTH_ENDS;
 };
 
 /// Read -mech_* options and check their ranges. Collective.
@@ -55,10 +55,7 @@ PetscErrorCode MechProcessOptions(MPI_Comm comm, MechOptions *opt);
 /// Axis-aligned box region [lo, hi] (closed) in reference coordinates [mm].
 struct MechRegion {
   double lo[3] = {-1e300, -1e300, -1e300}, hi[3] = {1e300, 1e300, 1e300};
-  bool   Contains(const double x[3]) const
-  {
-    return x[0] >= lo[0] && x[0] <= hi[0] && x[1] >= lo[1] && x[1] <= hi[1] && x[2] >= lo[2] && x[2] <= hi[2];
-  }
+  bool   Contains(const double x[3]) const { return x[0] >= lo[0] && x[0] <= hi[0] && x[1] >= lo[1] && x[1] <= hi[1] && x[2] >= lo[2] && x[2] <= hi[2]; }
 };
 
 } // namespace pdshrink

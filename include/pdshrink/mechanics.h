@@ -34,8 +34,8 @@ namespace pdshrink {
 /// Mechanics on a Domain. Owns its Vecs; the Domain and Materials must outlive it.
 class Mechanics {
 public:
-  Mechanics() = default;
-  Mechanics(const Mechanics &) = delete;
+  Mechanics()                             = default;
+  Mechanics(const Mechanics &)            = delete;
   Mechanics &operator=(const Mechanics &) = delete;
   ~Mechanics();
 
@@ -125,8 +125,8 @@ public:
   const double *State() const { return op_.State(); }
   /// Force density of owned points (3 per point) from the last evaluation. Not collective.
   const std::vector<double> &Force() const { return op_.Force(); }
-  Vec Damage() const { return damage_; }
-  Vec Dilatation() const { return theta_; }
+  Vec                        Damage() const { return damage_; }
+  Vec                        Dilatation() const { return theta_; }
 
   PetscInt            Iterations() const { return solver_->Stats().iterations; }
   MechConvergedReason Reason() const { return solver_->Stats().reason; }
@@ -156,7 +156,7 @@ public:
   /// True when owned point i has every stencil entry as a bond (an interior row). Not collective.
   bool FullRow(PetscInt i) const { return op_.FullRow(i); }
   /// Lane slots of the point groups (bonds plus the k = 0 padding of surface rows and dummy lanes).
-  PetscInt64 LocalGroupSlots() const { return op_.LocalGroupSlots(); }
+  PetscInt64         LocalGroupSlots() const { return op_.LocalGroupSlots(); }
   const MechOptions &Options() const { return opt_; }
   /// The parts (for other solvers and diagnostics).
   BondOperator       &Operator() { return op_; }
@@ -167,17 +167,17 @@ public:
 private:
   PetscErrorCode GhostUpdate() { return op_.GhostUpdate(); }
 
-  const Domain       *dom_ = nullptr;
-  const Materials    *mat_ = nullptr;
-  MechOptions         opt_;
-  MPI_Comm            comm_ = MPI_COMM_NULL;
-  PetscInt            n_    = 0; // owned points
-  BondOperator        op_;
-  MechLoad            load_;
-  BondBreaking        brk_;
-  AdrSolver           adr_;
-  EquilibriumSolver  *solver_ = &adr_;
-  Vec                 damage_ = nullptr, theta_ = nullptr;
+  const Domain      *dom_ = nullptr;
+  const Materials   *mat_ = nullptr;
+  MechOptions        opt_;
+  MPI_Comm           comm_ = MPI_COMM_NULL;
+  PetscInt           n_    = 0; // owned points
+  BondOperator       op_;
+  MechLoad           load_;
+  BondBreaking       brk_;
+  AdrSolver          adr_;
+  EquilibriumSolver *solver_ = &adr_;
+  Vec                damage_ = nullptr, theta_ = nullptr;
 };
 
 } // namespace pdshrink

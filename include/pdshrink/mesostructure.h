@@ -18,19 +18,19 @@
 namespace pdshrink {
 
 struct MesoOptions {
-  PetscBool              none = PETSC_FALSE;      // no aggregates: homogeneous paste
-  std::vector<ShapeKind> shapes = {SHAPE_SPHERE}; // one shape, or a mix with shape_fractions
-  std::vector<double>    shape_fractions = {1.0}; // share of the aggregate volume per shape [-]
-  double                 fraction = 0.40;         // aggregate volume fraction [-]
-  double                 diameter = 3.0;          // equivalent-sphere diameter [mm]
-  std::vector<double>    grading_sizes;           // equivalent diameters of the size classes [mm]
-  std::vector<double>    grading_fractions;       // share of the aggregate volume per class [-]
-  std::string            vertex_file;             // convex particles as vertex lists (shape "hull")
-  std::vector<std::vector<Vec3>> hull_points;     // the file's particles (read on rank 0, broadcast)
-  double                 gap_particles = 0.1;     // minimum particle-particle gap [mm]
-  double                 gap_surface = 0.1;       // minimum particle-surface gap [mm]
-  PetscInt               seed = 1;                // std::mt19937_64 seed
-  double                 max_time = 60.0;         // wall-time bound on the densification [s]
+  PetscBool                      none            = PETSC_FALSE;    // no aggregates: homogeneous paste
+  std::vector<ShapeKind>         shapes          = {SHAPE_SPHERE}; // one shape, or a mix with shape_fractions
+  std::vector<double>            shape_fractions = {1.0};          // share of the aggregate volume per shape [-]
+  double                         fraction        = 0.40;           // aggregate volume fraction [-]
+  double                         diameter        = 3.0;            // equivalent-sphere diameter [mm]
+  std::vector<double>            grading_sizes;                    // equivalent diameters of the size classes [mm]
+  std::vector<double>            grading_fractions;                // share of the aggregate volume per class [-]
+  std::string                    vertex_file;                      // convex particles as vertex lists (shape "hull")
+  std::vector<std::vector<Vec3>> hull_points;                      // the file's particles (read on rank 0, broadcast)
+  double                         gap_particles = 0.1;              // minimum particle-particle gap [mm]
+  double                         gap_surface   = 0.1;              // minimum particle-surface gap [mm]
+  PetscInt                       seed          = 1;                // std::mt19937_64 seed
+  double                         max_time      = 60.0;             // wall-time bound on the densification [s]
 };
 
 /// Reads -meso_* in one options block and validates them. dx > 0 [mm] sets the default gaps
@@ -48,36 +48,36 @@ PetscErrorCode MesoReadVertexFile(MPI_Comm comm, const std::string &path, std::v
 PetscErrorCode MesoCheckOptions(MPI_Comm comm, const MesoOptions &opt, const Specimen &specimen);
 
 struct MesoParticle {
-  int        id = -1;
-  ShapeKind  kind = SHAPE_SPHERE;
-  int        body = 0;    // index into Mesostructure::bodies
-  Particle   geometry;    // centre [mm], rotation (body -> world), scale (size / body size)
-  double     volume = 0;  // [mm^3]
-  double     sphericity = 1;
+  int       id   = -1;
+  ShapeKind kind = SHAPE_SPHERE;
+  int       body = 0;       // index into Mesostructure::bodies
+  Particle  geometry;       // centre [mm], rotation (body -> world), scale (size / body size)
+  double    volume     = 0; // [mm^3]
+  double    sphericity = 1;
 };
 
 struct Mesostructure {
   std::vector<std::shared_ptr<const ConvexBody>> bodies; // body-frame shapes at diameter d
   std::vector<MesoParticle>                      particles;
-  double generation_time = 0.0; // wall time of the placement on rank 0 [s]
-  int    sweeps          = 0;   // Monte Carlo sweeps of the densification
-  double initial_scale   = 1.0; // size factor at which random sequential addition succeeded
-  int    starts          = 0;   // random sequential additions (a start jammed after 12000 sweeps is redone)
+  double                                         generation_time = 0.0; // wall time of the placement on rank 0 [s]
+  int                                            sweeps          = 0;   // Monte Carlo sweeps of the densification
+  double                                         initial_scale   = 1.0; // size factor at which random sequential addition succeeded
+  int                                            starts          = 0;   // random sequential additions (a start jammed after 12000 sweeps is redone)
   /// Orientation order of the body z axis u = R e_z: <P2(u.e_z)> (0 for isotropic, 1 all along z)
   /// and the largest eigenvalue of Q = <(3 u u^T - I)/2> (about 2.2/sqrt(N)-ish for isotropic).
   double order_p2z = 0.0, order_nematic = 0.0;
 
   /// Id of the particle that contains x (closed set), or -1. O(1) on average (cell grid).
   /// Not collective.
-  int    Locate(const double x[3]) const;
+  int Locate(const double x[3]) const;
   /// Sum of the particle volumes / specimen volume.
   double NominalFraction(const Specimen &specimen) const;
   /// Rebuilds the locator grid and the order parameters from the particle table.
-  void   Finalize();
+  void Finalize();
 
   struct CellGrid {
-    Vec3             lo = Vec3::Zero();
-    double           h  = 1.0;
+    Vec3             lo   = Vec3::Zero();
+    double           h    = 1.0;
     int              n[3] = {0, 0, 0};
     std::vector<int> start, items; // CSR: particle ids whose bounding box touches each cell
   } locator;

@@ -19,11 +19,11 @@ enum PartBalance { PART_BALANCE_LATTICE, PART_BALANCE_STORED };
 extern const char *const PartBalances[];
 
 struct PartitionOptions {
-  PetscInt block = 2;   // coarsening block edge [cells], [1, 16]
-  PetscInt seed  = 7;   // METIS seed
-  PetscBool contiguous = PETSC_TRUE; // ask METIS for connected parts
-  PartBalance balance = PART_BALANCE_STORED; // METIS vertex weights: lattice neighbours, or stored rows
-  PetscInt  ufactor = 3;   // METIS imbalance tolerance 1 + ufactor/1000 [-], [1, 500] (METIS's own default is 30)
+  PetscInt    block      = 2;                   // coarsening block edge [cells], [1, 16]
+  PetscInt    seed       = 7;                   // METIS seed
+  PetscBool   contiguous = PETSC_TRUE;          // ask METIS for connected parts
+  PartBalance balance    = PART_BALANCE_STORED; // METIS vertex weights: lattice neighbours, or stored rows
+  PetscInt    ufactor    = 3;                   // METIS imbalance tolerance 1 + ufactor/1000 [-], [1, 500] (METIS's own default is 30)
 };
 
 PetscErrorCode PartitionProcessOptions(MPI_Comm comm, PartitionOptions *opt);
@@ -31,8 +31,8 @@ PetscErrorCode PartitionProcessOptions(MPI_Comm comm, PartitionOptions *opt);
 /// Phase of a lattice cell, as a function the meso-structure provides (PASTE or AGGREGATE and a
 /// particle id); shell cells are classified by the lattice itself.
 struct PhaseFunction {
-  virtual ~PhaseFunction()                                      = default;
-  virtual int ParticleAt(const double x[3]) const              = 0; // particle id or -1
+  virtual ~PhaseFunction()                        = default;
+  virtual int ParticleAt(const double x[3]) const = 0; // particle id or -1
 };
 
 class Partition {
@@ -41,7 +41,7 @@ public:
   PetscErrorCode Build(MPI_Comm comm, const PartitionOptions &opt, const Lattice &lat, const Stencil &st);
 
   /// Global PETSc index of an active cell. Not collective.
-  PetscInt GlobalIndex(int i, int j, int k) const;
+  PetscInt    GlobalIndex(int i, int j, int k) const;
   PetscMPIInt Owner(int i, int j, int k) const { return block_owner_[BlockOf(i, j, k)]; }
   PetscInt    RankStart(PetscMPIInt r) const { return rank_start_[r]; }
   PetscInt    NumOwned() const { return n_owned_; }
@@ -59,23 +59,20 @@ public:
           if (id >= 0) f(i, j, k, id);
         }
   }
-  int64_t     BlockOf(int i, int j, int k) const
-  {
-    return ((int64_t)((k - lat_->K0()) / bs_) * nbj_ + (j - lat_->J0()) / bs_) * nbi_ + (i - lat_->I0()) / bs_;
-  }
+  int64_t BlockOf(int i, int j, int k) const { return ((int64_t)((k - lat_->K0()) / bs_) * nbj_ + (j - lat_->J0()) / bs_) * nbi_ + (i - lat_->I0()) / bs_; }
   int64_t NumBlocks() const { return (int64_t)nbi_ * nbj_ * nbk_; }
   /// METIS edge cut of the block graph (bonds between parts), rank 0's value broadcast.
   int64_t MetisEdgeCut() const { return metis_cut_; }
 
 private:
-  const Lattice           *lat_ = nullptr;
-  int                      bs_ = 2, nbi_ = 0, nbj_ = 0, nbk_ = 0;
-  std::vector<int32_t>     block_owner_;  // per block
-  std::vector<int32_t>     block_offset_; // first local index of the block on its owner
-  std::vector<PetscInt>    rank_start_;   // size+1
-  std::vector<int64_t>     owned_blocks_;
-  PetscInt                 n_owned_   = 0;
-  int64_t                  metis_cut_ = 0;
+  const Lattice        *lat_ = nullptr;
+  int                   bs_ = 2, nbi_ = 0, nbj_ = 0, nbk_ = 0;
+  std::vector<int32_t>  block_owner_;  // per block
+  std::vector<int32_t>  block_offset_; // first local index of the block on its owner
+  std::vector<PetscInt> rank_start_;   // size+1
+  std::vector<int64_t>  owned_blocks_;
+  PetscInt              n_owned_   = 0;
+  int64_t               metis_cut_ = 0;
 };
 
 } // namespace pdshrink

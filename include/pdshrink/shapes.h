@@ -22,7 +22,7 @@ namespace pdshrink {
 enum ShapeKind { SHAPE_SPHERE, SHAPE_CUBE, SHAPE_OCTAHEDRON, SHAPE_DODECAHEDRON, SHAPE_ICOSAHEDRON, SHAPE_HULL };
 /// PETSc enum-list format: names, enum name, prefix, nullptr.
 extern const char *const ShapeKinds[];
-constexpr int NUM_SHAPE_KINDS = 6;
+constexpr int            NUM_SHAPE_KINDS = 6;
 
 using Vec3 = Eigen::Vector3d;
 using Mat3 = Eigen::Matrix3d;
@@ -35,15 +35,15 @@ struct Plane {
 
 /// A convex body in its body frame (centroid at the origin).
 struct ConvexBody {
-  ShapeKind                       kind = SHAPE_SPHERE;
-  double                          radius = 0.0;  // sphere radius [mm] (sphere only)
-  std::vector<Vec3>               vertices;      // hull vertices [mm] (polyhedra)
-  std::vector<std::array<int, 3>> triangles;     // outward-oriented hull triangles (vertex indices)
-  std::vector<Plane>              faces;         // merged coplanar face planes
-  std::vector<Vec3>               edge_dirs;     // unique unit edge directions (SAT axes)
-  double                          volume = 0.0;  // [mm^3]
-  double                          inradius = 0.0; // largest inscribed sphere [mm]
-  Vec3                            incenter = Vec3::Zero();
+  ShapeKind                       kind   = SHAPE_SPHERE;
+  double                          radius = 0.0;       // sphere radius [mm] (sphere only)
+  std::vector<Vec3>               vertices;           // hull vertices [mm] (polyhedra)
+  std::vector<std::array<int, 3>> triangles;          // outward-oriented hull triangles (vertex indices)
+  std::vector<Plane>              faces;              // merged coplanar face planes
+  std::vector<Vec3>               edge_dirs;          // unique unit edge directions (SAT axes)
+  double                          volume       = 0.0; // [mm^3]
+  double                          inradius     = 0.0; // largest inscribed sphere [mm]
+  Vec3                            incenter     = Vec3::Zero();
   double                          circumradius = 0.0; // max |x| over the body: bounding sphere [mm]
 
   bool IsSphere() const { return kind == SHAPE_SPHERE; }
@@ -67,8 +67,7 @@ bool MakeHullBody(const std::vector<Vec3> &points, ShapeKind kind, ConvexBody *b
 /// Shape scaled to the volume of a sphere of diameter d (pi d^3 / 6). For SHAPE_HULL use
 /// MakeHullBodyEquivalent instead.
 ConvexBody MakeShape(ShapeKind kind, double equivalent_diameter);
-bool       MakeHullBodyEquivalent(const std::vector<Vec3> &points, double equivalent_diameter, ConvexBody *body,
-                                  std::string *err);
+bool       MakeHullBodyEquivalent(const std::vector<Vec3> &points, double equivalent_diameter, ConvexBody *body, std::string *err);
 
 /// Chebyshev centre of {x : n_i.x <= h_i}: maximise r subject to n_i.c + r <= h_i.
 /// Requires the origin to be strictly interior (h_i > 0). Returns r and the centre.
@@ -77,12 +76,12 @@ double ChebyshevCenter(const std::vector<Plane> &planes, Vec3 *center);
 /// A body placed in the specimen.
 struct Particle {
   std::shared_ptr<const ConvexBody> body;
-  Vec3                              center = Vec3::Zero();
+  Vec3                              center   = Vec3::Zero();
   Mat3                              rotation = Mat3::Identity(); // body -> world
-  double                            scale = 1.0;
+  double                            scale    = 1.0;
 
   /// World support point of the *core* (sphere: its centre; polyhedron: itself).
-  Vec3   CoreSupport(const Vec3 &d) const;
+  Vec3 CoreSupport(const Vec3 &d) const;
   /// Margin around the core: scale * radius for a sphere, 0 for a polyhedron.
   double Margin() const { return body->IsSphere() ? scale * body->radius : 0.0; }
   Vec3   Support(const Vec3 &d) const;
@@ -97,18 +96,17 @@ struct Particle {
 
 /// Result of a GJK distance query.
 struct DistanceResult {
-  double distance = 0.0;  // Euclidean distance between the particles (0 if they intersect)
-  double lower = 0.0;     // certified lower bound (distance - lower <= tolerance)
+  double distance = 0.0;   // Euclidean distance between the particles (0 if they intersect)
+  double lower    = 0.0;   // certified lower bound (distance - lower <= tolerance)
   Vec3   point_a, point_b; // witness points (meaningful when distance > 0)
-  bool   intersect = false;
+  bool   intersect  = false;
   int    iterations = 0;
 };
 
 /// GJK distance between two convex particles. Stops early (with a certified bound) when the
 /// lower bound exceeds stop_above, or the upper bound drops below stop_below. warm, if given,
 /// holds a start direction (zero: none) and receives the final one (warm start for the same pair).
-DistanceResult GJKDistance(const Particle &a, const Particle &b, double stop_above = INFINITY, double stop_below = -1.0,
-                           Vec3 *warm = nullptr);
+DistanceResult GJKDistance(const Particle &a, const Particle &b, double stop_above = INFINITY, double stop_below = -1.0, Vec3 *warm = nullptr);
 
 /// Exact overlap (closed sets intersect): SAT for two polyhedra, GJK otherwise.
 bool Overlap(const Particle &a, const Particle &b);

@@ -23,7 +23,7 @@ enum FaceBits : unsigned {
 };
 
 struct Specimen {
-  SpecimenType type = SPECIMEN_CYLINDER;
+  SpecimenType type     = SPECIMEN_CYLINDER;
   double       diameter = 9.0, height = 18.0; // cylinder [mm]
   double       lx = 1.0, ly = 1.0, lz = 1.0;  // box [mm]
   unsigned     drying_faces = FACE_ALL;

@@ -21,8 +21,8 @@ std::string CrackCsvRow(double t, const CrackReport &rep, double water_loss);
 
 class CrackCsv {
 public:
-  CrackCsv() = default;
-  CrackCsv(const CrackCsv &) = delete;
+  CrackCsv()                            = default;
+  CrackCsv(const CrackCsv &)            = delete;
   CrackCsv &operator=(const CrackCsv &) = delete;
   ~CrackCsv();
   /// Write the header and the earlier rows (empty for a new run) to path and keep it open for

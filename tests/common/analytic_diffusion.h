@@ -186,16 +186,10 @@ inline double CylinderMassLost(double R, double D, double t)
 }
 
 /// Finite cylinder r <= R, z in [0,H], every face at u = 0: u = U_cyl U_slab.
-inline double FiniteCylinderField(double r, double z, double R, double H, double D, double t)
-{
-  return CylinderField(r, R, D, t) * SlabField(z, H, D, t);
-}
+inline double FiniteCylinderField(double r, double z, double R, double H, double D, double t) { return CylinderField(r, R, D, t) * SlabField(z, H, D, t); }
 
 /// Finite cylinder: M/M0 = (M/M0)_cyl (M/M0)_slab.
-inline double FiniteCylinderMassFraction(double R, double H, double D, double t)
-{
-  return CylinderMassFraction(R, D, t) * SlabMassFraction(H, D, t);
-}
+inline double FiniteCylinderMassFraction(double R, double H, double D, double t) { return CylinderMassFraction(R, D, t) * SlabMassFraction(H, D, t); }
 
 /// Finite cylinder: 1 - M/M0 = a + b - ab with a, b the lost fractions of the factors.
 inline double FiniteCylinderMassLost(double R, double H, double D, double t)

@@ -40,7 +40,7 @@ inline SealedRun RunSealed(double R, double H, double dx, const std::vector<doub
   if (dS_max > 0) fo.dS_max = dS_max;
   EXPECT_EQ(d.Build(PETSC_COMM_WORLD, g, p, nullptr), 0);
   EXPECT_EQ(f.Setup(d, mat, fo), 0);
-  const double vol = (double)f.NumPasteGlobal() * d.volume;
+  const double vol   = (double)f.NumPasteGlobal() * d.volume;
   double       mn[2] = {INFINITY, INFINITY}, mx[2] = {-INFINITY, -INFINITY};
   for (double t : times) {
     EXPECT_EQ(f.Advance(t), 0);
@@ -55,8 +55,8 @@ inline SealedRun RunSealed(double R, double H, double dx, const std::vector<doub
   MPI_Allreduce(MPI_IN_PLACE, mn, 2, MPI_DOUBLE, MPI_MIN, PETSC_COMM_WORLD);
   MPI_Allreduce(MPI_IN_PLACE, mx, 2, MPI_DOUBLE, MPI_MAX, PETSC_COMM_WORLD);
   out.P_min = mn[0], out.P_max = mx[0], out.S_min = mn[1], out.S_max = mx[1];
-  out.P_env = f.EnvironmentPressure();
-  out.S_env = Saturation(fo.retention, -out.P_env);
+  out.P_env  = f.EnvironmentPressure();
+  out.S_env  = Saturation(fo.retention, -out.P_env);
   out.totals = f.Totals();
   return out;
 }
@@ -80,8 +80,7 @@ inline void Report(const char *name, const SealedRun &pd, const std::vector<doub
 {
   PetscPrintf(PETSC_COMM_WORLD, "%s: %d steps, %d rejected, %d nonlinear its, %d KSP its, max closure %.2e; P in [%.3f, %.3g] MPa, S in [%.4f, %.4f]\n", name, (int)pd.totals.steps,
               (int)pd.totals.rejected, (int)pd.totals.nonlinear_its, (int)pd.totals.linear_its, pd.totals.max_closure_rel, pd.P_min, pd.P_max, pd.S_min, pd.S_max);
-  for (size_t k = 0; k < times.size(); ++k)
-    PetscPrintf(PETSC_COMM_WORLD, "  t %7.0f s: loss PD %.6f FD %.6f rel diff %+.4f\n", times[k], pd.loss[k], fd[k], pd.loss[k] / fd[k] - 1);
+  for (size_t k = 0; k < times.size(); ++k) PetscPrintf(PETSC_COMM_WORLD, "  t %7.0f s: loss PD %.6f FD %.6f rel diff %+.4f\n", times[k], pd.loss[k], fd[k], pd.loss[k] / fd[k] - 1);
 }
 
 inline void ExpectBounded(const SealedRun &pd)
@@ -93,5 +92,5 @@ inline void ExpectBounded(const SealedRun &pd)
   EXPECT_LE(pd.S_max, 1.0);
 }
 
-} // namespace
+} // namespace sealed_run
 } // namespace pdshrink

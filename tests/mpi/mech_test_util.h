@@ -21,8 +21,7 @@ struct SpherePhase : pdshrink::PhaseFunction {
 };
 
 /// Box [0,lx]x[0,ly]x[0,lz] at spacing dx; shell layers on all faces (drying) or none (sealed).
-inline PetscErrorCode BuildBox(MPI_Comm comm, double lx, double ly, double lz, double dx, int shell, bool surface_correction, const pdshrink::PhaseFunction *ph,
-                               pdshrink::Domain *d)
+inline PetscErrorCode BuildBox(MPI_Comm comm, double lx, double ly, double lz, double dx, int shell, bool surface_correction, const pdshrink::PhaseFunction *ph, pdshrink::Domain *d)
 {
   PetscFunctionBeginUser;
   pdshrink::GeomOptions g;
@@ -44,7 +43,7 @@ inline PetscErrorCode BuildBox(MPI_Comm comm, double lx, double ly, double lz, d
 inline PetscErrorCode GatherNatural(const pdshrink::Domain &d, const double *vals, int nc, std::vector<double> *out)
 {
   PetscFunctionBeginUser;
-  int n = (int)d.n_owned;
+  int              n = (int)d.n_owned;
   std::vector<int> counts(d.size), displ(d.size + 1, 0);
   PetscCallMPI(MPI_Gather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, d.comm));
   for (int r = 0; r < d.size; ++r) displ[r + 1] = displ[r] + counts[r];

@@ -71,8 +71,7 @@ TEST(Cracks, AxisPlanes)
   Synthetic s;
   s.Build(0);
   for (int a = 0; a < 3; ++a) {
-    s.Impose([a](const double *x, const double *y) { return (x[a] - 2.0) * (y[a] - 2.0) < 0; },
-             [a](const double *x, double *u) { u[a] = x[a] > 2.0 ? 0.5 * w : -0.5 * w; });
+    s.Impose([a](const double *x, const double *y) { return (x[a] - 2.0) * (y[a] - 2.0) < 0; }, [a](const double *x, double *u) { u[a] = x[a] > 2.0 ? 0.5 * w : -0.5 * w; });
     const CrackReport  r = s.Measure();
     const CrackMeasure t = r.region[CRACK_TOTAL];
     EXPECT_NEAR(t.area, 16.0, 0.01 * 16.0) << "axis " << a;
@@ -136,8 +135,7 @@ TEST(Cracks, SurfaceSplit)
 {
   Synthetic s;
   s.Build(FACE_ALL);
-  s.Impose([](const double *x, const double *y) { return (x[2] - 2) * (y[2] - 2) < 0; },
-           [](const double *x, double *u) { u[2] = x[2] > 2.0 ? 0.5 * w : -0.5 * w; });
+  s.Impose([](const double *x, const double *y) { return (x[2] - 2) * (y[2] - 2) < 0; }, [](const double *x, double *u) { u[2] = x[2] > 2.0 ? 0.5 * w : -0.5 * w; });
   const CrackReport r     = s.Measure();
   const double      delta = s.d.delta, inner = (4 - 2 * delta) * (4 - 2 * delta);
   EXPECT_NEAR(r.region[CRACK_TOTAL].area, 16.0, 0.01 * 16);
@@ -206,7 +204,7 @@ TEST(Cracks, NearAggregateSplitIsMidpointRule)
             if (e.d[2] <= 0 || ii < 0 || jj < 0 || kk < 0 || ii >= n || jj >= n || kk >= n) continue;
             const double x[3] = {(i + 0.5) * dx, (j + 0.5) * dx, (k + 0.5) * dx}, y[3] = {(ii + 0.5) * dx, (jj + 0.5) * dx, (kk + 0.5) * dx};
             if (!cuts(x, y)) continue;
-            const double m[3] = {0.5 * (x[0] + y[0]), 0.5 * (x[1] + y[1]), 0.5 * (x[2] + y[2])};
+            const double m[3]    = {0.5 * (x[0] + y[0]), 0.5 * (x[1] + y[1]), 0.5 * (x[2] + y[2])};
             bool         is_near = false;
             for (const auto &a : agg) {
               const double q = (a[0] - m[0]) * (a[0] - m[0]) + (a[1] - m[1]) * (a[1] - m[1]) + (a[2] - m[2]) * (a[2] - m[2]);
@@ -217,8 +215,8 @@ TEST(Cracks, NearAggregateSplitIsMidpointRule)
             }
             ++(is_near ? near : internal);
           }
-    PetscPrintf(PETSC_COMM_WORLD, "  plane z = %g: near aggregate %lld pairs (reference %lld), internal %lld (reference %lld)\n", zc, (long long)r.region[CRACK_NEAR_AGGREGATE].bonds,
-                (long long)near, (long long)r.region[CRACK_INTERNAL].bonds, (long long)internal);
+    PetscPrintf(PETSC_COMM_WORLD, "  plane z = %g: near aggregate %lld pairs (reference %lld), internal %lld (reference %lld)\n", zc, (long long)r.region[CRACK_NEAR_AGGREGATE].bonds, (long long)near,
+                (long long)r.region[CRACK_INTERNAL].bonds, (long long)internal);
     EXPECT_GT(near, 0);
     EXPECT_GT(internal, 0);
     EXPECT_EQ(r.region[CRACK_SURFACE].bonds, 0);

@@ -116,7 +116,7 @@ SlabOut RunSlab(double dx, FlowBoundary bnd, const double ts[2])
   for (int k = 0; k < 2; ++k) {
     EXPECT_EQ(f.Advance(ts[k]), 0);
     const double out_pd = f.WaterLoss() / (C * (0 - Pb) * A), out_ex = analytic::SemiInfiniteOutflow(D, ts[k]);
-    out.deficit[k]      = (out_ex - out_pd) / d.delta;
+    out.deficit[k] = (out_ex - out_pd) / d.delta;
     PetscPrintf(PETSC_COMM_WORLD, "slab %-12s dx %.2f mm, t %3.0f s: outflow PD %.5f mm, erf %.5f mm, deficit %+.4f delta\n", FlowBoundaries[bnd], dx, ts[k], out_pd, out_ex, out.deficit[k]);
   }
   out.closure = f.Totals().max_closure_rel;

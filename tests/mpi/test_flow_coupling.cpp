@@ -64,7 +64,7 @@ TEST(FlowCoupling, ContractionRaisesPressureByHand)
   ASSERT_EQ(b.f.WaterVolume(&W0), 0);
   for (int k = 1; k <= 4; ++k) {
     ASSERT_EQ(b.f.Advance(k * dt), 0);
-    const double P = pp.alpha * r * k * dt / C0; // 0.0186 MPa per step
+    const double P   = pp.alpha * r * k * dt / C0; // 0.0186 MPa per step
     double       err = 0;
     for (PetscInt l = 0; l < b.d.n_owned; ++l)
       if (b.d.phase[l] == PHASE_PASTE) err = std::max(err, std::fabs(b.f.Pressure()[l] / P - 1));
@@ -108,7 +108,7 @@ TEST(FlowCoupling, SealedWaterBalanceWithDilatationRate)
   MPI_Allreduce(MPI_IN_PLACE, &Pmax, 1, MPI_DOUBLE, MPI_MAX, PETSC_COMM_WORLD);
   PetscPrintf(PETSC_COMM_WORLD, "  sealed, thetadot %g / %g 1/s: P in [%.4f, %.4f] MPa after 6 s; source sum alpha S thetadot V dt %.4e mm^3\n", r, -0.25 * r, Pmin, Pmax, src);
   EXPECT_GT(src, 0.1 * b.mat.paste.alpha * r * 6 * dt * b.f.NumPasteGlobal() * b.d.volume / 6); // not a cancelling pattern
-  EXPECT_LT(Pmin, 0.0); // the expanding half sucks water (P < 0, S < 1: the nonlinear branch)
+  EXPECT_LT(Pmin, 0.0);                                                                         // the expanding half sucks water (P < 0, S < 1: the nonlinear branch)
   EXPECT_GT(Pmax, 0.0);
 }
 
@@ -122,8 +122,8 @@ TEST(FlowCoupling, LinearSubdomainBalanceThroughInteriorPlane)
   std::vector<double> td(b.d.n_owned);
   for (PetscInt l = 0; l < b.d.n_owned; ++l) td[l] = -r * b.d.x[3 * l + 2]; // contraction growing with z
   ASSERT_EQ(b.f.SetDilatationRate(td.data()), 0);
-  const double C = 1e-5 / b.f.LinearDiffusivity(); // k/mu = 1e-5 mm^2/(MPa s)
-  auto upper = [&](double *stored, double *source) {
+  const double C     = 1e-5 / b.f.LinearDiffusivity(); // k/mu = 1e-5 mm^2/(MPa s)
+  auto         upper = [&](double *stored, double *source) {
     double w = 0, s = 0;
     for (PetscInt l = 0; l < b.d.n_owned; ++l)
       if (b.d.phase[l] == PHASE_PASTE && b.d.x[3 * l + 2] > zm) {
@@ -141,8 +141,8 @@ TEST(FlowCoupling, LinearSubdomainBalanceThroughInteriorPlane)
     double W, q;
     upper(&W, &s);
     ASSERT_EQ(b.f.PlaneFlux(2, zm, &q), 0); // from z < zm into z > zm
-    worst = std::max(worst, std::fabs((W - W_prev) + s - dt * q));
-    scale = std::max({scale, std::fabs(dt * q), std::fabs(s)});
+    worst  = std::max(worst, std::fabs((W - W_prev) + s - dt * q));
+    scale  = std::max({scale, std::fabs(dt * q), std::fabs(s)});
     W_prev = W;
   }
   PetscPrintf(PETSC_COMM_WORLD, "  linear, upper half: max |dW + alpha thetadot V dt - dt q| = %.3e of %.3e mm^3\n", worst, scale);

@@ -15,7 +15,6 @@
 #include "pdshrink/flow.h"
 #include "pdshrink/log.h"
 
-
 using namespace pdshrink;
 
 namespace {
@@ -35,10 +34,10 @@ void CubicLawFactorsPacked(const Domain &d, const uint8_t *broken, const std::ve
 namespace {
 
 struct CrackBox {
-  const int    n  = 10;   // points per axis
-  const double dx = 0.2;  // [mm]
-  const double z0 = 1.0;  // crack plane [mm], between layers 4 and 5
-  const double G  = -10;  // pressure gradient [MPa/mm]
+  const int    n  = 10;  // points per axis
+  const double dx = 0.2; // [mm]
+  const double z0 = 1.0; // crack plane [mm], between layers 4 and 5
+  const double G  = -10; // pressure gradient [MPa/mm]
   Domain       d;
   Materials    mat;
 
@@ -46,11 +45,11 @@ struct CrackBox {
   {
     ASSERT_EQ(0, LogRegister());
     GeomOptions g;
-    g.specimen.type         = SPECIMEN_BOX;
+    g.specimen.type = SPECIMEN_BOX;
     g.specimen.lx = g.specimen.ly = g.specimen.lz = n * dx;
-    g.specimen.drying_faces = 0;       // sealed: no shell, the plane flux is the only exchange
-    g.surface_corr          = PETSC_FALSE; // g^f = 1: the hand formula needs no surface factors
-    g.dx                    = dx;
+    g.specimen.drying_faces                       = 0;           // sealed: no shell, the plane flux is the only exchange
+    g.surface_corr                                = PETSC_FALSE; // g^f = 1: the hand formula needs no surface factors
+    g.dx                                          = dx;
     PartitionOptions p;
     ASSERT_EQ(0, d.Build(PETSC_COMM_WORLD, g, p, nullptr));
   }
@@ -64,7 +63,7 @@ struct CrackBox {
   double HandFlux(double w, double sstar) const
   {
     const double kappa = mat.Constants(d.delta, d.calibration).kappa, V = d.volume;
-    double       s     = 0;
+    double       s = 0;
     for (const StencilEntry &e : d.stencil.entries) {
       if (e.d[2] <= 0) continue;
       const double xi[3] = {e.d[0] * dx, e.d[1] * dx, e.d[2] * dx};
@@ -135,7 +134,7 @@ TEST(CrackFlow, CubicLawPlaneConductance)
   std::vector<double> P_old(f.Pressure(), f.Pressure() + d.n_owned);
   ASSERT_EQ(0, f.Advance(fo.dt_initial));
   ASSERT_EQ(f.Totals().steps, 1);
-  const double C = b.mat.paste.k / b.mat.paste.mu / f.LinearDiffusivity();
+  const double C    = b.mat.paste.k / b.mat.paste.mu / f.LinearDiffusivity();
   double       gain = 0;
   for (PetscInt l = 0; l < d.n_owned; ++l)
     if (d.x[3 * l + 2] > b.z0) gain += C * (f.Pressure()[l] - P_old[l]) * d.volume;
@@ -144,8 +143,8 @@ TEST(CrackFlow, CubicLawPlaneConductance)
   ASSERT_EQ(0, f.PlaneFlux(2, b.z0, &q_new));
   EXPECT_NEAR(gain / fo.dt_initial, q_new, 1e-9 * std::fabs(q_new)) << "step flux";
   EXPECT_LE(f.LastStep().nonlinear_its, 2) << "a linear problem: Newton with the exact Jacobian";
-  PetscPrintf(PETSC_COMM_WORLD, "backward-Euler step dt %g s: water gained above the plane / dt = %.12e mm^3/s, plane flux %.12e mm^3/s (rel diff %.2e), %d Newton iterations\n",
-              fo.dt_initial, gain / fo.dt_initial, q_new, std::fabs(gain / fo.dt_initial - q_new) / std::fabs(q_new), (int)f.LastStep().nonlinear_its);
+  PetscPrintf(PETSC_COMM_WORLD, "backward-Euler step dt %g s: water gained above the plane / dt = %.12e mm^3/s, plane flux %.12e mm^3/s (rel diff %.2e), %d Newton iterations\n", fo.dt_initial,
+              gain / fo.dt_initial, q_new, std::fabs(gain / fo.dt_initial - q_new) / std::fabs(q_new), (int)f.LastStep().nonlinear_its);
 }
 
 TEST(CrackFlow, FactorsAreSymmetricAndOneOnIntactBonds)

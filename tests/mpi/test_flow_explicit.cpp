@@ -39,7 +39,7 @@ FlowRun RunFlow(const Domain &d, const FlowOptions &fo, double t_end)
     if (d.phase[l] == PHASE_PASTE) mn = std::min(mn, f.Pressure()[l]), mx = std::max(mx, f.Pressure()[l]);
   MPI_Allreduce(MPI_IN_PLACE, &mn, 1, MPI_DOUBLE, MPI_MIN, PETSC_COMM_WORLD);
   MPI_Allreduce(MPI_IN_PLACE, &mx, 1, MPI_DOUBLE, MPI_MAX, PETSC_COMM_WORLD);
-  r.loss = f.WaterLoss() / ((double)f.NumPasteGlobal() * d.volume);
+  r.loss  = f.WaterLoss() / ((double)f.NumPasteGlobal() * d.volume);
   r.P_min = mn, r.P_max = mx, r.dt_stable = f.ExplicitStableDt(), r.totals = f.Totals();
   EXPECT_GE(mn, f.EnvironmentPressure() * (1 + 1e-9));
   EXPECT_LE(mx, 1e-9);
@@ -91,17 +91,17 @@ TEST(FlowExplicit, AgreesWithImplicitAndFD)
   const double t_end = 120;
   FlowOptions  fe;
   fe.scheme = FLOW_EXPLICIT, fe.dt_explicit = 0.1;
-  const FlowRun   ex = RunFlow(d, fe, t_end);
-  FlowOptions fi;
-  const FlowRun   im = RunFlow(d, fi, t_end);
-  fi.dS_max = 0.005;
-  const FlowRun        im_fine = RunFlow(d, fi, t_end);
+  const FlowRun ex = RunFlow(d, fe, t_end);
+  FlowOptions   fi;
+  const FlowRun im         = RunFlow(d, fi, t_end);
+  fi.dS_max                = 0.005;
+  const FlowRun    im_fine = RunFlow(d, fi, t_end);
   fdref::FdOptions o;
   o.geometry = fdref::FD_CYLINDER, o.length = 2.0, o.cells = 1000;
   fdref::FdReference fd(o);
   ASSERT_TRUE(fd.AdvanceTo(t_end));
-  PetscPrintf(PETSC_COMM_WORLD, "sealed cylinder R 2 mm, dx 0.2 mm, t %.0f s: loss explicit %.6f (%d steps), implicit dS_max 0.02 %.6f (%d steps), 0.005 %.6f (%d steps), FD %.6f\n", t_end,
-              ex.loss, (int)ex.totals.steps, im.loss, (int)im.totals.steps, im_fine.loss, (int)im_fine.totals.steps, fd.MassLoss());
+  PetscPrintf(PETSC_COMM_WORLD, "sealed cylinder R 2 mm, dx 0.2 mm, t %.0f s: loss explicit %.6f (%d steps), implicit dS_max 0.02 %.6f (%d steps), 0.005 %.6f (%d steps), FD %.6f\n", t_end, ex.loss,
+              (int)ex.totals.steps, im.loss, (int)im.totals.steps, im_fine.loss, (int)im_fine.totals.steps, fd.MassLoss());
   PetscPrintf(PETSC_COMM_WORLD, "  explicit vs implicit(0.005): %+.2e, implicit(0.02) vs implicit(0.005): %+.2e, explicit closure %.2e\n", ex.loss / im_fine.loss - 1, im.loss / im_fine.loss - 1,
               ex.totals.max_closure_rel);
   // Both schemes discretise the same PD equations in space, so they differ by their time errors

@@ -14,7 +14,6 @@
 
 using namespace pdshrink;
 
-
 TEST(FlowNonlinear, SealedCylinderConvergesToFD)
 {
   const std::vector<double> times = {150, 600};

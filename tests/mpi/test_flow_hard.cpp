@@ -59,8 +59,10 @@ void RunAndCheck(const char *name, const GeomOptions &g, const PhaseFunction *ph
   double loss = f.WaterLoss(), water;
   ASSERT_EQ(f.WaterVolume(&water), 0);
   const FlowTotals &tt = f.Totals();
-  PetscPrintf(PETSC_COMM_WORLD, "%s: %lld paste points, %d steps (%d rejected), %d nonlinear / %d KSP its, max closure %.2e, P in [%.3f, %.3g] MPa (P_env %.3f), S in [%.4f, %.6f], lost %.4f of %.4f mm^3\n", name,
-              (long long)f.NumPasteGlobal(), (int)tt.steps, (int)tt.rejected, (int)tt.nonlinear_its, (int)tt.linear_its, tt.max_closure_rel, mn[0], mx[0], f.EnvironmentPressure(), mn[1], mx[1], loss, water + loss);
+  PetscPrintf(PETSC_COMM_WORLD,
+              "%s: %lld paste points, %d steps (%d rejected), %d nonlinear / %d KSP its, max closure %.2e, P in [%.3f, %.3g] MPa (P_env %.3f), S in [%.4f, %.6f], lost %.4f of %.4f mm^3\n", name,
+              (long long)f.NumPasteGlobal(), (int)tt.steps, (int)tt.rejected, (int)tt.nonlinear_its, (int)tt.linear_its, tt.max_closure_rel, mn[0], mx[0], f.EnvironmentPressure(), mn[1], mx[1], loss,
+              water + loss);
   EXPECT_LE(tt.max_closure_rel, 1e-10);
   EXPECT_GE(mn[0], f.EnvironmentPressure() * (1 + 1e-9));
   EXPECT_LE(mx[0], 1e-9);
@@ -113,8 +115,8 @@ TEST(FlowHard, FortyPercentAggregates)
 
 TEST(FlowHard, OtherAveragesAndPicard)
 {
-  const KrAverage     avg[3] = {KR_HARMONIC, KR_UPWIND, KR_ARITHMETIC};
-  const FlowNonlinear nl[3]  = {FLOW_PICARD, FLOW_NEWTON, FLOW_PICARD};
+  const KrAverage     avg[3]   = {KR_HARMONIC, KR_UPWIND, KR_ARITHMETIC};
+  const FlowNonlinear nl[3]    = {FLOW_PICARD, FLOW_NEWTON, FLOW_PICARD};
   const char         *names[3] = {"harmonic k_r, Picard (CG)", "upwind k_r, Newton (GMRES)", "arithmetic k_r, Picard (CG)"};
   for (int i = 0; i < 3; ++i) {
     FlowOptions fo;

@@ -17,11 +17,11 @@ using namespace pdshrink;
 namespace {
 
 struct LinearResult {
-  double field_l2[3]; // RMS of u_PD - u_exact over paste points, u = (P - P_env)/(0 - P_env)
-  double mass_err[3]; // |lost fraction PD - exact|
-  double mass_signed[3];
-  double lost[3];     // exact lost fraction
-  double max_closure;
+  double   field_l2[3]; // RMS of u_PD - u_exact over paste points, u = (P - P_env)/(0 - P_env)
+  double   mass_err[3]; // |lost fraction PD - exact|
+  double   mass_signed[3];
+  double   lost[3]; // exact lost fraction
+  double   max_closure;
   PetscInt steps;
 };
 
@@ -63,10 +63,10 @@ LinearResult RunCylinder(double dx, double m, double Dm, double H, const double 
       loc[1] += 1;
     }
     MPI_Allreduce(loc, glob, 2, MPI_DOUBLE, MPI_SUM, PETSC_COMM_WORLD);
-    res.field_l2[k]  = std::sqrt(glob[0] / glob[1]);
-    const double lost = f.WaterLoss() / (C * (0 - Pb) * glob[1] * d.volume);
-    res.lost[k]       = analytic::FiniteCylinderMassLost(R, H, D, times[k]);
-    res.mass_err[k]   = std::fabs(lost - res.lost[k]);
+    res.field_l2[k]    = std::sqrt(glob[0] / glob[1]);
+    const double lost  = f.WaterLoss() / (C * (0 - Pb) * glob[1] * d.volume);
+    res.lost[k]        = analytic::FiniteCylinderMassLost(R, H, D, times[k]);
+    res.mass_err[k]    = std::fabs(lost - res.lost[k]);
     res.mass_signed[k] = lost - res.lost[k];
   }
   res.max_closure = f.Totals().max_closure_rel;
@@ -79,8 +79,7 @@ double Order(double e1, double e2, double h1, double h2) { return std::log(e1 / 
 void PrintRun(const char *label, const LinearResult &r, const double times[3])
 {
   PetscPrintf(PETSC_COMM_WORLD, "%s: %d steps, max closure %.2e\n", label, (int)r.steps, r.max_closure);
-  for (int k = 0; k < 3; ++k)
-    PetscPrintf(PETSC_COMM_WORLD, "  t %5.1f s: exact lost %.5f, mass err %+.3e, field RMS err %.3e\n", times[k], r.lost[k], r.mass_signed[k], r.field_l2[k]);
+  for (int k = 0; k < 3; ++k) PetscPrintf(PETSC_COMM_WORLD, "  t %5.1f s: exact lost %.5f, mass err %+.3e, field RMS err %.3e\n", times[k], r.lost[k], r.mass_signed[k], r.field_l2[k]);
 }
 
 const double kTimes[3] = {2.0, 6.0, 15.0}; // s; D t/R^2 = 0.03, 0.09, 0.22 for R = 2 mm
@@ -117,8 +116,8 @@ TEST(FlowLinear, CylinderConvergenceInDx)
   // least as delta^(1/2): required from dx 0.3 to 0.2.
   for (int k = 0; k < 3; ++k) {
     const double corr = 2 * (r[2].mass_signed[k] - r[1].mass_signed[k]), ext = r[2].mass_signed[k] + corr;
-    PetscPrintf(PETSC_COMM_WORLD, "  t %4.1f s: lost-fraction error %+.4f (dx 0.3), %+.4f (dx 0.2), extrapolated to delta = 0 %+.4f (bound %.4f)\n", kTimes[k], r[1].mass_signed[k], r[2].mass_signed[k],
-                ext, 0.5 * std::fabs(corr));
+    PetscPrintf(PETSC_COMM_WORLD, "  t %4.1f s: lost-fraction error %+.4f (dx 0.3), %+.4f (dx 0.2), extrapolated to delta = 0 %+.4f (bound %.4f)\n", kTimes[k], r[1].mass_signed[k],
+                r[2].mass_signed[k], ext, 0.5 * std::fabs(corr));
     EXPECT_LE(std::fabs(ext), 0.5 * std::fabs(corr)) << "t " << kTimes[k];
     EXPECT_LE(r[2].field_l2[k], r[1].field_l2[k] * std::sqrt(0.2 / 0.3)) << "t " << kTimes[k];
   }
@@ -137,7 +136,8 @@ TEST(FlowLinear, CylinderHorizonDependence)
     EXPECT_LE(r[i].max_closure, 1e-10);
   }
   for (int k = 0; k < 3; ++k) {
-    PetscPrintf(PETSC_COMM_WORLD, "error ratio m 4 / m 3 at t %4.1f s: field %.3f, mass %.3f (delta ratio 1.333)\n", kTimes[k], r[1].field_l2[k] / r[0].field_l2[k], r[1].mass_err[k] / r[0].mass_err[k]);
+    PetscPrintf(PETSC_COMM_WORLD, "error ratio m 4 / m 3 at t %4.1f s: field %.3f, mass %.3f (delta ratio 1.333)\n", kTimes[k], r[1].field_l2[k] / r[0].field_l2[k],
+                r[1].mass_err[k] / r[0].mass_err[k]);
     EXPECT_GT(r[1].mass_err[k], r[0].mass_err[k]);
   }
 }
@@ -174,7 +174,7 @@ TEST(FlowLinear, RankIndependence)
   std::vector<int64_t> ids;
   double               loss_s, loss_p;
   run(PETSC_COMM_SELF, &serial, &loss_s, nullptr, nullptr);
-  const double Pb = run(PETSC_COMM_WORLD, nullptr, &loss_p, &ids, &par);
+  const double Pb   = run(PETSC_COMM_WORLD, nullptr, &loss_p, &ids, &par);
   double       diff = 0;
   for (size_t k = 0; k < ids.size(); ++k) diff = std::max(diff, std::fabs(par[k] - serial[ids[k]]) / std::fabs(Pb));
   MPI_Allreduce(MPI_IN_PLACE, &diff, 1, MPI_DOUBLE, MPI_MAX, PETSC_COMM_WORLD);
@@ -191,7 +191,7 @@ TEST(FlowLinear, RankIndependence)
 // The PD outflow lags the local one while the front depth sqrt(Dt) is comparable to delta.
 TEST(FlowLinear, SlabAgainstErf)
 {
-  const double ts[3]  = {2.0, 5.0, 10.0}; // sqrt(D t) = 0.34, 0.54, 0.77 mm < lz/4
+  const double ts[3] = {2.0, 5.0, 10.0}; // sqrt(D t) = 0.34, 0.54, 0.77 mm < lz/4
   double       rel[2][3], maxe[2][3], D_lin = 0;
   for (int c = 0; c < 2; ++c) {
     GeomOptions g;
@@ -211,7 +211,7 @@ TEST(FlowLinear, SlabAgainstErf)
     ASSERT_EQ(d.Build(PETSC_COMM_WORLD, g, p, nullptr), 0);
     ASSERT_EQ(f.Setup(d, mat, fo), 0);
     const double D = f.LinearDiffusivity(), Pb = f.EnvironmentPressure(), C = 1e-5 / D, A = 1.4 * 1.4;
-    D_lin          = D;
+    D_lin = D;
     for (int k = 0; k < 3; ++k) {
       ASSERT_EQ(f.Advance(ts[k]), 0);
       double loc[3] = {0, 0, 0}, glob[3];
@@ -225,13 +225,14 @@ TEST(FlowLinear, SlabAgainstErf)
       MPI_Allreduce(&loc[2], &glob[2], 1, MPI_DOUBLE, MPI_MAX, PETSC_COMM_WORLD);
       const double out_pd = f.WaterLoss() / (C * (0 - Pb) * A), out_ex = analytic::SemiInfiniteOutflow(D, ts[k]);
       rel[c][k] = out_pd / out_ex - 1, maxe[c][k] = glob[2];
-      PetscPrintf(PETSC_COMM_WORLD, "slab dx %.1f mm, t %4.1f s: outflow PD %.5f mm, erf %.5f mm (rel %+.4f), field RMS err %.3e, max %.3e\n", g.dx, ts[k], out_pd, out_ex, rel[c][k], std::sqrt(glob[0] / glob[1]), glob[2]);
+      PetscPrintf(PETSC_COMM_WORLD, "slab dx %.1f mm, t %4.1f s: outflow PD %.5f mm, erf %.5f mm (rel %+.4f), field RMS err %.3e, max %.3e\n", g.dx, ts[k], out_pd, out_ex, rel[c][k],
+                  std::sqrt(glob[0] / glob[1]), glob[2]);
     }
     EXPECT_LE(f.Totals().max_closure_rel, 1e-10);
   }
   for (int k = 0; k < 3; ++k) {
     PetscPrintf(PETSC_COMM_WORLD, "slab outflow error order at t %4.1f s: %.2f\n", ts[k], std::log(rel[0][k] / rel[1][k]) / std::log(2.0));
-    EXPECT_LT(std::fabs(rel[1][k]), std::fabs(rel[0][k]));  // converges with dx
+    EXPECT_LT(std::fabs(rel[1][k]), std::fabs(rel[0][k])); // converges with dx
     EXPECT_LT(maxe[1][k], maxe[0][k]);
     if (k > 0) { // and shrinks as the front moves away from the face
       EXPECT_LT(std::fabs(rel[1][k]), std::fabs(rel[1][k - 1]));

@@ -23,7 +23,6 @@
 
 using namespace pdshrink;
 
-
 // A 6 mm cylinder with sealed ends, 60 s .. 18000 s (the front reaches the axis).
 TEST(FlowNonlinear, SealedCylinderAgainstFD)
 {
@@ -46,8 +45,8 @@ TEST(FlowNonlinear, SealedCylinderAgainstFD)
     const double L1 = pd[0].loss[k], L2 = pd[1].loss[k];
     const double ext = L2 + 2 * (L2 - L1); // delta 0.905 -> 0.603 mm: first-order extrapolation to 0
     const double tol = 0.02 + 0.5 * std::fabs(ext - L2) / fd[k];
-    PetscPrintf(PETSC_COMM_WORLD, "  t %5.0f s: gap to FD %+.4f / %+.4f at dx 0.3 / 0.2, extrapolated to delta = 0 %+.4f (bound %.4f)\n", times[k], L1 / fd[k] - 1, L2 / fd[k] - 1,
-                ext / fd[k] - 1, tol);
+    PetscPrintf(PETSC_COMM_WORLD, "  t %5.0f s: gap to FD %+.4f / %+.4f at dx 0.3 / 0.2, extrapolated to delta = 0 %+.4f (bound %.4f)\n", times[k], L1 / fd[k] - 1, L2 / fd[k] - 1, ext / fd[k] - 1,
+                tol);
     EXPECT_LT(std::fabs(L2 / fd[k] - 1), std::fabs(L1 / fd[k] - 1)) << "t " << times[k];
     EXPECT_LE(std::fabs(ext / fd[k] - 1), tol) << "t " << times[k];
   }

@@ -77,8 +77,9 @@ TEST(MechBar, UniaxialTensionAgainstE100)
       BarResult r;
       ASSERT_EQ(PullBar(L, sides[is], dx, sc == 1, sigma, &r), 0);
       err[is][sc] = r.E_eff / E100 - 1;
-      PetscPrintf(PETSC_COMM_WORLD, "  bar %g x %g x %g mm, dx %g, surface correction %s: E_eff %.1f MPa = %.4f E, error vs E[100] %+.2f %%, mid-plane force %.5f N (applied %.5f N), %d ADR iterations\n", L,
-                  sides[is], sides[is], dx, sc ? "on " : "off", r.E_eff, r.E_eff / E, 100 * err[is][sc], r.plane_force, r.applied, (int)r.iterations);
+      PetscPrintf(PETSC_COMM_WORLD,
+                  "  bar %g x %g x %g mm, dx %g, surface correction %s: E_eff %.1f MPa = %.4f E, error vs E[100] %+.2f %%, mid-plane force %.5f N (applied %.5f N), %d ADR iterations\n", L, sides[is],
+                  sides[is], dx, sc ? "on " : "off", r.E_eff, r.E_eff / E, 100 * err[is][sc], r.plane_force, r.applied, (int)r.iterations);
       // The mid-plane bond forces carry the applied load (equilibrium through the bonds).
       EXPECT_NEAR(r.plane_force, r.applied, 1e-3 * r.applied);
     }

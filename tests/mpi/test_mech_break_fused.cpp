@@ -67,8 +67,8 @@ TEST_P(FusedBreak, BreaksTheSameBondsAsBreak)
   PetscReal ddmg;
   ASSERT_EQ(VecNorm(diff, NORM_INFINITY, &ddmg), 0);
   ASSERT_EQ(VecDestroy(&diff), 0);
-  PetscPrintf(PETSC_COMM_WORLD, "  kernel %s: Break %lld pairs, fused sweep %lld pairs of %lld; max |F_break - F_fused| = %.3e of max |F|; max damage difference %.3e\n", MechKernels[GetParam()], (long long)na,
-              (long long)nb, (long long)a.NumBondPairs(), glob[0] / glob[1], (double)ddmg);
+  PetscPrintf(PETSC_COMM_WORLD, "  kernel %s: Break %lld pairs, fused sweep %lld pairs of %lld; max |F_break - F_fused| = %.3e of max |F|; max damage difference %.3e\n", MechKernels[GetParam()],
+              (long long)na, (long long)nb, (long long)a.NumBondPairs(), glob[0] / glob[1], (double)ddmg);
   EXPECT_GT(na, 0);
   EXPECT_LT(na, a.NumBondPairs() / 2); // the test scene breaks some, not all
   if (GetParam() == MECH_KERNEL_BOTH_ENDS_PORTABLE) {
@@ -80,7 +80,7 @@ TEST_P(FusedBreak, BreaksTheSameBondsAsBreak)
     EXPECT_LE(glob[0], 1e-12 * glob[1]);
   }
   // A second fused sweep at the same u breaks none and leaves F unchanged.
-  const std::vector<double> f1 = b.Force();
+  const std::vector<double> f1    = b.Force();
   PetscInt64                again = -1;
   ASSERT_EQ(b.EvaluateForceAndBreak(&again), 0);
   EXPECT_EQ(again, 0);
@@ -116,15 +116,16 @@ TEST(FusedBreak, RelaxAndBreakAgreesWithSeparateCheck)
     double wg, w0;
     ASSERT_EQ(m.BrokenBondEnergy(&wg, &w0), 0);
     pairs[v] = m.NumBrokenPairs(), sweeps[v] = m.ForceSweeps(), energy[v] = wg;
-    PetscPrintf(PETSC_COMM_WORLD, "  during, %s check (interval %d): %lld pairs broken, broken-bond energy %.6e N mm, %lld force sweeps\n", v ? "fused" : "separate", (int)opt.break_interval, (long long)pairs[v], wg,
-                (long long)sweeps[v]);
+    PetscPrintf(PETSC_COMM_WORLD, "  during, %s check (interval %d): %lld pairs broken, broken-bond energy %.6e N mm, %lld force sweeps\n", v ? "fused" : "separate", (int)opt.break_interval,
+                (long long)pairs[v], wg, (long long)sweeps[v]);
   }
   EXPECT_GT(pairs[0], 0);
   EXPECT_NEAR((double)pairs[1] / (double)pairs[0], 1.0, 0.05);
   EXPECT_NEAR(energy[1] / energy[0], 1.0, 0.05);
 }
 
-INSTANTIATE_TEST_SUITE_P(MechBreak, FusedBreak, ::testing::Values(MECH_KERNEL_BOTH_ENDS, MECH_KERNEL_BOTH_ENDS_PORTABLE), [](const ::testing::TestParamInfo<MechKernel> &i) { return std::string(MechKernels[i.param]); });
+INSTANTIATE_TEST_SUITE_P(MechBreak, FusedBreak, ::testing::Values(MECH_KERNEL_BOTH_ENDS, MECH_KERNEL_BOTH_ENDS_PORTABLE),
+                         [](const ::testing::TestParamInfo<MechKernel> &i) { return std::string(MechKernels[i.param]); });
 
 // Point groups (-mech_point_groups, AVX-512 both_ends): rows padded to the full stencil (k = 0 where
 // a bond is absent), swept 8 points at a time with contiguous loads from a lattice-ordered copy of
@@ -175,7 +176,7 @@ TEST(PointGroups, TheRowKernelForces)
     for (PetscInt i = 0; i < d.n_owned; ++i)
       for (int a = 0; a < 3; ++a) {
         const double e = std::fabs(m[0].Force()[3 * i + a] - m[1].Force()[3 * i + a]);
-        dall = std::max(dall, e);
+        dall           = std::max(dall, e);
         if (m[1].FullRow(i)) dfull = std::max(dfull, e);
       }
     dfull = mechtest::GlobalMax(PETSC_COMM_WORLD, dfull), dall = mechtest::GlobalMax(PETSC_COMM_WORLD, dall);

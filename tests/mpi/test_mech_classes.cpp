@@ -61,7 +61,7 @@ TEST(MechClasses, StiffnessStrengthDamageDilatation)
   }
   EXPECT_NEAR(sp, 1.66e-3 * std::sqrt(0.2 / d.dx), 0.01e-3); // docs/model.md §3.2 at delta = 3.015 x 0.2
   // Per-class pair sums |xi| V^2 beta (directed / 2) and pair counts, classified here.
-  double  S[3] = {0, 0, 0};
+  double  S[3]      = {0, 0, 0};
   int64_t npairs[4] = {0, 0, 0, 0}; // classes, then aggregate-aggregate pairs of two particles
   for (PetscInt l = 0; l < d.n_owned; ++l)
     for (int32_t b = d.bond_start[l]; b < d.bond_start[l + 1]; ++b) {
@@ -121,7 +121,7 @@ TEST(MechClasses, StiffnessStrengthDamageDilatation)
     VecGetArrayRead(mech.Damage(), &D);
     VecGetArrayRead(mech.Dilatation(), &t);
     for (PetscInt l = 0; l < d.n_owned; ++l) {
-      double bi = 0, ball = 0, mi = 0, mall = 0;
+      double    bi = 0, ball = 0, mi = 0, mall = 0;
       const int pl = ph.ParticleAt(&d.x[3 * l]);
       for (int32_t b = d.bond_start[l]; b < d.bond_start[l + 1]; ++b) {
         if (!(d.bond_flags[b] & BOND_MECH)) continue;

@@ -67,8 +67,8 @@ TEST_P(NotchedBar, SeparatesAlongOnePlane)
   auto       notch = [&](const double *xi, const double *xj) { return xi[0] < x0 && xj[0] > x0 && xi[1] < dx && xj[1] < dx; };
   ASSERT_EQ(mech.BreakBondsIf(notch, &n_notch), 0);
   MechRegion left, right;
-  left.hi[0]  = d.delta;
-  right.lo[0] = L - d.delta;
+  left.hi[0]           = d.delta;
+  right.lo[0]          = L - d.delta;
   const double zero[3] = {0, 0, 0};
   ASSERT_EQ(mech.AddDisplacementBC(left, 7u, zero), 0);
   double   D = 0, Fmax = 0, F[3] = {0, 0, 0};
@@ -103,8 +103,8 @@ TEST_P(NotchedBar, SeparatesAlongOnePlane)
   PetscPrintf(PETSC_COMM_WORLD,
               "  notched bar %g x %g x %g, dx %g, break mode %s: separated at step %d (D = %.4f mm, peak force %.4f N = %.3f MPa); broken pairs %lld (notch %lld)\n"
               "  broken-bond energy per area: %.4f G0 with g, %.4f G0 without; plane sum: %.4f G0 with g, %.4f G0 without (bulk lattice 0.967)\n",
-              L, w, w, dx, MechBreakModes[GetParam()], (int)steps, D, Fmax, Fmax / area, (long long)mech.NumBrokenPairs(), (long long)n_notch, (Eg + nsum[0]) / area / G0, (E0 + nsum[1]) / area / G0, plane[0] / area / G0,
-              plane[1] / area / G0);
+              L, w, w, dx, MechBreakModes[GetParam()], (int)steps, D, Fmax, Fmax / area, (long long)mech.NumBrokenPairs(), (long long)n_notch, (Eg + nsum[0]) / area / G0, (E0 + nsum[1]) / area / G0,
+              plane[0] / area / G0, plane[1] / area / G0);
   EXPECT_LE(F[0], 1e-3 * Fmax); // separated (residual bridging below 0.1 % of the peak)
   // The crack is not a perfect lattice plane: near the notch and the faces a few off-plane bonds
   // break too (measured at dx 0.2: 1.31 x the plane sum at 1 rank, 1.33 at 3 ranks: the path under
@@ -115,4 +115,5 @@ TEST_P(NotchedBar, SeparatesAlongOnePlane)
   EXPECT_NEAR(plane[0] / area / G0, 0.967, 0.05);
 }
 
-INSTANTIATE_TEST_SUITE_P(MechFracture, NotchedBar, ::testing::Values(MECH_BREAK_PASSES, MECH_BREAK_DURING), [](const ::testing::TestParamInfo<MechBreakMode> &i) { return std::string(MechBreakModes[i.param]); });
+INSTANTIATE_TEST_SUITE_P(MechFracture, NotchedBar, ::testing::Values(MECH_BREAK_PASSES, MECH_BREAK_DURING),
+                         [](const ::testing::TestParamInfo<MechBreakMode> &i) { return std::string(MechBreakModes[i.param]); });

@@ -30,7 +30,8 @@ TEST(MechHard, StiffnessContrast100Converges)
   ASSERT_EQ(mech.Setup(d, mat, opt), 0);
   ASSERT_EQ(mech.SetFreeStretch(-1e-3, [](const double *, int phase) { return phase == PHASE_PASTE; }), 0);
   ASSERT_EQ(mech.Relax(), 0);
-  PetscPrintf(PETSC_COMM_WORLD, "  contrast 100: %s after %d ADR iterations, residual %.3e of the load\n", MechConvergedReasonName(mech.Reason()), (int)mech.Iterations(), mech.ResidualNorm() / mech.LoadNorm());
+  PetscPrintf(PETSC_COMM_WORLD, "  contrast 100: %s after %d ADR iterations, residual %.3e of the load\n", MechConvergedReasonName(mech.Reason()), (int)mech.Iterations(),
+              mech.ResidualNorm() / mech.LoadNorm());
   EXPECT_EQ(mech.Reason(), MECH_CONVERGED_RTOL);
   // A stiff inclusion barely strains: its centre-to-surface displacement is << |s*| a.
   double loc = 0;
@@ -83,15 +84,17 @@ TEST_P(Avalanche, BreaksMostBondsAndStops)
   ASSERT_EQ(mech.ComputeDamage(), 0);
   PetscReal dmax;
   ASSERT_EQ(VecMax(mech.Damage(), nullptr, &dmax), 0);
-  PetscPrintf(PETSC_COMM_WORLD, "  avalanche (break mode %s): %lld of %lld pairs broke in the first pass, %lld more in %d further passes; max damage %.3f; residual %.2e of load\n", GetParam().name, (long long)first,
-              (long long)mech.NumBondPairs(), (long long)more, (int)passes, (double)dmax, mech.ResidualNorm() / std::max(mech.LoadNorm(), 1e-300));
+  PetscPrintf(PETSC_COMM_WORLD, "  avalanche (break mode %s): %lld of %lld pairs broke in the first pass, %lld more in %d further passes; max damage %.3f; residual %.2e of load\n", GetParam().name,
+              (long long)first, (long long)mech.NumBondPairs(), (long long)more, (int)passes, (double)dmax, mech.ResidualNorm() / std::max(mech.LoadNorm(), 1e-300));
   EXPECT_GT(first, mech.NumBondPairs() / 2);
   EXPECT_LT(passes, opt.max_passes);
   EXPECT_TRUE(std::isfinite(mech.ResidualNorm()));
   EXPECT_LE(dmax, 1.0);
 }
 
-INSTANTIATE_TEST_SUITE_P(MechHard, Avalanche, ::testing::Values(BreakVariant{MECH_BREAK_PASSES, false, "passes"}, BreakVariant{MECH_BREAK_DURING, false, "during_separate"}, BreakVariant{MECH_BREAK_DURING, true, "during_fused"}),
+INSTANTIATE_TEST_SUITE_P(MechHard, Avalanche,
+                         ::testing::Values(BreakVariant{MECH_BREAK_PASSES, false, "passes"}, BreakVariant{MECH_BREAK_DURING, false, "during_separate"},
+                                           BreakVariant{MECH_BREAK_DURING, true, "during_fused"}),
                          [](const ::testing::TestParamInfo<BreakVariant> &i) { return std::string(i.param.name); });
 
 TEST(MechHard, ErrorsAreCollectiveAndClear)

@@ -53,7 +53,7 @@ TEST(MechHygral, ExactFieldHasZeroBondForceAndThetaThreeSstar)
     for (PetscInt i = 0; i < d.n_owned; ++i)
       for (int a = 0; a < 3; ++a) u[3 * i + a] = kStar * (d.x[3 * i + a] - x0[a]);
     ASSERT_EQ(mech.SetDisplacement(u.data()), 0);
-    const BondConstants bc = mat.Constants(d.delta, d.calibration);
+    const BondConstants bc    = mat.Constants(d.delta, d.calibration);
     const double        scale = bc.c[BOND_PASTE] * std::fabs(kStar) * d.volume;
     double              fmax;
     ASSERT_EQ(mech.MaxBondForce(&fmax), 0);
@@ -115,7 +115,7 @@ PetscErrorCode SolveFromZero(MPI_Comm comm, const Case &c, double rtol, AdrResul
         e               = std::max(e, std::fabs(mech.State()[4 * i + a] - ue));
         m               = std::max(m, std::fabs(ue));
       }
-  res->err = mechtest::GlobalMax(comm, e) / mechtest::GlobalMax(comm, m);
+  res->err                    = mechtest::GlobalMax(comm, e) / mechtest::GlobalMax(comm, m);
   const std::vector<double> u = mechtest::OwnedDisplacement(d, mech);
   PetscCall(mechtest::GatherNatural(d, u.data(), 3, &res->u_natural));
   PetscFunctionReturn(0);

@@ -42,10 +42,10 @@ void ReferenceForce(const Domain &d, const Materials &mat, std::vector<double> *
 {
   double sum = 0;
   for (const StencilEntry &e : d.stencil.entries) sum += e.beta * e.length * d.volume;
-  *cal = d.geom.calibrate ? M_PI * std::pow(d.delta, 4) / sum : 1.0;
-  const double cp = 12 * mat.paste.E / (M_PI * std::pow(d.delta, 4)) * *cal;
-  const double ca = 12 * mat.agg.E / (M_PI * std::pow(d.delta, 4)) * *cal;
-  const double c[3] = {cp, ca, 2 * cp * ca / (cp + ca) * mat.itz.stiffness_factor};
+  *cal               = d.geom.calibrate ? M_PI * std::pow(d.delta, 4) / sum : 1.0;
+  const double cp    = 12 * mat.paste.E / (M_PI * std::pow(d.delta, 4)) * *cal;
+  const double ca    = 12 * mat.agg.E / (M_PI * std::pow(d.delta, 4)) * *cal;
+  const double c[3]  = {cp, ca, 2 * cp * ca / (cp + ca) * mat.itz.stiffness_factor};
   auto         sstar = [&](PetscInt l) { return d.phase[l] == PHASE_PASTE ? kFreeStretch : 0.0; };
   f->assign(3 * (size_t)d.n_owned, 0.0);
   fabs_sum->assign((size_t)d.n_owned, 0.0);
@@ -99,7 +99,7 @@ TEST(MechKernels, PortableAvx512AndPairOnceAgainstScalarReference)
   ReferenceForce(d, mat, &fref, &fabs_sum, &cal);
   EXPECT_NEAR(cal / d.calibration, 1.0, 1e-14) << "calibration factor";
 
-  const MechKernel kernels[3] = {MECH_KERNEL_BOTH_ENDS_PORTABLE, MECH_KERNEL_BOTH_ENDS, MECH_KERNEL_PAIR_ONCE};
+  const MechKernel    kernels[3] = {MECH_KERNEL_BOTH_ENDS_PORTABLE, MECH_KERNEL_BOTH_ENDS, MECH_KERNEL_PAIR_ONCE};
   std::vector<double> f[3];
   bool                avx[3];
   for (int v = 0; v < 3; ++v) ASSERT_EQ(KernelForce(d, mat, kernels[v], &f[v], &avx[v]), 0);

@@ -19,8 +19,8 @@ TEST(MechLame, SphereInSphereShrinkage)
   PetscReal dx = 0.3, bound = 0.12; // measured at dx 0.3: rms 10.2 % (matrix), 7.6 % (inclusion)
   PetscOptionsGetReal(nullptr, nullptr, "-lame_dx", &dx, nullptr);
   PetscOptionsGetReal(nullptr, nullptr, "-lame_bound", &bound, nullptr);
-  const double a = 1.5, b = 4.5, eps = -1e-3;
-  const double side = 2 * b + 2 * dx, c = 0.5 * side;
+  const double          a = 1.5, b = 4.5, eps = -1e-3;
+  const double          side = 2 * b + 2 * dx, c = 0.5 * side;
   mechtest::SpherePhase sph;
   sph.c[0] = sph.c[1] = sph.c[2] = c;
   sph.a                          = a;
@@ -47,7 +47,7 @@ TEST(MechLame, SphereInSphereShrinkage)
   // and the RMS error relative to the RMS exact value.
   double loc[8] = {0}; // max err m, max exact m, max err i, max exact i, sum err^2 m, sum ex^2 m, sum err^2 i, sum ex^2 i
   for (PetscInt i = 0; i < d.n_owned; ++i) {
-    const double *x = &d.x[3 * i];
+    const double *x     = &d.x[3 * i];
     const double  r3[3] = {x[0] - c, x[1] - c, x[2] - c};
     const double  r     = std::sqrt(r3[0] * r3[0] + r3[1] * r3[1] + r3[2] * r3[2]);
     if (r > b || r < 1e-12) continue;
@@ -68,8 +68,8 @@ TEST(MechLame, SphereInSphereShrinkage)
   MPI_Allreduce(loc, mx, 4, MPI_DOUBLE, MPI_MAX, PETSC_COMM_WORLD);
   MPI_Allreduce(loc + 4, sm, 4, MPI_DOUBLE, MPI_SUM, PETSC_COMM_WORLD);
   const double em = mx[0] / mx[1], ei = mx[2] / mx[3], rm = std::sqrt(sm[0] / sm[1]), ri = std::sqrt(sm[2] / sm[3]);
-  PetscPrintf(PETSC_COMM_WORLD, "  Lame dx %g (m 3.015): p = %.3f MPa; matrix elastic u_r error max %.2f %% rms %.2f %%; inclusion u_r error max %.2f %% rms %.2f %%; %d ADR iterations, %.1f s\n", dx, p, 100 * em,
-              100 * rm, 100 * ei, 100 * ri, (int)mech.Iterations(), t1 - t0);
+  PetscPrintf(PETSC_COMM_WORLD, "  Lame dx %g (m 3.015): p = %.3f MPa; matrix elastic u_r error max %.2f %% rms %.2f %%; inclusion u_r error max %.2f %% rms %.2f %%; %d ADR iterations, %.1f s\n", dx,
+              p, 100 * em, 100 * rm, 100 * ei, 100 * ri, (int)mech.Iterations(), t1 - t0);
   EXPECT_NEAR(p, 19.3, 0.05);
   EXPECT_LE(rm, bound);
   EXPECT_LE(ri, bound);

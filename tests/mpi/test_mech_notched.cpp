@@ -29,24 +29,23 @@ using namespace pdshrink;
 TEST(MechNotched, PeakLoadConvergesWithDx)
 {
   notched::Study st; // L 3.6, w 1.2, a 0.3, m 3.015, hmin 0.25 %, stop at 0.5 x peak
-  st.mech.break_mode = MECH_BREAK_DURING;
+  st.mech.break_mode               = MECH_BREAK_DURING;
   const std::vector<double>    dxs = {0.3, 0.15, 0.1};
   std::vector<notched::Result> rs;
-  const PasteParams           &pp  = st.mat.paste;
-  const double                 sig = std::sqrt(pp.E / (1 - pp.nu * pp.nu) * pp.G0) / (std::sqrt(M_PI * st.a) * notched::TadaSENT(st.a / st.w));
+  const PasteParams           &pp   = st.mat.paste;
+  const double                 sig  = std::sqrt(pp.E / (1 - pp.nu * pp.nu) * pp.G0) / (std::sqrt(M_PI * st.a) * notched::TadaSENT(st.a / st.w));
   const double                 area = st.w * st.w;
   for (double dx : dxs) {
     notched::Result r;
     ASSERT_EQ(notched::Run(PETSC_COMM_WORLD, st, dx, &r), 0);
     PetscPrintf(PETSC_COMM_WORLD, "  dx %-5g delta/a %.3f points %5lld: peak %.5f N (bracket +%.3f %%), sigma %.3f MPa = %.4f x LEFM(Tada), P_C' %.4f N, P/P_C' %.4f, steps %d, %.1f s\n", dx,
-                r.delta / st.a, (long long)r.points, r.peak, 100 * (r.peak_hi / r.peak - 1), r.peak / area, r.peak / area / sig, r.P_compliance, r.peak / r.P_compliance, (int)r.steps,
-                r.seconds);
+                r.delta / st.a, (long long)r.points, r.peak, 100 * (r.peak_hi / r.peak - 1), r.peak / area, r.peak / area / sig, r.P_compliance, r.peak / r.P_compliance, (int)r.steps, r.seconds);
     rs.push_back(r);
   }
   for (const auto &r : rs) {
-    EXPECT_TRUE(r.reached_stop);                 // the crack ran: force below half the peak
-    EXPECT_LT(r.peak_hi / r.peak - 1, 0.01);     // peak bracketed to < 1 %
-    EXPECT_GT(r.broken_pairs, r.notch_pairs);    // bonds broke beyond the notch
+    EXPECT_TRUE(r.reached_stop);              // the crack ran: force below half the peak
+    EXPECT_LT(r.peak_hi / r.peak - 1, 0.01);  // peak bracketed to < 1 %
+    EXPECT_GT(r.broken_pairs, r.notch_pairs); // bonds broke beyond the notch
     // LEFM load of the same BCs from the compliance: clamping raises it above the Tada (free
     // rotation) load 21.75 N by 7 .. 12 % (measured 23.3 .. 24.5 N for dx 0.3 .. 0.05); band
     // [1.0, 1.15] x Tada.

@@ -38,8 +38,8 @@ TEST(MechZeroLoad, ConvergesAtOnceWithUZero)
     for (PetscInt i = 0; i < d.n_owned; ++i)
       for (int a = 0; a < 3; ++a) u0[3 * i + a] = 1e-4 * std::sin(3.0 * d.x[3 * i + a] + a);
     ASSERT_EQ(mech.SetDisplacement(u0.data()), 0);
-    PetscInt   passes = 0;
-    PetscInt64 nb     = -1;
+    PetscInt         passes  = 0;
+    PetscInt64       nb      = -1;
     const PetscInt64 sweeps0 = mech.ForceSweeps();
     ASSERT_EQ(mech.RelaxAndBreak(&passes, &nb), 0);
     EXPECT_EQ(mech.Reason(), MECH_CONVERGED_ZERO_LOAD);
@@ -66,7 +66,7 @@ TEST(MechZeroLoad, PrescribedZeroIsZeroLoadButABodyForceIsNot)
   opt.rtol = 1e-6;
   Mechanics mech;
   ASSERT_EQ(mech.Setup(d, mat, opt), 0);
-  MechRegion   left;
+  MechRegion left;
   left.hi[0]           = d.delta;
   const double zero[3] = {0, 0, 0};
   ASSERT_EQ(mech.AddDisplacementBC(left, 7u, zero), 0);
@@ -83,7 +83,7 @@ TEST(MechZeroLoad, PrescribedZeroIsZeroLoadButABodyForceIsNot)
   // A nonzero prescribed displacement is a load too.
   ASSERT_EQ(mech.ClearLoads(), 0);
   MechRegion right;
-  right.lo[0]         = 1.8 - d.delta;
+  right.lo[0]          = 1.8 - d.delta;
   const double pull[3] = {1e-4, 0, 0};
   ASSERT_EQ(mech.AddDisplacementBC(left, 7u, zero), 0);
   ASSERT_EQ(mech.AddDisplacementBC(right, 1u, pull), 0);

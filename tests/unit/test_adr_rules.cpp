@@ -35,8 +35,8 @@ TEST(AdrRules, DampingQuotientAndCap)
 
 TEST(AdrRules, StiffnessSumsAndVelocityStep)
 {
-  const int           n = 11; // one full lane block and a partial one
-  std::vector<double> f(3 * n), fp(3 * n), v(3 * n), u4(4 * n, 0.0), lam(n), X(3 * n, 0.0);
+  const int            n = 11; // one full lane block and a partial one
+  std::vector<double>  f(3 * n), fp(3 * n), v(3 * n), u4(4 * n, 0.0), lam(n), X(3 * n, 0.0);
   std::vector<uint8_t> fixed(3 * n, 0), active(n, 1), fm(3 * (n / kAdrLanes + 1)), am(n / kAdrLanes + 1);
   double               num = 0, den = 0, rmax = 0;
   for (int i = 0; i < n; ++i) {
@@ -65,7 +65,7 @@ TEST(AdrRules, StiffnessSumsAndVelocityStep)
   S.Total(1, &h, &l);
   EXPECT_NEAR(h, den, 1e-14 * den);
   // Velocity step with c = 0.7, then the first step of a (warm) start.
-  const double c = 0.7, a = (2 - c) / (2 + c), b = 2 / (2 + c);
+  const double        c = 0.7, a = (2 - c) / (2 + c), b = 2 / (2 + c);
   std::vector<double> v1 = v, u1 = u4;
   AdrLaneSums<6>      S6;
   const double        xbar[3] = {0, 0, 0};
@@ -110,7 +110,7 @@ struct Chain {
   // ADR from the current u (warm start); returns the iterations.
   int Relax()
   {
-    const double xbar[3] = {0, 0, 0};
+    const double   xbar[3] = {0, 0, 0};
     AdrLaneSums<6> S6;
     bool           first = true;
     int            below = 0;
@@ -146,7 +146,7 @@ struct Chain {
 
 TEST(AdrRules, ChainReachesExactEquilibriumBeforeAndAfterABreak)
 {
-  Chain ch;
+  Chain     ch;
   const int it1 = ch.Relax();
   ASSERT_GT(it1, 0);
   const double e1 = ch.Error();

@@ -15,12 +15,10 @@ namespace {
 // Composite 8-point Gauss-Legendre on [a,b] with `panels` equal panels.
 double Integrate(const std::function<double(double)> &f, double a, double b, int panels)
 {
-  static const double xi[4] = {0.960289856497536231684, 0.796666477413626739592, 0.525532409916328985818,
-                               0.183434642495649804939};
-  static const double wi[4] = {0.101228536290376259153, 0.222381034453374470544, 0.313706645877887287338,
-                               0.362683783378361982965};
-  const double        h = (b - a) / panels;
-  double              s = 0;
+  static const double xi[4] = {0.960289856497536231684, 0.796666477413626739592, 0.525532409916328985818, 0.183434642495649804939};
+  static const double wi[4] = {0.101228536290376259153, 0.222381034453374470544, 0.313706645877887287338, 0.362683783378361982965};
+  const double        h     = (b - a) / panels;
+  double              s     = 0;
   for (int p = 0; p < panels; ++p) {
     const double c = a + (p + 0.5) * h;
     for (int k = 0; k < 4; ++k) s += wi[k] * (f(c - 0.5 * h * xi[k]) + f(c + 0.5 * h * xi[k]));
@@ -105,12 +103,7 @@ TEST(AnalyticDiffusion, SumRules)
   }
   // full 2D field of the finite cylinder
   for (double t : {5.0, 60.0, 600.0}) {
-    const double m2 = Integrate(
-                        [&](double r) {
-                          return r * Integrate([&](double z) { return FiniteCylinderField(r, z, kR, kH, kD, t); }, 0, kH, 24);
-                        },
-                        0, kR, 24) *
-                      2 / (kR * kR * kH);
+    const double m2 = Integrate([&](double r) { return r * Integrate([&](double z) { return FiniteCylinderField(r, z, kR, kH, kD, t); }, 0, kH, 24); }, 0, kR, 24) * 2 / (kR * kR * kH);
     EXPECT_LT(Rel(m2, FiniteCylinderMassFraction(kR, kH, kD, t)), 1e-8) << t;
     EXPECT_LT(Rel(1.0 - m2, FiniteCylinderMassLost(kR, kH, kD, t)), 1e-8) << t;
   }

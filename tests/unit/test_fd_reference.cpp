@@ -30,17 +30,16 @@ TEST(FdReference, LinearLimitMatchesAnalytic)
 {
   for (fdref::Geometry g : {fdref::FD_CYLINDER, fdref::FD_SLAB}) {
     fdref::FdOptions o;
-    o.geometry       = g;
-    o.cells          = 100;
-    o.grading        = 20;
-    o.dt_rel         = 0.005;
-    o.retention.eps  = 1e-30; // S = 1, k_r = 1: constant C = C(0), D = k/(mu C)
+    o.geometry      = g;
+    o.cells         = 100;
+    o.grading       = 20;
+    o.dt_rel        = 0.005;
+    o.retention.eps = 1e-30; // S = 1, k_r = 1: constant C = C(0), D = k/(mu C)
     fdref::FdReference fd(o);
     const double       C = Storage(o.retention, o.storage, 0.0), D = o.k / (o.mu * C);
     for (double t : {1.0, 10.0, 100.0, 300.0}) {
       ASSERT_TRUE(fd.AdvanceTo(t));
-      const double lost = g == fdref::FD_CYLINDER ? analytic::CylinderMassLost(o.length, D, t)
-                                                  : analytic::SlabMassLost(2 * o.length, D, t);
+      const double lost = g == fdref::FD_CYLINDER ? analytic::CylinderMassLost(o.length, D, t) : analytic::SlabMassLost(2 * o.length, D, t);
       // backward Euler at dt = 0.005 t: ~5e-4 relative (first order, measured)
       EXPECT_LT(Rel(fd.MassLoss() / (C * (o.P0 - o.P_env)), lost), 1.5e-3) << g << " t=" << t;
     }

@@ -15,12 +15,12 @@ TEST(Stencil, BulkCountsAndLatticeConstants)
   EXPECT_EQ(lin.entries.size(), 122u);
   EXPECT_NEAR(lin.bulk_sum_xi / std::pow(g.dx, 4), 230.93, 0.005);
   EXPECT_NEAR(M_PI * std::pow(g.Delta(), 4) / lin.bulk_sum_xi, 1.1241, 1e-4);
-  g.volume    = PV_FULL;
+  g.volume     = PV_FULL;
   Stencil full = Stencil::Build(g);
   EXPECT_EQ(full.entries.size(), 122u);
   EXPECT_NEAR(full.bulk_sum_xi / std::pow(g.dx, 4), 285.22, 0.005);
   EXPECT_NEAR(M_PI * std::pow(g.Delta(), 4) / full.bulk_sum_xi, 0.9102, 1e-4);
-  g.volume   = PV_LINEAR_EXTENDED;
+  g.volume    = PV_LINEAR_EXTENDED;
   Stencil ext = Stencil::Build(g);
   EXPECT_EQ(ext.entries.size(), 178u);
   // Mirror entries and partial-volume factors in [0,1].

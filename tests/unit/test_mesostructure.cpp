@@ -79,9 +79,9 @@ PetscErrorCode ProcessQuietly(MesoOptions *opt)
 // the specimen surface (400 samples per particle plus vertices).
 TEST(Mesostructure, FortyPercentAllShapesFiveSeeds)
 {
-  Specimen                              specimen;
-  std::map<int, std::vector<double>>    times;
-  std::mt19937_64                       rng(11);
+  Specimen                           specimen;
+  std::map<int, std::vector<double>> times;
+  std::mt19937_64                    rng(11);
   for (ShapeKind kind : kFive)
     for (PetscInt seed = 1; seed <= 5; seed++) {
       Mesostructure meso;
@@ -116,8 +116,7 @@ TEST(Mesostructure, FortyPercentAllShapesFiveSeeds)
   for (auto &kv : times) {
     std::vector<double> t = kv.second;
     std::sort(t.begin(), t.end());
-    std::printf("  %-13s %6.2f %6.2f %6.2f %6.2f %6.2f  (median %.2f)\n", ShapeKinds[kv.first], kv.second[0], kv.second[1], kv.second[2],
-                kv.second[3], kv.second[4], t[2]);
+    std::printf("  %-13s %6.2f %6.2f %6.2f %6.2f %6.2f  (median %.2f)\n", ShapeKinds[kv.first], kv.second[0], kv.second[1], kv.second[2], kv.second[3], kv.second[4], t[2]);
     EXPECT_LT(t.back(), 60.0);
   }
 }
@@ -148,7 +147,7 @@ TEST(Mesostructure, LocatorMatchesBruteForce)
   Specimen      specimen;
   Mesostructure meso;
   ASSERT_EQ(MesoGenerate(PETSC_COMM_WORLD, Options(SHAPE_CUBE, 2), specimen, &meso), 0);
-  const double dx = 0.2;
+  const double dx     = 0.2;
   long         points = 0, inside = 0, mismatches = 0;
   double       t_locate = 0.0;
   for (int k = 0; k < 90; k++)
@@ -172,8 +171,7 @@ TEST(Mesostructure, LocatorMatchesBruteForce)
   EXPECT_EQ(mismatches, 0);
   const double lattice_fraction = inside * dx * dx * dx / specimen.Volume();
   EXPECT_NEAR(lattice_fraction, meso.NominalFraction(specimen), 0.01);
-  std::printf("  lattice fraction %.4f (nominal %.4f), %.3f us per Locate\n", lattice_fraction, meso.NominalFraction(specimen),
-              1e6 * t_locate / points);
+  std::printf("  lattice fraction %.4f (nominal %.4f), %.3f us per Locate\n", lattice_fraction, meso.NominalFraction(specimen), 1e6 * t_locate / points);
   EXPECT_EQ(MesoPrintSummary(PETSC_COMM_WORLD, meso, specimen, lattice_fraction), 0);
   const double outside[3] = {100, 0, 0};
   EXPECT_EQ(meso.Locate(outside), -1);
@@ -198,8 +196,8 @@ TEST(Mesostructure, UnreachableFractionStopsWithinTimeBound)
 
 TEST(Mesostructure, NoneGivesHomogeneousPaste)
 {
-  Specimen      specimen;
-  MesoOptions   opt;
+  Specimen    specimen;
+  MesoOptions opt;
   opt.none = PETSC_TRUE;
   Mesostructure meso;
   ASSERT_EQ(MesoGenerate(PETSC_COMM_WORLD, opt, specimen, &meso), 0);
@@ -249,8 +247,7 @@ TEST(Mesostructure, OptionsDefaultsAndMix)
     Specimen      specimen;
     Mesostructure meso;
     ASSERT_EQ(MesoGenerate(PETSC_COMM_WORLD, opt, specimen, &meso), 0);
-    EXPECT_EQ(meso.particles.size(), (std::size_t)(std::lround(0.125 * specimen.Volume() / (M_PI * 64 / 6)) +
-                                                   std::lround(0.125 * specimen.Volume() / (M_PI * 8 / 6))));
+    EXPECT_EQ(meso.particles.size(), (std::size_t)(std::lround(0.125 * specimen.Volume() / (M_PI * 64 / 6)) + std::lround(0.125 * specimen.Volume() / (M_PI * 8 / 6))));
     EXPECT_DOUBLE_EQ(meso.particles.front().geometry.scale, 4.0 / 3.0);
   }
 }
@@ -362,9 +359,7 @@ TEST(Mesostructure, HDF5WriteReadBack)
     const hid_t d = H5Dopen2(file, name, H5P_DEFAULT);
     ASSERT_GE(d, 0) << name;
     const hid_t space = H5Dget_space(d);
-    EXPECT_EQ((std::size_t)H5Sget_simple_extent_npoints(space), std::strcmp(name, "/mesostructure/center") == 0 ? 3 * n
-                                                                 : std::strcmp(name, "/mesostructure/rotation") == 0 ? 9 * n
-                                                                                                                      : n);
+    EXPECT_EQ((std::size_t)H5Sget_simple_extent_npoints(space), std::strcmp(name, "/mesostructure/center") == 0 ? 3 * n : std::strcmp(name, "/mesostructure/rotation") == 0 ? 9 * n : n);
     H5Sclose(space);
     EXPECT_GE(H5Dread(d, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, buf), 0);
     H5Dclose(d);

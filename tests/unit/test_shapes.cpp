@@ -103,9 +103,8 @@ TEST(Shapes, NumericalSphericityMatchesClosedForms)
 {
   const double s5 = std::sqrt(5.0), phi = 0.5 * (1 + s5);
   // Closed forms for edge a = 1: Psi = (4/3) pi r_in^3 / V.
-  auto         psi = [](double r, double v) { return 4.0 / 3.0 * M_PI * r * r * r / v; };
-  const double exact[] = {1.0, psi(0.5, 1.0), psi(1.0 / std::sqrt(6.0), std::sqrt(2.0) / 3.0),
-                          psi(0.5 * std::sqrt((25 + 11 * s5) / 10), (15 + 7 * s5) / 4),
+  auto         psi     = [](double r, double v) { return 4.0 / 3.0 * M_PI * r * r * r / v; };
+  const double exact[] = {1.0, psi(0.5, 1.0), psi(1.0 / std::sqrt(6.0), std::sqrt(2.0) / 3.0), psi(0.5 * std::sqrt((25 + 11 * s5) / 10), (15 + 7 * s5) / 4),
                           psi(phi * phi / (2 * std::sqrt(3.0)), 5 * (3 + s5) / 12)};
   const double paper[] = {1.0, 0.5236, 0.6046, 0.7547, 0.8288};
   for (int i = 0; i < 5; i++) {
@@ -177,7 +176,7 @@ TEST(Shapes, HullRejectsDegenerateInput)
 TEST(Shapes, RandomRotationIsUniformOnSO3)
 {
   std::mt19937_64 rng(42);
-  const int       n = 20000;
+  const int       n    = 20000;
   Mat3            mean = Mat3::Zero();
   double          zz   = 0.0;
   for (int i = 0; i < n; i++) {
@@ -197,9 +196,9 @@ TEST(Shapes, GJKTwoSpheresClosedForm)
   std::mt19937_64 rng(1);
   for (int i = 0; i < 200; i++) {
     const double   s1 = 0.3 + Uniform01(rng), s2 = 0.3 + Uniform01(rng);
-    const Particle a = Place(SHAPE_SPHERE, Vec3(0, 0, 0), RandomRotation(rng), s1);
-    const Vec3     c = RandomUnitVector(rng) * (4.0 * Uniform01(rng));
-    const Particle b = Place(SHAPE_SPHERE, c, RandomRotation(rng), s2);
+    const Particle a     = Place(SHAPE_SPHERE, Vec3(0, 0, 0), RandomRotation(rng), s1);
+    const Vec3     c     = RandomUnitVector(rng) * (4.0 * Uniform01(rng));
+    const Particle b     = Place(SHAPE_SPHERE, c, RandomRotation(rng), s2);
     const double   exact = c.norm() - 1.5 * (s1 + s2);
     const auto     r     = GJKDistance(a, b);
     if (exact > 1e-12) {
@@ -231,7 +230,7 @@ TEST(Shapes, GJKAlignedCubesAndSphereCubeClosedForm)
       EXPECT_TRUE(OverlapSAT(p, q));
     }
     // Sphere of radius 1.5 s against the cube: distance of the centre to the box minus radius.
-    const Particle sph   = Place(SHAPE_SPHERE, Vec3(0.1, -0.2, 0.3) + d, Mat3::Identity(), 0.5);
+    const Particle sph    = Place(SHAPE_SPHERE, Vec3(0.1, -0.2, 0.3) + d, Mat3::Identity(), 0.5);
     const double   exact2 = d.cwiseAbs().unaryExpr([a](double t) { return std::fmax(0.0, t - 0.5 * a); }).norm() - 0.75;
     const auto     r2     = GJKDistance(p, sph);
     if (exact2 > 1e-9) {
@@ -310,24 +309,23 @@ TEST(Shapes, ExactTestsAgreeWithSampling)
   RecordProperty("overlap_by_sampling", n_overlap_sampled);
   RecordProperty("separated", n_separated);
   RecordProperty("shallow_overlaps_missed_by_sampling", n_shallow);
-  std::printf("  sampled overlaps %d, separated %d, overlaps too shallow for sampling %d, worst sampled-minus-exact distance %.4f mm\n",
-              n_overlap_sampled, n_separated, n_shallow, worst_gap_err);
+  std::printf("  sampled overlaps %d, separated %d, overlaps too shallow for sampling %d, worst sampled-minus-exact distance %.4f mm\n", n_overlap_sampled, n_separated, n_shallow, worst_gap_err);
 }
 
 TEST(Shapes, SurfaceGapMatchesSampling)
 {
-  Specimen        cyl;
-  Specimen        box;
+  Specimen cyl;
+  Specimen box;
   box.type = SPECIMEN_BOX;
   box.lx = 8, box.ly = 6, box.lz = 10;
   std::mt19937_64 rng(4);
   for (ShapeKind k : kFive)
     for (const Specimen *s : {&cyl, &box})
       for (int rep = 0; rep < 20; rep++) {
-        const Vec3 c = s->type == SPECIMEN_CYLINDER ? Vec3(3 * Uniform01(rng) - 1.5, 3 * Uniform01(rng) - 1.5, 2 + 14 * Uniform01(rng))
-                                                    : Vec3(2 + 4 * Uniform01(rng), 2 + 2 * Uniform01(rng), 2 + 6 * Uniform01(rng));
-        const Particle p   = Place(k, c, RandomRotation(rng));
-        const double   gap = SurfaceGap(p, *s);
+        const Vec3     c       = s->type == SPECIMEN_CYLINDER ? Vec3(3 * Uniform01(rng) - 1.5, 3 * Uniform01(rng) - 1.5, 2 + 14 * Uniform01(rng))
+                                                              : Vec3(2 + 4 * Uniform01(rng), 2 + 2 * Uniform01(rng), 2 + 6 * Uniform01(rng));
+        const Particle p       = Place(k, c, RandomRotation(rng));
+        const double   gap     = SurfaceGap(p, *s);
         double         sampled = INFINITY;
         for (const Vec3 &x : SampleSurface(p, 4000, rng)) sampled = std::fmin(sampled, s->DistanceToSurface(x.data()));
         EXPECT_GE(sampled, gap - 1e-12) << ShapeKinds[k];

@@ -27,22 +27,22 @@ namespace fdref {
 enum Geometry { FD_CYLINDER, FD_SLAB };
 
 struct FdOptions {
-  Geometry        geometry   = FD_CYLINDER;
-  double          length     = 4.5;   // cylinder radius R or slab thickness L [mm]
-  int             cells      = 2000;  // finite-volume cells
-  double          grading    = 1000.0; // largest / smallest cell (smallest at the drying face)
-  double          k          = 1e-14; // intrinsic permeability [mm^2]
-  double          mu         = 1e-9;  // viscosity [MPa s]
-  double          P0         = 0.0;   // initial pressure [MPa]
-  double          P_env      = KelvinPressure(0.5, 293.15); // face pressure [MPa]
-  RetentionParams retention  = {};
-  StorageParams   storage    = {};
-  KrAverage       kr_average = KR_ARITHMETIC;
-  double          kr_slope_cap = 1e3;  // cap of dk_r/dP in the Jacobian [1/MPa]
-  double          dt_initial   = 1e-8; // first step [s]
-  double          dt_rel       = 0.02; // dt <= dt_rel * t
-  double          dS_max       = 0.02; // max |dS| per step
-  double          dt_max       = 200;  // [s]
+  Geometry        geometry     = FD_CYLINDER;
+  double          length       = 4.5;                         // cylinder radius R or slab thickness L [mm]
+  int             cells        = 2000;                        // finite-volume cells
+  double          grading      = 1000.0;                      // largest / smallest cell (smallest at the drying face)
+  double          k            = 1e-14;                       // intrinsic permeability [mm^2]
+  double          mu           = 1e-9;                        // viscosity [MPa s]
+  double          P0           = 0.0;                         // initial pressure [MPa]
+  double          P_env        = KelvinPressure(0.5, 293.15); // face pressure [MPa]
+  RetentionParams retention    = {};
+  StorageParams   storage      = {};
+  KrAverage       kr_average   = KR_ARITHMETIC;
+  double          kr_slope_cap = 1e3;   // cap of dk_r/dP in the Jacobian [1/MPa]
+  double          dt_initial   = 1e-8;  // first step [s]
+  double          dt_rel       = 0.02;  // dt <= dt_rel * t
+  double          dS_max       = 0.02;  // max |dS| per step
+  double          dt_max       = 200;   // [s]
   double          newton_rtol  = 1e-12; // max |residual| / max sum of |terms| of a cell, above round-off
   int             newton_max   = 40;
 };
@@ -94,11 +94,11 @@ public:
   bool AdvanceTo(double t_end)
   {
     while (t_ < t_end * (1 - 1e-15)) {
-      double dt = std::min({dt_, o_.dt_max, std::max(o_.dt_initial, o_.dt_rel * t_)});
+      double     dt      = std::min({dt_, o_.dt_max, std::max(o_.dt_initial, o_.dt_rel * t_)});
       const bool clipped = dt >= t_end - t_;
       if (clipped) dt = t_end - t_;
-      Pold_    = P_;
-      int its  = 0;
+      Pold_   = P_;
+      int its = 0;
       if (!Solve(dt, &its)) {
         P_.swap(Pold_);
         dt_ = 0.25 * dt;
@@ -178,16 +178,14 @@ private:
   {
     const int    N  = o_.cells;
     const double kr = EvaluateFlowPoint(o_.retention, o_.storage, P_[N - 1]).kr;
-    return trans_[N - 1] * BondRelativePermeability(o_.kr_average, kr, kr_env_, P_[N - 1], o_.P_env) *
-           (P_[N - 1] - o_.P_env);
+    return trans_[N - 1] * BondRelativePermeability(o_.kr_average, kr, kr_env_, P_[N - 1], o_.P_env) * (P_[N - 1] - o_.P_env);
   }
 
   /// Residual F (positive = storage gain exceeding inflow) and tridiagonal Jacobian (a sub, b diag,
   /// c super). Returns rho = max_i |F_i| / (rtol max_j s_j + e_i), converged at rho <= 1, with s_j
   /// the sum of |terms| of F_j and e_i the round-off of cell i's terms (a purely per-cell relative
   /// measure would stall in the nearly saturated cells, where k_r(P) is not smooth).
-  double Residual(double dt, const std::vector<double> &P, std::vector<double> &F, std::vector<double> *a,
-                  std::vector<double> *b, std::vector<double> *c)
+  double Residual(double dt, const std::vector<double> &P, std::vector<double> &F, std::vector<double> *a, std::vector<double> *b, std::vector<double> *c)
   {
     const int N = o_.cells;
     st_.resize(N);
@@ -207,8 +205,8 @@ private:
       const bool   bnd = f == N - 1;
       const double Pi = P[f], Pj = bnd ? o_.P_env : P[f + 1];
       const double kri = st_[f].kr, krj = bnd ? kr_env_ : st_[f + 1].kr;
-      const double kr  = BondRelativePermeability(o_.kr_average, kri, krj, Pi, Pj);
-      const double q   = trans_[f] * kr * (Pj - Pi); // flow into cell f
+      const double kr = BondRelativePermeability(o_.kr_average, kri, krj, Pi, Pj);
+      const double q  = trans_[f] * kr * (Pj - Pi);                               // flow into cell f
       const double eq = 8e-16 * trans_[f] * kr * (std::fabs(Pi) + std::fabs(Pj)); // round-off of q
       F[f] -= q;
       scale_[f] += std::fabs(q), floor_[f] += eq;

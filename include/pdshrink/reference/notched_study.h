@@ -43,31 +43,31 @@
 namespace notched {
 
 struct Study {
-  double L = 3.6, w = 1.2, a = 0.3; // gauge length, width = thickness, notch depth [mm]
-  double m = 3.015;                 // horizon factor [-]
-  double hmin = 2.5e-3;             // relative load step before the peak [-]
-  double hpost = 0.02;              // relative load step once P < 0.9 peak [-]
-  double eps = 1e-4;                // overshoot of the predicted next break [-]
-  double stop = 0.5;                // stop once P < stop x peak [-]
-  PetscInt max_steps = 3000;
-  bool     compliance = true;       // the two extra elastic solves of the LEFM compliance estimate
-  bool     verbose = false;         // print every step
+  double                L = 3.6, w = 1.2, a = 0.3; // gauge length, width = thickness, notch depth [mm]
+  double                m          = 3.015;        // horizon factor [-]
+  double                hmin       = 2.5e-3;       // relative load step before the peak [-]
+  double                hpost      = 0.02;         // relative load step once P < 0.9 peak [-]
+  double                eps        = 1e-4;         // overshoot of the predicted next break [-]
+  double                stop       = 0.5;          // stop once P < stop x peak [-]
+  PetscInt              max_steps  = 3000;
+  bool                  compliance = true;  // the two extra elastic solves of the LEFM compliance estimate
+  bool                  verbose    = false; // print every step
   pdshrink::Materials   mat;
-  pdshrink::MechOptions mech;       // break_mode set by the caller
+  pdshrink::MechOptions mech; // break_mode set by the caller
 };
 
 struct Result {
   double     dx = 0, delta = 0, lx = 0;
   PetscInt64 points = 0, bond_pairs = 0, notch_pairs = 0, broken_pairs = 0;
-  double     stiffness = 0;                     // elastic K = P/D of the notched bar [N/mm]
+  double     stiffness = 0;                                       // elastic K = P/D of the notched bar [N/mm]
   double     peak = 0, peak_hi = 0, peak_sampled = 0, D_peak = 0; // [N], [mm]
-  double     P_compliance = 0;                  // LEFM load, same BCs, G_c = G0 (0 when not computed) [N]
-  double     P_end = 0;                         // force at the last step [N]
-  double     G_diss = 0;                        // energy of the bonds broken by loading per ligament area w (w - a), / G0 [-]
-  double     K_minus = 0, K_plus = 0, K_center = 0; // elastic stiffnesses at a -/+ dx and a (rtol 1e-9) [N/mm]
-  PetscInt   steps = 0;
-  PetscInt64 sweeps = 0;                        // force sweeps (ADR work)
-  double     seconds = 0, seconds_peak = 0;       // total, peak search only [s]
+  double     P_compliance = 0;                                    // LEFM load, same BCs, G_c = G0 (0 when not computed) [N]
+  double     P_end        = 0;                                    // force at the last step [N]
+  double     G_diss       = 0;                                    // energy of the bonds broken by loading per ligament area w (w - a), / G0 [-]
+  double     K_minus = 0, K_plus = 0, K_center = 0;               // elastic stiffnesses at a -/+ dx and a (rtol 1e-9) [N/mm]
+  PetscInt   steps   = 0;
+  PetscInt64 sweeps  = 0;                   // force sweeps (ADR work)
+  double     seconds = 0, seconds_peak = 0; // total, peak search only [s]
   bool       reached_stop = false;
 };
 
@@ -86,8 +86,8 @@ inline double ObservedOrder(double h1, double h2, double h3, double F1, double F
 {
   const double d12 = F1 - F2, d23 = F2 - F3;
   if (d12 == 0 || d23 == 0 || (d12 > 0) != (d23 > 0)) return NAN;
-  const double q = std::fabs(d12 / d23);
-  auto         g = [&](double p) { return (std::pow(h1, p) - std::pow(h2, p)) / (std::pow(h2, p) - std::pow(h3, p)) - q; };
+  const double q  = std::fabs(d12 / d23);
+  auto         g  = [&](double p) { return (std::pow(h1, p) - std::pow(h2, p)) / (std::pow(h2, p) - std::pow(h3, p)) - q; };
   double       lo = 1e-6, hi = 20;
   if (g(lo) * g(hi) > 0) return NAN;
   for (int it = 0; it < 200; ++it) {
@@ -136,8 +136,8 @@ inline PetscErrorCode Geometry(MPI_Comm comm, const Study &st, double dx, int *n
 inline PetscErrorCode ElasticStiffness(const pdshrink::Domain &d, const Study &st, double lx, int ng, double a_cut, double D, const double *u0, double *K)
 {
   PetscFunctionBeginUser;
-  const double         x0 = 0.5 * lx;
-  pdshrink::Mechanics  mech;
+  const double          x0 = 0.5 * lx;
+  pdshrink::Mechanics   mech;
   pdshrink::MechOptions opt = st.mech;
   opt.rtol                  = std::min(opt.rtol, 1e-9); // K' is a difference of close stiffnesses
   opt.break_rtol            = std::max(opt.break_rtol, opt.rtol);
@@ -229,15 +229,15 @@ inline PetscErrorCode Run(MPI_Comm comm, const Study &st, double dx, Result *res
     sampled = std::max(sampled, P);
     if (r > 0 && P / r > peak_lo) peak_lo = P / r, D_peak = D / r;
     if (st.verbose)
-      PetscCall(PetscPrintf(comm, "    step %4d D %.6e mm P %.6e N ratio %.6f P/r %.6e broken %lld (+%lld) its %d\n", (int)k, D, P, r, r > 0 ? P / r : 0.0,
-                            (long long)mech.NumBrokenPairs(), (long long)nb, (int)mech.Iterations()));
+      PetscCall(PetscPrintf(comm, "    step %4d D %.6e mm P %.6e N ratio %.6f P/r %.6e broken %lld (+%lld) its %d\n", (int)k, D, P, r, r > 0 ? P / r : 0.0, (long long)mech.NumBrokenPairs(),
+                            (long long)nb, (int)mech.Iterations()));
     res->P_end = P;
     if (k > 1 && P < st.stop * peak_lo) {
       res->reached_stop = true;
       break;
     }
-    const double h    = (P < 0.9 * peak_lo) ? st.hpost : st.hmin;
-    double       Dn   = std::max(r > 0 ? D / r * (1 + st.eps) : 2 * D, D * (1 + h));
+    const double h  = (P < 0.9 * peak_lo) ? st.hpost : st.hmin;
+    double       Dn = std::max(r > 0 ? D / r * (1 + st.eps) : 2 * D, D * (1 + h));
     if (k > 1) Dn = std::min(Dn, 2 * D);
     peak_hi = std::max(peak_hi, P * Dn / D);
     D       = Dn;
