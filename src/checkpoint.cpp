@@ -10,24 +10,12 @@
 #include <unordered_set>
 
 #include "pdshrink/coupling.h"
+#include "pdshrink/h5id.h"
 #include "pdshrink/log.h"
 
 namespace pdshrink {
 
 namespace {
-/// Closes an HDF5 id on every path.
-struct H5Id {
-  hid_t id = -1;
-  herr_t (*close)(hid_t);
-  H5Id(hid_t i, herr_t (*c)(hid_t)) : id(i), close(c) {}
-  ~H5Id()
-  {
-    if (id >= 0) close(id);
-  }
-  H5Id(const H5Id &)            = delete;
-  H5Id &operator=(const H5Id &) = delete;
-};
-
 /// HDF5's own error stack off while a checked call runs (the caller reports the failure).
 struct H5Quiet {
   H5E_auto2_t func = nullptr;

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <system_error>
 
+#include "pdshrink/h5id.h"
 #include "pdshrink/log.h"
 #include "pdshrink_version.h"
 
@@ -19,21 +20,6 @@ int MakeDirs(const char *path)
   std::filesystem::create_directories(path, ec);
   return !ec && std::filesystem::is_directory(path, ec) ? 0 : -1;
 }
-
-/// An HDF5 identifier closed when it goes out of scope.
-struct H5Id {
-  hid_t id = -1;
-  herr_t (*close)(hid_t);
-  H5Id(hid_t i, herr_t (*c)(hid_t)) : id(i), close(c) {}
-  ~H5Id()
-  {
-    if (id >= 0) close(id);
-  }
-  H5Id(const H5Id &)            = delete;
-  H5Id &operator=(const H5Id &) = delete;
-        operator hid_t() const { return id; }
-  bool  ok() const { return id >= 0; }
-};
 
 /// Units and meaning of every field the output writes (README "Viewing the results").
 struct FieldInfo {
