@@ -318,26 +318,44 @@ PetscErrorCode Simulation::Progress(double t, bool force)
   PetscLogDouble now;
   PetscFunctionBeginUser;
   PetscCall(PetscTime(&now));
-  if (progress_t0_ <= 0 && t > t_start_) progress_t0_ = t, progress_wall0_ = now; // the run's first step
+  if (progress_t0_ <= 0 && t > t_start_) { // the run's first step
+    progress_t0_ = t, progress_wall0_ = now;
+    eta_eq0_ = eta_eq_seen_ = n_equilibria_, eta_sweeps0_ = eta_sweeps_seen_ = adr_its_;
+  }
+  if (n_equilibria_ > eta_eq_seen_) { // sweeps per equilibrium of the latest ones
+    eta_sweeps_per_eq_ = (double)(adr_its_ - eta_sweeps_seen_) / (double)(n_equilibria_ - eta_eq_seen_);
+    eta_eq_seen_ = n_equilibria_, eta_sweeps_seen_ = adr_its_;
+    if (topt_.coupling != COUPLING_FLOW_ONLY && mech_.NumBrokenPairs() == 0) eta_sweeps_uncracked_ = eta_sweeps_per_eq_;
+  }
   double dt_wall = now - last_progress_;
   PetscCallMPI(MPI_Bcast(&dt_wall, 1, MPI_DOUBLE, 0, comm_)); // one decision for all ranks
   if (!force && dt_wall < topt_.progress_interval) PetscFunctionReturn(0);
   last_progress_     = now;
   const double t_end = topt_.outputs.back(), elapsed = now - wall_start_;
-  // Time left. Drying slows down like a diffusion, so the coupling intervals and flow steps grow
-  // roughly geometrically: the rate is the wall time per unit of log t since this run's first
-  // step (the last window alone swings by orders of magnitude, since the cost comes in
-  // equilibria). Each output time still ahead forces an equilibrium, so the estimate is at least
-  // that many of this run's mean equilibria. Unknown (-1) until either is measurable.
-  double left = -1;
+  // Time left = equilibria still due x sweeps per equilibrium x wall per sweep (the wall is
+  // spent in force sweeps; the flow's share rides on the wall per sweep). Equilibria come when
+  // the S*P change reaches -time_mech_dsp, which drying makes about uniform in log t: the rate
+  // is the equilibria since this run's first step plus the fraction of -time_mech_dsp reached
+  // since the last one, per unit of log t; at least one per output time ahead. The sweeps per
+  // equilibrium are the latest equilibrium's, but at least kEtaCrackFactor times those of the
+  // last one before any bond broke (relaxing the cracking needs about 3x the sweeps, measured
+  // on the default and cube scenes). Unknown (-1) until a rate and a sweep cost are measured.
+  constexpr double kEtaCrackFactor = 3;
+  const PetscInt64 nb              = topt_.coupling == COUPLING_FLOW_ONLY ? 0 : mech_.NumBrokenPairs();
+  double           left            = -1;
   if (t < t_end && t > t_start_) {
-    if (t > 1.5 * progress_t0_) left = (now - progress_wall0_) / std::log(t / progress_t0_) * std::log(t_end / t);
-    const PetscInt eq = n_equilibria_ - n_equilibria_run0_;
-    if (eq > 0) left = std::max(left, (double)((PetscInt)topt_.outputs.size() - next_output_) * elapsed / eq);
+    const PetscInt dsweeps = adr_its_ - eta_sweeps0_;
+    if (t > progress_t0_ * (1 + 1e-9) && dsweeps > 0 && eta_sweeps_per_eq_ > 0) {
+      const double rate    = ((double)(n_equilibria_ - eta_eq0_) + std::min(1.0, eta_dsp_frac_)) / std::log(t / progress_t0_);
+      const double eq_left = std::max((double)((PetscInt)topt_.outputs.size() - next_output_), rate * std::log(t_end / t));
+      const double per_eq  = std::max(eta_sweeps_per_eq_, kEtaCrackFactor * eta_sweeps_uncracked_);
+      left                 = eq_left * per_eq * (now - progress_wall0_) / dsweeps;
+    } else if (topt_.coupling == COUPLING_FLOW_ONLY && t > 1.5 * progress_t0_) {
+      left = (now - progress_wall0_) / std::log(t / progress_t0_) * std::log(t_end / t);
+    }
   } else if (t >= t_end) left = 0;
   char left_s[32] = "?";
   if (left >= 0) std::snprintf(left_s, sizeof left_s, "~%.0f s", left);
-  const PetscInt64 nb = topt_.coupling == COUPLING_FLOW_ONLY ? 0 : mech_.NumBrokenPairs();
   PetscCall(PetscPrintf(comm_,
                         "t %9.4g s (%5.1f %%)  flow dt %8.3g s  steps %" PetscInt_FMT "  flow its %" PetscInt_FMT "/%" PetscInt_FMT "  equilibria %" PetscInt_FMT "  force sweeps %" PetscInt_FMT
                         "  broken %" PetscInt64_FMT "  wall %.1f s  left %s\n",
@@ -360,7 +378,9 @@ PetscErrorCode Simulation::CouplingCheck(double t, bool at_out, bool fs, const F
   const double ratio = g[1] / (0.25 * topt_.mech_dsp);
   interval_          = std::min(topt_.interval_max, interval_ * std::min(2.0, std::max(0.5, ratio > 0 ? 1.0 / std::sqrt(ratio) : 2.0)));
   sp_check_          = *sp;
+  eta_dsp_frac_      = g[0] / topt_.mech_dsp; // printing only (time-left estimate)
   if (fs || g[0] > topt_.mech_dsp || at_out) {
+    eta_dsp_frac_ = 0;
     PetscCall(PetscLogStagePush(g_log.stage_mech));
     PetscCall(Equilibrate(t, fs ? u_eq->data() : nullptr));
     PetscCall(PetscLogStagePop());

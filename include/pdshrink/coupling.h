@@ -137,12 +137,17 @@ private:
   PetscInt            adr_its_restart_ = 0; // sweeps done before the restart (progress counter)
   // A stop signal during an equilibrium ends the relaxation at its iterate: the checkpoint then
   // holds that iterate and u of the last equilibrium, and the restart finishes the equilibrium.
-  bool                     pending_eq_ = false;
-  std::vector<double>      u_prev_eq_; // u at the last completed equilibrium (3 per owned point)
-  PetscLogDouble           wall_start_ = 0, last_progress_ = 0, last_checkpoint_ = 0;
-  double                   t_start_ = 0, last_checkpoint_sim_ = 0, progress_t0_ = 0; // progress_t0_: first progress line's t in this run
-  PetscLogDouble           progress_wall0_    = 0;
-  PetscInt                 n_equilibria_run0_ = 0; // equilibria before this run (restart)
+  bool                pending_eq_ = false;
+  std::vector<double> u_prev_eq_; // u at the last completed equilibrium (3 per owned point)
+  PetscLogDouble      wall_start_ = 0, last_progress_ = 0, last_checkpoint_ = 0;
+  double              t_start_ = 0, last_checkpoint_sim_ = 0, progress_t0_ = 0; // progress_t0_: first progress line's t in this run
+  PetscLogDouble      progress_wall0_    = 0;
+  PetscInt            n_equilibria_run0_ = 0; // equilibria before this run (restart)
+  // Time-left estimate (printing only): equilibria and sweeps at the run's first step, the
+  // fraction of -time_mech_dsp reached since the last equilibrium, the last equilibria's sweeps
+  // per equilibrium and those of the last one before any bond broke.
+  PetscInt                 eta_eq0_ = 0, eta_sweeps0_ = 0, eta_eq_seen_ = 0, eta_sweeps_seen_ = 0;
+  double                   eta_dsp_frac_ = 0, eta_sweeps_per_eq_ = 0, eta_sweeps_uncracked_ = 0;
   std::vector<CrackReport> reports_;
   std::vector<double>      out_times_, out_water_loss_; // output times of this run and the water loss at each [s], [mm^3]
   FixedStressStats         fs_;
