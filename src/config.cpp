@@ -212,6 +212,10 @@ PetscErrorCode TimeProcessOptions(MPI_Comm comm, TimeOptions *opt)
     PetscOptionsReal("-fixed_stress_rtol", "Fixed-stress stop: max|P^{j+1} - P^j| <= rtol max|P| at the interval end [-], (0, 1)", "", opt->fixed_stress_rtol, &opt->fixed_stress_rtol, nullptr));
   PetscCall(PetscOptionsReal("-fixed_stress_K", "Modulus K of the fixed-stress term (alpha^2 S^2/K)(P^{j+1} - P^j)/dt [MPa], >= 0 (0: paste E/(3(1 - 2 nu)), 10000 MPa at defaults)", "",
                              opt->fixed_stress_K, &opt->fixed_stress_K, nullptr));
+  PetscCall(PetscOptionsEnum("-mech_extrapolate",
+                             "Start of each equilibrium: none (the last equilibrium's u) or linear (u extrapolated from the last two equilibria, linearly in S P: u_n + a (u_n - u_{n-1}), a the "
+                             "least-squares ratio of the S P change since equilibrium n to the change from n-1 to n, in [0, 4])",
+                             "", MechExtrapolates, (PetscEnum)opt->mech_extrapolate, (PetscEnum *)&opt->mech_extrapolate, nullptr));
   PetscCall(PetscOptionsBool("-fixed_stress_monitor", "Print the pressure change of every fixed-stress pass", "", opt->fixed_stress_monitor, &opt->fixed_stress_monitor, nullptr));
   PetscOptionsEnd();
   {

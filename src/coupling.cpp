@@ -9,7 +9,8 @@
 
 namespace pdshrink {
 
-const char *const CouplingKinds[] = {"two_way", "one_way", "flow_only", "CouplingKind", "COUPLING_", nullptr};
+const char *const CouplingKinds[]    = {"two_way", "one_way", "flow_only", "CouplingKind", "COUPLING_", nullptr};
+const char *const MechExtrapolates[] = {"none", "linear", "MechExtrapolate", "MECH_EXTRAPOLATE_", nullptr};
 
 namespace {
 volatile std::sig_atomic_t g_stop_signal = 0;
@@ -123,6 +124,7 @@ PetscErrorCode Simulation::Equilibrate(double t, const double *u_eq)
   if (u_eq) u_prev.assign(u_eq, u_eq + 3 * n);
   else PetscCall(LocalDisplacement(&u_prev));
   PetscCall(mech_.SetHygralInput(sp.data()));
+  if (!u_eq && topt_.mech_extrapolate == MECH_EXTRAPOLATE_LINEAR) PetscCall(ExtrapolateStart(sp));
   PetscInt   passes = 0;
   PetscInt64 nb     = 0;
   // A stop signal ends the relaxation at its current iterate (checked collectively every ADR
@@ -148,9 +150,43 @@ PetscErrorCode Simulation::Equilibrate(double t, const double *u_eq)
     PetscCall(mech_.SetDisplacement(u_now.data()));
     PetscCall(flow_.SetDilatationRate(theta_dot_.data()));
   }
+  if (topt_.mech_extrapolate == MECH_EXTRAPOLATE_LINEAR) PetscCall(RecordForExtrapolation());
   sp_eq_ = sp;
   t_eq_  = t;
   if (fopt_.crack_flow == CRACK_FLOW_CUBIC) PetscCall(UpdateCrackFlow());
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Simulation::ExtrapolateStart(const std::vector<double> &sp)
+{
+  PetscFunctionBeginUser;
+  if (x_count_ < 2) PetscFunctionReturn(0);
+  const PetscInt n      = dom_.n_owned;
+  double         loc[2] = {0, 0}, g[2];
+  for (PetscInt l = 0; l < n; ++l) {
+    const double d = sp_eq_[l] - xsp_older_[l];
+    loc[0] += (sp[l] - sp_eq_[l]) * d;
+    loc[1] += d * d;
+  }
+  PetscCallMPI(MPI_Allreduce(loc, g, 2, MPI_DOUBLE, MPI_SUM, comm_));
+  if (!(g[1] > 0)) PetscFunctionReturn(0);
+  const double        a = std::min(4.0, std::max(0.0, g[0] / g[1]));
+  std::vector<double> u(3 * n);
+  for (PetscInt i = 0; i < 3 * n; ++i) u[i] = xu_last_[i] + a * (xu_last_[i] - xu_older_[i]);
+  PetscCall(mech_.SetDisplacement(u.data()));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Simulation::RecordForExtrapolation()
+{
+  std::vector<double> u;
+  PetscFunctionBeginUser;
+  PetscCall(LocalDisplacement(&u));
+  u.resize(3 * dom_.n_owned);
+  std::swap(xu_older_, xu_last_);
+  xu_last_   = u;
+  xsp_older_ = sp_eq_;
+  ++x_count_;
   PetscFunctionReturn(0);
 }
 

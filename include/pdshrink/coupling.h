@@ -50,6 +50,12 @@ struct MesoPhases : PhaseFunction {
 enum CouplingKind { COUPLING_TWO_WAY, COUPLING_ONE_WAY, COUPLING_FLOW_ONLY };
 extern const char *const CouplingKinds[];
 
+/// Start of each equilibrium: the last one's u (none), or u extrapolated linearly in S P from the
+/// last two equilibria (linear): u_n + a (u_n - u_{n-1}), a the least-squares ratio of the S P
+/// change since equilibrium n to the change from n-1 to n, clamped to [0, 4].
+enum MechExtrapolate { MECH_EXTRAPOLATE_NONE, MECH_EXTRAPOLATE_LINEAR };
+extern const char *const MechExtrapolates[];
+
 struct TimeOptions {
   std::vector<double> outputs                     = {1800, 3600, 18000}; // output times [s]
   double              mech_dsp                    = 2.0;                 // re-equilibrate when max |Delta(S P)| exceeds this [MPa]
@@ -65,6 +71,7 @@ struct TimeOptions {
   double              fixed_stress_rtol           = 1e-6; // stop when max|P^{j+1} - P^j| <= rtol max|P| [-]
   double              fixed_stress_K              = 0;    // modulus K of the term alpha^2 S^2/K [MPa], 0 = paste E/(3(1 - 2 nu))
   PetscBool           fixed_stress_monitor        = PETSC_FALSE;
+  MechExtrapolate     mech_extrapolate            = MECH_EXTRAPOLATE_NONE; // start of each equilibrium
 };
 
 /// Statistics of the fixed-stress split over the run.
@@ -104,6 +111,10 @@ private:
   PetscErrorCode CouplingCheck(double t, bool at_out, bool fs, const FlowHistory &h_eq, FlowPass *pass, std::vector<double> *sp, std::vector<double> *u_eq);
   PetscErrorCode IterateFixedStress(double t, const FlowHistory &h_eq, FlowPass *pass, std::vector<double> *u_eq);
   PetscErrorCode UpdateCrackFlow();
+  /// -time_mech_extrapolate linear: move the state to the start extrapolated for the load sp (once
+  /// two equilibria are recorded); record u and S P of a completed equilibrium. Collective.
+  PetscErrorCode ExtrapolateStart(const std::vector<double> &sp);
+  PetscErrorCode RecordForExtrapolation();
   PetscErrorCode HygralInput(std::vector<double> *sp) const;
   PetscErrorCode WriteOutput(double t);
   PetscErrorCode WriteCheckpoint(double t);
@@ -137,8 +148,11 @@ private:
   PetscInt            adr_its_restart_ = 0; // sweeps done before the restart (progress counter)
   // A stop signal during an equilibrium ends the relaxation at its iterate: the checkpoint then
   // holds that iterate and u of the last equilibrium, and the restart finishes the equilibrium.
-  bool                     pending_eq_ = false;
-  std::vector<double>      u_prev_eq_; // u at the last completed equilibrium (3 per owned point)
+  bool                pending_eq_ = false;
+  std::vector<double> u_prev_eq_; // u at the last completed equilibrium (3 per owned point)
+  // -time_mech_extrapolate linear: u and S P of the last two completed equilibria of this run.
+  std::vector<double>      xu_last_, xu_older_, xsp_older_;
+  PetscInt                 x_count_    = 0;
   PetscLogDouble           wall_start_ = 0, last_progress_ = 0, last_checkpoint_ = 0;
   double                   t_start_ = 0, last_checkpoint_sim_ = 0, progress_t0_ = 0; // progress_t0_: first progress line's t in this run
   PetscLogDouble           progress_wall0_    = 0;
