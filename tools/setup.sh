@@ -31,11 +31,17 @@ deps() {
     echo "setup: all ${#want[@]} Debian packages present"
     return
   fi
-  local SUDO=""
+  local SUDO="" required=() optional=()
   [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+  for p in "${missing[@]}"; do
+    if [[ " ${VIEW_PACKAGES[*]} " == *" $p "* ]]; then optional+=("$p"); else required+=("$p"); fi
+  done
   echo "setup: installing ${missing[*]}"
   $SUDO env DEBIAN_FRONTEND=noninteractive apt-get update -q
-  $SUDO env DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends "${missing[@]}"
+  [ ${#required[@]} -eq 0 ] || $SUDO env DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends "${required[@]}"
+  # The viewing set is optional: without it the ParaView test skips with a message.
+  [ ${#optional[@]} -eq 0 ] || $SUDO env DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends "${optional[@]}" \
+    || echo "setup: the optional viewing packages (${optional[*]}) could not be installed; the ParaView test will be skipped"
 }
 
 build() {
