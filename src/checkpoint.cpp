@@ -102,27 +102,16 @@ H5Checked::~H5Checked()
 
 PetscErrorCode H5Checked::Check(bool ok, const char *what, const char *object) { return CheckAll(comm_, ok, PETSC_ERR_FILE_OPEN, "checkpoint %s: %s %s failed", path_.c_str(), what, object); }
 
-PetscErrorCode H5Checked::Create(MPI_Comm comm, const std::string &path)
+PetscErrorCode H5Checked::OpenFile(MPI_Comm comm, const std::string &path, bool create)
 {
   H5Quiet q;
   PetscFunctionBeginUser;
   comm_ = comm, path_ = path;
   H5Id       fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
   const bool ok = fapl.id >= 0 && H5Pset_fapl_mpio(fapl.id, comm, MPI_INFO_NULL) >= 0;
-  if (ok) file_ = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.id);
-  PetscCall(CheckAll(comm_, file_ >= 0, PETSC_ERR_FILE_OPEN, "cannot create checkpoint %s", path.c_str()));
-  PetscFunctionReturn(0);
-}
-
-PetscErrorCode H5Checked::Open(MPI_Comm comm, const std::string &path)
-{
-  H5Quiet q;
-  PetscFunctionBeginUser;
-  comm_ = comm, path_ = path;
-  H5Id       fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
-  const bool ok = fapl.id >= 0 && H5Pset_fapl_mpio(fapl.id, comm, MPI_INFO_NULL) >= 0;
-  if (ok) file_ = H5Fopen(path.c_str(), H5F_ACC_RDONLY, fapl.id);
-  PetscCall(CheckAll(comm_, file_ >= 0, PETSC_ERR_USER_INPUT, "-time_restart %s is not a readable HDF5 file", path.c_str()));
+  if (ok) file_ = create ? H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.id) : H5Fopen(path.c_str(), H5F_ACC_RDONLY, fapl.id);
+  if (create) PetscCall(CheckAll(comm_, file_ >= 0, PETSC_ERR_FILE_OPEN, "cannot create checkpoint %s", path.c_str()));
+  else PetscCall(CheckAll(comm_, file_ >= 0, PETSC_ERR_USER_INPUT, "-time_restart %s is not a readable HDF5 file", path.c_str()));
   PetscFunctionReturn(0);
 }
 

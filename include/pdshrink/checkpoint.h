@@ -49,8 +49,8 @@ public:
   H5Checked &operator=(const H5Checked &) = delete;
   ~H5Checked();
   /// Create (truncate) or open read-only, with MPI-IO on comm. Collective.
-  PetscErrorCode Create(MPI_Comm comm, const std::string &path);
-  PetscErrorCode Open(MPI_Comm comm, const std::string &path);
+  PetscErrorCode Create(MPI_Comm comm, const std::string &path) { return OpenFile(comm, path, true); }
+  PetscErrorCode Open(MPI_Comm comm, const std::string &path) { return OpenFile(comm, path, false); }
   /// Close and check that everything reached the file. Collective.
   PetscErrorCode Close();
   /// After a failed write: close without caring what reaches the file (collective, no error).
@@ -81,6 +81,7 @@ public:
   PetscErrorCode ReadString(const char *group, const char *name, std::string *v);
 
 private:
+  PetscErrorCode OpenFile(MPI_Comm comm, const std::string &path, bool create);
   PetscErrorCode Check(bool ok, const char *what, const char *object);
   MPI_Comm       comm_ = MPI_COMM_NULL;
   std::string    path_;
