@@ -240,6 +240,8 @@ PetscErrorCode TimeProcessOptions(MPI_Comm comm, TimeOptions *opt)
     PetscCheck(std::isfinite(opt->outputs[i]), comm, PETSC_ERR_USER_INPUT, "-time_outputs must be finite, got %g", opt->outputs[i]);
     PetscCheck(i == 0 || opt->outputs[i] > opt->outputs[i - 1], comm, PETSC_ERR_USER_INPUT, "-time_outputs must increase, got %g after %g", opt->outputs[i], opt->outputs[i - 1]);
   }
+  RecordOption("time_", "outputs", OptionListText(opt->outputs.data(), opt->outputs.size())); // the whole list, given or default
+  RecordOption("time_", "restart", opt->restart);                                             // -time_restart or its alias -restart
   PetscCall(CheckRange(comm, "-time_mech_dsp", opt->mech_dsp, "(0, inf)", "MPa"));
   PetscCall(CheckRange(comm, "-time_interval_initial", opt->interval_initial, "(0, inf)", "s"));
   PetscCall(CheckRange(comm, "-time_interval_max", opt->interval_max, "[0, inf)", "s"));

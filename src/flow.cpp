@@ -170,6 +170,19 @@ PetscErrorCode Flow::Setup(const Domain &d, const Materials &mat, const FlowOpti
   }
   PetscCall(KSPSetTolerances(ksp_, 1e-8, PETSC_DEFAULT, PETSC_DEFAULT, 1000));
   PetscCall(KSPSetFromOptions(ksp_));
+  { // the flow KSP reads its own options: record the ones it resolved
+    PC        pc;
+    KSPType   kt;
+    PCType    pt;
+    PetscReal rtol, atol, dtol;
+    PetscInt  maxit;
+    PetscCall(KSPGetPC(ksp_, &pc));
+    PetscCall(KSPGetType(ksp_, &kt));
+    PetscCall(PCGetType(pc, &pt));
+    PetscCall(KSPGetTolerances(ksp_, &rtol, &atol, &dtol, &maxit));
+    RecordOption("flow_", "ksp_type", kt), RecordOption("flow_", "pc_type", pt), RecordOption("flow_", "ksp_max_it", std::to_string((long long)maxit));
+    RecordOption("flow_", "ksp_rtol", OptionText(rtol)), RecordOption("flow_", "ksp_atol", OptionText(atol)), RecordOption("flow_", "ksp_divtol", OptionText(dtol));
+  }
 
   // Saturated initial state.
   P_.assign(nloc, 0.0);

@@ -8,6 +8,7 @@
 
 #include "pdshrink/h5id.h"
 #include "pdshrink/log.h"
+#include "pdshrink/option_registry.h"
 #include "pdshrink_version.h"
 
 namespace pdshrink {
@@ -626,9 +627,18 @@ PetscErrorCode Output::WriteOptionsAttribute(hid_t file)
   char *copts = nullptr;
   PetscFunctionBeginUser;
   PetscCall(PetscOptionsGetAll(nullptr, &copts));
-  const int ok = StringAttr(file, "options", copts ? copts : "") >= 0;
+  int ok = StringAttr(file, "options", copts ? copts : "") >= 0;
   PetscCall(PetscFree(copts));
   PetscCall(Collective(ok, "writing the options attribute of", h5_path_));
+  // Every option as the run resolved it (defaults included): one string attribute per option
+  // name (no leading '-') on /options, rank 0's values on every rank (a collective write).
+  std::vector<RecordedOptionValue> all;
+  PetscCall(RecordedOptionsOfRank0(dom_->comm, &all));
+  if (H5Lexists(file, "/options", H5P_DEFAULT) > 0) ok = H5Ldelete(file, "/options", H5P_DEFAULT) >= 0; // append: this run's options
+  H5Id g(ok ? H5Gcreate2(file, "/options", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT) : -1, H5Gclose);
+  ok = g.ok();
+  for (const RecordedOptionValue &r : all) ok = ok && StringAttr(g, r.name.c_str(), r.value) >= 0;
+  PetscCall(Collective(ok, "writing /options of", h5_path_));
   PetscFunctionReturn(0);
 }
 

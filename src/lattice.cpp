@@ -54,6 +54,11 @@ PetscErrorCode GeomProcessOptions(MPI_Comm comm, GeomOptions *opt)
       s.drying_faces |= DryFaceBits[faces[f]];
     }
   }
+  for (int f = 0; !set_faces && f < (int)(sizeof DryFaceBits / sizeof DryFaceBits[0]); ++f) // the default as its name
+    if (DryFaceBits[f] == s.drying_faces) {
+      RecordOption("geom_", "dry_faces", DryFaces[f]);
+      break;
+    }
   PetscCall(CheckRange(comm, "-geom_dx", opt->dx, "(0, inf)", "mm"));
   PetscCall(CheckRange(comm, "-geom_m", opt->m, "[1, 10]", "", "-geom_m is the horizon over dx; a horizon below dx has no bonds"));
   PetscCall(CheckRange(comm, "-geom_shell_layers", (double)opt->shell_layers, "[0, 20]"));

@@ -426,6 +426,15 @@ PetscErrorCode MesoProcessOptions(MPI_Comm comm, MesoOptions *opt, double dx)
   PetscCheck(!want_hull || set_file || !opt->vertex_file.empty(), comm, PETSC_ERR_USER_INPUT, "-meso_shape hull needs -meso_vertex_file FILE");
   PetscCheck(want_hull || !set_file, comm, PETSC_ERR_USER_INPUT, "-meso_vertex_file is given but no shape is hull");
   if (set_file) opt->vertex_file = file;
+  { // the resolved lists (the array options record only what was given)
+    std::vector<int> kinds(opt->shapes.begin(), opt->shapes.end());
+    RecordOption("meso_", "shapes", OptionListText(ShapeKinds, kinds.data(), kinds.size()));
+    if (kinds.size() == 1) RecordOption("meso_", "shape", ShapeKinds[kinds[0]]);
+    RecordOption("meso_", "shape_fractions", OptionListText(opt->shape_fractions.data(), opt->shape_fractions.size()));
+    RecordOption("meso_", "grading_sizes", OptionListText(opt->grading_sizes.data(), opt->grading_sizes.size()));
+    RecordOption("meso_", "grading_fractions", OptionListText(opt->grading_fractions.data(), opt->grading_fractions.size()));
+    RecordOption("meso_", "vertex_file", opt->vertex_file);
+  }
   if (want_hull) PetscCall(MesoReadVertexFile(comm, opt->vertex_file, &opt->hull_points));
   PetscFunctionReturn(0);
 }

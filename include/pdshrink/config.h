@@ -10,6 +10,7 @@
 #include "pdshrink/materials.h"
 #include "pdshrink/mechanics.h"
 #include "pdshrink/mesostructure.h"
+#include "pdshrink/option_registry.h"
 #include "pdshrink/partition.h"
 
 namespace pdshrink {

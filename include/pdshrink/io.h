@@ -12,6 +12,8 @@
 ///   /grid/phase, /grid/specimen  the same on the structured lattice box (nk x nj x ni; -1 / 0 off the lattice)
 ///   /steps/000000/<field>        time series; attribute "time" [s] on each step group
 ///   /steps/000000/grid/<field>   the step's fields on the box, NaN off the specimen
+///   /options                     one string attribute per option (name without '-') with the value the
+///                                run used, defaults included (lists comma-separated: time_outputs "60,300")
 /// Two XDMF files index it: <prefix>.xmf (points, one Polyvertex cell per point) and
 /// <prefix>_grid.xmf (3DCoRectMesh of the box, for Slice, Contour and volume rendering).
 /// Each rank scatters its owned values to a contiguous natural-order slab (whole k planes for the
@@ -59,7 +61,8 @@ public:
   PetscErrorCode WriteNatural(hid_t file, const std::string &path, const double *owned, PetscInt ncomp, bool as_int);
   /// Write rows of int64 pairs from every rank, concatenated in rank order. Collective.
   PetscErrorCode WritePairs(hid_t file, const std::string &path, const std::vector<int64_t> &pairs);
-  /// Store the options database as the string attribute "options" of the file. Collective.
+  /// Store the options given (the string attribute "options" of the file) and every resolved
+  /// option (group /options, from the registry of pdshrink/option_registry.h). Collective.
   PetscErrorCode WriteOptionsAttribute(hid_t file);
   /// Read a per-point field written by WriteNatural (any rank count) into owned values. Collective.
   PetscErrorCode ReadNatural(hid_t file, const std::string &path, PetscInt ncomp, double *owned);
