@@ -88,7 +88,8 @@ herr_t WriteDataset(hid_t group, const char *name, hid_t type, int rank, const h
   const hid_t dset      = H5Dcreate2(group, name, type, filespace, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
   herr_t      err       = (filespace < 0 || memspace < 0 || dset < 0) ? -1 : 0;
   if (!err && !writer) err = H5Sselect_none(filespace) < 0 || H5Sselect_none(memspace) < 0 ? -1 : 0;
-  if (!err) err = H5Dwrite(dset, type, memspace, filespace, dxpl, data);
+  // An empty table (no polyhedron vertices) is created and not written: the same on every rank.
+  if (!err && H5Sget_simple_extent_npoints(filespace) > 0) err = H5Dwrite(dset, type, memspace, filespace, dxpl, data);
   if (dset >= 0) H5Dclose(dset);
   if (memspace >= 0) H5Sclose(memspace);
   if (filespace >= 0) H5Sclose(filespace);
@@ -129,8 +130,21 @@ PetscErrorCode MesoWriteHDF5(hid_t file, const Mesostructure &meso)
     volume[i]     = p.volume;
     sphericity[i] = p.sphericity;
   }
+  // Each polyhedron's hull vertices in the specimen frame [mm] (rotated, scaled, translated:
+  // x = center + scale R v); spheres have none. Particle i owns rows vertex_offset[i] ..
+  // vertex_offset[i + 1] - 1 of vertices.
+  std::vector<int64_t> vertex_offset(n + 1, 0);
+  std::vector<double>  vertices;
+  for (std::size_t i = 0; i < n; i++) {
+    const Particle &g = meso.particles[i].geometry;
+    if (!g.body->IsSphere())
+      for (const Vec3 &v : g.WorldVertices())
+        for (int a = 0; a < 3; a++) vertices.push_back(v[a]);
+    vertex_offset[i + 1] = (int64_t)(vertices.size() / 3);
+  }
+  double        none  = 0;
   const hid_t   group = H5Gcreate2(file, "/mesostructure", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
-  const hsize_t d1[1] = {n}, d2[2] = {n, 3}, d3[3] = {n, 3, 3};
+  const hsize_t d1[1] = {n}, d2[2] = {n, 3}, d3[3] = {n, 3, 3}, dof[1] = {n + 1}, dv[2] = {vertices.size() / 3, 3};
   const bool    writer = rank == 0;
   herr_t        err    = group < 0 ? -1 : 0;
   if (!err) err = WriteDataset(group, "shape", H5T_NATIVE_INT32, 1, d1, shape.data(), writer, dxpl);
@@ -139,6 +153,8 @@ PetscErrorCode MesoWriteHDF5(hid_t file, const Mesostructure &meso)
   if (!err) err = WriteDataset(group, "scale", H5T_NATIVE_DOUBLE, 1, d1, scale.data(), writer, dxpl);
   if (!err) err = WriteDataset(group, "volume", H5T_NATIVE_DOUBLE, 1, d1, volume.data(), writer, dxpl);
   if (!err) err = WriteDataset(group, "sphericity", H5T_NATIVE_DOUBLE, 1, d1, sphericity.data(), writer, dxpl);
+  if (!err) err = WriteDataset(group, "vertex_offset", H5T_NATIVE_INT64, 1, dof, vertex_offset.data(), writer, dxpl);
+  if (!err) err = WriteDataset(group, "vertices", H5T_NATIVE_DOUBLE, 2, dv, vertices.empty() ? &none : vertices.data(), writer, dxpl);
   if (group >= 0) H5Gclose(group);
   H5Pclose(dxpl);
   // One outcome on every rank of the file's communicator (rank 0 writes the data).

@@ -2,16 +2,17 @@
 """Render a pdshrink meso-structure: sections x = 0 and z = mid of the lattice phase field and a
 3D view of the particles.
 
-Reads /mesostructure (shape, center, rotation, scale, volume) and, when present, /lattice
-(coordinates, phase: 0 paste, 1 aggregate, 2 shell). Polyhedra are rebuilt from the same canonical
-vertex lists as src/shapes.cpp (RegularSolidVertices), scaled to the body volume volume/scale^3,
-and placed as x = c + scale R v. Hull particles (shape 5) carry no vertices in the file and are
-drawn as their equivalent spheres.
+Reads /mesostructure and, when present, /lattice (coordinates, phase: 0 paste, 1 aggregate,
+2 shell). Each polyhedron is drawn as the faces of the scipy.spatial.ConvexHull of its vertices
+as the file stores them (vertices, rows vertex_offset[i] .. vertex_offset[i+1]-1, in mm, already
+rotated, scaled and placed); coplanar hull triangles are merged into one polygon per face.
+Spheres (no vertices) are drawn as spheres of their volume, centred at center.
 
   /usr/bin/python3 tools/render_meso.py out.h5 [-o meso.png]
 """
 import argparse
 import math
+import sys
 
 import h5py
 import matplotlib
@@ -21,50 +22,27 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.colors import ListedColormap  # noqa: E402
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # noqa: E402
+from scipy.spatial import ConvexHull  # noqa: E402
 
 SHAPES = ["sphere", "cube", "octahedron", "dodecahedron", "icosahedron", "hull"]
-PHI = 0.5 * (1 + math.sqrt(5))
 
 
-def cyclic(a, b, c):
-    return [(a, b, c), (c, a, b), (b, c, a)]
-
-
-def canonical(kind):
-    """Vertices and volume of the canonical solid (same lists as RegularSolidVertices)."""
-    signs = [(-1 if i & 1 == 0 else 1, -1 if i & 2 == 0 else 1, -1 if i & 4 == 0 else 1) for i in range(8)]
-    if kind == 1:
-        return np.array(signs, float), 8.0
-    if kind == 2:
-        v = cyclic(-1, 0, 0) + cyclic(1, 0, 0)
-        return np.array(v, float), 4.0 / 3.0
-    if kind == 3:
-        v = list(signs)
-        for i in range(4):
-            v += cyclic(0, (1 if i & 1 else -1) / PHI, (1 if i & 2 else -1) * PHI)
-        a = 2 / PHI
-        return np.array(v, float), (15 + 7 * math.sqrt(5)) / 4 * a**3
-    if kind == 4:
-        v = []
-        for i in range(4):
-            v += cyclic(0, 1 if i & 1 else -1, (1 if i & 2 else -1) * PHI)
-        return np.array(v, float), 5 * (3 + math.sqrt(5)) / 12 * 8.0
-    raise ValueError(kind)
-
-
-def hull_faces(v):
-    """Outward triangles of the convex hull of a small vertex set (all-triples plane test)."""
-    faces, n = [], len(v)
-    c = v.mean(axis=0)
-    for i in range(n):
-        for j in range(i + 1, n):
-            for k in range(j + 1, n):
-                nrm = np.cross(v[j] - v[i], v[k] - v[i])
-                if np.linalg.norm(nrm) < 1e-12:
-                    continue
-                s = (v - v[i]) @ nrm
-                if np.all(s <= 1e-9) or np.all(s >= -1e-9):
-                    faces.append((i, j, k) if np.dot(c - v[i], nrm) < 0 else (i, k, j))
+def hull_polygons(v):
+    """Faces of the convex hull of v (m x 3) as vertex arrays, each ordered around its face."""
+    hull = ConvexHull(v)
+    planes = {}
+    for simplex, eq in zip(hull.simplices, hull.equations):
+        key = tuple(np.round(eq / np.linalg.norm(eq[:3]), 6))
+        planes.setdefault(key, set()).update(int(k) for k in simplex)
+    faces = []
+    for key, idx in planes.items():
+        p = v[sorted(idx)]
+        n = np.array(key[:3])
+        c = p.mean(axis=0)
+        e1 = p[0] - c
+        e1 /= np.linalg.norm(e1)
+        e2 = np.cross(n, e1)
+        faces.append(p[np.argsort(np.arctan2((p - c) @ e2, (p - c) @ e1))])
     return faces
 
 
@@ -87,9 +65,13 @@ def main():
     args = ap.parse_args()
     out = args.output or args.h5.rsplit(".", 1)[0] + "_meso.png"
     with h5py.File(args.h5, "r") as f:
+        if "/mesostructure" not in f:
+            sys.exit(f"render_meso.py: error: {args.h5} has no /mesostructure (write one with -run_mode meso)")
         m = f["/mesostructure"]
-        shape, center, rot = m["shape"][...], m["center"][...], m["rotation"][...]
-        scale, volume = m["scale"][...], m["volume"][...]
+        if "vertices" not in m or "vertex_offset" not in m:
+            sys.exit(f"render_meso.py: error: {args.h5} has no /mesostructure/vertices (written by an older pdshrink): write it again")
+        shape, center, volume = m["shape"][...], m["center"][...], m["volume"][...]
+        vertices, offset = m["vertices"][...].reshape(-1, 3), m["vertex_offset"][...]
         coords = f["/lattice/coordinates"][...] if "/lattice/coordinates" in f else None
         phase = f["/lattice/phase"][...] if "/lattice/phase" in f else None
 
@@ -103,25 +85,23 @@ def main():
         section(fig.add_subplot(1, 3, 2), coords, phase, 2, zmid, dx, "section z = %.2f mm" % zmid)
     ax = fig.add_subplot(1, 3, 3, projection="3d")
     colors = plt.cm.tab10(np.linspace(0, 1, 10))
-    cache = {}
+    lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
     for i in range(len(shape)):
         k = int(shape[i])
-        body_volume = volume[i] / scale[i] ** 3
-        if k in (0, 5):
-            r = scale[i] * (3 * body_volume / (4 * math.pi)) ** (1 / 3)
+        v = vertices[offset[i]:offset[i + 1]]
+        if len(v) == 0:  # a sphere
+            r = (3 * volume[i] / (4 * math.pi)) ** (1 / 3)
             u, w = np.meshgrid(np.linspace(0, 2 * math.pi, 24), np.linspace(0, math.pi, 12))
             ax.plot_surface(center[i, 0] + r * np.cos(u) * np.sin(w), center[i, 1] + r * np.sin(u) * np.sin(w),
                             center[i, 2] + r * np.cos(w), color=colors[k], linewidth=0, alpha=0.9)
+            lo, hi = np.minimum(lo, center[i] - r), np.maximum(hi, center[i] + r)
             continue
-        if k not in cache:
-            v, v0 = canonical(k)
-            cache[k] = (v, v0, hull_faces(v))
-        v, v0, faces = cache[k]
-        body = v * (body_volume / v0) ** (1 / 3)
-        world = center[i] + scale[i] * body @ rot[i].T
-        ax.add_collection3d(Poly3DCollection([world[list(t)] for t in faces], facecolor=colors[k], edgecolor="k",
-                                             linewidths=0.2, alpha=0.9))
-    lo, hi = center.min(axis=0) - 2, center.max(axis=0) + 2
+        ax.add_collection3d(Poly3DCollection(hull_polygons(v), facecolor=colors[k], edgecolor="k", linewidths=0.2, alpha=0.9))
+        lo, hi = np.minimum(lo, v.min(axis=0)), np.maximum(hi, v.max(axis=0))
+    if not np.all(np.isfinite(lo)):
+        lo, hi = np.zeros(3), np.ones(3)
+    pad = 0.05 * float(np.max(hi - lo))
+    lo, hi = lo - pad, hi + pad
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
     ax.set_zlim(lo[2], hi[2])

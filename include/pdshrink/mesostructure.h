@@ -94,7 +94,8 @@ void MesoMinimumGaps(const Mesostructure &meso, const Specimen &specimen, double
 /// shape, the orientation order parameters and the generation time. Collective.
 PetscErrorCode MesoPrintSummary(MPI_Comm comm, const Mesostructure &meso, const Specimen &specimen, double lattice_fraction);
 
-/// Writes group /mesostructure (datasets shape, center, rotation, scale, volume, sphericity).
+/// Writes group /mesostructure (datasets shape, center, rotation, scale, volume, sphericity, and
+/// each polyhedron's vertices [mm] in vertices + vertex_offset: see pdshrink/tables.h).
 /// Collective over the file's communicator when the file uses the MPI-IO driver: every rank
 /// creates the datasets, rank 0 alone selects the data.
 PetscErrorCode MesoWriteHDF5(hid_t file, const Mesostructure &meso);

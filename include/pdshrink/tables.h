@@ -1,7 +1,12 @@
 #pragma once
 /// Tables written with the output: the crack CSV (<dir>/<prefix>_cracks.csv, one row per output
 /// time; rank 0 writes, every failure is an error on every rank) and the meso-structure's
-/// particle table /mesostructure in an HDF5 file (MesoWriteHDF5, declared in mesostructure.h).
+/// particle table /mesostructure in an HDF5 file (MesoWriteHDF5, declared in mesostructure.h):
+/// per particle i (n rows) shape (ShapeKinds code), center (n x 3) [mm], rotation (n x 3 x 3, body
+/// -> specimen frame), scale, volume [mm^3], sphericity, and vertex_offset (n + 1): rows
+/// vertex_offset[i] .. vertex_offset[i + 1] - 1 of vertices (m x 3) [mm] are particle i's hull
+/// vertices in the specimen frame, center + scale R v (none for a sphere: its radius is
+/// (3 volume / (4 pi))^(1/3)).
 ///
 /// Restart: the checkpoint records the rows written up to it, and the CSV is rewritten from them
 /// (temporary name, then rename) before the run appends, so a restart into the same folder keeps
