@@ -59,3 +59,7 @@ endif()
 if(TEST regression.output_full_disk)
   set_tests_properties(regression.output_full_disk PROPERTIES SKIP_RETURN_CODE 77)
 endif()
+# The study tools run their tiny study on 1 rank (about 35 s on a shared machine).
+if(TEST regression.study_tools)
+  set_tests_properties(regression.study_tools PROPERTIES PROCESSORS 1 TIMEOUT 300)
+endif()

@@ -1,114 +1,173 @@
-"""Plot a study folder (tools/study.sh): crack measures against aggregate sphericity at every
-output time, and crack measures and water loss against time.
+"""Figures of a study (tools/study.sh) from its CSV (tools/study_collect.py) and its output files.
 
-Reads <folder>/<shape>_<seed>/pdshrink_cracks.csv and the sphericity of the particles from
-<folder>/<shape>_<seed>/pdshrink.h5 (/mesostructure/sphericity, through tools/pdread.py).
-Mean and sample standard deviation (ddof = 1) over the seeds of a shape; points labelled by
-shape; widths in um. Writes <folder>/study.png (measures against sphericity, one colour per
-output time), <folder>/study_time.png (against time, one colour per shape) and study.csv.
+    /usr/bin/python3 tools/plot_study.py OUT/study_runs.csv [-o OUT/study] [--seed N] [--vmax D]
 
-    /usr/bin/python3 tools/plot_study.py results/study
+PREFIX_fig4.png, the paper's Figure 4 analogue: crack length [mm], mean width [um] and crack
+volume [mm^3] against the sphericity read from the output files, one panel per quantity, one line
+per output time, mean +- standard deviation over the seeds of a shape (ddof 1), shapes labelled,
+and the paper's values marked (read off its Figure 4: length about 1600 mm at sphericity 0.5 to
+1000 mm at 1.0, volume 4e-3 to 2.5e-3 mm^3; its width is not given: the mean opening those imply,
+V / (L dx) at dx 0.2 mm, about 12.5 nm, is drawn dashed). Width and volume panels are logarithmic
+when the model and the paper differ by more than 10x.
+PREFIX_fig3.png, the Figure 3 analogue: damage on the vertical section through the axis (x-z at
+the axis) and the horizontal one (x-y at mid-height), one row per shape, one column per output
+time (vertical and horizontal side by side), aggregates grey, one colour scale for every panel;
+one run per shape (the seed of --seed, default the smallest), sections by tools/render_damage.py.
+A study with several gamma / ITZ factors or dx gets one pair of figures per combination
+(PREFIX_fig4_dx<dx>_g<gamma>_i<itz>.png, ...).
 """
+import argparse
 import csv
-import glob
+import math
 import os
 import sys
+from collections import defaultdict
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import pdread  # noqa: E402
+import render_damage  # noqa: E402
 
 import matplotlib  # noqa: E402
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.colors import ListedColormap  # noqa: E402
 
-KEYS = [("length_mm", "crack length L_c [mm]", 1.0), ("width_mm", "mean width w [um]", 1e3), ("volume_mm3", "crack volume V_c [mm^3]", 1.0),
-        ("L_times_w_mm2", "L_c w [mm^2]", 1.0), ("water_loss_mm3", "water loss [mm^3]", 1.0)]
-
-
-def load(folder):
-    """{shape: [(sphericity, {column: array over output times})...]}, one entry per seed."""
-    runs = {}
-    for path in sorted(glob.glob(os.path.join(folder, "*_*", "pdshrink_cracks.csv"))):
-        d = os.path.dirname(path)
-        shape = os.path.basename(d).rsplit("_", 1)[0]
-        with open(path) as f:
-            rows = list(csv.DictReader(f))
-        if not rows:
-            continue
-        cols = {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
-        try:
-            meso = pdread.Run(os.path.join(d, "pdshrink.h5")).meso
-        except (OSError, KeyError) as e:
-            print(f"plot_study: skipping {d}: {e}", file=sys.stderr)
-            continue
-        if "sphericity" not in meso or len(meso["sphericity"]) == 0:
-            print(f"plot_study: skipping {d}: no /mesostructure/sphericity", file=sys.stderr)
-            continue
-        runs.setdefault(shape, []).append((float(np.mean(meso["sphericity"])), cols))
-    return runs
+# The paper's Figure 4, read off the figure (issue 15): (sphericity, value) at the ends.
+PAPER = {"length_mm": ((0.5, 1600.0), (1.0, 1000.0)), "volume_mm3": ((0.5, 4e-3), (1.0, 2.5e-3)),
+         "width_um": ((0.5, 1e3 * 4e-3 / (1600.0 * 0.2)), (1.0, 1e3 * 2.5e-3 / (1000.0 * 0.2)))}
+PANELS = [("length_mm", "crack length $L_c$ [mm]"), ("width_um", "mean crack width $\\bar w$ [$\\mu$m]"), ("volume_mm3", "crack volume $V_c$ [mm$^3$]")]
+GROUP = ("dx_mm", "gamma_factor", "itz_strength_factor")
 
 
-def stats(v):
-    v = np.asarray(v, dtype=float)
-    return v.mean(), (v.std(ddof=1) if len(v) > 1 else 0.0)
+def mean_std(v):
+    v = np.asarray(v, float)
+    return float(v.mean()), (float(v.std(ddof=1)) if len(v) > 1 else 0.0)
 
 
-def main(argv):
-    if len(argv) != 2 or argv[1] in ("-h", "--help"):
-        print(__doc__.strip().split("\n\n")[-1].strip(), file=sys.stderr)
-        return 2
-    folder = argv[1]
-    runs = load(folder)
-    if not runs:
-        print(f"plot_study: error: no results (shape_seed/pdshrink_cracks.csv with pdshrink.h5) in {folder}", file=sys.stderr)
+def figure4(rows, png, title):
+    times = sorted({float(r["time_s"]) for r in rows})
+    shapes = sorted({r["shape"] for r in rows}, key=lambda s: np.mean([float(r["sphericity"]) for r in rows if r["shape"] == s]))
+    psi = {s: float(np.mean([float(r["sphericity"]) for r in rows if r["shape"] == s])) for s in shapes}
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4.4), constrained_layout=True)
+    for ax, (k, label) in zip(axes, PANELS):
+        model_vals = []
+        for it, t in enumerate(times):
+            xs, ms, ss, ns = [], [], [], []
+            for s in shapes:
+                v = [float(r[k]) for r in rows if r["shape"] == s and float(r["time_s"]) == t]
+                if v:
+                    m, sd = mean_std(v)
+                    xs.append(psi[s]), ms.append(m), ss.append(sd), ns.append(len(v))
+            model_vals += ms
+            ax.errorbar(xs, ms, yerr=ss, marker="o", capsize=3, color=f"C{it}", label=f"model, t = {t:g} s")
+        (x0, y0), (x1, y1) = PAPER[k]
+        ax.plot([x0, x1], [y0, y1], "k--" if k == "width_um" else "k-", marker="s", lw=1.2,
+                label="paper (implied V/(L dx), dx 0.2 mm)" if k == "width_um" else "paper, Fig. 4 (approx.)")
+        pos = [v for v in model_vals if v > 0]
+        if k != "length_mm" and pos and max(max(pos) / min(y0, y1), max(y0, y1) / min(pos)) > 10:
+            ax.set_yscale("log")
+        ax.set_xlabel("aggregate sphericity $\\psi$ (from the output files)")
+        ax.set_ylabel(label)
+        ax.set_xlim(min(0.45, min(psi.values()) - 0.05), 1.05)
+        top = ax.secondary_xaxis("top")
+        top.set_xticks([psi[s] for s in shapes])
+        top.set_xticklabels(shapes, rotation=35, fontsize=7, ha="left")
+        ax.grid(alpha=0.3)
+    n = {s: len({r["seed"] for r in rows if r["shape"] == s}) for s in shapes}
+    axes[0].legend(fontsize=7)
+    fig.suptitle(f"{title}: mean $\\pm$ std over seeds (ddof 1; seeds per shape: " + ", ".join(f"{s} {n[s]}" for s in shapes) + ")", fontsize=9)
+    fig.savefig(png, dpi=120)
+    plt.close(fig)
+
+
+def figure3(rows, base, png, seed, vmax):
+    shapes = sorted({r["shape"] for r in rows}, key=lambda s: np.mean([float(r["sphericity"]) for r in rows if r["shape"] == s]))
+    times = sorted({float(r["time_s"]) for r in rows})
+    data = {}
+    for s in shapes:
+        seeds = sorted({int(r["seed"]) for r in rows if r["shape"] == s})
+        sd = seed if seed in seeds else seeds[0]
+        h5 = next(r["h5"] for r in rows if r["shape"] == s and int(r["seed"]) == sd)
+        run = pdread.Run(os.path.join(base, h5))
+        spec = run.lattice["phase"] != pdread.PHASE_SHELL
+        xyz = run.lattice["coordinates"][spec]
+        dx = float(np.asarray(run.attrs["grid_spacing"]))
+        yc, zc = 0.5 * (xyz[:, 1].min() + xyz[:, 1].max()), 0.5 * (xyz[:, 2].min() + xyz[:, 2].max())
+        lo, hi = xyz.min(axis=0) - dx, xyz.max(axis=0) + dx
+        data[s] = (sd, [render_damage.sections(run, t, yc, zc) for t in times], lo, hi)
+    if vmax is None:
+        vmax = max(float(np.nanmax(np.where(p == pdread.PHASE_PASTE, d, 0))) for _, secs, _, _ in data.values() for sec in secs for d, p, _ in sec[:2]) or 1.0
+    _, _, lo0, hi0 = data[shapes[0]]
+    hv, hh, wx = hi0[2] - lo0[2], hi0[1] - lo0[1], hi0[0] - lo0[0]
+    wr = [1.0, 1.0] * len(times)
+    fig, axes = plt.subplots(len(shapes), 2 * len(times), figsize=(2.2 * 2 * len(times) + 1.2, 2.2 * max(hv, hh) / wx * len(shapes) + 0.8),
+                             squeeze=False, constrained_layout=True, gridspec_kw={"width_ratios": wr})
+    grey = ListedColormap(["0.6"])
+    im = None
+    for row, s in enumerate(shapes):
+        sd, secs, lo, hi = data[s]
+        for it, t in enumerate(times):
+            (dv, pv, yv), (dh, phh, zh), (x, y, z) = secs[it]
+            for c, (d, ph, ext, what, ylab) in enumerate(((dv, pv, [x[0], x[-1], z[0], z[-1]], f"x-z, y = {yv:.2f}", "z [mm]"),
+                                                          (dh, phh, [x[0], x[-1], y[0], y[-1]], f"x-y, z = {zh:.2f}", "y [mm]"))):
+                ax = axes[row, 2 * it + c]
+                im = ax.imshow(np.ma.masked_where(ph != pdread.PHASE_PASTE, d), origin="lower", extent=ext, cmap="inferno_r", vmin=0, vmax=vmax, interpolation="nearest")
+                ax.imshow(np.ma.masked_where(ph != pdread.PHASE_AGGREGATE, np.ones_like(d)), origin="lower", extent=ext, cmap=grey, interpolation="nearest")
+                ax.set_xlim(lo[0], hi[0])
+                ax.set_ylim((lo[2], hi[2]) if c == 0 else (lo[1], hi[1]))
+                ax.set_aspect("equal")
+                ax.set_title(f"t = {t:g} s, {what}", fontsize=7)
+                ax.tick_params(labelsize=6)
+                if it == 0 and c == 0:
+                    ax.set_ylabel(f"{s} (seed {sd})\n{ylab}", fontsize=8)
+                if row == len(shapes) - 1:
+                    ax.set_xlabel("x [mm]", fontsize=7)
+    fig.colorbar(im, ax=axes.ravel().tolist(), shrink=0.6, label="damage [-] (aggregates grey, one scale)")
+    fig.savefig(png, dpi=120)
+    plt.close(fig)
+    return vmax
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], epilog=__doc__.split("\n\n", 2)[2], formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("csv", help="study CSV (tools/study_collect.py); its h5 column is relative to the CSV's folder")
+    ap.add_argument("-o", "--out", help="prefix of the PNGs (default: the CSV's folder/study)")
+    ap.add_argument("--seed", type=int, default=None, help="seed of the run drawn per shape in Figure 3 (default the smallest)")
+    ap.add_argument("--vmax", type=float, default=None, help="top of the damage scale of Figure 3 (default the largest paste damage shown)")
+    ap.add_argument("--no-fig3", action="store_true", help="Figure 4 only (no output files needed)")
+    a = ap.parse_args(argv)
+    try:
+        with open(a.csv) as fh:
+            rows = list(csv.DictReader(fh))
+    except OSError as e:
+        print(f"plot_study: error: {e}", file=sys.stderr)
         return 1
-    shapes = sorted(runs, key=lambda s: np.mean([p for p, _ in runs[s]]))
-    times = runs[shapes[0]][0][1]["time_s"]
-    table = []
-    fig, axes = plt.subplots(1, len(KEYS), figsize=(4 * len(KEYS), 3.8))
-    for it, t in enumerate(times):
-        for shape in shapes:
-            psi = np.mean([p for p, _ in runs[shape]])
-            rec = [t, shape, psi, len(runs[shape])]
-            for ax, (k, label, scale) in zip(axes, KEYS):
-                vals = [c[k][it] * scale for _, c in runs[shape] if k in c and len(c[k]) > it]
-                m, s = stats(vals)
-                ax.errorbar(psi, m, yerr=s, fmt="o", capsize=3, color=f"C{it}", label=f"t = {t:g} s" if shape == shapes[0] else None)
-                if it == len(times) - 1:
-                    ax.annotate(shape, (psi, m), textcoords="offset points", xytext=(3, 4), fontsize=7)
-                ax.set_xlabel("sphericity (from the output file)")
-                ax.set_ylabel(label)
-                rec += [m, s]
-            table.append(rec)
-    axes[0].legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(os.path.join(folder, "study.png"), dpi=120)
-    fig, axes = plt.subplots(1, len(KEYS), figsize=(4 * len(KEYS), 3.8))
-    for c, shape in enumerate(shapes):
-        for ax, (k, label, scale) in zip(axes, KEYS):
-            n = min(len(cols["time_s"]) for _, cols in runs[shape])
-            v = np.array([cols[k][:n] * scale for _, cols in runs[shape]])
-            m = v.mean(axis=0)
-            s = v.std(axis=0, ddof=1) if len(v) > 1 else np.zeros(n)
-            tt = runs[shape][0][1]["time_s"][:n]
-            ax.errorbar(tt, m, yerr=s, marker="o", capsize=3, color=f"C{c}", label=shape)
-            ax.set_xscale("log")
-            ax.set_xlabel("t [s]")
-            ax.set_ylabel(label)
-    axes[0].legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(os.path.join(folder, "study_time.png"), dpi=120)
-    with open(os.path.join(folder, "study.csv"), "w") as f:
-        w = csv.writer(f)
-        w.writerow(["time_s", "shape", "sphericity", "runs"] + [f"{k.replace('width_mm', 'width_um')}_{s}" for k, _, _ in KEYS for s in ("mean", "std_ddof1")])
-        w.writerows(table)
-    for rec in table:
-        print(" ".join(str(x) if isinstance(x, (str, int)) else f"{x:.4g}" for x in rec))
-    print("plot_study: wrote", os.path.join(folder, "study.png"), os.path.join(folder, "study_time.png"), os.path.join(folder, "study.csv"))
+    need = ("shape", "sphericity", "seed", "time_s", "h5") + GROUP + tuple(k for k, _ in PANELS)
+    if not rows or any(c not in rows[0] for c in need):
+        print(f"plot_study: error: {a.csv} has no rows or lacks some of the columns {', '.join(need)}", file=sys.stderr)
+        return 1
+    base = os.path.dirname(os.path.abspath(a.csv))
+    prefix = a.out or os.path.join(base, "study")
+    groups = defaultdict(list)
+    for r in rows:
+        groups[tuple(float(r[k]) for k in GROUP)].append(r)
+    for key in sorted(groups):
+        g = groups[key]
+        tag = "" if len(groups) == 1 else f"_dx{key[0]:g}_g{key[1]:g}_i{key[2]:g}"
+        title = f"dx {key[0]:g} mm, gamma factor {key[1]:g}, ITZ strength factor {key[2]:g}"
+        figure4(g, f"{prefix}_fig4{tag}.png", title)
+        print(f"plot_study: wrote {prefix}_fig4{tag}.png")
+        if not a.no_fig3:
+            try:
+                vmax = figure3(g, base, f"{prefix}_fig3{tag}.png", a.seed, a.vmax)
+            except (OSError, KeyError) as e:
+                print(f"plot_study: error: Figure 3 ({title}): {e}", file=sys.stderr)
+                return 1
+            print(f"plot_study: wrote {prefix}_fig3{tag}.png (damage scale 0..{vmax:.3g})")
     return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main(sys.argv))
+    sys.exit(main())

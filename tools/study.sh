@@ -1,37 +1,147 @@
 #!/usr/bin/env bash
-# Study (not a test): aggregate shapes x random realizations, then crack measures against
-# sphericity (PNG + CSV). Each run is one pdshrink scene; results go to $OUT/<shape>_<seed>/.
+# The aggregate-shape study (issue 15): runs shapes x seeds (x paste gamma factors x ITZ strength
+# factors) of a base scene at a chosen lattice spacing, one pdshrink run per folder
+# OUT/<shape>_s<seed>[_g<gamma>][_i<itz>], then writes OUT/study_runs.csv (tools/study_collect.py,
+# one row per run and output time), OUT/study_stats.{csv,md} (tools/study_stats.py) and the
+# Figure 4 and Figure 3 analogues OUT/study_fig4.png, OUT/study_fig3.png (tools/plot_study.py).
 #
-#   tools/study.sh [options_file] [extra pdshrink options...]
-# Environment: SHAPES (default: the five shapes), SEEDS (default "1 2 3 4 5"), NP (2),
-#   OUT (results/study), BUILD_DIR (build).
-# Example, the paper's study (hours on 2 cores):   tools/study.sh inputs/paper_sphere.opts
-# Example, a coarse quick look (minutes):          tools/study.sh inputs/default.opts
+#   tools/study.sh [options] [-- extra pdshrink options]
+#     -o DIR        results folder (default results/study)
+#     -base FILE    base options file, {shape} replaced by the shape (default inputs/paper_{shape}.opts)
+#     -shapes LIST  comma-separated shapes (default sphere,icosahedron,dodecahedron,octahedron,cube)
+#     -seeds LIST   comma-separated -meso_seed values (default 1,2,3,4,5)
+#     -dx DX        -geom_dx [mm] (default: the base file's)
+#     -gamma LIST   comma-separated -paste_gamma_factor values (default: the base file's)
+#     -itz LIST     comma-separated -itz_strength_factor values (default: the base file's)
+#     -np N         MPI ranks per run (default 2)
+#     -bin PATH     the pdshrink binary (default build/pdshrink); -mpiexec CMD (default "mpirun --oversubscribe")
+#     -runs-only    run, do not collect, analyse or plot; -report-only: only collect, analyse, plot
+#     -h            this text
+# Resumable: a run whose output file holds its last output time (as a complete step, with its row
+# in the crack CSV) is skipped; an unfinished run continues from its checkpoint (-time_restart),
+# or starts again when it has none. A finished run made with other options is an error (use another
+# -o). Each folder keeps the options (study_command), the log (study.log) and the summed wall time
+# of its attempts (study_wall_s).
+# The paper's protocol (5 shapes x 5 seeds at dx 0.2 mm to 18,000 s; 20-46 min a run today):
+#   tools/study.sh -o results/study_dx02
+# The sensitivity runs of issue 15 (cube and sphere, 3 seeds, dx 0.3; -gamma and -itz together
+# run every combination, so the two sweeps go to two folders):
+#   tools/study.sh -o results/sens_gamma -shapes cube,sphere -seeds 1,2,3 -dx 0.3 -gamma 1.5,2,2.5,3
+#   tools/study.sh -o results/sens_itz -shapes cube,sphere -seeds 1,2,3 -dx 0.3 -itz 0.5,0.75,1
+# A small look (about a minute a run on 2 shared cores): 6 x 12 mm cylinder at dx 0.4, 2 shapes x 2 seeds:
+#   tools/study.sh -o /tmp/small -shapes cube,sphere -seeds 1,2 -dx 0.4 -- -geom_diameter 6 -geom_height 12 -meso_diameter 2 -time_outputs 60,300
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-case "${1:-}" in
-  -h|-help|--help) sed -n '2,9p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
-  -*) echo "study.sh: error: the first argument is the scene file, got option '$1' (study.sh -h for usage)" >&2; exit 1 ;;
-esac
-SCENE="${1:-$ROOT/inputs/default.opts}"
-[ -r "$SCENE" ] || { echo "study.sh: error: scene file '$SCENE' cannot be read" >&2; exit 1; }
-shift || true
-SHAPES="${SHAPES:-sphere cube octahedron dodecahedron icosahedron}"
-SEEDS="${SEEDS:-1 2 3 4 5}"
-NP="${NP:-2}"
-OUT="${OUT:-$ROOT/results/study}"
-BIN="${BUILD_DIR:-$ROOT/build}/pdshrink"
+PY=${PDSHRINK_PYTHON:-/usr/bin/python3}
+die() { echo "study.sh: error: $*" >&2; exit 1; }
+usage() { sed -n '2,/^set -euo/p' "$0" | sed '$d' | sed 's/^# \{0,1\}//'; }
+OUT=results/study BASE="$ROOT/inputs/paper_{shape}.opts" SHAPES=sphere,icosahedron,dodecahedron,octahedron,cube SEEDS=1,2,3,4,5
+DX="" GAMMAS="" ITZS="" NP=2 BIN="$ROOT/build/pdshrink" MPIEXEC="mpirun --oversubscribe" DO_RUNS=1 DO_REPORT=1
+EXTRA=()
+while (($#)); do
+  case "$1" in
+    -h | -help | --help) usage; exit 0 ;;
+    --) shift; EXTRA=("$@"); break ;;
+    -runs-only) DO_REPORT=0; shift; continue ;;
+    -report-only) DO_RUNS=0; shift; continue ;;
+    -o | -base | -shapes | -seeds | -dx | -gamma | -itz | -np | -bin | -mpiexec)
+      (($# >= 2)) && [[ -n "$2" ]] || die "$1 needs a value (study.sh -h for usage)" ;;
+    *) die "unknown argument '$1' (pdshrink options go after --; study.sh -h for usage)" ;;
+  esac
+  case "$1" in
+    -o) OUT=$2 ;; -base) BASE=$2 ;; -shapes) SHAPES=$2 ;; -seeds) SEEDS=$2 ;; -dx) DX=$2 ;;
+    -gamma) GAMMAS=$2 ;; -itz) ITZS=$2 ;; -np) NP=$2 ;; -bin) BIN=$2 ;; -mpiexec) MPIEXEC=$2 ;;
+  esac
+  shift 2
+done
+num='^[0-9]*\.?[0-9]+([eE][-+]?[0-9]+)?$'
+[[ "$NP" =~ ^[1-9][0-9]*$ ]] || die "-np must be a positive integer, got '$NP'"
+for s in ${SEEDS//,/ }; do [[ "$s" =~ ^[0-9]+$ ]] || die "-seeds must be non-negative integers, got '$s'"; done
+for v in $DX ${GAMMAS//,/ } ${ITZS//,/ }; do [[ "$v" =~ $num ]] || die "-dx, -gamma and -itz take positive numbers, got '$v'"; done
+# The base options file of a shape, as an absolute path (the runs' recorded options do not depend
+# on the folder study.sh is started from).
+base_of() {
+  local f=${BASE//\{shape\}/$1}
+  [[ -r "$f" && -f "$f" ]] || die "base options file '$f' cannot be read"
+  echo "$(cd "$(dirname "$f")" && pwd)/$(basename "$f")"
+}
+for shape in ${SHAPES//,/ }; do
+  case "$shape" in sphere | cube | octahedron | dodecahedron | icosahedron) ;; *) die "-shapes: unknown shape '$shape' (sphere, cube, octahedron, dodecahedron, icosahedron)" ;; esac
+  base_of "$shape" > /dev/null
+done
+if ((DO_RUNS)); then
+  [[ -x "$BIN" ]] || die "pdshrink binary '$BIN' not found (build it, or give -bin)"
+fi
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_btl_vader_single_copy_mechanism=none
 mkdir -p "$OUT"
-for shape in $SHAPES; do
-  for seed in $SEEDS; do
-    dir="$OUT/${shape}_${seed}"
-    if [ -f "$dir/pdshrink_cracks.csv" ] && [ "$(wc -l < "$dir/pdshrink_cracks.csv")" -gt 1 ] && [ -f "$dir/done" ]; then
-      echo "study: $shape seed $seed done already"; continue
+
+# One run: folder, then the pdshrink options. Skips a finished run, continues an unfinished one
+# from its checkpoint, refuses a finished run made with other options.
+run_one() {
+  local dir=$1 name
+  shift
+  name=$(basename "$dir")
+  local want
+  want=$(printf '%s\n' "$@")
+  if [[ -f "$dir/study_command" ]] && [[ "$(cat "$dir/study_command")" != "$want" ]]; then
+    if "$PY" "$ROOT/tools/study_collect.py" --finished "$dir"; then
+      die "$dir was run with other options (see $dir/study_command): use another -o"
     fi
-    echo "study: $shape seed $seed"
-    mpirun --oversubscribe -n "$NP" "$BIN" -options_file "$SCENE" -meso_shape "$shape" -meso_seed "$seed" -out_dir "$dir" "$@" > "$dir.log" 2>&1
-    touch "$dir/done"
+    echo "study: $name: unfinished run with other options, starting again"
+    rm -rf "$dir"
+  fi
+  if [[ -f "$dir/study_command" ]] && "$PY" "$ROOT/tools/study_collect.py" --finished "$dir"; then
+    echo "study: $name finished already, skipped"
+    return 0
+  fi
+  local restart=()
+  [[ -f "$dir/pdshrink_checkpoint.h5" ]] && mv -f "$dir/pdshrink_checkpoint.h5" "$dir/study_restart.h5"
+  if [[ -f "$dir/study_restart.h5" && -f "$dir/study_command" ]]; then
+    restart=(-time_restart "$dir/study_restart.h5")
+    echo "study: $name continues from its checkpoint"
+  else
+    rm -rf "$dir"
+    echo "study: $name"
+  fi
+  mkdir -p "$dir"
+  printf '%s\n' "$want" > "$dir/study_command"
+  local t0 t1 rc=0
+  t0=$(date +%s.%N)
+  # shellcheck disable=SC2086
+  $MPIEXEC -n "$NP" "$BIN" "$@" "${restart[@]}" -out_dir "$dir" >> "$dir/study.log" 2>&1 || rc=$?
+  t1=$(date +%s.%N)
+  "$PY" -c "import sys; p = sys.argv[1]; import os; w = float(open(p).read()) if os.path.exists(p) else 0.0; open(p, 'w').write('%.3f\n' % (w + float(sys.argv[3]) - float(sys.argv[2])))" "$dir/study_wall_s" "$t0" "$t1"
+  if ((rc)); then
+    echo "study: $name failed (exit $rc); the end of $dir/study.log:" >&2
+    tail -n 5 "$dir/study.log" >&2
+    return 1
+  fi
+  "$PY" "$ROOT/tools/study_collect.py" --finished "$dir" || { echo "study: $name ended without its last output time (see $dir/study.log)" >&2; return 1; }
+  rm -f "$dir/study_restart.h5"
+}
+
+failed=0
+G_LIST=${GAMMAS:-_} I_LIST=${ITZS:-_}
+G_LIST=${G_LIST//,/ } I_LIST=${I_LIST//,/ }
+if ((DO_RUNS)); then
+  for shape in ${SHAPES//,/ }; do
+    for seed in ${SEEDS//,/ }; do
+      for g in $G_LIST; do
+        for i in $I_LIST; do
+          dir="$OUT/${shape}_s${seed}"
+          opts=(-options_file "$(base_of "$shape")" -meso_shape "$shape" -meso_seed "$seed")
+          [[ -n "$DX" ]] && opts+=(-geom_dx "$DX")
+          [[ "$g" != _ ]] && { dir+="_g$g"; opts+=(-paste_gamma_factor "$g"); }
+          [[ "$i" != _ ]] && { dir+="_i$i"; opts+=(-itz_strength_factor "$i"); }
+          run_one "$dir" "${opts[@]}" "${EXTRA[@]}" || failed=$((failed + 1))
+        done
+      done
+    done
   done
-done
-/usr/bin/python3 "$ROOT/tools/plot_study.py" "$OUT"
+fi
+if ((DO_REPORT)); then
+  "$PY" "$ROOT/tools/study_collect.py" "$OUT" -o "$OUT/study_runs.csv"
+  "$PY" "$ROOT/tools/study_stats.py" "$OUT/study_runs.csv" -o "$OUT/study_stats"
+  "$PY" "$ROOT/tools/plot_study.py" "$OUT/study_runs.csv" -o "$OUT/study"
+fi
+((failed == 0)) || die "$failed run(s) failed (their logs: $OUT/*/study.log)"

@@ -1,0 +1,248 @@
+"""Collect a study folder (tools/study.sh) into one CSV: one row per run and output time.
+
+    /usr/bin/python3 tools/study_collect.py OUT [-o OUT/study_runs.csv]
+    /usr/bin/python3 tools/study_collect.py --finished RUN_DIR    # exit 0 when the run is finished
+
+Each run folder holds pdshrink.h5, pdshrink_cracks.csv and study.log (pdshrink's console output),
+study_wall_s. Taken from the output file (not from folder names or tables): the shape, seed, gamma
+and ITZ strength factors and horizon factor (its options attribute; an option absent from it had
+pdshrink's default: -paste_gamma_factor 3, -itz_strength_factor 0.5, -geom_m 3.015), the lattice
+spacing (grid_spacing attribute, else the spacing of the coordinates), the sphericity (mean of
+/mesostructure/sphericity over the particles), the commit; per output time the damaged points at
+D >= 0.3 and D >= 0.5 (the damage field on the specimen points, shell excluded) and the broken
+pairs by bond class (broken_pairs with /lattice/phase and /lattice/particle_id: paste-paste,
+ITZ = paste-aggregate or two different particles, aggregate = inside one particle). From the crack
+CSV: every crack measure with its surface / near-aggregate / internal split and the water loss;
+from the log: the broken bonds of each region (pdshrink prints them, its CSV does not). A run is
+finished when its file holds the last output time asked for (the -time_outputs of its study_command,
+else of the file) as a complete step and the CSV has that row; unfinished runs are left out with a note.
+"""
+import argparse
+import csv
+import glob
+import os
+import re
+import sys
+
+import h5py
+import numpy as np
+
+PHASE_PASTE, PHASE_AGGREGATE, PHASE_SHELL = 0, 1, 2
+DEFAULTS = {"-paste_gamma_factor": 3.0, "-itz_strength_factor": 0.5, "-geom_m": 3.015}
+REGIONS = ("surface", "near_aggregate", "internal")
+COLUMNS = (["run", "shape", "sphericity", "particles", "seed", "dx_mm", "delta_mm", "gamma_factor", "itz_strength_factor", "time_s",
+            "length_mm", "area_mm2", "volume_mm3", "width_mm", "width_um", "L_times_w_mm2"]
+           + [f"{r}_{q}" for r in REGIONS for q in ("length_mm", "volume_mm3", "width_mm")]
+           + ["length_area_over_dx_mm", "length_area_over_delta_mm", "broken_bonds"]
+           + [f"{r}_bonds" for r in REGIONS]
+           + ["paste_bonds", "itz_bonds", "aggregate_bonds", "paste_share", "itz_share", "aggregate_share", "surface_share",
+              "damaged_points_d03", "damaged_points_d05", "specimen_points", "water_loss_mm3", "wall_s", "commit", "h5"])
+
+
+def _text(v):
+    return v.decode() if isinstance(v, bytes) else str(v)
+
+
+def options_of(f):
+    """The options attribute as {"-name": "value"} (later occurrences win, as in PETSc)."""
+    out, tok = {}, _text(f.attrs.get("options", "")).split()
+    for i, w in enumerate(tok):
+        if w.startswith("-") and not _is_number(w):
+            out[w] = tok[i + 1] if i + 1 < len(tok) and (not tok[i + 1].startswith("-") or _is_number(tok[i + 1])) else ""
+    return out
+
+
+def _is_number(w):
+    try:
+        float(w)
+        return True
+    except ValueError:
+        return False
+
+
+def complete_steps(f):
+    """[(time, group name)] of the complete steps (files without the flag: every step)."""
+    out = []
+    for name in sorted(f["steps"]) if "steps" in f else []:
+        g = f["steps"][name]
+        if "complete" in g.attrs or "program" not in f.attrs:
+            out.append((float(g.attrs["time"]), name))
+    return out
+
+
+def read_crack_csv(path):
+    with open(path) as fh:
+        return list(csv.DictReader(fh))
+
+
+def requested_outputs(run_dir):
+    """-time_outputs asked for by the run's study_command (its options files read, later options
+    winning as in PETSc), or None when it has no study_command or none of them sets it."""
+    path = os.path.join(run_dir, "study_command")
+    if not os.path.isfile(path):
+        return None
+    value = None
+
+    def scan(tokens, depth):
+        nonlocal value
+        for i, w in enumerate(tokens):
+            if i + 1 >= len(tokens):
+                break
+            if w == "-time_outputs":
+                value = tokens[i + 1]
+            elif w == "-options_file" and depth < 10 and os.path.isfile(tokens[i + 1]):
+                with open(tokens[i + 1]) as fh:
+                    scan(" ".join(line.split("#", 1)[0] for line in fh).split(), depth + 1)
+
+    with open(path) as fh:
+        scan(fh.read().split("\n"), 0)
+    return value
+
+
+def finished(run_dir):
+    """True when the run's output file holds the last output time asked for (study_command, else
+    the file's own -time_outputs) as a complete step and its crack CSV has that row."""
+    h5, cc = os.path.join(run_dir, "pdshrink.h5"), os.path.join(run_dir, "pdshrink_cracks.csv")
+    if not (os.path.isfile(h5) and os.path.isfile(cc)):
+        return False
+    try:
+        with h5py.File(h5, "r") as f:
+            opts = options_of(f)
+            steps = complete_steps(f)
+        rows = read_crack_csv(cc)
+    except (OSError, KeyError, ValueError):
+        return False
+    want = requested_outputs(run_dir) or opts.get("-time_outputs")
+    if not steps or not rows or not want:
+        return False
+    last = max(float(t) for t in want.split(","))
+    close = lambda a: abs(a - last) <= 1e-9 * max(1.0, abs(last))  # noqa: E731
+    return any(close(t) for t, _ in steps) and any(close(float(r["time_s"])) for r in rows)
+
+
+def log_region_bonds(path):
+    """{time: {region: broken bonds}} from pdshrink's crack reports (the last report of each time)."""
+    out, t = {}, None
+    if not os.path.isfile(path):
+        return out
+    head = re.compile(r"^Cracks at t = (\S+) s:")
+    line_re = re.compile(r"^\s+(surface|near_aggregate|internal)\s+length .*, (\d+) bonds\s*$")
+    with open(path, errors="replace") as fh:
+        for line in fh:
+            m = head.match(line)
+            if m:
+                t = float(m.group(1))
+                out[t] = {}
+                continue
+            m = line_re.match(line)
+            if m and t is not None:
+                out[t][m.group(1)] = int(m.group(2))
+    return out
+
+
+def lookup(d, t):
+    for k, v in d.items():
+        if abs(k - t) <= 1e-6 * max(1.0, abs(t)):  # the log prints %g: 6 digits
+            return v
+    return {}
+
+
+def collect_run(run_dir, root):
+    h5 = os.path.join(run_dir, "pdshrink.h5")
+    rows_csv = read_crack_csv(os.path.join(run_dir, "pdshrink_cracks.csv"))
+    region_bonds = log_region_bonds(os.path.join(run_dir, "study.log"))
+    wall = float(open(os.path.join(run_dir, "study_wall_s")).read()) if os.path.isfile(os.path.join(run_dir, "study_wall_s")) else float("nan")
+    out = []
+    with h5py.File(h5, "r") as f:
+        opts = options_of(f)
+        if "mesostructure" not in f or len(f["mesostructure"]["sphericity"]) == 0:
+            raise KeyError("no /mesostructure/sphericity (a run without aggregates)")
+        sph = f["mesostructure"]["sphericity"][...]
+        phase = f["lattice"]["phase"][...]
+        pid = f["lattice"]["particle_id"][...]
+        if "grid_spacing" in f.attrs:
+            dx = float(np.asarray(f.attrs["grid_spacing"]))
+        else:
+            xs = np.unique(np.round(f["lattice"]["coordinates"][:, 0], 9))
+            dx = float(np.min(np.diff(xs)))
+        m = float(opts.get("-geom_m", DEFAULTS["-geom_m"]))
+        spec = phase != PHASE_SHELL
+        commit = _text(f.attrs.get("git_commit", "unknown"))
+        steps = complete_steps(f)
+        for r in rows_csv:
+            t = float(r["time_s"])
+            name = next((n for ts, n in steps if abs(ts - t) <= 1e-9 * max(1.0, abs(t))), None)
+            if name is None:
+                continue
+            g = f["steps"][name]
+            dmg = g["damage"][...]
+            bp = g["broken_pairs"][...] if "broken_pairs" in g else np.zeros((0, 2), dtype=np.int64)
+            pa, pb = phase[bp[:, 0]], phase[bp[:, 1]]
+            same = (pa == PHASE_AGGREGATE) & (pb == PHASE_AGGREGATE) & (pid[bp[:, 0]] == pid[bp[:, 1]])
+            paste = (pa == PHASE_PASTE) & (pb == PHASE_PASTE)
+            nb = len(bp)
+            n_paste, n_agg = int(paste.sum()), int(same.sum())
+            rb = lookup(region_bonds, t)
+            share = lambda n: n / nb if nb else 0.0  # noqa: E731
+            area = float(r["area_mm2"])
+            row = {"run": os.path.relpath(run_dir, root), "shape": opts.get("-meso_shape", "sphere"), "sphericity": float(np.mean(sph)), "particles": len(sph),
+                   "seed": int(opts.get("-meso_seed", 1)), "dx_mm": dx, "delta_mm": m * dx,
+                   "gamma_factor": float(opts.get("-paste_gamma_factor", DEFAULTS["-paste_gamma_factor"])),
+                   "itz_strength_factor": float(opts.get("-itz_strength_factor", DEFAULTS["-itz_strength_factor"])), "time_s": t,
+                   "width_um": 1e3 * float(r["width_mm"]), "length_area_over_dx_mm": area / dx, "length_area_over_delta_mm": area / (m * dx),
+                   "paste_bonds": n_paste, "itz_bonds": nb - n_paste - n_agg, "aggregate_bonds": n_agg, "paste_share": share(n_paste),
+                   "itz_share": share(nb - n_paste - n_agg), "aggregate_share": share(n_agg),
+                   "surface_share": share(rb["surface"]) if "surface" in rb else float("nan"),
+                   "damaged_points_d03": int(np.count_nonzero(spec & (dmg >= 0.3))), "damaged_points_d05": int(np.count_nonzero(spec & (dmg >= 0.5))),
+                   "specimen_points": int(np.count_nonzero(spec)), "wall_s": wall, "commit": commit, "h5": os.path.relpath(h5, root)}
+            for k in ("length_mm", "area_mm2", "volume_mm3", "width_mm", "L_times_w_mm2", "broken_bonds", "water_loss_mm3") + tuple(
+                    f"{reg}_{q}" for reg in REGIONS for q in ("length_mm", "volume_mm3", "width_mm")):
+                row[k] = r[k]
+            for reg in REGIONS:
+                row[f"{reg}_bonds"] = rb.get(reg, "")
+            if int(r["broken_bonds"]) != nb:
+                print(f"study_collect: warning: {run_dir} t = {t:g} s: {nb} broken pairs in the file, {r['broken_bonds']} in the CSV", file=sys.stderr)
+            out.append(row)
+    return out
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], epilog=__doc__.split("\n\n", 2)[2], formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("folder", help="study folder (run folders inside) or, with --finished, one run folder")
+    ap.add_argument("-o", "--out", help="CSV to write (default FOLDER/study_runs.csv)")
+    ap.add_argument("--finished", action="store_true", help="only test whether FOLDER is a finished run (exit 0) or not (exit 1)")
+    a = ap.parse_args(argv)
+    if a.finished:
+        return 0 if finished(a.folder) else 1
+    if not os.path.isdir(a.folder):
+        print(f"study_collect: error: '{a.folder}' is not a folder", file=sys.stderr)
+        return 1
+    rows, left = [], []
+    for d in sorted(glob.glob(os.path.join(a.folder, "*", ""))):
+        d = d.rstrip("/")
+        if not os.path.isfile(os.path.join(d, "pdshrink.h5")):
+            continue
+        if not finished(d):
+            left.append(os.path.basename(d))
+            continue
+        try:
+            rows += collect_run(d, a.folder)
+        except (OSError, KeyError, ValueError) as e:
+            print(f"study_collect: {d} left out: {e}", file=sys.stderr)
+    if left:
+        print(f"study_collect: {len(left)} unfinished run(s) left out: {', '.join(left)}", file=sys.stderr)
+    if not rows:
+        print(f"study_collect: error: no finished run in {a.folder}", file=sys.stderr)
+        return 1
+    out = a.out or os.path.join(a.folder, "study_runs.csv")
+    with open(out, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=COLUMNS)
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: (f"{v:.10g}" if isinstance(v, float) else v) for k, v in r.items()})
+    print(f"study_collect: wrote {out} ({len(rows)} rows, {len({r['run'] for r in rows})} runs)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
