@@ -14,7 +14,9 @@ the axis) and the horizontal one (x-y at mid-height), one row per shape, one col
 time (vertical and horizontal side by side), aggregates grey, one colour scale for every panel;
 one run per shape (the seed of --seed, default the smallest), sections by tools/render_damage.py.
 A study with several gamma / ITZ factors or dx gets one pair of figures per combination
-(PREFIX_fig4_dx<dx>_g<gamma>_i<itz>.png, ...).
+(PREFIX_fig4_dx<dx>_g<gamma>_i<itz>.png, ...) and PREFIX_sensitivity.png: the cube/sphere ratio of
+length and volume (Fieller 95 %, tools/study_stats.py) at the last output time against the gamma
+and the ITZ strength factors.
 """
 import argparse
 import csv
@@ -26,6 +28,7 @@ from collections import defaultdict
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import pdread  # noqa: E402
 import render_damage  # noqa: E402
+import study_stats  # noqa: E402
 
 import matplotlib  # noqa: E402
 
@@ -130,6 +133,39 @@ def figure3(rows, base, png, seed, vmax):
     return vmax
 
 
+def sensitivity(rows, png):
+    """Cube/sphere ratio of length and volume (Fieller 95 %) at the last output time against the
+    gamma factor and against the ITZ strength factor (the factors that vary in the study)."""
+    last = max(float(r["time_s"]) for r in rows)
+    rows = [r for r in rows if float(r["time_s"]) == last]
+    factors = [(k, lab) for k, lab in (("gamma_factor", "paste gamma factor"), ("itz_strength_factor", "ITZ strength factor"))
+               if len({float(r[k]) for r in rows}) > 1]
+    if not factors:
+        return False
+    fig, axes = plt.subplots(1, len(factors), figsize=(5.5 * len(factors), 4), squeeze=False, constrained_layout=True)
+    for ax, (k, lab) in zip(axes[0], factors):
+        other = [g for g in GROUP if g != k]
+        for c, ov in enumerate(sorted({tuple(float(r[o]) for o in other) for r in rows})):
+            sub = [r for r in rows if tuple(float(r[o]) for o in other) == ov]
+            xs = sorted({float(r[k]) for r in sub})
+            for m, (q, mk) in enumerate((("length_mm", "o-"), ("volume_mm3", "s--"))):
+                rat = [study_stats.fieller_ratio([float(r[q]) for r in sub if float(r[k]) == x and r["shape"] == "cube"],
+                                                 [float(r[q]) for r in sub if float(r[k]) == x and r["shape"] == "sphere"]) for x in xs]
+                y = np.array([v[0] for v in rat])
+                lo = np.array([v[1] if math.isfinite(v[1]) else np.nan for v in rat])
+                hi = np.array([v[2] if math.isfinite(v[2]) else np.nan for v in rat])
+                ax.errorbar(np.array(xs) + 0.01 * m, y, yerr=[np.nan_to_num(y - lo), np.nan_to_num(hi - y)], fmt=mk, capsize=3, color=f"C{c}",
+                            label=f"{q.split('_')[0]}, " + ", ".join(f"{o.split('_')[0]} {v:g}" for o, v in zip(other, ov)))
+        ax.axhline(1.0, color="0.5", lw=0.8)
+        ax.set_xlabel(lab)
+        ax.set_ylabel("cube / sphere ratio (Fieller 95 %; no bar: unbounded)")
+        ax.set_title(f"t = {last:g} s", fontsize=9)
+        ax.legend(fontsize=7)
+    fig.savefig(png, dpi=120)
+    plt.close(fig)
+    return True
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], epilog=__doc__.split("\n\n", 2)[2], formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("csv", help="study CSV (tools/study_collect.py); its h5 column is relative to the CSV's folder")
@@ -153,6 +189,8 @@ def main(argv=None):
     groups = defaultdict(list)
     for r in rows:
         groups[tuple(float(r[k]) for k in GROUP)].append(r)
+    if len(groups) > 1 and sensitivity(rows, f"{prefix}_sensitivity.png"):
+        print(f"plot_study: wrote {prefix}_sensitivity.png")
     for key in sorted(groups):
         g = groups[key]
         tag = "" if len(groups) == 1 else f"_dx{key[0]:g}_g{key[1]:g}_i{key[2]:g}"

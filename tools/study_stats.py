@@ -5,8 +5,10 @@ its 95 % interval, and whether the trend is resolved against the spread over see
 
     /usr/bin/python3 tools/study_stats.py OUT/study_runs.csv [-o OUT/study_stats]
 
-Writes PREFIX.csv (every measure) and PREFIX.md (the main measures, then the cube/sphere ratios
-against the gamma and ITZ factors when the study has more than one of them).
+Writes PREFIX.csv (every measure) and PREFIX.md (the main measures; when the study has more than
+one dx, gamma or ITZ factor, then a sensitivity table at the last output time: the cube/sphere
+ratios of length and volume, and cube / sphere means of the length as area/dx and area/delta, the
+volume, the broken pairs, their paste, ITZ and surface shares, and the points at D >= 0.3, 0.5).
 
 - slope b of y = a + b psi, ordinary least squares over all runs (every seed its own point); its
   standard error sqrt(s^2 / Sxx) with s^2 = SSR / (n - 2); 95 % interval b +- t(0.975, n - 2) SE.
@@ -166,21 +168,21 @@ def markdown(table):
         lines.append("")
     if len(keys) > 1:
         last = max(r["time_s"] for r in table)
-        lines.append(f"### Sensitivity: cube/sphere ratios at t = {fmt(last)} s (Fieller 95 %)")
+        lines.append(f"### Sensitivity at t = {fmt(last)} s: cube/sphere ratios (Fieller 95 %) and means of cube / sphere")
         lines.append("")
-        lines.append("| dx [mm] | gamma factor | ITZ strength factor | length | volume | broken pairs | ITZ share of broken pairs (mean) | damaged D>=0.3 |")
-        lines.append("|---|---|---|---|---|---|---|---|")
+        lines.append("| dx [mm] | gamma factor | ITZ strength factor | length ratio | volume ratio | length (area/dx) [mm] | length (area/delta) [mm] | volume [mm^3] | "
+                     "broken pairs | paste share | ITZ share | surface share | D >= 0.3 points | D >= 0.5 points |")
+        lines.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
         idx = {(tuple(r[g] for g in GROUP), r["measure"]): r for r in table}
         for k in keys:
             cells = []
-            for m in ("length_mm", "volume_mm3", "broken_bonds", "itz_share", "damaged_points_d03"):
+            for m in ("length_mm", "volume_mm3"):
                 r = idx.get((k + (last,), m))
-                if r is None:
-                    cells.append("-")
-                elif m == "itz_share":
-                    cells.append(fmt(r["mean"], 3))
-                else:
-                    cells.append(f"{fmt(r['ratio'], 3)} [{fmt(r['ratio_lo'], 3)}, {fmt(r['ratio_hi'], 3)}]")
+                cells.append("-" if r is None else f"{fmt(r['ratio'], 3)} [{fmt(r['ratio_lo'], 3)}, {fmt(r['ratio_hi'], 3)}]")
+            for m in ("length_area_over_dx_mm", "length_area_over_delta_mm", "volume_mm3", "broken_bonds", "paste_share", "itz_share", "surface_share",
+                      "damaged_points_d03", "damaged_points_d05"):
+                r = idx.get((k + (last,), m))
+                cells.append("-" if r is None else f"{fmt(r['cube_mean'], 3)} / {fmt(r['sphere_mean'], 3)}")
             lines.append(f"| {fmt(k[0])} | {fmt(k[1])} | {fmt(k[2])} | " + " | ".join(cells) + " |")
         lines.append("")
     return "\n".join(lines)
