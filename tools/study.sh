@@ -74,6 +74,9 @@ if ((DO_RUNS)); then
 fi
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_btl_vader_single_copy_mechanism=none
 mkdir -p "$OUT"
+# Ctrl-C or SIGTERM: pdshrink writes its checkpoint and exits 0; stop the study there too (the same
+# command continues it).
+trap 'echo "study: interrupted; the same command continues the study" >&2; exit 130' INT TERM
 
 # One run: folder, then the pdshrink options. Skips a finished run, continues an unfinished one
 # from its checkpoint, refuses a finished run made with other options.
@@ -112,8 +115,8 @@ run_one() {
   t1=$(date +%s.%N)
   "$PY" -c "import sys; p = sys.argv[1]; import os; w = float(open(p).read()) if os.path.exists(p) else 0.0; open(p, 'w').write('%.3f\n' % (w + float(sys.argv[3]) - float(sys.argv[2])))" "$dir/study_wall_s" "$t0" "$t1"
   if ((rc)); then
-    echo "study: $name failed (exit $rc); the end of $dir/study.log:" >&2
-    tail -n 5 "$dir/study.log" >&2
+    echo "study: $name failed (exit $rc, log $dir/study.log):" >&2
+    grep -m 3 'error:' "$dir/study.log" >&2 || tail -n 5 "$dir/study.log" >&2
     return 1
   fi
   "$PY" "$ROOT/tools/study_collect.py" --finished "$dir" || { echo "study: $name ended without its last output time (see $dir/study.log)" >&2; return 1; }
