@@ -76,7 +76,11 @@ export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_btl_va
 mkdir -p "$OUT"
 # Ctrl-C or SIGTERM: pdshrink writes its checkpoint and exits 0; stop the study there too (the same
 # command continues it).
-trap 'echo "study: interrupted; the same command continues the study" >&2; exit 130' INT TERM
+CUR_DIR="" CUR_T0=""
+add_wall() { # folder, start time: adds the wall time since then to the folder's study_wall_s
+  "$PY" -c "import os, sys, time; p = sys.argv[1]; w = float(open(p).read()) if os.path.exists(p) else 0.0; open(p, 'w').write('%.3f\n' % (w + time.time() - float(sys.argv[2])))" "$1/study_wall_s" "$2"
+}
+trap '[[ -n "$CUR_DIR" ]] && add_wall "$CUR_DIR" "$CUR_T0"; echo "study: interrupted; the same command continues the study" >&2; exit 130' INT TERM
 
 # One run: folder, then the pdshrink options. Skips a finished run, continues an unfinished one
 # from its checkpoint, refuses a finished run made with other options.
@@ -108,12 +112,12 @@ run_one() {
   fi
   mkdir -p "$dir"
   printf '%s\n' "$want" > "$dir/study_command"
-  local t0 t1 rc=0
-  t0=$(date +%s.%N)
+  local rc=0
+  CUR_DIR=$dir CUR_T0=$(date +%s.%N)
   # shellcheck disable=SC2086
   $MPIEXEC -n "$NP" "$BIN" "$@" "${restart[@]}" -out_dir "$dir" >> "$dir/study.log" 2>&1 || rc=$?
-  t1=$(date +%s.%N)
-  "$PY" -c "import sys; p = sys.argv[1]; import os; w = float(open(p).read()) if os.path.exists(p) else 0.0; open(p, 'w').write('%.3f\n' % (w + float(sys.argv[3]) - float(sys.argv[2])))" "$dir/study_wall_s" "$t0" "$t1"
+  add_wall "$dir" "$CUR_T0"
+  CUR_DIR=""
   if ((rc)); then
     echo "study: $name failed (exit $rc, log $dir/study.log):" >&2
     grep -m 3 'error:' "$dir/study.log" >&2 || tail -n 5 "$dir/study.log" >&2

@@ -8,7 +8,8 @@ study_wall_s. Taken from the output file (not from folder names or tables): the 
 and ITZ strength factors and horizon factor (its options attribute; an option absent from it had
 pdshrink's default: -paste_gamma_factor 3, -itz_strength_factor 0.5, -geom_m 3.015), the lattice
 spacing (grid_spacing attribute, else the spacing of the coordinates), the sphericity (mean of
-/mesostructure/sphericity over the particles), the commit; per output time the damaged points at
+/mesostructure/sphericity over the particles), the commit and the rank count (/lattice/owner_rank;
+a warning when the runs differ in either); per output time the damaged points at
 D >= 0.3 and D >= 0.5 (the damage field on the specimen points, shell excluded) and the broken
 pairs by bond class (broken_pairs with /lattice/phase and /lattice/particle_id: paste-paste,
 ITZ = paste-aggregate or two different particles, aggregate = inside one particle). From the crack
@@ -36,7 +37,7 @@ COLUMNS = (["run", "shape", "sphericity", "particles", "seed", "dx_mm", "delta_m
            + ["length_area_over_dx_mm", "length_area_over_delta_mm", "broken_bonds"]
            + [f"{r}_bonds" for r in REGIONS]
            + ["paste_bonds", "itz_bonds", "aggregate_bonds", "paste_share", "itz_share", "aggregate_share", "surface_share",
-              "damaged_points_d03", "damaged_points_d05", "specimen_points", "water_loss_mm3", "wall_s", "commit", "h5"])
+              "damaged_points_d03", "damaged_points_d05", "specimen_points", "water_loss_mm3", "wall_s", "ranks", "commit", "h5"])
 
 
 def _text(v):
@@ -168,6 +169,7 @@ def collect_run(run_dir, root):
         m = float(opts.get("-geom_m", DEFAULTS["-geom_m"]))
         spec = phase != PHASE_SHELL
         commit = _text(f.attrs.get("git_commit", "unknown"))
+        ranks = int(f["lattice"]["owner_rank"][...].max()) + 1 if "owner_rank" in f["lattice"] else ""
         steps = complete_steps(f)
         for r in rows_csv:
             t = float(r["time_s"])
@@ -194,7 +196,7 @@ def collect_run(run_dir, root):
                    "itz_share": share(nb - n_paste - n_agg), "aggregate_share": share(n_agg),
                    "surface_share": share(rb["surface"]) if "surface" in rb else float("nan"),
                    "damaged_points_d03": int(np.count_nonzero(spec & (dmg >= 0.3))), "damaged_points_d05": int(np.count_nonzero(spec & (dmg >= 0.5))),
-                   "specimen_points": int(np.count_nonzero(spec)), "wall_s": wall, "commit": commit, "h5": os.path.relpath(h5, root)}
+                   "specimen_points": int(np.count_nonzero(spec)), "wall_s": wall, "ranks": ranks, "commit": commit, "h5": os.path.relpath(h5, root)}
             for k in ("length_mm", "area_mm2", "volume_mm3", "width_mm", "L_times_w_mm2", "broken_bonds", "water_loss_mm3") + tuple(
                     f"{reg}_{q}" for reg in REGIONS for q in ("length_mm", "volume_mm3", "width_mm")):
                 row[k] = r[k]
@@ -229,6 +231,10 @@ def main(argv=None):
             rows += collect_run(d, a.folder)
         except (OSError, KeyError, ValueError) as e:
             print(f"study_collect: {d} left out: {e}", file=sys.stderr)
+    for col, what, why in (("commit", "commits", ""), ("ranks", "rank counts", ": crack measures move by about 1 % between rank counts (README)")):
+        vals = sorted({str(r[col]) for r in rows})
+        if len(vals) > 1:
+            print(f"study_collect: warning: the runs were made with {len(vals)} {what} ({', '.join(vals)}){why}", file=sys.stderr)
     if left:
         print(f"study_collect: {len(left)} unfinished run(s) left out: {', '.join(left)}", file=sys.stderr)
     if not rows:
