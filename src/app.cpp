@@ -154,6 +154,11 @@ PetscErrorCode Run(MPI_Comm comm, const char *scene)
   PetscOptionsBegin(comm, "run_", "What to run", "");
   PetscCall(PetscOptionsEnum("-mode", "simulate (drying and cracking), meso (generate and write the meso-structure only), lattice (lattice, bonds, partition and output only)", "", RunModes,
                              (PetscEnum)mode, (PetscEnum *)&mode, nullptr));
+  {
+    PetscBool mp = g_memory_phases ? PETSC_TRUE : PETSC_FALSE;
+    PetscCall(PetscOptionsBool("-memory_phases", "Print the resident memory (now and peak, summed over ranks) after each set-up phase", "", mp, &mp, nullptr));
+    g_memory_phases = mp;
+  }
   PetscOptionsEnd();
   c.simulate = mode == RUN_SIMULATE;
   PetscCall(GeomProcessOptions(comm, &geom));
@@ -224,6 +229,7 @@ PetscErrorCode Run(MPI_Comm comm, const char *scene)
   PetscCall(sim.Setup(comm, geom, part, mat, with_meso ? &meso : nullptr, flow, mech, time, out));
   InstallStopHandlers(); // from here a stop signal checkpoints and stops cleanly
   PetscCall(PetscTime(&t1));
+  PetscCall(MemoryPhase(comm, "set-up (mechanics, output)"));
   PetscCall(PrintResources(comm, "Setup", t1 - t0));
   PetscCall(CheckUnusedOptions(comm, false));
   PetscCall(PetscLogStagePop());

@@ -1,11 +1,42 @@
 #include "pdshrink/domain.h"
 
+#include <sys/resource.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 
 #include "pdshrink/log.h"
 
 namespace pdshrink {
+
+bool g_memory_phases = false;
+
+void ResidentMemory(double *current_mb, double *peak_mb)
+{
+  struct rusage ru;
+  getrusage(RUSAGE_SELF, &ru);
+  *peak_mb    = ru.ru_maxrss / 1024.0;
+  long  pages = 0, resident = 0;
+  FILE *f = std::fopen("/proc/self/statm", "r");
+  if (f) {
+    if (std::fscanf(f, "%ld %ld", &pages, &resident) != 2) resident = 0;
+    std::fclose(f);
+  }
+  *current_mb = (double)resident * (double)sysconf(_SC_PAGESIZE) / (1024.0 * 1024.0);
+}
+
+PetscErrorCode MemoryPhase(MPI_Comm comm, const char *phase)
+{
+  PetscFunctionBeginUser;
+  if (!g_memory_phases) PetscFunctionReturn(0);
+  double v[2], s[2];
+  ResidentMemory(&v[0], &v[1]);
+  PetscCallMPI(MPI_Allreduce(v, s, 2, MPI_DOUBLE, MPI_SUM, comm));
+  PetscCall(PetscPrintf(comm, "memory after %-28s now %8.1f MB, peak %8.1f MB (sums over ranks)\n", phase, s[0], s[1]));
+  PetscFunctionReturn(0);
+}
 
 Domain::~Domain() = default;
 
@@ -20,16 +51,21 @@ PetscErrorCode Domain::Build(MPI_Comm c, const GeomOptions &g, const PartitionOp
   delta  = g.Delta();
   volume = dx * dx * dx;
   PetscCall(PetscLogEventBegin(g_log.lattice_build, 0, 0, 0, 0));
+  PetscCall(MemoryPhase(c, "start of the Domain"));
   PetscCall(lattice.Build(g));
   stencil = Stencil::Build(g);
   PetscCall(PetscLogEventEnd(g_log.lattice_build, 0, 0, 0, 0));
+  PetscCall(MemoryPhase(c, "lattice"));
   calibration = g.calibrate ? M_PI * std::pow(delta, 4) / stencil.bulk_sum_xi : 1.0;
   PetscCall(partition.Build(comm, part, lattice, stencil));
+  PetscCall(MemoryPhase(c, "partition"));
   n_owned  = partition.NumOwned();
   rstart   = partition.RankStart(rank);
   n_global = (PetscInt)lattice.NumPoints();
   PetscCall(BuildBonds(phases));
+  PetscCall(MemoryPhase(c, "Domain bonds"));
   PetscCall(SurfaceCorrection());
+  PetscCall(MemoryPhase(c, "surface correction"));
   PetscFunctionReturn(0);
 }
 

@@ -22,6 +22,13 @@ namespace pdshrink {
 enum BondClass : uint8_t { BOND_PASTE = 0, BOND_AGGREGATE = 1, BOND_ITZ = 2 };
 enum BondFlag : uint8_t { BOND_CLASS_MASK = 3, BOND_MECH = 4, BOND_FLOW = 8, BOND_BROKEN = 128 };
 
+/// Resident memory of this rank now and at its peak [MB] (/proc/self/statm, getrusage). Not collective.
+void ResidentMemory(double *current_mb, double *peak_mb);
+/// When set (-run_memory_phases), MemoryPhase prints one line per set-up phase. Not collective.
+extern bool g_memory_phases;
+/// With g_memory_phases: "memory after <phase>: now .. MB, peak .. MB (sums over ranks)". Collective.
+PetscErrorCode MemoryPhase(MPI_Comm comm, const char *phase);
+
 class Domain {
 public:
   /// Build lattice, partition, phases, bonds, ghosts and surface corrections. Collective.
