@@ -75,7 +75,7 @@ PetscErrorCode Flow::Setup(const Domain &d, const Materials &mat, const FlowOpti
 
   // Ghost paste points learn their flow index through one ghost exchange.
   PetscCall(d.CreateGhostVec(1, &Pg_));
-  flow_of_.assign(nloc, -1);
+  std::vector<PetscInt> flow_of(nloc, -1); // per Domain local point: flow index or -1
   {
     PetscScalar *a;
     PetscCall(VecGetArray(Pg_, &a));
@@ -88,14 +88,19 @@ PetscErrorCode Flow::Setup(const Domain &d, const Materials &mat, const FlowOpti
     const PetscScalar *b;
     PetscCall(VecGhostGetLocalForm(Pg_, &lv));
     PetscCall(VecGetArrayRead(lv, &b));
-    for (PetscInt l = 0; l < nloc; ++l) flow_of_[l] = (PetscInt)std::llround(PetscRealPart(b[l]));
+    for (PetscInt l = 0; l < nloc; ++l) flow_of[l] = (PetscInt)std::llround(PetscRealPart(b[l]));
     PetscCall(VecRestoreArrayRead(lv, &b));
     PetscCall(VecGhostRestoreLocalForm(Pg_, &lv));
   }
 
   // Flow bonds per row with a_ij = kappa g beta V_j V_i / |xi|; the Gershgorin row sum of C^-1 A.
+  // Exact sizes first: no vector grows past its need.
+  size_t nfb = 0;
+  for (PetscInt r = 0; r < n_; ++r)
+    for (int32_t b = d.bond_start[paste_[r]]; b < d.bond_start[paste_[r] + 1]; ++b) nfb += (d.bond_flags[b] & BOND_FLOW) != 0;
   row_start_.assign(n_ + 1, 0);
-  fb_partner_.clear(), fb_col_.clear(), fb_coef_.clear(), fb_domain_.clear();
+  fb_partner_.clear(), fb_slot_.clear(), fb_eff_.clear(), fb_coef_.clear();
+  fb_partner_.reserve(nfb), fb_slot_.reserve(nfb), fb_eff_.reserve(nfb);
   double max_row = 0;
   for (PetscInt r = 0; r < n_; ++r) {
     const int32_t l   = paste_[r];
@@ -107,21 +112,20 @@ PetscErrorCode Flow::Setup(const Domain &d, const Materials &mat, const FlowOpti
       const double        a   = kappa * (double)d.g_flow[b] * e.beta * V * V / e.length;
       PetscInt            col = -1;
       if (d.phase[q] == PHASE_PASTE) {
-        col = flow_of_[q];
+        col = flow_of[q];
         PetscCheck(col >= 0, PETSC_COMM_SELF, PETSC_ERR_PLIB, "paste partner without a flow index");
       } else PetscCheck(d.phase[q] == PHASE_SHELL, PETSC_COMM_SELF, PETSC_ERR_PLIB, "flow bond to an aggregate point");
       // -flow_boundary surface*: P_env at the surface crossing, fraction theta of the bond (flow_boundary.h).
       const double theta = col < 0 && opt.boundary != FLOW_BOUNDARY_SHELL ? std::max(kSurfaceThetaMin, SurfaceCrossingFraction(d.geom.specimen, &d.x[3 * l], &d.x[3 * q])) : 1.0;
       fb_partner_.push_back(q);
-      fb_col_.push_back(col);
-      fb_coef_.push_back(a / theta);
-      fb_domain_.push_back(b);
+      fb_slot_.push_back(col < 0 ? kShellSlot : 0); // the matrix slot comes with the pattern
+      fb_eff_.push_back(a / theta);
       sum += a;
     }
     row_start_[r + 1] = (int32_t)fb_partner_.size();
     max_row           = std::max(max_row, sum);
   }
-  fb_eff_ = fb_coef_;
+  PetscCall(MemoryPhase(d.comm, "flow bonds"));
   PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, &max_row, 1, MPI_DOUBLE, MPI_MAX, d.comm));
 
   // Forward Euler on C dP/dt = -A P + b is stable for dt <= 2/lambda_max(C^-1 A); Gershgorin with
@@ -138,23 +142,8 @@ PetscErrorCode Flow::Setup(const Domain &d, const Materials &mat, const FlowOpti
                opt.dt_explicit, dt_stable_, C_min, d.dx);
 
   // Matrix, vectors, KSP.
-  // Fixed pattern: COO assembly writes the values in one pass (diagonal, then the paste partners).
-  PetscCall(MatCreate(d.comm, &J_));
-  PetscCall(MatSetSizes(J_, n_, n_, N_, N_));
-  PetscCall(MatSetType(J_, MATAIJ));
-  {
-    std::vector<PetscInt> ci, cj;
-    diag_pos_.resize(n_);
-    for (PetscInt r = 0; r < n_; ++r) {
-      diag_pos_[r] = ci.size();
-      ci.push_back(fstart_ + r), cj.push_back(fstart_ + r);
-      for (int32_t b = row_start_[r]; b < row_start_[r + 1]; ++b)
-        if (fb_col_[b] >= 0) ci.push_back(fstart_ + r), cj.push_back(fb_col_[b]);
-    }
-    PetscCall(MatSetPreallocationCOO(J_, (PetscCount)ci.size(), ci.data(), cj.data()));
-    vals_.resize(ci.size());
-    pc_diag_.assign(n_, 0.0);
-  }
+  PetscCall(CreateMatrix());
+  PetscCall(MemoryPhase(d.comm, "flow matrix"));
   const bool symmetric = opt.nonlinear == FLOW_PICARD && opt.kr_average != KR_UPWIND;
   if (symmetric) PetscCall(MatSetOption(J_, MAT_SPD, PETSC_TRUE));
   PetscCall(MatCreateVecs(J_, &x_, &r_));
@@ -187,6 +176,120 @@ PetscErrorCode Flow::Setup(const Domain &d, const Materials &mat, const FlowOpti
   PetscCall(ReduceCompensated(d.comm, pv, 1, &pore_volume_));
   t_ = 0, loss_ = 0, dt_next_ = opt.dt_initial, dt_prev_ = 0, have_prev_ = false;
   last_ = FlowStepStats(), totals_ = FlowTotals();
+  PetscCall(MemoryPhase(d.comm, "flow set-up"));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Flow::CreateMatrix()
+{
+  const Domain &d = *d_;
+  PetscFunctionBeginUser;
+  // Row r of the diagonal block holds the diagonal and the owned paste partners, the off-diagonal
+  // block the ghost paste partners; both in increasing global column (AIJ order), which fixes the
+  // slot of every bond. The pattern is set once with zeros; later values go straight into the
+  // AIJ arrays (AssembleJacobian), so no COO map or value buffer is kept.
+  std::vector<PetscInt> dnnz(n_), onnz(n_);
+  a_start_.assign(n_ + 1, 0), b_start_.assign(n_ + 1, 0), diag_slot_.assign(n_, 0), diag_.assign(n_, 0.0), pc_diag_.assign(n_, 0.0);
+  PetscInt max_row = 1;
+  for (PetscInt r = 0; r < n_; ++r) {
+    dnnz[r] = 1, onnz[r] = 0;
+    for (int32_t b = row_start_[r]; b < row_start_[r + 1]; ++b)
+      if (fb_slot_[b] != kShellSlot) ++(fb_partner_[b] < d.n_owned ? dnnz[r] : onnz[r]);
+    PetscCheck(dnnz[r] < kShellSlot && onnz[r] < kShellSlot, PETSC_COMM_SELF, PETSC_ERR_SUP, "a flow row of %" PetscInt_FMT " entries: the flow stores a two-byte matrix slot per bond",
+               dnnz[r] + onnz[r]);
+    a_start_[r + 1] = a_start_[r] + (int32_t)dnnz[r];
+    b_start_[r + 1] = b_start_[r] + (int32_t)onnz[r];
+    max_row         = std::max(max_row, dnnz[r] + onnz[r]);
+  }
+  PetscCall(MatCreate(d.comm, &J_));
+  PetscCall(MatSetSizes(J_, n_, n_, N_, N_));
+  PetscCall(MatSetType(J_, MATAIJ));
+  PetscCall(MatSeqAIJSetPreallocation(J_, 0, dnnz.data()));
+  PetscCall(MatMPIAIJSetPreallocation(J_, 0, dnnz.data(), 0, onnz.data()));
+  PetscCall(MatSetOption(J_, MAT_NEW_NONZERO_ALLOCATION_ERR, PETSC_TRUE));
+  // The flow column of each bond's partner: a ghost exchange of the flow numbering (Pg_ holds it).
+  std::vector<PetscInt>                     cols(max_row);
+  std::vector<PetscScalar>                  zeros(max_row, 0.0);
+  std::vector<std::pair<PetscInt, int32_t>> ent(max_row); // (global column, bond or -1 for the diagonal)
+  {
+    Vec                lv;
+    const PetscScalar *fi;
+    PetscCall(VecGhostGetLocalForm(Pg_, &lv));
+    PetscCall(VecGetArrayRead(lv, &fi));
+    for (PetscInt r = 0; r < n_; ++r) {
+      size_t na = 0;
+      ent[na++] = {fstart_ + r, -1};
+      for (int32_t b = row_start_[r]; b < row_start_[r + 1]; ++b)
+        if (fb_slot_[b] != kShellSlot && fb_partner_[b] < d.n_owned) ent[na++] = {(PetscInt)std::llround(PetscRealPart(fi[fb_partner_[b]])), b};
+      size_t nb = na;
+      for (int32_t b = row_start_[r]; b < row_start_[r + 1]; ++b)
+        if (fb_slot_[b] != kShellSlot && fb_partner_[b] >= d.n_owned) ent[nb++] = {(PetscInt)std::llround(PetscRealPart(fi[fb_partner_[b]])), b};
+      std::sort(ent.begin(), ent.begin() + na);
+      std::sort(ent.begin() + na, ent.begin() + nb);
+      for (size_t k = 0; k < nb; ++k) {
+        const size_t slot = k < na ? k : k - na;
+        if (ent[k].second < 0) diag_slot_[r] = (uint16_t)slot;
+        else fb_slot_[ent[k].second] = (uint16_t)slot;
+        cols[k] = ent[k].first;
+      }
+      const PetscInt row = fstart_ + r;
+      PetscCall(MatSetValues(J_, 1, &row, (PetscInt)nb, cols.data(), zeros.data(), INSERT_VALUES));
+    }
+    PetscCall(VecRestoreArrayRead(lv, &fi));
+    PetscCall(VecGhostRestoreLocalForm(Pg_, &lv));
+  }
+  PetscCall(MatAssemblyBegin(J_, MAT_FINAL_ASSEMBLY));
+  PetscCall(MatAssemblyEnd(J_, MAT_FINAL_ASSEMBLY));
+  // The slots assume the blocks' rows are stored back to back in the preallocated sizes: check.
+  {
+    Mat             A = J_, B = nullptr;
+    const PetscInt *ia, *ja;
+    PetscInt        nr;
+    PetscBool       done, mpi;
+    PetscCall(PetscObjectTypeCompare((PetscObject)J_, MATMPIAIJ, &mpi));
+    if (mpi) PetscCall(MatMPIAIJGetSeqAIJ(J_, &A, &B, nullptr));
+    bool ok = true;
+    for (Mat M : {A, B}) {
+      if (!M) continue;
+      const std::vector<int32_t> &st = M == A ? a_start_ : b_start_;
+      PetscCall(MatGetRowIJ(M, 0, PETSC_FALSE, PETSC_FALSE, &nr, &ia, &ja, &done));
+      ok = ok && done && nr == n_;
+      for (PetscInt r = 0; ok && r <= n_; ++r) ok = ia[r] == st[r];
+      PetscCall(MatRestoreRowIJ(M, 0, PETSC_FALSE, PETSC_FALSE, &nr, &ia, &ja, &done));
+    }
+    PetscCheck(ok, PETSC_COMM_SELF, PETSC_ERR_PLIB, "the flow matrix rows are not stored as preallocated");
+  }
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Flow::GetMatrixArrays(PetscScalar **a, PetscScalar **b)
+{
+  Mat       A = J_, B = nullptr;
+  PetscBool mpi;
+  PetscFunctionBeginUser;
+  PetscCall(PetscObjectTypeCompare((PetscObject)J_, MATMPIAIJ, &mpi));
+  if (mpi) PetscCall(MatMPIAIJGetSeqAIJ(J_, &A, &B, nullptr));
+  PetscCall(MatSeqAIJGetArrayWrite(A, a));
+  *b = nullptr;
+  if (B) PetscCall(MatSeqAIJGetArrayWrite(B, b));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Flow::RestoreMatrixArrays(PetscScalar **a, PetscScalar **b)
+{
+  Mat       A = J_, B = nullptr;
+  PetscBool mpi;
+  PetscFunctionBeginUser;
+  PetscCall(PetscObjectTypeCompare((PetscObject)J_, MATMPIAIJ, &mpi));
+  if (mpi) PetscCall(MatMPIAIJGetSeqAIJ(J_, &A, &B, nullptr));
+  PetscCall(MatSeqAIJRestoreArrayWrite(A, a));
+  if (B) PetscCall(MatSeqAIJRestoreArrayWrite(B, b));
+  // The blocks changed under the parallel matrix: an assembly (no stash, same pattern) moves its
+  // state so the KSP sees new values. Collective, as every caller is.
+  if (mpi) {
+    PetscCall(MatAssemblyBegin(J_, MAT_FINAL_ASSEMBLY));
+    PetscCall(MatAssemblyEnd(J_, MAT_FINAL_ASSEMBLY));
+  }
   PetscFunctionReturn(0);
 }
 
@@ -252,7 +355,7 @@ PetscErrorCode Flow::Residual(const std::vector<double> &P, double dt, double *n
     double       flux = 0, q = 0, fabs_sum = 0, kK = -1; // kK: Kirchhoff k_r of the shell bonds, once per row
     for (int32_t b = row_start_[r]; b < row_start_[r + 1]; ++b) {
       const int32_t j  = fb_partner_[b];
-      const bool    sh = fb_col_[b] < 0;
+      const bool    sh = fb_slot_[b] == kShellSlot;
       const double  Pj = P[j];
       const double  kb = sh && surface_kirchhoff_ ? (kK < 0 ? (kK = SurfaceMean(Pi, kri)) : kK) : BondRelativePermeability(opt_.kr_average, kri, sh ? kr_env_ : kr_[j], Pi, Pj);
       const double  f  = fb_eff_[b] * kb * (Pj - Pi);
@@ -291,16 +394,17 @@ PetscErrorCode Flow::AssembleJacobian(const std::vector<double> &P, double dt)
   const bool   newton = opt_.nonlinear == FLOW_NEWTON;
   PetscFunctionBeginUser;
   PetscCall(PetscLogEventBegin(g_log.flow_assemble, 0, 0, 0, 0));
-  size_t k = 0;
+  const PetscInt no = d_->n_owned;
+  PetscScalar   *aa, *ba;
+  PetscCall(GetMatrixArrays(&aa, &ba));
   for (PetscInt r = 0; r < n_; ++r) {
     const int32_t l  = paste_[r];
     const double  Pi = P[l], kri = kr_[l];
-    const size_t  d0 = k;
-    ++k;
-    double diag = Cl_[l] * V / dt + (newton ? alpha_ * dSl_[l] * theta_dot_[r] * V : 0.0), kK = -1;
+    PetscScalar  *ar = aa + a_start_[r], *br = ba ? ba + b_start_[r] : nullptr;
+    double        diag = Cl_[l] * V / dt + (newton ? alpha_ * dSl_[l] * theta_dot_[r] * V : 0.0), kK = -1;
     for (int32_t b = row_start_[r]; b < row_start_[r + 1]; ++b) {
       const int32_t j  = fb_partner_[b];
-      const bool    sh = fb_col_[b] < 0;
+      const bool    sh = fb_slot_[b] == kShellSlot;
       const double  Pj = P[j], krj = sh ? kr_env_ : kr_[j];
       const double  a = fb_eff_[b];
       if (sh && surface_kirchhoff_) { // a [phi(P_i) - phi(P_env)]: derivative a k_r(P_i) exactly
@@ -316,16 +420,16 @@ PetscErrorCode Flow::AssembleJacobian(const std::vector<double> &P, double dt)
         diag -= a * wi * dkr_[l] * (Pj - Pi);
         if (!sh) off -= a * wj * dkr_[j] * (Pj - Pi);
       }
-      if (!sh) vals_[k++] = off;
+      if (!sh) (j < no ? ar : br)[fb_slot_[b]] = off;
     }
     // Fixed-stress term beta S^2 V (P - P_ref)/dt; added last so the split-free path rounds as before.
     if (stab_ref_) {
       const double dstab = stab_beta_ * V / dt * Sl_[l] * (Sl_[l] + (newton ? 2 * dSl_[l] * (Pi - (*stab_ref_)[r]) : 0.0));
       diag += dstab;
     }
-    vals_[d0] = diag;
+    ar[diag_slot_[r]] = diag_[r] = diag;
   }
-  PetscCall(MatSetValuesCOO(J_, vals_.data(), INSERT_VALUES));
+  PetscCall(RestoreMatrixArrays(&aa, &ba));
   PetscCall(PetscLogEventEnd(g_log.flow_assemble, 0, 0, 0, 0));
   PetscFunctionReturn(0);
 }
@@ -362,11 +466,12 @@ PetscErrorCode Flow::TryImplicit(double dt, PetscBool *ok, PetscInt *nits, Petsc
     const bool rebuild = pc_dt_ <= 0 || dt > 2 * pc_dt_ || dt < 0.5 * pc_dt_ || (it == 0 && pc_age_ >= opt_.pc_lag);
     if (rebuild) {
       pc_dt_ = dt, pc_age_ = 0;
-      for (PetscInt r = 0; r < n_; ++r) pc_diag_[r] = vals_[diag_pos_[r]]; // for a checkpoint
+      pc_diag_ = diag_; // for a checkpoint
     }
     PetscCall(KSPSetReusePreconditioner(ksp_, rebuild ? PETSC_FALSE : PETSC_TRUE));
     PetscCall(KSPSetOperators(ksp_, J_, J_));
     PetscCall(KSPSolve(ksp_, r_, x_));
+    if (totals_.steps == 0 && it == 0) PetscCall(MemoryPhase(d_->comm, "first flow solve"));
     PetscCall(PetscLogEventEnd(g_log.flow_solve, 0, 0, 0, 0));
     KSPConvergedReason reason;
     PetscInt           its;
@@ -397,7 +502,7 @@ PetscErrorCode Flow::TryExplicit(double dt, PetscInt *nits)
     double        flux = 0, q = 0, kK = -1;
     for (int32_t b = row_start_[r]; b < row_start_[r + 1]; ++b) {
       const int32_t j  = fb_partner_[b];
-      const bool    sh = fb_col_[b] < 0;
+      const bool    sh = fb_slot_[b] == kShellSlot;
       const double  Pj = P_[j];
       const double  kb = sh && surface_kirchhoff_ ? (kK < 0 ? (kK = SurfaceMean(Pi, kri)) : kK) : BondRelativePermeability(opt_.kr_average, kri, sh ? kr_env_ : kr_[j], Pi, Pj);
       const double  f  = fb_eff_[b] * kb * (Pj - Pi);

@@ -27,11 +27,19 @@ PetscErrorCode Flow::SetBondPermeabilityFactor(const double *factor)
   PetscFunctionBeginUser;
   PetscCheck(d_, PETSC_COMM_SELF, PETSC_ERR_ARG_WRONGSTATE, "Flow::SetBondPermeabilityFactor before Setup");
   PetscCheck(!factor || opt_.scheme == FLOW_IMPLICIT, PETSC_COMM_SELF, PETSC_ERR_ARG_WRONGSTATE, "bond permeability factors need -flow_scheme implicit");
-  for (size_t b = 0; b < fb_coef_.size(); ++b) {
-    const double f = factor ? factor[fb_domain_[b]] : 1.0;
-    PetscCheck(std::isfinite(f) && f >= 0, PETSC_COMM_SELF, PETSC_ERR_ARG_OUTOFRANGE, "bond permeability factor %g is not a finite number >= 0", f);
-    fb_eff_[b] = fb_coef_[b] * f;
-  }
+  // Until the first factor, fb_eff_ is a_ij itself: keep a copy of a_ij only from now on.
+  if (fb_coef_.empty()) fb_coef_ = fb_eff_;
+  // The flow bonds of row r are the Domain's BOND_FLOW bonds of its point, in order.
+  const Domain &d = *d_;
+  size_t        k = 0;
+  for (PetscInt r = 0; r < n_; ++r)
+    for (int32_t b = d.bond_start[paste_[r]]; b < d.bond_start[paste_[r] + 1]; ++b) {
+      if (!(d.bond_flags[b] & BOND_FLOW)) continue;
+      const double f = factor ? factor[b] : 1.0;
+      PetscCheck(std::isfinite(f) && f >= 0, PETSC_COMM_SELF, PETSC_ERR_ARG_OUTOFRANGE, "bond permeability factor %g is not a finite number >= 0", f);
+      fb_eff_[k] = fb_coef_[k] * f;
+      ++k;
+    }
   PetscFunctionReturn(0);
 }
 
@@ -52,7 +60,7 @@ PetscErrorCode Flow::PlaneFlux(int axis, double position, double *q) const
     for (int32_t b = row_start_[r]; b < row_start_[r + 1]; ++b) {
       const int32_t j  = fb_partner_[b];
       const double  xj = d_->x[3 * j + axis];
-      const bool    sh = fb_col_[b] < 0;
+      const bool    sh = fb_slot_[b] == kShellSlot;
       // Each crossing pair once: from its lower end, or from the paste end when the lower end is shell.
       double sign = 0;
       if (xi < position && xj > position) sign = 1;
@@ -155,9 +163,14 @@ PetscErrorCode Flow::RestorePreconditioner(const FlowHistory &h)
   PetscCallMPI(MPI_Allreduce(&ok, &all, 1, MPI_INT, MPI_MIN, d_->comm));
   if (!all) PetscFunctionReturn(0); // another preconditioner: rebuilt at the next step
   // A matrix with the stored diagonal: the Jacobi preconditioner built from it is the stored one.
-  std::fill(vals_.begin(), vals_.end(), 0.0);
-  for (PetscInt r = 0; r < n_; ++r) pc_diag_[r] = vals_[diag_pos_[r]] = h.pc_diag[paste_[r]];
-  PetscCall(MatSetValuesCOO(J_, vals_.data(), INSERT_VALUES));
+  {
+    PetscScalar *aa, *ba;
+    PetscCall(GetMatrixArrays(&aa, &ba));
+    std::fill(aa, aa + a_start_[n_], 0.0);
+    if (ba) std::fill(ba, ba + b_start_[n_], 0.0);
+    for (PetscInt r = 0; r < n_; ++r) pc_diag_[r] = diag_[r] = aa[a_start_[r] + diag_slot_[r]] = h.pc_diag[paste_[r]];
+    PetscCall(RestoreMatrixArrays(&aa, &ba));
+  }
   PetscCall(KSPSetReusePreconditioner(ksp_, PETSC_FALSE));
   PetscCall(KSPSetOperators(ksp_, J_, J_));
   PetscCall(KSPSetUp(ksp_));

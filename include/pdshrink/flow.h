@@ -193,6 +193,12 @@ private:
   void           EvaluateStates(const std::vector<double> &P);
   PetscErrorCode Residual(const std::vector<double> &P, double dt, double *norm1, double *floor, double *q_dt);
   PetscErrorCode AssembleJacobian(const std::vector<double> &P, double dt);
+  /// Matrix set-up: the AIJ pattern (preallocated exactly, filled with zeros) and the slots. Collective.
+  PetscErrorCode CreateMatrix();
+  /// The value arrays of the diagonal and off-diagonal AIJ blocks (off-diagonal null on one rank),
+  /// and their release, which marks the matrix changed (collective on more than one rank).
+  PetscErrorCode GetMatrixArrays(PetscScalar **a, PetscScalar **b);
+  PetscErrorCode RestoreMatrixArrays(PetscScalar **a, PetscScalar **b);
   PetscErrorCode TryImplicit(double dt, PetscBool *ok, PetscInt *nits, PetscInt *lits);
   PetscErrorCode TryExplicit(double dt, PetscInt *nits);
   PetscErrorCode Accept(double t_new, double dt, PetscInt nits, PetscInt lits, PetscInt rejected);
@@ -220,14 +226,18 @@ private:
   KirchhoffPotential kirchhoff_;
   bool               surface_kirchhoff_ = false; // shell bonds in the Kirchhoff form (-flow_boundary surface, nonlinear)
 
-  PetscInt              n_ = 0, N_ = 0, fstart_ = 0; // owned paste points, global, first flow index
-  std::vector<int32_t>  paste_;                      // Domain local index of flow row r
-  std::vector<PetscInt> flow_of_;                    // per Domain local point: flow index or -1
-  std::vector<int32_t>  row_start_, fb_partner_;     // flow bonds per row (CSR)
-  std::vector<PetscInt> fb_col_;                     // flow column of the partner, -1 for shell
-  std::vector<double>   fb_coef_;                    // a_ij [mm^3/(MPa s)]
-  std::vector<int32_t>  fb_domain_;                  // Domain CSR bond of each flow bond
-  std::vector<double>   fb_eff_;                     // f_ij a_ij, the conductance used [mm^3/(MPa s)]
+  // Storage (docs/NOTES_memory.md): per flow bond 14 bytes (partner, conductance, matrix slot),
+  // per matrix entry the AIJ's own 12 bytes; the Jacobian values are written in place.
+  static constexpr uint16_t kShellSlot = 0xFFFF;         // fb_slot_ of a shell bond (no matrix entry)
+  PetscInt                  n_ = 0, N_ = 0, fstart_ = 0; // owned paste points, global, first flow index
+  std::vector<int32_t>      paste_;                      // Domain local index of flow row r
+  std::vector<int32_t>      row_start_, fb_partner_;     // flow bonds per row (CSR), partner: Domain local index
+  std::vector<uint16_t>     fb_slot_;                    // entry of the bond in its AIJ row (diagonal block for owned partners, else off-diagonal), kShellSlot for shell
+  std::vector<double>       fb_eff_;                     // f_ij a_ij, the conductance used [mm^3/(MPa s)]
+  std::vector<double>       fb_coef_;                    // a_ij [mm^3/(MPa s)]: kept only once a factor is set (until then fb_eff_ holds it)
+  std::vector<int32_t>      a_start_, b_start_;          // per flow row (n_ + 1): first entry in the diagonal / off-diagonal AIJ block
+  std::vector<uint16_t>     diag_slot_;                  // per flow row: the diagonal's entry in its diagonal-block row
+  std::vector<double>       diag_;                       // per flow row: the matrix diagonal of the last assembly
 
   // State per Domain local point (owned then ghosts): P, and k_r, dk_r/dP, S, dS/dP, C.
   std::vector<double>        P_, P_old_, P_prev_, P_try_;
@@ -235,7 +245,6 @@ private:
   std::vector<double>        S_;                                    // per owned point, accessor
   std::vector<double>        W_old_, theta_dot_;                    // per flow row: W(P^n) - W(0), thetadot [1/s]
   std::vector<double>        W_try_;                                // per flow row: W at the trial state
-  std::vector<double>        vals_;                                 // matrix values in COO order
   double                     acc_[8]    = {0, 0, 0, 0, 0, 0, 0, 0}; // per-rank double-double sums (hi, lo; ddsum.h) of dW V, alpha S dtheta V, dt Q, dt x fixed-stress term
   const std::vector<double> *stab_ref_  = nullptr;                  // fixed-stress reference P per flow row, or null
   double                     stab_beta_ = 0;                        // fixed-stress coefficient alpha^2/K [1/MPa]
@@ -245,7 +254,6 @@ private:
   double                     pc_dt_     = 0; // dt of the last preconditioner build
   PetscInt                   pc_age_    = 0; // steps since then
   std::vector<double>        pc_diag_;       // per flow row: the matrix diagonal of the last build
-  std::vector<size_t>        diag_pos_;      // per flow row: position of its diagonal in vals_
 
   Vec Pg_ = nullptr;              // ghosted Domain vector for the P exchange
   Vec x_ = nullptr, r_ = nullptr; // flow vectors: update, residual
