@@ -109,7 +109,7 @@ PetscErrorCode Flow::Setup(const Domain &d, const Materials &mat, const FlowOpti
       if (!(d.bond_flags[b] & BOND_FLOW)) continue;
       const int32_t       q   = d.bond_partner[b];
       const StencilEntry &e   = d.stencil.entries[d.bond_stencil[b]];
-      const double        a   = kappa * (double)d.g_flow[b] * e.beta * V * V / e.length;
+      const double        a   = kappa * (double)d.FlowCorrection(l, b) * e.beta * V * V / e.length;
       PetscInt            col = -1;
       if (d.phase[q] == PHASE_PASTE) {
         col = flow_of[q];

@@ -66,7 +66,15 @@ public:
   std::vector<uint8_t> bond_stencil;
   std::vector<uint8_t> bond_flags;
   std::vector<float>   g_mech; // mechanical surface correction per bond (1 without correction)
-  std::vector<float>   g_flow; // flow surface correction per bond
+
+  /// Flow surface correction of bond b of owned point l (1 without correction or on a bond that
+  /// is not FLOW): computed from two per-point factors, so the Domain stores no per-bond array for
+  /// it (the flow reads it once, in its set-up). Not collective.
+  float FlowCorrection(PetscInt l, int32_t b) const
+  {
+    if (gf_point_.empty() || !(bond_flags[b] & BOND_FLOW)) return 1.0f;
+    return FlowCorrectionOf(&gf_point_[3 * (size_t)l], &gf_point_[3 * (size_t)bond_partner[b]], &unit_[3 * (size_t)bond_stencil[b]]);
+  }
 
   // Counts (global, for reports and tests).
   int64_t n_specimen_points = 0, n_shell_points = 0, n_shell_without_bond = 0;
@@ -76,6 +84,11 @@ public:
 private:
   PetscErrorCode BuildBonds(const PhaseFunction *phases);
   PetscErrorCode SurfaceCorrection();
+  /// g = 1/sqrt(sum_a (n_a/gbar_a)^2), gbar_a the mean of the two points' factors, n the unit xi.
+  static float FlowCorrectionOf(const double *fi, const double *fj, const double *n);
+
+  std::vector<double> gf_point_; // flow correction factors, 3 per local point (empty without correction)
+  std::vector<double> unit_;     // xi/|xi|, 3 per stencil entry
 };
 
 } // namespace pdshrink

@@ -93,7 +93,7 @@ TEST(Domain, BondsShellAndSurfaceCorrection)
       ASSERT_TRUE(d.bond_flags[b] & BOND_MECH);
       ASSERT_TRUE(d.bond_flags[b] & BOND_FLOW);
       EXPECT_NEAR(d.g_mech[b], 1.0, 1e-6);
-      EXPECT_NEAR(d.g_flow[b], 1.0, 1e-6);
+      EXPECT_NEAR(d.FlowCorrection(l, b), 1.0, 1e-6);
       const auto &e = d.stencil.entries[d.bond_stencil[b]];
       sum += e.beta * e.length * d.volume;
     }
@@ -102,10 +102,11 @@ TEST(Domain, BondsShellAndSurfaceCorrection)
   EXPECT_GT(bulk, 1000);
   // Flow g = 1 next to the drying shell (all faces dry); mechanics g > 1 at free faces.
   double gm_max = 0, gf_dev = 0;
-  for (size_t b = 0; b < d.g_mech.size(); ++b) {
-    if (d.bond_flags[b] & BOND_MECH) gm_max = std::max(gm_max, (double)d.g_mech[b]);
-    if (d.bond_flags[b] & BOND_FLOW) gf_dev = std::max(gf_dev, std::fabs(d.g_flow[b] - 1.0));
-  }
+  for (PetscInt l = 0; l < d.n_owned; ++l)
+    for (int32_t b = d.bond_start[l]; b < d.bond_start[l + 1]; ++b) {
+      if (d.bond_flags[b] & BOND_MECH) gm_max = std::max(gm_max, (double)d.g_mech[b]);
+      if (d.bond_flags[b] & BOND_FLOW) gf_dev = std::max(gf_dev, std::fabs(d.FlowCorrection(l, b) - 1.0));
+    }
   EXPECT_LT(gf_dev, 1e-6);
   EXPECT_GT(gm_max, 1.5);
   EXPECT_LT(gm_max, 4.5);
