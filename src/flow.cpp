@@ -99,8 +99,8 @@ PetscErrorCode Flow::Setup(const Domain &d, const Materials &mat, const FlowOpti
   for (PetscInt r = 0; r < n_; ++r)
     for (int32_t b = d.bond_start[paste_[r]]; b < d.bond_start[paste_[r] + 1]; ++b) nfb += (d.bond_flags[b] & BOND_FLOW) != 0;
   row_start_.assign(n_ + 1, 0);
-  fb_partner_.clear(), fb_slot_.clear(), fb_eff_.clear(), fb_coef_.clear();
-  fb_partner_.reserve(nfb), fb_slot_.reserve(nfb), fb_eff_.reserve(nfb);
+  fb_slot_.clear(), fb_eff_.clear(), fb_coef_.clear();
+  fb_slot_.reserve(nfb), fb_eff_.reserve(nfb);
   double max_row = 0;
   for (PetscInt r = 0; r < n_; ++r) {
     const int32_t l   = paste_[r];
@@ -117,12 +117,11 @@ PetscErrorCode Flow::Setup(const Domain &d, const Materials &mat, const FlowOpti
       } else PetscCheck(d.phase[q] == PHASE_SHELL, PETSC_COMM_SELF, PETSC_ERR_PLIB, "flow bond to an aggregate point");
       // -flow_boundary surface*: P_env at the surface crossing, fraction theta of the bond (flow_boundary.h).
       const double theta = col < 0 && opt.boundary != FLOW_BOUNDARY_SHELL ? std::max(kSurfaceThetaMin, SurfaceCrossingFraction(d.geom.specimen, &d.x[3 * l], &d.x[3 * q])) : 1.0;
-      fb_partner_.push_back(q);
       fb_slot_.push_back(col < 0 ? kShellSlot : 0); // the matrix slot comes with the pattern
       fb_eff_.push_back(a / theta);
       sum += a;
     }
-    row_start_[r + 1] = (int32_t)fb_partner_.size();
+    row_start_[r + 1] = (int32_t)fb_eff_.size();
     max_row           = std::max(max_row, sum);
   }
   PetscCall(MemoryPhase(d.comm, "flow bonds"));
@@ -193,8 +192,10 @@ PetscErrorCode Flow::CreateMatrix()
   PetscInt max_row = 1;
   for (PetscInt r = 0; r < n_; ++r) {
     dnnz[r] = 1, onnz[r] = 0;
-    for (int32_t b = row_start_[r]; b < row_start_[r + 1]; ++b)
-      if (fb_slot_[b] != kShellSlot) ++(fb_partner_[b] < d.n_owned ? dnnz[r] : onnz[r]);
+    for (int32_t e = d.bond_start[paste_[r]], k = row_start_[r]; e < d.bond_start[paste_[r] + 1]; ++e) {
+      if (!(d.bond_flags[e] & BOND_FLOW)) continue;
+      if (fb_slot_[k++] != kShellSlot) ++(d.bond_partner[e] < d.n_owned ? dnnz[r] : onnz[r]);
+    }
     PetscCheck(dnnz[r] < kShellSlot && onnz[r] < kShellSlot, PETSC_COMM_SELF, PETSC_ERR_SUP, "a flow row of %" PetscInt_FMT " entries: the flow stores a two-byte matrix slot per bond",
                dnnz[r] + onnz[r]);
     a_start_[r + 1] = a_start_[r] + (int32_t)dnnz[r];
@@ -219,11 +220,16 @@ PetscErrorCode Flow::CreateMatrix()
     for (PetscInt r = 0; r < n_; ++r) {
       size_t na = 0;
       ent[na++] = {fstart_ + r, -1};
-      for (int32_t b = row_start_[r]; b < row_start_[r + 1]; ++b)
-        if (fb_slot_[b] != kShellSlot && fb_partner_[b] < d.n_owned) ent[na++] = {(PetscInt)std::llround(PetscRealPart(fi[fb_partner_[b]])), b};
-      size_t nb = na;
-      for (int32_t b = row_start_[r]; b < row_start_[r + 1]; ++b)
-        if (fb_slot_[b] != kShellSlot && fb_partner_[b] >= d.n_owned) ent[nb++] = {(PetscInt)std::llround(PetscRealPart(fi[fb_partner_[b]])), b};
+      size_t nb = 0;
+      for (int pass = 0; pass < 2; ++pass) { // owned partners (diagonal block), then ghosts
+        for (int32_t e = d.bond_start[paste_[r]], k = row_start_[r]; e < d.bond_start[paste_[r] + 1]; ++e) {
+          if (!(d.bond_flags[e] & BOND_FLOW)) continue;
+          const int32_t b = k++, q = d.bond_partner[e];
+          if (fb_slot_[b] != kShellSlot && (q < d.n_owned) == (pass == 0)) ent[na + nb++] = {(PetscInt)std::llround(PetscRealPart(fi[q])), b};
+        }
+        if (pass == 0) na += nb, nb = 0;
+      }
+      nb += na;
       std::sort(ent.begin(), ent.begin() + na);
       std::sort(ent.begin() + na, ent.begin() + nb);
       for (size_t k = 0; k < nb; ++k) {
@@ -340,9 +346,11 @@ void Flow::EvaluateStates(const std::vector<double> &P)
 
 PetscErrorCode Flow::Residual(const std::vector<double> &P, double dt, double *norm1, double *floor, double *q_dt)
 {
-  const double V = d_->volume;
-  PetscScalar *ra;
-  double       n1 = 0, fl = 0;
+  const int32_t *bs = d_->bond_start.data(), *bp = d_->bond_partner.data(); // flow bonds: the Domain's BOND_FLOW bonds of the row
+  const uint8_t *bf = d_->bond_flags.data();
+  const double   V  = d_->volume;
+  PetscScalar   *ra;
+  double         n1 = 0, fl = 0;
   PetscFunctionBeginUser;
   std::fill(acc_, acc_ + 8, 0.0);
   PetscCall(VecGetArray(r_, &ra));
@@ -353,8 +361,9 @@ PetscErrorCode Flow::Residual(const std::vector<double> &P, double dt, double *n
     W_try_[r]         = Wi;
     const double dW   = (Wi - W_old_[r]) * V;
     double       flux = 0, q = 0, fabs_sum = 0, kK = -1; // kK: Kirchhoff k_r of the shell bonds, once per row
-    for (int32_t b = row_start_[r]; b < row_start_[r + 1]; ++b) {
-      const int32_t j  = fb_partner_[b];
+    for (int32_t e = bs[l], k = row_start_[r]; e < bs[l + 1]; ++e) {
+      if (!(bf[e] & BOND_FLOW)) continue;
+      const int32_t b = k++, j = bp[e];
       const bool    sh = fb_slot_[b] == kShellSlot;
       const double  Pj = P[j];
       const double  kb = sh && surface_kirchhoff_ ? (kK < 0 ? (kK = SurfaceMean(Pi, kri)) : kK) : BondRelativePermeability(opt_.kr_average, kri, sh ? kr_env_ : kr_[j], Pi, Pj);
@@ -390,8 +399,10 @@ PetscErrorCode Flow::Residual(const std::vector<double> &P, double dt, double *n
 
 PetscErrorCode Flow::AssembleJacobian(const std::vector<double> &P, double dt)
 {
-  const double V      = d_->volume;
-  const bool   newton = opt_.nonlinear == FLOW_NEWTON;
+  const int32_t *bs = d_->bond_start.data(), *bp = d_->bond_partner.data(); // flow bonds: the Domain's BOND_FLOW bonds of the row
+  const uint8_t *bf     = d_->bond_flags.data();
+  const double   V      = d_->volume;
+  const bool     newton = opt_.nonlinear == FLOW_NEWTON;
   PetscFunctionBeginUser;
   PetscCall(PetscLogEventBegin(g_log.flow_assemble, 0, 0, 0, 0));
   const PetscInt no = d_->n_owned;
@@ -402,8 +413,9 @@ PetscErrorCode Flow::AssembleJacobian(const std::vector<double> &P, double dt)
     const double  Pi = P[l], kri = kr_[l];
     PetscScalar  *ar = aa + a_start_[r], *br = ba ? ba + b_start_[r] : nullptr;
     double        diag = Cl_[l] * V / dt + (newton ? alpha_ * dSl_[l] * theta_dot_[r] * V : 0.0), kK = -1;
-    for (int32_t b = row_start_[r]; b < row_start_[r + 1]; ++b) {
-      const int32_t j  = fb_partner_[b];
+    for (int32_t e = bs[l], k = row_start_[r]; e < bs[l + 1]; ++e) {
+      if (!(bf[e] & BOND_FLOW)) continue;
+      const int32_t b = k++, j = bp[e];
       const bool    sh = fb_slot_[b] == kShellSlot;
       const double  Pj = P[j], krj = sh ? kr_env_ : kr_[j];
       const double  a = fb_eff_[b];
@@ -490,8 +502,10 @@ PetscErrorCode Flow::TryImplicit(double dt, PetscBool *ok, PetscInt *nits, Petsc
 
 PetscErrorCode Flow::TryExplicit(double dt, PetscInt *nits)
 {
-  const double V     = d_->volume;
-  PetscInt     maxit = 0;
+  const int32_t *bs = d_->bond_start.data(), *bp = d_->bond_partner.data(); // flow bonds: the Domain's BOND_FLOW bonds of the row
+  const uint8_t *bf    = d_->bond_flags.data();
+  const double   V     = d_->volume;
+  PetscInt       maxit = 0;
   PetscFunctionBeginUser;
   std::fill(acc_, acc_ + 8, 0.0);
   EvaluateStates(P_);
@@ -500,8 +514,9 @@ PetscErrorCode Flow::TryExplicit(double dt, PetscInt *nits)
     const int32_t l  = paste_[r];
     const double  Pi = P_[l], kri = kr_[l];
     double        flux = 0, q = 0, kK = -1;
-    for (int32_t b = row_start_[r]; b < row_start_[r + 1]; ++b) {
-      const int32_t j  = fb_partner_[b];
+    for (int32_t e = bs[l], k = row_start_[r]; e < bs[l + 1]; ++e) {
+      if (!(bf[e] & BOND_FLOW)) continue;
+      const int32_t b = k++, j = bp[e];
       const bool    sh = fb_slot_[b] == kShellSlot;
       const double  Pj = P_[j];
       const double  kb = sh && surface_kirchhoff_ ? (kK < 0 ? (kK = SurfaceMean(Pi, kri)) : kK) : BondRelativePermeability(opt_.kr_average, kri, sh ? kr_env_ : kr_[j], Pi, Pj);

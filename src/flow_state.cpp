@@ -53,12 +53,15 @@ PetscErrorCode Flow::PlaneFlux(int axis, double position, double *q) const
     if (d_->phase[l] == PHASE_SHELL) return kr_env_;
     return EvaluateFlowPoint(opt_.retention, sp_, P_[l], cap).kr;
   };
-  double s[2] = {0, 0};
+  const int32_t *bs = d_->bond_start.data(), *bp = d_->bond_partner.data();
+  const uint8_t *bf   = d_->bond_flags.data();
+  double         s[2] = {0, 0};
   for (PetscInt r = 0; r < n_; ++r) {
     const int32_t l  = paste_[r];
     const double  xi = d_->x[3 * l + axis];
-    for (int32_t b = row_start_[r]; b < row_start_[r + 1]; ++b) {
-      const int32_t j  = fb_partner_[b];
+    for (int32_t e = bs[l], k = row_start_[r]; e < bs[l + 1]; ++e) {
+      if (!(bf[e] & BOND_FLOW)) continue;
+      const int32_t b = k++, j = bp[e];
       const double  xj = d_->x[3 * j + axis];
       const bool    sh = fb_slot_[b] == kShellSlot;
       // Each crossing pair once: from its lower end, or from the paste end when the lower end is shell.

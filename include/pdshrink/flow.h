@@ -226,12 +226,12 @@ private:
   KirchhoffPotential kirchhoff_;
   bool               surface_kirchhoff_ = false; // shell bonds in the Kirchhoff form (-flow_boundary surface, nonlinear)
 
-  // Storage (docs/NOTES_memory.md): per flow bond 14 bytes (partner, conductance, matrix slot),
+  // Storage (docs/NOTES_memory.md): per flow bond 10 bytes (conductance, matrix slot; the partner is the Domain's),
   // per matrix entry the AIJ's own 12 bytes; the Jacobian values are written in place.
   static constexpr uint16_t kShellSlot = 0xFFFF;         // fb_slot_ of a shell bond (no matrix entry)
   PetscInt                  n_ = 0, N_ = 0, fstart_ = 0; // owned paste points, global, first flow index
   std::vector<int32_t>      paste_;                      // Domain local index of flow row r
-  std::vector<int32_t>      row_start_, fb_partner_;     // flow bonds per row (CSR), partner: Domain local index
+  std::vector<int32_t>      row_start_;                  // flow bonds per row (CSR): the Domain's BOND_FLOW bonds of the row's point, in order
   std::vector<uint16_t>     fb_slot_;                    // entry of the bond in its AIJ row (diagonal block for owned partners, else off-diagonal), kShellSlot for shell
   std::vector<double>       fb_eff_;                     // f_ij a_ij, the conductance used [mm^3/(MPa s)]
   std::vector<double>       fb_coef_;                    // a_ij [mm^3/(MPa s)]: kept only once a factor is set (until then fb_eff_ holds it)
