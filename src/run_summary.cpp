@@ -1,5 +1,7 @@
 // The end of a run's console output (Simulation::PrintRunSummary): a table of the crack measures
-// and the water loss per output time, and the paths of the files written.
+// and the water loss per output time, the peak memory per lattice point, and the paths of the
+// files written.
+#include <algorithm>
 #include <cstdio>
 #include <string>
 
@@ -19,6 +21,18 @@ PetscErrorCode Simulation::PrintRunSummary() const
       PetscCall(PetscPrintf(comm_, "  %10.5g %11.5g %11.5g %11.5g %11.4g %11.5g %10lld %9lld %14.6g\n", out_times_[k], m.length, m.area, m.volume, 1e3 * m.width, m.length * m.width,
                             (long long)m.bonds, (long long)reports_[k].damaged_points, out_water_loss_[k]));
     }
+  }
+  {
+    // Peak resident memory of each rank (getrusage), summed: the memory target is per lattice point,
+    // all ranks together (shell points included: they are lattice points the run stores).
+    double now, peak, v[2], all[2];
+    ResidentMemory(&now, &peak);
+    v[0] = v[1] = peak;
+    PetscCallMPI(MPI_Allreduce(&v[0], &all[0], 1, MPI_DOUBLE, MPI_SUM, comm_));
+    PetscCallMPI(MPI_Allreduce(&v[1], &all[1], 1, MPI_DOUBLE, MPI_MAX, comm_));
+    const double bytes = all[0] * 1024.0 * 1024.0 / (double)std::max<PetscInt>(1, dom_.n_global);
+    PetscCall(PetscPrintf(comm_, "Memory: peak %.1f MB summed over %d ranks (max %.1f MB per rank), %.0f bytes per lattice point (%" PetscInt_FMT " points)\n", all[0], dom_.size, all[1], bytes,
+                          dom_.n_global));
   }
   if (oopt_.enable) {
     // Every file of this run that exists now (rank 0 looks; the paths are the same on all ranks).
