@@ -163,7 +163,7 @@ PetscErrorCode Flow::Setup(const Domain &d, const Materials &mat, const FlowOpti
   P_.assign(nloc, 0.0);
   for (PetscInt l = 0; l < nloc; ++l)
     if (d.phase[l] == PHASE_SHELL) P_[l] = P_env_;
-  P_prev_ = P_old_ = P_try_ = P_;
+  P_prev_ = P_try_ = P_;
   kr_.assign(nloc, kr_env_), dkr_.assign(nloc, 0), Sl_.assign(nloc, S_env_), dSl_.assign(nloc, 0), Cl_.assign(nloc, C_lin_);
   W_old_.assign(n_, WaterOf(0.0));
   W_try_ = W_old_;

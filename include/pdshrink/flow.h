@@ -240,7 +240,7 @@ private:
   std::vector<double>       diag_;                       // per flow row: the matrix diagonal of the last assembly
 
   // State per Domain local point (owned then ghosts): P, and k_r, dk_r/dP, S, dS/dP, C.
-  std::vector<double>        P_, P_old_, P_prev_, P_try_;
+  std::vector<double>        P_, P_prev_, P_try_;
   std::vector<double>        kr_, dkr_, Sl_, dSl_, Cl_;
   std::vector<double>        S_;                                    // per owned point, accessor
   std::vector<double>        W_old_, theta_dot_;                    // per flow row: W(P^n) - W(0), thetadot [1/s]
