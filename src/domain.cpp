@@ -1,11 +1,42 @@
 #include "pdshrink/domain.h"
 
+#include <sys/resource.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 
 #include "pdshrink/log.h"
 
 namespace pdshrink {
+
+bool g_memory_phases = false;
+
+void ResidentMemory(double *current_mb, double *peak_mb)
+{
+  struct rusage ru;
+  getrusage(RUSAGE_SELF, &ru);
+  *peak_mb    = ru.ru_maxrss / 1024.0;
+  long  pages = 0, resident = 0;
+  FILE *f = std::fopen("/proc/self/statm", "r");
+  if (f) {
+    if (std::fscanf(f, "%ld %ld", &pages, &resident) != 2) resident = 0;
+    std::fclose(f);
+  }
+  *current_mb = (double)resident * (double)sysconf(_SC_PAGESIZE) / (1024.0 * 1024.0);
+}
+
+PetscErrorCode MemoryPhase(MPI_Comm comm, const char *phase)
+{
+  PetscFunctionBeginUser;
+  if (!g_memory_phases) PetscFunctionReturn(0);
+  double v[2], s[2];
+  ResidentMemory(&v[0], &v[1]);
+  PetscCallMPI(MPI_Allreduce(v, s, 2, MPI_DOUBLE, MPI_SUM, comm));
+  PetscCall(PetscPrintf(comm, "memory after %-28s now %8.1f MB, peak %8.1f MB (sums over ranks)\n", phase, s[0], s[1]));
+  PetscFunctionReturn(0);
+}
 
 Domain::~Domain() = default;
 
@@ -20,16 +51,21 @@ PetscErrorCode Domain::Build(MPI_Comm c, const GeomOptions &g, const PartitionOp
   delta  = g.Delta();
   volume = dx * dx * dx;
   PetscCall(PetscLogEventBegin(g_log.lattice_build, 0, 0, 0, 0));
+  PetscCall(MemoryPhase(c, "start of the Domain"));
   PetscCall(lattice.Build(g));
   stencil = Stencil::Build(g);
   PetscCall(PetscLogEventEnd(g_log.lattice_build, 0, 0, 0, 0));
+  PetscCall(MemoryPhase(c, "lattice"));
   calibration = g.calibrate ? M_PI * std::pow(delta, 4) / stencil.bulk_sum_xi : 1.0;
   PetscCall(partition.Build(comm, part, lattice, stencil));
+  PetscCall(MemoryPhase(c, "partition"));
   n_owned  = partition.NumOwned();
   rstart   = partition.RankStart(rank);
   n_global = (PetscInt)lattice.NumPoints();
   PetscCall(BuildBonds(phases));
+  PetscCall(MemoryPhase(c, "Domain bonds"));
   PetscCall(SurfaceCorrection());
+  PetscCall(MemoryPhase(c, "surface correction"));
   PetscFunctionReturn(0);
 }
 
@@ -215,7 +251,6 @@ PetscErrorCode Domain::BuildBonds(const PhaseFunction *phases)
   n_bonds_flow         = glob[4] / 2;
   cut_pairs            = glob[5] / 2;
   g_mech.assign(bond_partner.size(), 1.0f);
-  g_flow.assign(bond_partner.size(), 1.0f);
   PetscCall(PetscLogEventEnd(g_log.bond_build, 0, 0, 0, 0));
   PetscFunctionReturn(0);
 }
@@ -230,6 +265,7 @@ PetscErrorCode Domain::CreateGhostVec(PetscInt bs, Vec *v) const
 PetscErrorCode Domain::SurfaceCorrection()
 {
   PetscFunctionBeginUser;
+  gf_point_.clear(), unit_.clear();
   if (!geom.surface_corr) PetscFunctionReturn(0);
   PetscCall(PetscLogEventBegin(g_log.surface_correction, 0, 0, 0, 0));
   // Energy method (Madenci & Oterkus): mechanics under u = eps x_a e_a gives a bond energy
@@ -295,17 +331,18 @@ PetscErrorCode Domain::SurfaceCorrection()
     for (int32_t b = bond_start[l]; b < bond_start[l + 1]; ++b) {
       const int32_t q  = bond_partner[b];
       const int     s  = bond_stencil[b];
-      double        sm = 0, sf = 0;
+      double        sm = 0;
       for (int a = 0; a < 3; ++a) {
         const double n  = nrm[3 * s + a];
         const double bm = 0.5 * (am[3 * l + a] + am[3 * q + a]);
-        const double bf = 0.5 * (af[3 * l + a] + af[3 * q + a]);
         sm += (n / bm) * (n / bm);
-        sf += (n / bf) * (n / bf);
       }
       g_mech[b] = (bond_flags[b] & BOND_MECH) ? (float)(1.0 / std::sqrt(sm)) : 1.0f;
-      g_flow[b] = (bond_flags[b] & BOND_FLOW) ? (float)(1.0 / std::sqrt(sf)) : 1.0f;
     }
+  // The flow's factor per bond comes from the per-point factors on demand (FlowCorrection).
+  const PetscInt nloc = n_owned + n_ghost;
+  gf_point_.assign(af, af + 3 * (size_t)nloc);
+  unit_ = nrm;
   PetscCall(VecRestoreArrayRead(lm, &am));
   PetscCall(VecRestoreArrayRead(lf, &af));
   PetscCall(VecGhostRestoreLocalForm(gm, &lm));
@@ -314,6 +351,16 @@ PetscErrorCode Domain::SurfaceCorrection()
   PetscCall(VecDestroy(&gf));
   PetscCall(PetscLogEventEnd(g_log.surface_correction, 0, 0, 0, 0));
   PetscFunctionReturn(0);
+}
+
+float Domain::FlowCorrectionOf(const double *fi, const double *fj, const double *n)
+{
+  double sf = 0;
+  for (int a = 0; a < 3; ++a) {
+    const double bf = 0.5 * (fi[a] + fj[a]);
+    sf += (n[a] / bf) * (n[a] / bf);
+  }
+  return (float)(1.0 / std::sqrt(sf));
 }
 
 PetscErrorCode Domain::PrintSummary() const

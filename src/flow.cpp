@@ -75,7 +75,7 @@ PetscErrorCode Flow::Setup(const Domain &d, const Materials &mat, const FlowOpti
 
   // Ghost paste points learn their flow index through one ghost exchange.
   PetscCall(d.CreateGhostVec(1, &Pg_));
-  flow_of_.assign(nloc, -1);
+  std::vector<PetscInt> flow_of(nloc, -1); // per Domain local point: flow index or -1
   {
     PetscScalar *a;
     PetscCall(VecGetArray(Pg_, &a));
@@ -88,14 +88,19 @@ PetscErrorCode Flow::Setup(const Domain &d, const Materials &mat, const FlowOpti
     const PetscScalar *b;
     PetscCall(VecGhostGetLocalForm(Pg_, &lv));
     PetscCall(VecGetArrayRead(lv, &b));
-    for (PetscInt l = 0; l < nloc; ++l) flow_of_[l] = (PetscInt)std::llround(PetscRealPart(b[l]));
+    for (PetscInt l = 0; l < nloc; ++l) flow_of[l] = (PetscInt)std::llround(PetscRealPart(b[l]));
     PetscCall(VecRestoreArrayRead(lv, &b));
     PetscCall(VecGhostRestoreLocalForm(Pg_, &lv));
   }
 
   // Flow bonds per row with a_ij = kappa g beta V_j V_i / |xi|; the Gershgorin row sum of C^-1 A.
+  // Exact sizes first: no vector grows past its need.
+  size_t nfb = 0;
+  for (PetscInt r = 0; r < n_; ++r)
+    for (int32_t b = d.bond_start[paste_[r]]; b < d.bond_start[paste_[r] + 1]; ++b) nfb += (d.bond_flags[b] & BOND_FLOW) != 0;
   row_start_.assign(n_ + 1, 0);
-  fb_partner_.clear(), fb_col_.clear(), fb_coef_.clear(), fb_domain_.clear();
+  fb_slot_.clear(), fb_eff_.clear(), fb_coef_.clear();
+  fb_slot_.reserve(nfb), fb_eff_.reserve(nfb);
   double max_row = 0;
   for (PetscInt r = 0; r < n_; ++r) {
     const int32_t l   = paste_[r];
@@ -104,24 +109,22 @@ PetscErrorCode Flow::Setup(const Domain &d, const Materials &mat, const FlowOpti
       if (!(d.bond_flags[b] & BOND_FLOW)) continue;
       const int32_t       q   = d.bond_partner[b];
       const StencilEntry &e   = d.stencil.entries[d.bond_stencil[b]];
-      const double        a   = kappa * (double)d.g_flow[b] * e.beta * V * V / e.length;
+      const double        a   = kappa * (double)d.FlowCorrection(l, b) * e.beta * V * V / e.length;
       PetscInt            col = -1;
       if (d.phase[q] == PHASE_PASTE) {
-        col = flow_of_[q];
+        col = flow_of[q];
         PetscCheck(col >= 0, PETSC_COMM_SELF, PETSC_ERR_PLIB, "paste partner without a flow index");
       } else PetscCheck(d.phase[q] == PHASE_SHELL, PETSC_COMM_SELF, PETSC_ERR_PLIB, "flow bond to an aggregate point");
       // -flow_boundary surface*: P_env at the surface crossing, fraction theta of the bond (flow_boundary.h).
       const double theta = col < 0 && opt.boundary != FLOW_BOUNDARY_SHELL ? std::max(kSurfaceThetaMin, SurfaceCrossingFraction(d.geom.specimen, &d.x[3 * l], &d.x[3 * q])) : 1.0;
-      fb_partner_.push_back(q);
-      fb_col_.push_back(col);
-      fb_coef_.push_back(a / theta);
-      fb_domain_.push_back(b);
+      fb_slot_.push_back(col < 0 ? kShellSlot : 0); // the matrix slot comes with the pattern
+      fb_eff_.push_back(a / theta);
       sum += a;
     }
-    row_start_[r + 1] = (int32_t)fb_partner_.size();
+    row_start_[r + 1] = (int32_t)fb_eff_.size();
     max_row           = std::max(max_row, sum);
   }
-  fb_eff_ = fb_coef_;
+  PetscCall(MemoryPhase(d.comm, "flow bonds"));
   PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, &max_row, 1, MPI_DOUBLE, MPI_MAX, d.comm));
 
   // Forward Euler on C dP/dt = -A P + b is stable for dt <= 2/lambda_max(C^-1 A); Gershgorin with
@@ -138,23 +141,8 @@ PetscErrorCode Flow::Setup(const Domain &d, const Materials &mat, const FlowOpti
                opt.dt_explicit, dt_stable_, C_min, d.dx);
 
   // Matrix, vectors, KSP.
-  // Fixed pattern: COO assembly writes the values in one pass (diagonal, then the paste partners).
-  PetscCall(MatCreate(d.comm, &J_));
-  PetscCall(MatSetSizes(J_, n_, n_, N_, N_));
-  PetscCall(MatSetType(J_, MATAIJ));
-  {
-    std::vector<PetscInt> ci, cj;
-    diag_pos_.resize(n_);
-    for (PetscInt r = 0; r < n_; ++r) {
-      diag_pos_[r] = ci.size();
-      ci.push_back(fstart_ + r), cj.push_back(fstart_ + r);
-      for (int32_t b = row_start_[r]; b < row_start_[r + 1]; ++b)
-        if (fb_col_[b] >= 0) ci.push_back(fstart_ + r), cj.push_back(fb_col_[b]);
-    }
-    PetscCall(MatSetPreallocationCOO(J_, (PetscCount)ci.size(), ci.data(), cj.data()));
-    vals_.resize(ci.size());
-    pc_diag_.assign(n_, 0.0);
-  }
+  PetscCall(CreateMatrix());
+  PetscCall(MemoryPhase(d.comm, "flow matrix"));
   const bool symmetric = opt.nonlinear == FLOW_PICARD && opt.kr_average != KR_UPWIND;
   if (symmetric) PetscCall(MatSetOption(J_, MAT_SPD, PETSC_TRUE));
   PetscCall(MatCreateVecs(J_, &x_, &r_));
@@ -188,7 +176,7 @@ PetscErrorCode Flow::Setup(const Domain &d, const Materials &mat, const FlowOpti
   P_.assign(nloc, 0.0);
   for (PetscInt l = 0; l < nloc; ++l)
     if (d.phase[l] == PHASE_SHELL) P_[l] = P_env_;
-  P_prev_ = P_old_ = P_try_ = P_;
+  P_prev_ = P_try_ = P_;
   kr_.assign(nloc, kr_env_), dkr_.assign(nloc, 0), Sl_.assign(nloc, S_env_), dSl_.assign(nloc, 0), Cl_.assign(nloc, C_lin_);
   W_old_.assign(n_, WaterOf(0.0));
   W_try_ = W_old_;
@@ -200,6 +188,7 @@ PetscErrorCode Flow::Setup(const Domain &d, const Materials &mat, const FlowOpti
   PetscCall(ReduceCompensated(d.comm, pv, 1, &pore_volume_));
   t_ = 0, loss_ = 0, dt_next_ = opt.dt_initial, dt_prev_ = 0, have_prev_ = false;
   last_ = FlowStepStats(), totals_ = FlowTotals();
+  PetscCall(MemoryPhase(d.comm, "flow set-up"));
   PetscFunctionReturn(0);
 }
 
@@ -250,9 +239,11 @@ void Flow::EvaluateStates(const std::vector<double> &P)
 
 PetscErrorCode Flow::Residual(const std::vector<double> &P, double dt, double *norm1, double *floor, double *q_dt)
 {
-  const double V = d_->volume;
-  PetscScalar *ra;
-  double       n1 = 0, fl = 0;
+  const int32_t *bs = d_->bond_start.data(), *bp = d_->bond_partner.data(); // flow bonds: the Domain's BOND_FLOW bonds of the row
+  const uint8_t *bf = d_->bond_flags.data();
+  const double   V  = d_->volume;
+  PetscScalar   *ra;
+  double         n1 = 0, fl = 0;
   PetscFunctionBeginUser;
   std::fill(acc_, acc_ + 8, 0.0);
   PetscCall(VecGetArray(r_, &ra));
@@ -263,9 +254,10 @@ PetscErrorCode Flow::Residual(const std::vector<double> &P, double dt, double *n
     W_try_[r]         = Wi;
     const double dW   = (Wi - W_old_[r]) * V;
     double       flux = 0, q = 0, fabs_sum = 0, kK = -1; // kK: Kirchhoff k_r of the shell bonds, once per row
-    for (int32_t b = row_start_[r]; b < row_start_[r + 1]; ++b) {
-      const int32_t j  = fb_partner_[b];
-      const bool    sh = fb_col_[b] < 0;
+    for (int32_t e = bs[l], k = row_start_[r]; e < bs[l + 1]; ++e) {
+      if (!(bf[e] & BOND_FLOW)) continue;
+      const int32_t b = k++, j = bp[e];
+      const bool    sh = fb_slot_[b] == kShellSlot;
       const double  Pj = P[j];
       const double  kb = sh && surface_kirchhoff_ ? (kK < 0 ? (kK = SurfaceMean(Pi, kri)) : kK) : BondRelativePermeability(opt_.kr_average, kri, sh ? kr_env_ : kr_[j], Pi, Pj);
       const double  f  = fb_eff_[b] * kb * (Pj - Pi);
@@ -300,20 +292,24 @@ PetscErrorCode Flow::Residual(const std::vector<double> &P, double dt, double *n
 
 PetscErrorCode Flow::AssembleJacobian(const std::vector<double> &P, double dt)
 {
-  const double V      = d_->volume;
-  const bool   newton = opt_.nonlinear == FLOW_NEWTON;
+  const int32_t *bs = d_->bond_start.data(), *bp = d_->bond_partner.data(); // flow bonds: the Domain's BOND_FLOW bonds of the row
+  const uint8_t *bf     = d_->bond_flags.data();
+  const double   V      = d_->volume;
+  const bool     newton = opt_.nonlinear == FLOW_NEWTON;
   PetscFunctionBeginUser;
   PetscCall(PetscLogEventBegin(g_log.flow_assemble, 0, 0, 0, 0));
-  size_t k = 0;
+  const PetscInt no = d_->n_owned;
+  PetscScalar   *aa, *ba;
+  PetscCall(GetMatrixArrays(&aa, &ba));
   for (PetscInt r = 0; r < n_; ++r) {
     const int32_t l  = paste_[r];
     const double  Pi = P[l], kri = kr_[l];
-    const size_t  d0 = k;
-    ++k;
-    double diag = Cl_[l] * V / dt + (newton ? alpha_ * dSl_[l] * theta_dot_[r] * V : 0.0), kK = -1;
-    for (int32_t b = row_start_[r]; b < row_start_[r + 1]; ++b) {
-      const int32_t j  = fb_partner_[b];
-      const bool    sh = fb_col_[b] < 0;
+    PetscScalar  *ar = aa + a_start_[r], *br = ba ? ba + b_start_[r] : nullptr;
+    double        diag = Cl_[l] * V / dt + (newton ? alpha_ * dSl_[l] * theta_dot_[r] * V : 0.0), kK = -1;
+    for (int32_t e = bs[l], k = row_start_[r]; e < bs[l + 1]; ++e) {
+      if (!(bf[e] & BOND_FLOW)) continue;
+      const int32_t b = k++, j = bp[e];
+      const bool    sh = fb_slot_[b] == kShellSlot;
       const double  Pj = P[j], krj = sh ? kr_env_ : kr_[j];
       const double  a = fb_eff_[b];
       if (sh && surface_kirchhoff_) { // a [phi(P_i) - phi(P_env)]: derivative a k_r(P_i) exactly
@@ -329,16 +325,16 @@ PetscErrorCode Flow::AssembleJacobian(const std::vector<double> &P, double dt)
         diag -= a * wi * dkr_[l] * (Pj - Pi);
         if (!sh) off -= a * wj * dkr_[j] * (Pj - Pi);
       }
-      if (!sh) vals_[k++] = off;
+      if (!sh) (j < no ? ar : br)[fb_slot_[b]] = off;
     }
     // Fixed-stress term beta S^2 V (P - P_ref)/dt; added last so the split-free path rounds as before.
     if (stab_ref_) {
       const double dstab = stab_beta_ * V / dt * Sl_[l] * (Sl_[l] + (newton ? 2 * dSl_[l] * (Pi - (*stab_ref_)[r]) : 0.0));
       diag += dstab;
     }
-    vals_[d0] = diag;
+    ar[diag_slot_[r]] = diag_[r] = diag;
   }
-  PetscCall(MatSetValuesCOO(J_, vals_.data(), INSERT_VALUES));
+  PetscCall(RestoreMatrixArrays(&aa, &ba));
   PetscCall(PetscLogEventEnd(g_log.flow_assemble, 0, 0, 0, 0));
   PetscFunctionReturn(0);
 }
@@ -375,11 +371,12 @@ PetscErrorCode Flow::TryImplicit(double dt, PetscBool *ok, PetscInt *nits, Petsc
     const bool rebuild = pc_dt_ <= 0 || dt > 2 * pc_dt_ || dt < 0.5 * pc_dt_ || (it == 0 && pc_age_ >= opt_.pc_lag);
     if (rebuild) {
       pc_dt_ = dt, pc_age_ = 0;
-      for (PetscInt r = 0; r < n_; ++r) pc_diag_[r] = vals_[diag_pos_[r]]; // for a checkpoint
+      pc_diag_ = diag_; // for a checkpoint
     }
     PetscCall(KSPSetReusePreconditioner(ksp_, rebuild ? PETSC_FALSE : PETSC_TRUE));
     PetscCall(KSPSetOperators(ksp_, J_, J_));
     PetscCall(KSPSolve(ksp_, r_, x_));
+    if (totals_.steps == 0 && it == 0) PetscCall(MemoryPhase(d_->comm, "first flow solve"));
     PetscCall(PetscLogEventEnd(g_log.flow_solve, 0, 0, 0, 0));
     KSPConvergedReason reason;
     PetscInt           its;
@@ -398,8 +395,10 @@ PetscErrorCode Flow::TryImplicit(double dt, PetscBool *ok, PetscInt *nits, Petsc
 
 PetscErrorCode Flow::TryExplicit(double dt, PetscInt *nits)
 {
-  const double V     = d_->volume;
-  PetscInt     maxit = 0;
+  const int32_t *bs = d_->bond_start.data(), *bp = d_->bond_partner.data(); // flow bonds: the Domain's BOND_FLOW bonds of the row
+  const uint8_t *bf    = d_->bond_flags.data();
+  const double   V     = d_->volume;
+  PetscInt       maxit = 0;
   PetscFunctionBeginUser;
   std::fill(acc_, acc_ + 8, 0.0);
   EvaluateStates(P_);
@@ -408,9 +407,10 @@ PetscErrorCode Flow::TryExplicit(double dt, PetscInt *nits)
     const int32_t l  = paste_[r];
     const double  Pi = P_[l], kri = kr_[l];
     double        flux = 0, q = 0, kK = -1;
-    for (int32_t b = row_start_[r]; b < row_start_[r + 1]; ++b) {
-      const int32_t j  = fb_partner_[b];
-      const bool    sh = fb_col_[b] < 0;
+    for (int32_t e = bs[l], k = row_start_[r]; e < bs[l + 1]; ++e) {
+      if (!(bf[e] & BOND_FLOW)) continue;
+      const int32_t b = k++, j = bp[e];
+      const bool    sh = fb_slot_[b] == kShellSlot;
       const double  Pj = P_[j];
       const double  kb = sh && surface_kirchhoff_ ? (kK < 0 ? (kK = SurfaceMean(Pi, kri)) : kK) : BondRelativePermeability(opt_.kr_average, kri, sh ? kr_env_ : kr_[j], Pi, Pj);
       const double  f  = fb_eff_[b] * kb * (Pj - Pi);
