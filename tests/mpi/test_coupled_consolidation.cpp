@@ -1,0 +1,168 @@
+// The lagged theta-dot coupling (docs/model.md §5.2) of the production Simulation against a
+// poroelastic consolidation solution.
+//
+// Problem the code can pose: it has no external mechanical load (the load is the pore pressure
+// itself), so Terzaghi's column under a surcharge is posed in its drained form. A free paste bar
+// (1 x 1 x 8 mm, dx 0.2), saturated at P = 0, has its two end faces z = 0, L held at the ambient
+// pressure Pb from t = 0 (lateral faces sealed; linear flow mode: S = 1, k_r = 1, C = C(0); the
+// surface boundary treatment). Removing a uniform undrained state maps this onto Terzaghi's
+// problem (an initial excess pressure -Pb that drains through both ends). The bar is free and
+// slender, so its total stress stays zero to leading order and its dilatation follows the
+// pressure, theta = 3 s* = 3 alpha gamma P = alpha P/K (gamma = (1 - 2 nu)/E): the fluid content
+// C P + alpha theta = (C + alpha^2/K) P, and the coupled problem is exactly linear diffusion
+// with the storage C_eff = C + alpha^2/K = 2.092e-4 1/MPa (the coupling adds 23 % to C(0)) and
+// Terzaghi's consolidation coefficient D = (k/mu)/C_eff (include/pdshrink/reference/consolidation.h).
+//
+// Reference: the same flow without mechanics, with the storage C_eff (flow only). It carries the
+// same spatial error of the PD flow as the coupled runs, so their difference is the coupling's
+// own error; its distance from Terzaghi's series (+2.1 % in water loss at dx 0.2, the PD flow's
+// error, tested in test_flow_linear) is printed and bounds the coupled run's distance too.
+// The two-way runs use -time_mech_dsp = 0.04, 0.02, 0.01 |Pb|: the rate is lagged by one
+// equilibrium interval, whose length is proportional to dsp, so the error is first order in dsp.
+// Observed order and Richardson extrapolation: see the test body.
+//
+// First coupling interval 0.01 s instead of the default 1 s: the first equilibrium sees the
+// step at the drained faces, and its increment theta(t1) - 0 is charged to the flow at the rate
+// theta(t1)/t1 over the following interval, whose length differs from t1 (the interval
+// adapts), so part of it is never charged. That error does not shrink with dsp (it scales like
+// sqrt(t1)): with t1 = 1 s the extrapolated water loss is 0.96 % below the reference (measured),
+// with t1 = 0.01 s 0.02 %.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <vector>
+
+#include "pdshrink/coupling.h"
+#include "pdshrink/log.h"
+#include "pdshrink/reference/consolidation.h"
+
+using namespace pdshrink;
+
+namespace {
+
+struct BarRun {
+  double loss        = 0; // water loss [mm^3]
+  double centre      = 0; // mean P over the layer at the bar's mid-length (Terzaghi's sealed end) [MPa]
+  double Pb          = 0; // ambient pressure [MPa]
+  double theta_ratio = 0; // flow only: sum theta P / sum 3 alpha gamma P^2 of the relaxed state
+};
+
+constexpr double kW = 1.0, kL = 8.0, kDx = 0.2, kRh = 0.999;
+
+PetscErrorCode RunBar(double dsp, CouplingKind kind, double storage, double t_end, BarRun *r)
+{
+  PetscFunctionBeginUser;
+  PetscCall(LogRegister());
+  GeomOptions g;
+  g.specimen.type         = SPECIMEN_BOX;
+  g.specimen.lx           = kW;
+  g.specimen.ly           = kW;
+  g.specimen.lz           = kL;
+  g.specimen.drying_faces = FACE_ZMIN | FACE_ZMAX;
+  g.dx                    = kDx;
+  PartitionOptions part;
+  Materials        mat;
+  FlowOptions      fo;
+  fo.linear   = PETSC_TRUE;
+  fo.rh       = kRh; // Pb = -0.135 MPa: a linear problem; small enough that no bond breaks
+  fo.boundary = FLOW_BOUNDARY_SURFACE;
+  fo.storage  = storage;
+  fo.dS_max   = 0.005; // backward-Euler error of the loss about 0.02 % (0.07 % at 0.02, measured)
+  MechOptions mo;
+  TimeOptions to;
+  to.outputs           = {t_end};
+  to.mech_dsp          = dsp;
+  to.interval_initial  = 0.01;
+  to.coupling          = kind;
+  to.checkpoint_wall   = 0;
+  to.progress_interval = 1e9;
+  OutputOptions oo;
+  oo.enable = PETSC_FALSE;
+  Simulation sim;
+  PetscCall(sim.Setup(PETSC_COMM_WORLD, g, part, mat, nullptr, fo, mo, to, oo));
+  PetscCall(sim.Run());
+  const Domain &d      = sim.GetDomain();
+  const Flow   &f      = sim.GetFlow();
+  double        loc[2] = {0, 0}, glob[2];
+  for (PetscInt i = 0; i < d.n_owned; ++i)
+    if (d.phase[i] == PHASE_PASTE && std::fabs(d.x[3 * i + 2] - 0.5 * kL) < 0.51 * kDx) loc[0] += f.Pressure()[i], loc[1] += 1;
+  PetscCallMPI(MPI_Allreduce(loc, glob, 2, MPI_DOUBLE, MPI_SUM, d.comm));
+  r->Pb     = f.EnvironmentPressure();
+  r->centre = glob[0] / glob[1];
+  r->loss   = f.WaterLoss();
+  if (kind == COUPLING_FLOW_ONLY) {
+    // The equivalence's premise: the relaxed free bar under the final pressure has theta = 3 alpha gamma P.
+    Mechanics m;
+    mo.rtol = 1e-9;
+    PetscCall(m.Setup(d, mat, mo));
+    std::vector<double> sp(d.n_owned);
+    for (PetscInt i = 0; i < d.n_owned; ++i) sp[i] = d.phase[i] == PHASE_PASTE ? f.Pressure()[i] : 0;
+    PetscCall(m.SetHygralInput(sp.data()));
+    PetscCall(m.Relax());
+    PetscCall(m.ComputeDilatation());
+    const PetscScalar *th;
+    double             s[2] = {0, 0}, gs[2];
+    const double       ag   = 3 * mat.paste.alpha * mat.paste.Gamma();
+    PetscCall(VecGetArrayRead(m.Dilatation(), &th));
+    for (PetscInt i = 0; i < d.n_owned; ++i)
+      if (d.phase[i] == PHASE_PASTE) s[0] += PetscRealPart(th[i]) * sp[i], s[1] += ag * sp[i] * sp[i];
+    PetscCall(VecRestoreArrayRead(m.Dilatation(), &th));
+    PetscCallMPI(MPI_Allreduce(s, gs, 2, MPI_DOUBLE, MPI_SUM, d.comm));
+    r->theta_ratio = gs[0] / gs[1];
+  }
+  PetscFunctionReturn(0);
+}
+
+} // namespace
+
+TEST(CoupledConsolidation, FreeBarAgainstTerzaghi)
+{
+  Materials    mat;
+  const auto  &p    = mat.paste;
+  const double C0   = (p.alpha - p.phi) / p.Ks + p.phi / p.Kf; // C(0) at S = 1
+  const double Ceff = C0 + 3 * p.alpha * p.alpha * p.Gamma();  // + alpha^2/K (gamma_factor 1)
+  const double D    = p.k / p.mu / Ceff;                       // 0.0478 mm^2/s
+  const double t    = 0.1 * kL * kL / D;                       // T_v = D t/L^2 = 0.1: 70 % consolidated
+  BarRun       R, A[3];
+  ASSERT_EQ(RunBar(1.0, COUPLING_FLOW_ONLY, Ceff, t, &R), 0);
+  reference::Consolidation1D ref;
+  ref.L = kL, ref.D = D, ref.Pb = R.Pb;
+  const double V = kW * kW * kL, loss_ref = -Ceff * V * ref.MeanPressure(t), centre_ref = ref.Pressure(0.5 * kL, t);
+  const double eR_loss = R.loss / loss_ref - 1, eR_centre = R.centre / centre_ref - 1;
+  PetscPrintf(
+    PETSC_COMM_WORLD,
+    "  flow only, storage C + alpha^2/K = %.4e 1/MPa, t = %.2f s: loss %.6e mm^3 (Terzaghi %.6e: %+.3f %%), centre P/Pb %.5f (Terzaghi %.5f: %+.3f %%); relaxed theta / 3 alpha gamma P = %.5f\n", Ceff,
+    t, R.loss, loss_ref, 100 * eR_loss, R.centre / R.Pb, centre_ref / R.Pb, 100 * eR_centre, R.theta_ratio);
+  // The premise theta = alpha P/K of the free bar (measured 0.9984): it enters the loss through
+  // the coupling's share of C_eff (19 %), so 1 % here is 0.2 % of the loss, within the bound below.
+  EXPECT_NEAR(R.theta_ratio, 1.0, 0.01);
+  double e[2][3]; // relative to the flow-only reference: loss, centre pressure
+  for (int k = 0; k < 3; ++k) {
+    const double f = 0.04 / (1 << k);
+    ASSERT_EQ(RunBar(f * std::fabs(R.Pb), COUPLING_TWO_WAY, 0, t, &A[k]), 0);
+    e[0][k] = A[k].loss / R.loss - 1, e[1][k] = A[k].centre / R.centre - 1;
+    PetscPrintf(PETSC_COMM_WORLD, "  two-way, dsp %.3f |Pb|: loss %.6e mm^3 (%+.3f %% of flow only, Terzaghi %+.3f %%), centre P/Pb %.5f (%+.3f %% of flow only, Terzaghi %+.3f %%)\n", f, A[k].loss,
+                100 * e[0][k], 100 * (A[k].loss / loss_ref - 1), A[k].centre / R.Pb, 100 * e[1][k], 100 * (A[k].centre / centre_ref - 1));
+  }
+  // Without the coupling term the same bar loses 11.9 % less water and its centre pressure is
+  // 17 % higher (one_way, measured): the bounds below are 50 times finer than that.
+  const char *name[2] = {"water loss", "centre pressure"};
+  for (int q = 0; q < 2; ++q) {
+    // Observed order in dsp: first order expected (measured 0.96 loss, 1.08 centre, at 0.04/0.02/0.01).
+    const double d1 = e[q][0] - e[q][1], d2 = e[q][1] - e[q][2];
+    const double order = std::log2(d1 / d2);
+    const double ext   = e[q][2] - d2 / (std::pow(2.0, order) - 1);
+    PetscPrintf(PETSC_COMM_WORLD, "  %s: observed order %.2f in dsp; extrapolated to dsp -> 0: %+.4f %% of the flow-only reference, %+.3f %% of Terzaghi\n", name[q], order, 100 * ext,
+                100 * ((1 + ext) * (q ? R.centre / centre_ref : R.loss / loss_ref) - 1));
+    EXPECT_GT(order, 0.7);
+    EXPECT_LT(order, 1.3);
+    // dsp -> 0 leaves the errors that are not the lag: the flow's time error (steps differ
+    // between runs, about 0.02 % at dS_max 0.005), theta against alpha P/K (0.16 % of theta,
+    // 0.03 % of the loss), ADR (rtol 1e-6 of the full load, at most 10 rtol / 0.02 of each
+    // increment: 5e-4 of the coupling term) and the first interval (0.01 s; 0.96 % at 1 s, about
+    // 0.1 % at 0.01 s by its sqrt(t1) scaling): 0.25 % in all.
+    EXPECT_LE(std::fabs(ext), 2.5e-3);
+    // The finest run: its lag error from the observed order plus that remainder.
+    EXPECT_LE(std::fabs(e[q][2]), std::fabs(d2) / (std::pow(2.0, order) - 1) + 2.5e-3);
+  }
+}
