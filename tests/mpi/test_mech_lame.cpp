@@ -5,8 +5,30 @@
 //   A = p a^3/(3K_m(b^3 - a^3)),  B = p a^3 b^3/(4G_m(b^3 - a^3)).
 // The Domain has no sphere specimen: the sphere r <= b is cut from a box with the keep mask of
 // Mechanics::Setup (bonds leaving it dropped, surface correction recomputed for the sphere).
-// Compared: the elastic part u_r - eps* r in the matrix (r >= a + delta) and u_r in the inclusion
-// (r <= a - delta). ctest runs dx 0.3 (-lame_dx 0.2 / 0.15 for the finer runs, see docs/NOTES_mech.md).
+//
+// What is compared, and why: bond-based PD on a cubic lattice at fixed m is cubic-anisotropic
+// (docs/model.md §2.4: E[100] = 0.924 E, C44 = 1.060 mu, Voigt averages exact), and that does not
+// vanish as dx -> 0 at fixed m, so the pointwise field keeps a ~6 % cubic (l = 4) part at every
+// dx (rms 10.2 / 7.5 / 6.8 % at dx 0.3 / 0.2 / 0.15, docs/NOTES_mech.md). The spherically
+// symmetric part of the field does converge: the first-order change of a radial field by a
+// stiffness perturbation whose isotropic projection is zero has no l = 0 part (its angular
+// average is that projection), so the anisotropy enters the monopole only at second order,
+// (7.6 %)^2 ~ 0.6 %. The monopole is measured by least-squares fits of u_r over the points:
+// u_r = kappa r in the inclusion (r <= a - delta) gives p_i = -3 K_a kappa, and
+// u_r - eps* r = A r + B/r^2 in the matrix (a + delta <= r <= b - delta) gives
+// p_B = 4 G_m B (b^3 - a^3)/(a^3 b^3). They are compared with p of the analytic solution for the
+// lattice's own radii (a, b of spheres of the aggregate and of the kept volume: the lattice
+// count of points inside r <= a jitters by O(dx/a), which is geometry, not the method).
+// Three resolutions at fixed m, dx 0.25 / 0.1875 / 0.15 (a/dx = 6, 8, 10; about 25 s at 2 ranks):
+// the nonlocal interface and surface layers are delta thick, so the error of p is first order in
+// dx. Each refinement must lower the error; the value extrapolated to dx -> 0 at first order from
+// the two finest runs must be within 0.6 % (the second-order anisotropy) plus the distance
+// between that extrapolation and the one from the two coarser runs (how far the runs are from
+// the asymptotic range: the count of points in the interface layer jitters with dx, and the
+// observed orders, printed, are 0.6 (inclusion) and 2.8 (matrix), not yet 1); and the finest run's
+// error below its first-order correction plus that bound. Measured: inclusion +9.11 / +7.21 /
+// +5.94 %, extrapolated +0.88 % (bound 1.23 %); matrix +3.22 / +2.45 / +2.16 %, extrapolated
+// +1.00 % (bound 1.44 %). The pointwise rms errors (cubic part included) are printed.
 #include <gtest/gtest.h>
 
 #include "mech_test_util.h"
@@ -14,63 +36,125 @@
 
 using namespace pdshrink;
 
-TEST(MechLame, SphereInSphereShrinkage)
+namespace {
+
+struct LameFit {
+  double p_exact = 0, p_incl = 0, p_shear = 0, rms_m = 0, rms_i = 0, a = 0, b = 0;
+  int    its = 0;
+};
+
+PetscErrorCode SolveLame(double dx, LameFit *res)
 {
-  PetscReal dx = 0.3, bound = 0.12; // measured at dx 0.3: rms 10.2 % (matrix), 7.6 % (inclusion)
-  PetscOptionsGetReal(nullptr, nullptr, "-lame_dx", &dx, nullptr);
-  PetscOptionsGetReal(nullptr, nullptr, "-lame_bound", &bound, nullptr);
-  const double          a = 1.5, b = 4.5, eps = -1e-3;
-  const double          side = 2 * b + 2 * dx, c = 0.5 * side;
+  PetscFunctionBeginUser;
+  const double          a0 = 1.5, b0 = 4.5, eps = -1e-3;
+  const double          side = 2 * b0 + 2 * dx, c = 0.5 * side;
   mechtest::SpherePhase sph;
   sph.c[0] = sph.c[1] = sph.c[2] = c;
-  sph.a                          = a;
+  sph.a                          = a0;
   Domain d;
-  ASSERT_EQ(mechtest::BuildBox(PETSC_COMM_WORLD, side, side, side, dx, 0, true, &sph, &d), 0);
+  PetscCall(mechtest::BuildBox(PETSC_COMM_WORLD, side, side, side, dx, 0, true, &sph, &d));
   Materials   mat;
   MechOptions opt;
-  opt.rtol = 1e-6;
-  PetscOptionsGetReal(nullptr, nullptr, "-lame_rtol", &opt.rtol, nullptr);
+  opt.rtol = 1e-6; // rtol 1e-9 changes the dx 0.3 errors by < 0.01 % (docs/NOTES_mech.md)
   Mechanics mech;
-  auto      inside = [&](const double *x) { return (x[0] - c) * (x[0] - c) + (x[1] - c) * (x[1] - c) + (x[2] - c) * (x[2] - c) <= b * b; };
-  ASSERT_EQ(mech.Setup(d, mat, opt, inside), 0);
-  ASSERT_EQ(mech.SetFreeStretch(eps, [](const double *, int phase) { return phase == PHASE_PASTE; }), 0);
-  const double t0 = MPI_Wtime();
-  ASSERT_EQ(mech.Relax(), 0);
-  const double t1 = MPI_Wtime();
-
+  auto      r2of   = [&](const double *x) { return (x[0] - c) * (x[0] - c) + (x[1] - c) * (x[1] - c) + (x[2] - c) * (x[2] - c); };
+  auto      inside = [&](const double *x) { return r2of(x) <= b0 * b0; };
+  PetscCall(mech.Setup(d, mat, opt, inside));
+  PetscCall(mech.SetFreeStretch(eps, [](const double *, int phase) { return phase == PHASE_PASTE; }));
+  PetscCall(mech.Relax());
+  // The lattice's radii: spheres of the volume of the aggregate points and of the kept points.
+  double cnt[2] = {0, 0}, gcnt[2];
+  for (PetscInt i = 0; i < d.n_owned; ++i) {
+    if (!inside(&d.x[3 * i])) continue;
+    cnt[1] += 1;
+    if (d.phase[i] == PHASE_AGGREGATE) cnt[0] += 1;
+  }
+  PetscCallMPI(MPI_Allreduce(cnt, gcnt, 2, MPI_DOUBLE, MPI_SUM, d.comm));
+  const double a = std::cbrt(3 * gcnt[0] * d.volume / (4 * M_PI)), b = std::cbrt(3 * gcnt[1] * d.volume / (4 * M_PI));
   const double Ka = mat.agg.E / (3 * (1 - 2 * mat.agg.nu)), Km = mat.paste.K(), Gm = mat.paste.E / (2 * (1 + mat.paste.nu));
   const double f = std::pow(a / b, 3);
   const double p = -eps / (1 / (3 * Ka) + (f / (3 * Km) + 1 / (4 * Gm)) / (1 - f));
   const double A = p * a * a * a / (3 * Km * (b * b * b - a * a * a)), B = p * a * a * a * b * b * b / (4 * Gm * (b * b * b - a * a * a));
   auto         exact_elastic = [&](double r) { return r <= a ? -p * r / (3 * Ka) : A * r + B / (r * r); };
-  // Max-norm errors in each region, relative to the largest elastic displacement of that region,
-  // and the RMS error relative to the RMS exact value.
-  double loc[8] = {0}; // max err m, max exact m, max err i, max exact i, sum err^2 m, sum ex^2 m, sum err^2 i, sum ex^2 i
+  // Least-squares sums: inclusion sum u r, sum r^2; matrix normal equations of (A, B) in
+  // y = A r + B r^-2; and the pointwise rms errors (for the printout).
+  double loc[12] = {0};
   for (PetscInt i = 0; i < d.n_owned; ++i) {
     const double *x     = &d.x[3 * i];
     const double  r3[3] = {x[0] - c, x[1] - c, x[2] - c};
     const double  r     = std::sqrt(r3[0] * r3[0] + r3[1] * r3[1] + r3[2] * r3[2]);
-    if (r > b || r < 1e-12) continue;
+    if (r > b0 || r < 1e-12) continue;
     const double *u  = &mech.State()[4 * i];
     const double  ur = (u[0] * r3[0] + u[1] * r3[1] + u[2] * r3[2]) / r;
     const double  ex = exact_elastic(r);
-    if (r >= a + d.delta) {
-      const double e = std::fabs(ur - eps * r - ex);
-      loc[0] = std::max(loc[0], e), loc[1] = std::max(loc[1], std::fabs(ex));
-      loc[4] += e * e, loc[5] += ex * ex;
-    } else if (r <= a - d.delta) {
-      const double e = std::fabs(ur - ex);
-      loc[2] = std::max(loc[2], e), loc[3] = std::max(loc[3], std::fabs(ex));
-      loc[6] += e * e, loc[7] += ex * ex;
+    if (r >= a0 + d.delta && r <= b0 - d.delta) {
+      const double y = ur - eps * r, q = 1 / (r * r);
+      loc[0] += r * r, loc[1] += r * q, loc[2] += q * q, loc[3] += r * y, loc[4] += q * y;
+      loc[5] += (y - ex) * (y - ex), loc[6] += ex * ex;
+    } else if (r <= a0 - d.delta) {
+      loc[7] += ur * r, loc[8] += r * r;
+      loc[9] += (ur - ex) * (ur - ex), loc[10] += ex * ex;
     }
   }
-  double mx[4], sm[4];
-  MPI_Allreduce(loc, mx, 4, MPI_DOUBLE, MPI_MAX, PETSC_COMM_WORLD);
-  MPI_Allreduce(loc + 4, sm, 4, MPI_DOUBLE, MPI_SUM, PETSC_COMM_WORLD);
-  const double em = mx[0] / mx[1], ei = mx[2] / mx[3], rm = std::sqrt(sm[0] / sm[1]), ri = std::sqrt(sm[2] / sm[3]);
-  PetscPrintf(PETSC_COMM_WORLD, "  Lame dx %g (m 3.015): p = %.3f MPa; matrix elastic u_r error max %.2f %% rms %.2f %%; inclusion u_r error max %.2f %% rms %.2f %%; %d ADR iterations, %.1f s\n", dx,
-              p, 100 * em, 100 * rm, 100 * ei, 100 * ri, (int)mech.Iterations(), t1 - t0);
-  EXPECT_NEAR(p, 19.3, 0.05);
-  EXPECT_LE(rm, bound);
-  EXPECT_LE(ri, bound);
+  double g[12];
+  PetscCallMPI(MPI_Allreduce(loc, g, 12, MPI_DOUBLE, MPI_SUM, d.comm));
+  const double det = g[0] * g[2] - g[1] * g[1], Bfit = (g[0] * g[4] - g[1] * g[3]) / det;
+  res->p_exact = p;
+  res->p_incl  = -3 * Ka * g[7] / g[8];
+  res->p_shear = 4 * Gm * Bfit * (b * b * b - a * a * a) / (a * a * a * b * b * b);
+  res->rms_m   = std::sqrt(g[5] / g[6]);
+  res->rms_i   = std::sqrt(g[9] / g[10]);
+  res->a = a, res->b = b;
+  res->its = (int)mech.Iterations();
+  PetscFunctionReturn(0);
+}
+
+} // namespace
+
+TEST(MechLame, SphereInSphereShrinkage)
+{
+  PetscReal dxs[3] = {0.25, 0.1875, 0.15}; // a/dx = 6, 8, 10 and b/dx = 18, 24, 30
+  PetscInt  ndx    = 3;
+  PetscOptionsGetRealArray(nullptr, nullptr, "-lame_dxs", dxs, &ndx, nullptr);
+  LameFit F[3];
+  double  e[2][3];
+  for (int k = 0; k < 3; ++k) {
+    const double t0 = MPI_Wtime();
+    ASSERT_EQ(SolveLame(dxs[k], &F[k]), 0);
+    e[0][k] = F[k].p_incl / F[k].p_exact - 1, e[1][k] = F[k].p_shear / F[k].p_exact - 1;
+    PetscPrintf(
+      PETSC_COMM_WORLD,
+      "  Lame dx %g (m 3.015): lattice radii a %.4f b %.4f mm, p = %.4f MPa; inclusion fit p %.4f (%+.2f %%), matrix fit p %.4f (%+.2f %%); pointwise rms: matrix %.2f %%, inclusion %.2f %%; %d "
+      "ADR iterations, %.1f s\n",
+      dxs[k], F[k].a, F[k].b, F[k].p_exact, F[k].p_incl, 100 * e[0][k], F[k].p_shear, 100 * e[1][k], 100 * F[k].rms_m, 100 * F[k].rms_i, F[k].its, MPI_Wtime() - t0);
+    EXPECT_NEAR(F[k].p_exact, 19.3, 0.2); // the closed form at the nominal radii gives 19.266 MPa
+  }
+  // First order in dx (delta-thick layers): the extrapolation from the two finest runs, and the
+  // same from the two coarser ones; their difference measures how far the runs are from the
+  // asymptotic range (the count of points in the interface layer jitters with dx).
+  const char *name[2] = {"inclusion", "matrix"};
+  for (int q = 0; q < 2; ++q) {
+    const double c_fine = (e[q][1] - e[q][2]) * dxs[2] / (dxs[1] - dxs[2]), c_coarse = (e[q][0] - e[q][1]) * dxs[1] / (dxs[0] - dxs[1]);
+    const double ext = e[q][2] - c_fine, ext_coarse = e[q][1] - c_coarse;
+    // Observed order from the three runs (bisection on e = e0 + C dx^p): printed, for the record.
+    auto         g     = [&](double pw) { return (std::pow(dxs[0], pw) - std::pow(dxs[1], pw)) / (std::pow(dxs[1], pw) - std::pow(dxs[2], pw)); };
+    const double ratio = (e[q][0] - e[q][1]) / (e[q][1] - e[q][2]);
+    double       lo = 0.05, hi = 6, order = -1;
+    if (ratio > g(lo) && ratio < g(hi)) {
+      for (int it = 0; it < 60; ++it) (g(0.5 * (lo + hi)) < ratio ? lo : hi) = 0.5 * (lo + hi);
+      order = 0.5 * (lo + hi);
+    }
+    const double bound = 6e-3 + std::fabs(ext - ext_coarse);
+    PetscPrintf(PETSC_COMM_WORLD,
+                "  %s fit of p: errors %+.3f / %+.3f / %+.3f %% at dx %g / %g / %g; observed order %.2f (-1: none); first-order extrapolation %+.3f %% (coarser pair %+.3f %%), bound %.3f %%\n",
+                name[q], 100 * e[q][0], 100 * e[q][1], 100 * e[q][2], dxs[0], dxs[1], dxs[2], order, 100 * ext, 100 * ext_coarse, 100 * bound);
+    // Converging: each refinement lowers the error.
+    EXPECT_LT(std::fabs(e[q][2]), std::fabs(e[q][1]));
+    EXPECT_LT(std::fabs(e[q][1]), std::fabs(e[q][0]));
+    // Extrapolated to dx -> 0: within the second-order anisotropy (0.6 %) plus the spread of the
+    // two extrapolations.
+    EXPECT_LE(std::fabs(ext), bound);
+    // The finest run: within its first-order correction plus that bound.
+    EXPECT_LE(std::fabs(e[q][2]), std::fabs(c_fine) + bound);
+  }
 }
