@@ -26,7 +26,7 @@
 // theta(t1)/t1 over the following interval, whose length differs from t1 (the interval
 // adapts), so part of it is never charged. That error does not shrink with dsp (it scales like
 // sqrt(t1)): with t1 = 1 s the extrapolated water loss is 0.96 % below the reference (measured),
-// with t1 = 0.01 s 0.02 %.
+// with t1 = 0.01 s 0.003 % (dS_max 0.02 for the former, 0.005 for the latter).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -148,7 +148,9 @@ TEST(CoupledConsolidation, FreeBarAgainstTerzaghi)
   // 17 % higher (one_way, measured): the bounds below are 50 times finer than that.
   const char *name[2] = {"water loss", "centre pressure"};
   for (int q = 0; q < 2; ++q) {
-    // Observed order in dsp: first order expected (measured 0.96 loss, 1.08 centre, at 0.04/0.02/0.01).
+    // Observed order in dsp: first order expected (measured 0.96 loss, 1.08 centre). The window
+    // [0.7, 1.3] requires the runs to be in the asymptotic range, where the extrapolation holds:
+    // starting at dsp 0.08 (pre-asymptotic, centre order 0.77) the extrapolation is off by 0.34 %.
     const double d1 = e[q][0] - e[q][1], d2 = e[q][1] - e[q][2];
     const double order = std::log2(d1 / d2);
     const double ext   = e[q][2] - d2 / (std::pow(2.0, order) - 1);
@@ -158,8 +160,8 @@ TEST(CoupledConsolidation, FreeBarAgainstTerzaghi)
     EXPECT_LT(order, 1.3);
     // dsp -> 0 leaves the errors that are not the lag: the flow's time error (steps differ
     // between runs, about 0.02 % at dS_max 0.005), theta against alpha P/K (0.16 % of theta,
-    // 0.03 % of the loss), ADR (rtol 1e-6 of the full load, at most 10 rtol / 0.02 of each
-    // increment: 5e-4 of the coupling term) and the first interval (0.01 s; 0.96 % at 1 s, about
+    // 0.03 % of the loss), ADR (rtol 1e-6 of the full load, at most 10 rtol / 0.01 of each
+    // increment: 1e-3 of the coupling term) and the first interval (0.01 s; 0.96 % at 1 s, about
     // 0.1 % at 0.01 s by its sqrt(t1) scaling): 0.25 % in all.
     EXPECT_LE(std::fabs(ext), 2.5e-3);
     // The finest run: its lag error from the observed order plus that remainder.
