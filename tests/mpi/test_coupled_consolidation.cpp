@@ -25,8 +25,8 @@
 // step at the drained faces, and its increment theta(t1) - 0 is charged to the flow at the rate
 // theta(t1)/t1 over the following interval, whose length differs from t1 (the interval
 // adapts), so part of it is never charged. That error does not shrink with dsp (it scales like
-// sqrt(t1)): with t1 = 1 s the extrapolated water loss is 0.96 % below the reference (measured),
-// with t1 = 0.01 s 0.003 % (dS_max 0.02 for the former, 0.005 for the latter).
+// sqrt(t1)): with t1 = 1 s the extrapolated water loss is 1.00 % below the reference (measured: the
+// test would fail), with t1 = 0.01 s 0.003 %.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -161,7 +161,7 @@ TEST(CoupledConsolidation, FreeBarAgainstTerzaghi)
     // dsp -> 0 leaves the errors that are not the lag: the flow's time error (steps differ
     // between runs, about 0.02 % at dS_max 0.005), theta against alpha P/K (0.16 % of theta,
     // 0.03 % of the loss), ADR (rtol 1e-6 of the full load, at most 10 rtol / 0.01 of each
-    // increment: 1e-3 of the coupling term) and the first interval (0.01 s; 0.96 % at 1 s, about
+    // increment: 1e-3 of the coupling term) and the first interval (0.01 s; 1.00 % at 1 s, about
     // 0.1 % at 0.01 s by its sqrt(t1) scaling): 0.25 % in all.
     EXPECT_LE(std::fabs(ext), 2.5e-3);
     // The finest run: its lag error from the observed order plus that remainder.
