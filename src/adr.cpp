@@ -41,20 +41,6 @@ bool Invert3(const double a[9], double inv[9])
   return true;
 }
 
-/// Max norm of the free components of f (bad: one is not finite). Not collective.
-double LocalMaxNorm(const std::vector<double> &f, const std::vector<uint8_t> &fixed, bool *bad)
-{
-  double m = 0;
-  bool   b = false;
-  for (size_t k = 0; k < f.size(); ++k) {
-    if (fixed[k]) continue;
-    const double a = std::fabs(f[k]);
-    if (!(a < INFINITY)) b = true;
-    else if (a > m) m = a;
-  }
-  *bad = b;
-  return m;
-}
 } // namespace
 
 PetscErrorCode AdrSolver::Setup(const BondOperator &op, const MechOptions &opt)
@@ -112,6 +98,26 @@ PetscErrorCode AdrSolver::Setup(const BondOperator &op, const MechOptions &opt)
   PetscFunctionReturn(0);
 }
 
+PetscErrorCode AdrSolver::IntactMass(const BondOperator &op)
+{
+  PetscFunctionBeginUser;
+  const Domain  &dom   = op.Dom();
+  const auto    &st    = dom.stencil.entries;
+  const auto    &bc    = op.Constants();
+  const int32_t *start = op.Start();
+  const float   *k     = op.Coefficient();
+  for (PetscInt i = 0; i < op.NumOwned(); ++i) {
+    double lam = 0;
+    for (int32_t b = start[i]; b < start[i + 1]; ++b) {
+      if (k[b] == 0.0f) continue;
+      const auto &e = st[op.StencilIndex()[b]];
+      lam += FictitiousMassTerm(bc.c[op.Class()[b]], (double)op.SurfaceFactor()[b], dom.volume, e.beta, e.length);
+    }
+    if (lam > 0) lambda_[i] = 0.25 * opt_.sf * lam;
+  }
+  PetscFunctionReturn(0);
+}
+
 PetscErrorCode AdrSolver::Allreduce(MPI_Comm comm, double *red) const
 {
   PetscFunctionBeginUser;
@@ -153,41 +159,6 @@ PetscErrorCode AdrSolver::ProjectRigid(const BondOperator &op, double *v) const
   PetscFunctionReturn(0);
 }
 
-PetscErrorCode AdrSolver::SetReference(BondOperator &op, const MechLoad &load) const
-{
-  PetscFunctionBeginUser;
-  double *u4 = op.State();
-  for (PetscInt i = 0; i < op.NumOwned(); ++i)
-    for (int a = 0; a < 3; ++a) u4[4 * i + a] = load.fixed[3 * i + a] ? load.u_bc[3 * i + a] : 0.0;
-  PetscCall(op.GhostUpdate());
-  PetscFunctionReturn(0);
-}
-
-PetscErrorCode AdrSolver::Restore(BondOperator &op) const
-{
-  PetscFunctionBeginUser;
-  double *u4 = op.State();
-  for (PetscInt i = 0; i < op.NumOwned(); ++i)
-    for (int a = 0; a < 3; ++a) u4[4 * i + a] = u_save_[3 * i + a];
-  PetscCall(op.GhostUpdate());
-  PetscFunctionReturn(0);
-}
-
-PetscErrorCode AdrSolver::ReferenceLoadNorm(BondOperator &op, const MechLoad &load, double *norm)
-{
-  PetscFunctionBeginUser;
-  // The load at u_ref: prescribed values on constrained dofs, zero elsewhere.
-  PetscCall(SetReference(op, load));
-  PetscCall(op.Evaluate(load.body.data()));
-  bool   bad;
-  double m = LocalMaxNorm(op.Force(), load.fixed, &bad);
-  if (bad) m = INFINITY;
-  PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, &m, 1, MPI_DOUBLE, MPI_MAX, op.Comm()));
-  PetscCall(Restore(op));
-  *norm = m;
-  PetscFunctionReturn(0);
-}
-
 PetscErrorCode AdrSolver::Equilibrate(BondOperator &op, const MechLoad &load, BondBreaking *breaking, PetscInt64 *n_broken)
 {
   PetscFunctionBeginUser;
@@ -214,14 +185,14 @@ PetscErrorCode AdrSolver::Equilibrate(BondOperator &op, const MechLoad &load, Bo
       PetscCall(ProjectRigid(op, u_save_.data()));
       for (size_t k = 0; k < nd; ++k) u4[4 * (k / 3) + k % 3] = u_save_[k];
     }
-    PetscCall(ReferenceLoadNorm(op, load, &stats_.load));
+    PetscCall(ReferenceLoadNorm(op, load, u_save_, &stats_.load));
     PetscCheck(std::isfinite(stats_.load), comm, PETSC_ERR_FP, "Mechanics::Relax: the load at u = 0 is not finite (NaN or Inf in the free stretch or body force)");
   }
   stats_.iterations = 0;
   stats_.reason     = MECH_CONVERGED_ITERATING;
   if (zero || stats_.load == 0) {
     // No load: the equilibrium is u_ref, for any bond set (no bond is stretched there).
-    PetscCall(SetReference(op, load));
+    PetscCall(SetReferenceState(op, load));
     PetscCall(op.Evaluate(load.body.data()));
     stats_.residual = 0;
     stats_.reason   = MECH_CONVERGED_ZERO_LOAD;
@@ -287,7 +258,7 @@ PetscErrorCode AdrSolver::Iterate(BondOperator &op, const MechLoad &load, BondBr
       just_broke = true;
     }
     if (!std::isfinite(r) || !std::isfinite(red[0])) {
-      PetscCall(Restore(op));
+      PetscCall(SetOwnedDisplacement(op, u_save_));
       stats_.reason = MECH_DIVERGED_NANORINF;
       SETERRQ(comm, PETSC_ERR_FP, "Mechanics ADR diverged: non-finite force at iteration %" PetscInt_FMT " (load norm %g N/mm^3, -mech_sf %g); u restored to its value at entry", it, stats_.load,
               opt_.sf);
@@ -296,9 +267,14 @@ PetscErrorCode AdrSolver::Iterate(BondOperator &op, const MechLoad &load, BondBr
       stats_.reason = MECH_INTERRUPTED;
       break;
     }
-    if (!first && !just_broke) c = AdrDamping(red[0], red[2]);
+    if (!first && !just_broke) {
+      const double cn = AdrDamping(red[0], red[2]);
+      if (!(opt_.adr_hold_damping && cn == 0.0)) c = cn;
+    }
+    if (just_broke && opt_.adr_intact_mass) PetscCall(IntactMass(op));
     just_broke = false;
-    if (opt_.monitor && (it % opt_.monitor_every == 0)) PetscCall(PetscPrintf(comm, "  %" PetscInt_FMT " ADR residual norm %14.12e, damping %g\n", it, r, c));
+    if (opt_.monitor && (it % opt_.monitor_every == 0))
+      PetscCall(PetscPrintf(comm, "  %" PetscInt_FMT " ADR residual norm %14.12e, damping %g, pairs broken %" PetscInt64_FMT "\n", it, r, c, *n_broken));
     if (fused && r <= tol && !(checked && !fused_broken)) {
       // At rtol, but f is not from a check sweep that broke none: check at this u.
       PetscCall(breaking->EvaluateBreaking(op, body, &n_dir));

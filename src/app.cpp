@@ -77,7 +77,7 @@ PetscErrorCode CheckUnusedOptions(MPI_Comm comm, bool skip_solver_options)
     for (int k = 0; late[k]; ++k)
       if (!std::strcmp(names[i], late[k])) ok = true;
     // Solver options are read when the solvers are created, after this early check.
-    if (skip_solver_options && (!std::strncmp(names[i], "flow_ksp_", 9) || !std::strncmp(names[i], "flow_pc_", 8) || !std::strncmp(names[i], "flow_mg_", 8))) ok = true;
+    if (skip_solver_options && IsSolverOption(names[i])) ok = true;
     if (!ok) unknown = names[i];
   }
   char name[256] = "";
@@ -174,6 +174,14 @@ PetscErrorCode Run(MPI_Comm comm, const char *scene)
     PetscCall(KSPGetPC(ksp, &pc));
     PetscCall(PCSetType(pc, PCJACOBI));
     PetscCall(KSPSetTolerances(ksp, 1e-8, PETSC_DEFAULT, PETSC_DEFAULT, 1000));
+    PetscCall(KSPSetFromOptions(ksp));
+    PetscCall(KSPDestroy(&ksp));
+    // The Newton mechanics' KSP (-mech_solver newton), with the defaults NewtonSolver sets.
+    PetscCall(KSPCreate(comm, &ksp));
+    PetscCall(KSPSetOptionsPrefix(ksp, "mech_newton_"));
+    PetscCall(KSPSetType(ksp, KSPCG));
+    PetscCall(KSPGetPC(ksp, &pc));
+    PetscCall(PCSetType(pc, PCGAMG));
     PetscCall(KSPSetFromOptions(ksp));
     PetscCall(KSPDestroy(&ksp));
     PetscCall(PetscLogStagePop());

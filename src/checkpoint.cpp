@@ -546,7 +546,7 @@ PetscErrorCode Simulation::ReadCheckpoint(const char *path)
   n_equilibria_ = n_equilibria_run0_ = (PetscInt)v;
   PetscCall(f.ReadAttr(S, "adr_its", 0, 1e15, false, true, &v));
   adr_its_         = (PetscInt)v;
-  adr_its_restart_ = adr_its_ - (PetscInt)mech_.ForceSweeps();
+  adr_its_restart_ = adr_its_ - (PetscInt)mech_.OperatorApplications();
   FlowHistory hist;
   hist.t               = t;
   last_checkpoint_sim_ = t; // the checkpoint cadence continues as in the run that wrote it

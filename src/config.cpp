@@ -66,9 +66,21 @@ bool InList(const char *name, const char *const *list)
   return false;
 }
 
+} // namespace
+
+bool IsSolverOption(const char *name)
+{
+  static const char *const pre[] = {"flow_ksp_", "flow_pc_", "flow_mg_", "mech_newton_ksp_", "mech_newton_pc_", "mech_newton_mg_", nullptr};
+  for (int k = 0; pre[k]; ++k)
+    if (!std::strncmp(name, pre[k], std::strlen(pre[k]))) return true;
+  return false;
+}
+
+namespace {
+
 bool IsPdshrinkOption(const char *name)
 {
-  if (!std::strncmp(name, "flow_ksp_", 9) || !std::strncmp(name, "flow_pc_", 8) || !std::strncmp(name, "flow_mg_", 8)) return false;
+  if (IsSolverOption(name)) return false;
   if (!std::strcmp(name, "restart")) return true;
   for (int k = 0; kFamilies[k]; ++k)
     if (!std::strncmp(name, kFamilies[k], std::strlen(kFamilies[k]))) return true;

@@ -132,7 +132,7 @@ PetscErrorCode Simulation::Equilibrate(double t, const double *u_eq)
   mech_.SetInterrupt([] { return g_stop_signal != 0; });
   PetscCall(mech_.RelaxAndBreak(&passes, &nb));
   mech_.SetInterrupt(nullptr);
-  adr_its_ = adr_its_restart_ + (PetscInt)mech_.ForceSweeps(); // every sweep counts, across restarts
+  adr_its_ = adr_its_restart_ + (PetscInt)mech_.OperatorApplications(); // every sweep counts, across restarts
   if (mech_.Reason() == MECH_INTERRUPTED) {
     pending_eq_ = true;
     u_prev_eq_  = u_prev;

@@ -25,6 +25,8 @@ PetscErrorCode LogRegister()
   PetscCall(PetscLogEventRegister("MechForce", c, &g_log.mech_force));
   PetscCall(PetscLogEventRegister("MechRelax", c, &g_log.mech_relax));
   PetscCall(PetscLogEventRegister("MechBreak", c, &g_log.mech_break));
+  PetscCall(PetscLogEventRegister("MechTangent", c, &g_log.mech_tangent));
+  PetscCall(PetscLogEventRegister("MechPCBuild", c, &g_log.mech_pc_build));
   PetscCall(PetscLogEventRegister("CrackMeasure", c, &g_log.crack_measure));
   PetscCall(PetscLogEventRegister("Checkpoint", c, &g_log.checkpoint));
   PetscCall(PetscLogStageRegister("Setup", &g_log.stage_setup));

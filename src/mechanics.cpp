@@ -11,8 +11,10 @@
 
 namespace pdshrink {
 
-const char *const MechBreakModes[] = {"passes", "during", "MechBreakMode", "MECH_BREAK_", nullptr};
-const char *const MechKernels[]    = {"both_ends", "pair_once", "both_ends_portable", "MechKernel", "MECH_KERNEL_", nullptr};
+const char *const MechBreakModes[]  = {"passes", "during", "MechBreakMode", "MECH_BREAK_", nullptr};
+const char *const MechSolverTypes[] = {"adr", "newton", "MechSolverType", "MECH_SOLVER_", nullptr};
+const char *const MechPmats[]       = {"near", "full", "MechPmat", "MECH_PMAT_", nullptr};
+const char *const MechKernels[]     = {"both_ends", "pair_once", "both_ends_portable", "MechKernel", "MECH_KERNEL_", nullptr};
 
 const char *MechConvergedReasonName(MechConvergedReason r)
 {
@@ -30,6 +32,7 @@ const char *MechConvergedReasonName(MechConvergedReason r)
 PetscErrorCode MechProcessOptions(MPI_Comm comm, MechOptions *o)
 {
   PetscFunctionBeginUser;
+  PetscBool mode_set = PETSC_FALSE;
   PetscOptionsBegin(comm, "mech_", "Mechanics: bond-based PD with hygral free stretch, adaptive dynamic relaxation", "");
   // Default 1e-6: relative to the max-norm of the load at u = 0.
   PetscCall(PetscOptionsReal("-rtol", "ADR relative residual, max norm of the force density over the load's, met at two successive iterates [-], [1e-12, 1)", "", o->rtol, &o->rtol, nullptr));
@@ -63,7 +66,29 @@ PetscErrorCode MechProcessOptions(MPI_Comm comm, MechOptions *o)
   PetscCall(PetscOptionsEnum("-kernel",
                              "Force sweep: each bond from both ends (partition-independent bits; AVX-512 when built for it), the same with the portable C kernel always, or each owned pair once", "",
                              MechKernels, (PetscEnum)o->kernel, (PetscEnum *)&o->kernel, nullptr));
+  PetscCall(PetscOptionsEnum("-solver",
+                             "Equilibrium solver: adaptive dynamic relaxation (adr, the solver of record) or modified Newton-Krylov on the reference bond stiffness with breaking at equilibrium "
+                             "(newton; its Krylov solver and preconditioner take the prefix -mech_newton_, default CG and GAMG)",
+                             "", MechSolverTypes, (PetscEnum)o->solver, (PetscEnum *)&o->solver, nullptr));
+  PetscCall(PetscOptionsEnum("-newton_pmat", "newton: preconditioner matrix with the off-diagonal blocks of the 26 nearest neighbours (near) or of every bond (full, about 4x the memory)", "",
+                             MechPmats, (PetscEnum)o->newton_pmat, (PetscEnum *)&o->newton_pmat, nullptr));
+  PetscCall(PetscOptionsReal("-newton_eta", "newton: smallest Krylov relative tolerance (2-norm) of a Newton step [-], (0, 0.1]", "", o->newton_eta, &o->newton_eta, nullptr));
+  PetscCall(PetscOptionsInt("-newton_max_it", "newton: Newton steps per equilibrium [-], >= 1", "", o->newton_max_it, &o->newton_max_it, nullptr));
+  PetscCall(PetscOptionsInt("-newton_ksp_max_it", "newton: Krylov iterations per Newton step [-], >= 1", "", o->newton_ksp_max_it, &o->newton_ksp_max_it, nullptr));
+  PetscCall(PetscOptionsReal("-newton_rebuild",
+                             "newton: rebuild the preconditioner after breaking once a Krylov solve takes this many times the iterations of the first solve after the last build [-], >= 1", "",
+                             o->newton_rebuild, &o->newton_rebuild, nullptr));
+  PetscCall(PetscOptionsBool("-adr_hold_damping", "ADR: keep the last damping when the Rayleigh quotient is not positive (instead of c = 0)", "", o->adr_hold_damping, &o->adr_hold_damping, nullptr));
+  PetscCall(PetscOptionsBool("-adr_intact_mass", "ADR: fictitious mass from the intact bonds only, recomputed after every breaking (instead of all bonds)", "", o->adr_intact_mass, &o->adr_intact_mass, nullptr));
+  PetscCall(PetscOptionsHasName(nullptr, nullptr, "-mech_break_mode", &mode_set));
   PetscOptionsEnd();
+  PetscCheck(!(o->solver == MECH_SOLVER_NEWTON && mode_set && o->break_mode == MECH_BREAK_DURING), comm, PETSC_ERR_ARG_INCOMP,
+             "-mech_solver newton breaks bonds at equilibrium only: -mech_break_mode during is for -mech_solver adr");
+  if (o->solver == MECH_SOLVER_NEWTON) o->break_mode = MECH_BREAK_PASSES;
+  PetscCall(CheckRange(comm, "-mech_newton_eta", o->newton_eta, "(0, 0.1]"));
+  PetscCall(CheckRange(comm, "-mech_newton_max_it", (double)o->newton_max_it, "[1, inf)"));
+  PetscCall(CheckRange(comm, "-mech_newton_ksp_max_it", (double)o->newton_ksp_max_it, "[1, inf)"));
+  PetscCall(CheckRange(comm, "-mech_newton_rebuild", o->newton_rebuild, "[1, inf)"));
   PetscCall(CheckRange(comm, "-mech_rtol", o->rtol, "[1e-12, 1)", "", "below 1e-12 the residual cannot fall under its round-off"));
   PetscCall(CheckRange(comm, "-mech_max_it", (double)o->max_it, "[1, inf)"));
   PetscCall(CheckRange(comm, "-mech_sf", o->sf, "[1.02, 100]", "", "below 1.02 ADR is unstable"));
@@ -101,6 +126,10 @@ PetscErrorCode Mechanics::Setup(const Domain &dom, const Materials &mat, const M
   load_.Reset(op_);
   brk_.Setup(op_, opt);
   PetscCall(adr_.Setup(op_, opt));
+  if (opt.solver == MECH_SOLVER_NEWTON) {
+    PetscCall(newton_.Setup(op_, opt));
+    solver_ = &newton_;
+  }
   PetscCall(VecDestroy(&damage_));
   PetscCall(VecDestroy(&theta_));
   PetscCall(VecCreateMPI(comm_, n_, PETSC_DETERMINE, &damage_));
@@ -230,7 +259,7 @@ PetscErrorCode Mechanics::RelaxAndBreak(PetscInt *passes, PetscInt64 *n_broken)
   PetscCheck(dom_, PETSC_COMM_SELF, PETSC_ERR_ORDER, "Mechanics::Setup() must come before RelaxAndBreak()");
   PetscInt64 total = 0, nb = 0;
   PetscInt   p = 0;
-  if (opt_.break_mode == MECH_BREAK_DURING) {
+  if (opt_.break_mode == MECH_BREAK_DURING || solver_ == &newton_) { // newton: its own passes, at equilibrium
     PetscCall(solver_->Equilibrate(op_, load_, &brk_, &total));
     if (passes) *passes = 1;
     if (n_broken) *n_broken = total;

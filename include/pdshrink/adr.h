@@ -28,13 +28,10 @@ public:
 
 private:
   PetscErrorCode Iterate(BondOperator &op, const MechLoad &load, BondBreaking *breaking, bool rigid, PetscInt64 *n_broken);
-  PetscErrorCode ReferenceLoadNorm(BondOperator &op, const MechLoad &load, double *norm);
+  /// lambda from the intact bonds (-mech_adr_intact_mass). Not collective.
+  PetscErrorCode IntactMass(const BondOperator &op);
   PetscErrorCode ProjectRigid(const BondOperator &op, double *v) const;
   PetscErrorCode Allreduce(MPI_Comm comm, double *red) const;
-  /// Set u = u_ref (the prescribed values, 0 elsewhere) and update ghosts. Collective.
-  PetscErrorCode SetReference(BondOperator &op, const MechLoad &load) const;
-  /// Restore u to its value at entry and update ghosts. Collective.
-  PetscErrorCode Restore(BondOperator &op) const;
 
   MechOptions          opt_;
   std::vector<double>  lambda_, v_, f_prev_, u_save_;

@@ -37,6 +37,17 @@ struct EquilibriumStats {
   double              load       = 0; // the reference load's max norm [N/mm^3]
 };
 
+/// Set the owned u to u_ref (the prescribed values, 0 elsewhere) and update ghosts. Collective.
+PetscErrorCode SetReferenceState(BondOperator &op, const MechLoad &load);
+/// Set the owned u to u3 (3 per owned point) and update ghosts. Collective.
+PetscErrorCode SetOwnedDisplacement(BondOperator &op, const std::vector<double> &u3);
+/// Max norm [N/mm^3] of F at u_ref over the free dofs (the reference load of the convergence test);
+/// u is set back to u3 afterwards. Collective.
+PetscErrorCode ReferenceLoadNorm(BondOperator &op, const MechLoad &load, const std::vector<double> &u3, double *norm);
+/// Max norm of the components of f on dofs with fixed == 0; *bad = some free one is not finite.
+/// Not collective.
+double FreeMaxNorm(const std::vector<double> &f, const std::vector<uint8_t> &fixed, bool *bad);
+
 class EquilibriumSolver {
 public:
   virtual ~EquilibriumSolver() = default;

@@ -18,6 +18,15 @@ extern const char *const MechKernels[];
 enum MechBreakMode { MECH_BREAK_PASSES, MECH_BREAK_DURING };
 extern const char *const MechBreakModes[];
 
+/// adr: adaptive dynamic relaxation (the solver of record, adr.h); newton: modified Newton-Krylov
+/// with breaking at equilibrium (newton.h).
+enum MechSolverType { MECH_SOLVER_ADR, MECH_SOLVER_NEWTON };
+extern const char *const MechSolverTypes[];
+/// The preconditioner matrix of the Newton solver: off-diagonal blocks of the 26 nearest
+/// neighbours only (near) or of every bond (full).
+enum MechPmat { MECH_PMAT_NEAR, MECH_PMAT_FULL };
+extern const char *const MechPmats[];
+
 enum MechConvergedReason {
   MECH_CONVERGED_ITERATING = 0,
   MECH_CONVERGED_RTOL      = 2,
@@ -30,23 +39,29 @@ const char *MechConvergedReasonName(MechConvergedReason r);
 
 /// Mechanics solver options (prefix -mech_).
 struct MechOptions {
-  double        rtol                   = 1e-6;   // relative residual (max norm) [-], (0, 1)
-  PetscInt      max_it                 = 200000; // ADR iterations per relaxation [-], >= 1
-  double        sf                     = 1.1;    // fictitious-mass safety factor [-], >= 1.02
-  PetscBool     monitor                = PETSC_FALSE;
-  PetscInt      monitor_every          = 1; // print every n-th iteration [-], >= 1
-  PetscBool     converged_reason       = PETSC_FALSE;
-  PetscBool     error_if_not_converged = PETSC_TRUE;
-  PetscInt      max_passes             = 100; // relax/break passes per RelaxAndBreak [-], >= 1
-  double        break_fraction         = 1.0; // fraction of the over-stretched bonds broken per pass [-], (0, 1]
-  PetscInt      break_max              = 0;   // at most this many pairs per pass, 0 = no limit [-]
-  MechBreakMode break_mode             = MECH_BREAK_DURING;
-  double        break_rtol             = 1e-2;       // during: break only once the residual is below this x load [-], [rtol, 1]
-  PetscInt      break_interval         = 1;          // during: ADR iterations between break checks [-], >= 1
-  PetscBool     break_fused            = PETSC_TRUE; // during: test bonds inside the force sweep of a check iteration
-  PetscBool     point_groups           = PETSC_TRUE; // both_ends AVX-512: sweep groups of 8 x-consecutive points with contiguous loads
-  PetscBool     remove_rigid           = PETSC_TRUE; // remove rigid modes when no displacement is prescribed
-  MechKernel    kernel                 = MECH_KERNEL_BOTH_ENDS;
+  double         rtol                   = 1e-6;   // relative residual (max norm) [-], (0, 1)
+  PetscInt       max_it                 = 200000; // ADR iterations per relaxation [-], >= 1
+  double         sf                     = 1.1;    // fictitious-mass safety factor [-], >= 1.02
+  PetscBool      monitor                = PETSC_FALSE;
+  PetscInt       monitor_every          = 1; // print every n-th iteration [-], >= 1
+  PetscBool      converged_reason       = PETSC_FALSE;
+  PetscBool      error_if_not_converged = PETSC_TRUE;
+  PetscInt       max_passes             = 100; // relax/break passes per RelaxAndBreak [-], >= 1
+  double         break_fraction         = 1.0; // fraction of the over-stretched bonds broken per pass [-], (0, 1]
+  PetscInt       break_max              = 0;   // at most this many pairs per pass, 0 = no limit [-]
+  MechBreakMode  break_mode             = MECH_BREAK_DURING;
+  double         break_rtol             = 1e-2;       // during: break only once the residual is below this x load [-], [rtol, 1]
+  PetscInt       break_interval         = 1;          // during: ADR iterations between break checks [-], >= 1
+  PetscBool      break_fused            = PETSC_TRUE; // during: test bonds inside the force sweep of a check iteration
+  PetscBool      point_groups           = PETSC_TRUE; // both_ends AVX-512: sweep groups of 8 x-consecutive points with contiguous loads
+  PetscBool      remove_rigid           = PETSC_TRUE; // remove rigid modes when no displacement is prescribed
+  MechKernel     kernel                 = MECH_KERNEL_BOTH_ENDS;
+  MechSolverType solver                 = MECH_SOLVER_ADR;
+  MechPmat       newton_pmat            = MECH_PMAT_NEAR;
+  double         newton_eta             = 1e-3;  // smallest Krylov relative tolerance per Newton step [-], (0, 0.1]
+  PetscInt       newton_max_it          = 50;    // Newton steps per equilibrium [-], >= 1
+  PetscInt       newton_ksp_max_it      = 20000; // Krylov iterations per Newton step [-], >= 1
+  double         newton_rebuild         = 2.0;   // rebuild P after breaking once a solve takes this x the iterations after the last build [-], >= 1
 };
 
 /// Read -mech_* options and check their ranges. Collective.

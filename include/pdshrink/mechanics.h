@@ -28,6 +28,7 @@
 #include "pdshrink/kernels_mech.h"
 #include "pdshrink/materials.h"
 #include "pdshrink/mech_options.h"
+#include "pdshrink/newton.h"
 
 namespace pdshrink {
 
@@ -143,6 +144,10 @@ public:
   }
   PetscInt64 NumBondPairs() const { return op_.NumPairs(); }
   PetscInt64 ForceSweeps() const { return op_.Sweeps(); }
+  /// Force sweeps plus matrix-free Krylov products with the bond stiffness (-mech_solver newton):
+  /// the machine-independent cost of the mechanics, each about one sweep.
+  PetscInt64          OperatorApplications() const { return op_.Sweeps() + newton_.MatVecs(); }
+  const NewtonSolver &Newton() const { return newton_; }
   /// Directed mechanical bonds of this rank (sweep work). Not collective.
   PetscInt64 LocalDirectedBonds() const { return op_.LocalDirectedBonds(); }
   /// One force sweep at the current u (no ghost update, no reduction): the benchmark kernel. With
@@ -176,6 +181,7 @@ private:
   MechLoad           load_;
   BondBreaking       brk_;
   AdrSolver          adr_;
+  NewtonSolver       newton_;
   EquilibriumSolver *solver_ = &adr_;
   Vec                damage_ = nullptr, theta_ = nullptr;
 };
