@@ -57,6 +57,8 @@ struct MechOptions {
   PetscBool      remove_rigid           = PETSC_TRUE; // remove rigid modes when no displacement is prescribed
   MechKernel     kernel                 = MECH_KERNEL_BOTH_ENDS;
   MechSolverType solver                 = MECH_SOLVER_ADR;
+  PetscBool      adr_hold_damping       = PETSC_FALSE; // keep the last damping when the Rayleigh quotient is not positive
+  PetscBool      adr_intact_mass        = PETSC_FALSE; // fictitious mass from the intact bonds (recomputed after breaking)
   MechPmat       newton_pmat            = MECH_PMAT_NEAR;
   double         newton_eta             = 1e-3;  // smallest Krylov relative tolerance per Newton step [-], (0, 0.1]
   PetscInt       newton_max_it          = 50;    // Newton steps per equilibrium [-], >= 1
