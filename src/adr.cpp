@@ -226,6 +226,8 @@ PetscErrorCode AdrSolver::Iterate(BondOperator &op, const MechLoad &load, BondBr
   bool          just_broke = false; // f_prev_ is from the old bond set: keep c for one iteration
   bool          first      = true;  // no velocity step taken yet
   int           below      = 0;     // successive iterates with r <= tol
+  PetscInt      last_break = 0;     // iteration of the last breaking (or tail solve)
+  const bool    use_tail   = tail_ && breaking && opt_.adr_krylov_tail > 0;
   // Fused breaking: a check iteration's force sweep itself breaks the over-stretched bonds, so
   // f is already the force of the new bond set; checked = f came from such a sweep, n_dir its
   // local count of directed bonds broken (summed in the iteration's packed reduction).
@@ -253,6 +255,7 @@ PetscErrorCode AdrSolver::Iterate(BondOperator &op, const MechLoad &load, BondBr
     stats_.iterations             = it;
     const PetscInt64 fused_broken = (PetscInt64)red[4] / 2; // pairs broken by this f's sweep
     if (fused_broken) {
+      last_break = it;
       *n_broken += fused_broken;
       breaking->AddBroken(fused_broken);
       just_broke = true;
@@ -275,6 +278,26 @@ PetscErrorCode AdrSolver::Iterate(BondOperator &op, const MechLoad &load, BondBr
     just_broke = false;
     if (opt_.monitor && (it % opt_.monitor_every == 0))
       PetscCall(PetscPrintf(comm, "  %" PetscInt_FMT " ADR residual norm %14.12e, damping %g, pairs broken %" PetscInt64_FMT "\n", it, r, c, *n_broken));
+    if (use_tail && r > tol && r <= btol && it - last_break >= (PetscInt)opt_.adr_krylov_tail) {
+      // The cascade has stopped: solve the rest with the Krylov solver of the current bonds, then
+      // check the bonds at that state and restart the relaxation from it (v^{1/2} = F/(2 lambda)).
+      PetscCall(tail_->SolveTail(op, load, stats_.load, rigid));
+      last_break = it;
+      first      = true;
+      c          = 0;
+      if (fused) {
+        PetscCall(breaking->EvaluateBreaking(op, body, &n_dir));
+        checked = true;
+      } else if (tail_->Stats().reason == MECH_CONVERGED_RTOL) {
+        PetscInt64 nb = 0;
+        PetscCall(breaking->Break(op, &nb));
+        if (nb) {
+          *n_broken += nb;
+          PetscCall(op.Evaluate(body));
+        }
+      }
+      continue;
+    }
     if (fused && r <= tol && !(checked && !fused_broken)) {
       // At rtol, but f is not from a check sweep that broke none: check at this u.
       PetscCall(breaking->EvaluateBreaking(op, body, &n_dir));
@@ -287,6 +310,7 @@ PetscErrorCode AdrSolver::Iterate(BondOperator &op, const MechLoad &load, BondBr
       PetscInt64 nb = 0;
       PetscCall(breaking->Break(op, &nb));
       if (nb) {
+        last_break = it;
         *n_broken += nb;
         PetscCall(op.Evaluate(body)); // f with the new bonds; f_prev_ keeps the last step's
         just_broke = true;

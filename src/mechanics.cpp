@@ -13,7 +13,7 @@ namespace pdshrink {
 
 const char *const MechBreakModes[]  = {"passes", "during", "MechBreakMode", "MECH_BREAK_", nullptr};
 const char *const MechSolverTypes[] = {"adr", "newton", "MechSolverType", "MECH_SOLVER_", nullptr};
-const char *const MechPmats[]       = {"near", "full", "MechPmat", "MECH_PMAT_", nullptr};
+const char *const MechPmats[]       = {"none", "near", "full", "MechPmat", "MECH_PMAT_", nullptr};
 const char *const MechKernels[]     = {"both_ends", "pair_once", "both_ends_portable", "MechKernel", "MECH_KERNEL_", nullptr};
 
 const char *MechConvergedReasonName(MechConvergedReason r)
@@ -70,7 +70,7 @@ PetscErrorCode MechProcessOptions(MPI_Comm comm, MechOptions *o)
                              "Equilibrium solver: adaptive dynamic relaxation (adr, the solver of record) or modified Newton-Krylov on the reference bond stiffness with breaking at equilibrium "
                              "(newton; its Krylov solver and preconditioner take the prefix -mech_newton_, default CG and GAMG)",
                              "", MechSolverTypes, (PetscEnum)o->solver, (PetscEnum *)&o->solver, nullptr));
-  PetscCall(PetscOptionsEnum("-newton_pmat", "newton: preconditioner matrix with the off-diagonal blocks of the 26 nearest neighbours (near) or of every bond (full, about 4x the memory)", "",
+  PetscCall(PetscOptionsEnum("-newton_pmat", "newton: preconditioner matrix: none (matrix-free, Jacobi on the diagonal of K0; no storage), the full diagonal blocks with the off-diagonal blocks of the 26 nearest neighbours (near, for GAMG) or of every bond (full)", "",
                              MechPmats, (PetscEnum)o->newton_pmat, (PetscEnum *)&o->newton_pmat, nullptr));
   PetscCall(PetscOptionsReal("-newton_eta", "newton: smallest Krylov relative tolerance (2-norm) of a Newton step [-], (0, 0.1]", "", o->newton_eta, &o->newton_eta, nullptr));
   PetscCall(PetscOptionsInt("-newton_max_it", "newton: Newton steps per equilibrium [-], >= 1", "", o->newton_max_it, &o->newton_max_it, nullptr));
@@ -80,6 +80,7 @@ PetscErrorCode MechProcessOptions(MPI_Comm comm, MechOptions *o)
                              o->newton_rebuild, &o->newton_rebuild, nullptr));
   PetscCall(PetscOptionsBool("-adr_hold_damping", "ADR: keep the last damping when the Rayleigh quotient is not positive (instead of c = 0)", "", o->adr_hold_damping, &o->adr_hold_damping, nullptr));
   PetscCall(PetscOptionsBool("-adr_intact_mass", "ADR: fictitious mass from the intact bonds only, recomputed after every breaking (instead of all bonds)", "", o->adr_intact_mass, &o->adr_intact_mass, nullptr));
+  PetscCall(PetscOptionsReal("-adr_krylov_tail", "ADR with breaking during: once the residual is below -mech_break_rtol x load and no bond broke for this many iterations, solve the rest of the equilibrium with the Newton-Krylov solver of the current bonds, then check the bonds (0: never) [-], >= 0", "", o->adr_krylov_tail, &o->adr_krylov_tail, nullptr));
   PetscCall(PetscOptionsHasName(nullptr, nullptr, "-mech_break_mode", &mode_set));
   PetscOptionsEnd();
   PetscCheck(!(o->solver == MECH_SOLVER_NEWTON && mode_set && o->break_mode == MECH_BREAK_DURING), comm, PETSC_ERR_ARG_INCOMP,
@@ -89,6 +90,7 @@ PetscErrorCode MechProcessOptions(MPI_Comm comm, MechOptions *o)
   PetscCall(CheckRange(comm, "-mech_newton_max_it", (double)o->newton_max_it, "[1, inf)"));
   PetscCall(CheckRange(comm, "-mech_newton_ksp_max_it", (double)o->newton_ksp_max_it, "[1, inf)"));
   PetscCall(CheckRange(comm, "-mech_newton_rebuild", o->newton_rebuild, "[1, inf)"));
+  PetscCall(CheckRange(comm, "-mech_adr_krylov_tail", o->adr_krylov_tail, "[0, inf)"));
   PetscCall(CheckRange(comm, "-mech_rtol", o->rtol, "[1e-12, 1)", "", "below 1e-12 the residual cannot fall under its round-off"));
   PetscCall(CheckRange(comm, "-mech_max_it", (double)o->max_it, "[1, inf)"));
   PetscCall(CheckRange(comm, "-mech_sf", o->sf, "[1.02, 100]", "", "below 1.02 ADR is unstable"));
@@ -126,10 +128,9 @@ PetscErrorCode Mechanics::Setup(const Domain &dom, const Materials &mat, const M
   load_.Reset(op_);
   brk_.Setup(op_, opt);
   PetscCall(adr_.Setup(op_, opt));
-  if (opt.solver == MECH_SOLVER_NEWTON) {
-    PetscCall(newton_.Setup(op_, opt));
-    solver_ = &newton_;
-  }
+  if (opt.solver == MECH_SOLVER_NEWTON || opt.adr_krylov_tail > 0) PetscCall(newton_.Setup(op_, opt));
+  if (opt.solver == MECH_SOLVER_NEWTON) solver_ = &newton_;
+  adr_.SetTailSolver(opt.adr_krylov_tail > 0 ? &newton_ : nullptr);
   PetscCall(VecDestroy(&damage_));
   PetscCall(VecDestroy(&theta_));
   PetscCall(VecCreateMPI(comm_, n_, PETSC_DETERMINE, &damage_));

@@ -54,8 +54,25 @@ PetscErrorCode NewtonSolver::Setup(const BondOperator &op, const MechOptions &op
   PetscCall(VecDuplicate(b_, &x_));
   PetscCall(MatCreateShell(op.Comm(), 3 * n, 3 * n, PETSC_DETERMINE, PETSC_DETERMINE, this, &A_));
   PetscCall(MatShellSetOperation(A_, MATOP_MULT, (void (*)(void))Mult));
+  PetscCall(MatShellSetOperation(A_, MATOP_GET_DIAGONAL, (void (*)(void))Diagonal));
   PetscCall(MatSetOption(A_, MAT_SYMMETRIC, PETSC_TRUE));
 
+  PetscCall(KSPCreate(op.Comm(), &ksp_));
+  PetscCall(KSPSetOptionsPrefix(ksp_, "mech_newton_"));
+  PetscCall(KSPSetType(ksp_, KSPCG));
+  PetscCall(KSPSetNormType(ksp_, KSP_NORM_UNPRECONDITIONED));
+  {
+    PC pc;
+    PetscCall(KSPGetPC(ksp_, &pc));
+    PetscCall(PCSetType(pc, opt_.newton_pmat == MECH_PMAT_NONE ? PCJACOBI : PCGAMG));
+  }
+  PetscCall(KSPSetTolerances(ksp_, 1e-3, 0.0, 1e300, opt_.newton_ksp_max_it));
+  PetscCall(KSPSetFromOptions(ksp_));
+  need_build_      = true;
+  broken_at_build_ = -1;
+  matvecs_ = krylov_its_ = newton_steps_ = pc_builds_ = 0;
+  stats_                                              = EquilibriumStats();
+  if (opt_.newton_pmat == MECH_PMAT_NONE) PetscFunctionReturn(0);
   // P: blocks of 3, preallocated for every bond of the chosen pattern (broken ones stay as zeros).
   const int32_t        *start = op.Start(), *partner = op.Partner();
   const uint8_t        *sten = op.StencilIndex();
@@ -72,22 +89,31 @@ PetscErrorCode NewtonSolver::Setup(const BondOperator &op, const MechOptions &op
   PetscCall(MatXAIJSetPreallocation(P_, 3, dnz.data(), onz.data(), nullptr, nullptr));
   PetscCall(MatSetOption(P_, MAT_SYMMETRIC, PETSC_TRUE));
   PetscCall(MatSetOption(P_, MAT_NEW_NONZERO_ALLOCATION_ERR, PETSC_TRUE));
+  PetscFunctionReturn(0);
+}
 
-  PetscCall(KSPCreate(op.Comm(), &ksp_));
-  PetscCall(KSPSetOptionsPrefix(ksp_, "mech_newton_"));
-  PetscCall(KSPSetType(ksp_, KSPCG));
-  PetscCall(KSPSetNormType(ksp_, KSP_NORM_UNPRECONDITIONED));
-  {
-    PC pc;
-    PetscCall(KSPGetPC(ksp_, &pc));
-    PetscCall(PCSetType(pc, PCGAMG));
+PetscErrorCode NewtonSolver::Diagonal(Mat A, Vec d)
+{
+  PetscFunctionBeginUser;
+  NewtonSolver *s;
+  PetscCall(MatShellGetContext(A, &s));
+  const BondOperator &op    = *s->op_;
+  const int32_t      *start = op.Start();
+  const uint8_t      *sten  = op.StencilIndex();
+  const float        *kk    = op.Coefficient();
+  double             *da;
+  PetscCall(VecGetArray(d, &da));
+  for (PetscInt i = 0; i < op.NumOwned(); ++i) {
+    double D[3] = {0, 0, 0};
+    for (int32_t b = start[i]; b < start[i + 1]; ++b) {
+      const double *t = op.Table(sten[b]);
+      const double  w = (double)kk[b] * t[3] * t[3] * t[3];
+      for (int a = 0; a < 3; ++a) D[a] += w * t[a] * t[a];
+    }
+    // Fixed dofs and dofs without stiffness: 1 (the identity rows of Apply, or an inert dof).
+    for (int a = 0; a < 3; ++a) da[3 * i + a] = ((*s->fixed_)[3 * i + a] || !(D[a] > 0.0)) ? 1.0 : D[a];
   }
-  PetscCall(KSPSetTolerances(ksp_, 1e-3, 0.0, 1e300, opt_.newton_ksp_max_it));
-  PetscCall(KSPSetFromOptions(ksp_));
-  need_build_      = true;
-  broken_at_build_ = -1;
-  matvecs_ = krylov_its_ = newton_steps_ = pc_builds_ = 0;
-  stats_                                              = EquilibriumStats();
+  PetscCall(VecRestoreArray(d, &da));
   PetscFunctionReturn(0);
 }
 
@@ -245,7 +271,7 @@ PetscErrorCode NewtonSolver::BuildNullSpace(const std::vector<uint8_t> &fixed, b
   }
   PetscCall(MatNullSpaceDestroy(&ns_));
   PetscCall(MatNullSpaceCreate(op.Comm(), PETSC_FALSE, 6, w, &ns_));
-  PetscCall(MatSetNearNullSpace(P_, ns_));
+  if (P_) PetscCall(MatSetNearNullSpace(P_, ns_));
   PetscCall(MatSetNullSpace(A_, rigid ? ns_ : nullptr));
   PetscCall(MatSetTransposeNullSpace(A_, rigid ? ns_ : nullptr));
   for (int m = 0; m < 6; ++m) PetscCall(VecDestroy(&w[m]));
@@ -292,8 +318,8 @@ PetscErrorCode NewtonSolver::Solve(BondOperator &op, const MechLoad &load, bool 
     }
     ++newton_steps_;
     if (need_build_) {
-      PetscCall(AssemblePmat(load.fixed));
-      PetscCall(KSPSetOperators(ksp_, A_, P_));
+      if (P_) PetscCall(AssemblePmat(load.fixed));
+      PetscCall(KSPSetOperators(ksp_, A_, P_ ? P_ : A_));
       PetscCall(KSPSetReusePreconditioner(ksp_, PETSC_FALSE));
       PetscInt64 nb = 0;
       for (uint8_t q : op.Broken()) nb += q;
@@ -316,6 +342,10 @@ PetscErrorCode NewtonSolver::Solve(BondOperator &op, const MechLoad &load, bool 
     PetscCall(KSPGetIterationNumber(ksp_, &its));
     krylov_its_ += its;
     stats_.iterations += its;
+    if (tail_mode_ && !(kr > 0 || kr == KSP_DIVERGED_ITS)) { // the ADR goes on from here
+      stats_.reason = MECH_DIVERGED_MAX_IT;
+      break;
+    }
     PetscCheck(kr > 0 || kr == KSP_DIVERGED_ITS, comm, PETSC_ERR_NOT_CONVERGED, "Mechanics Newton: the Krylov solve failed (%s after %" PetscInt_FMT " iterations)", KSPConvergedReasons[kr], its);
     if (need_build_) {
       its_after_build_ = its;
@@ -337,6 +367,20 @@ PetscErrorCode NewtonSolver::Solve(BondOperator &op, const MechLoad &load, bool 
     PetscCall(VecRestoreArrayRead(x_, &xa));
     PetscCall(op.GhostUpdate());
   }
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode NewtonSolver::SolveTail(BondOperator &op, const MechLoad &load, double load_norm, bool rigid)
+{
+  PetscFunctionBeginUser;
+  PetscCheck(op_ == &op, PETSC_COMM_SELF, PETSC_ERR_ORDER, "NewtonSolver::Setup() must come before SolveTail() on this operator");
+  stats_      = EquilibriumStats();
+  stats_.load = load_norm;
+  // A changed bond set makes the preconditioner stale: rebuild it (cheap without P).
+  if (!P_) need_build_ = true;
+  tail_mode_ = true;
+  PetscCall(Solve(op, load, rigid));
+  tail_mode_ = false;
   PetscFunctionReturn(0);
 }
 

@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "pdshrink/equilibrium.h"
+#include "pdshrink/newton.h"
 
 namespace pdshrink {
 
@@ -25,6 +26,8 @@ public:
   /// Fictitious mass and rigid modes of op's bonds and points. Collective.
   PetscErrorCode Setup(const BondOperator &op, const MechOptions &opt);
   PetscErrorCode Equilibrate(BondOperator &op, const MechLoad &load, BondBreaking *breaking, PetscInt64 *n_broken) override;
+  /// The Krylov solver of the tails (-mech_adr_krylov_tail); nullptr: none. Not collective.
+  void SetTailSolver(NewtonSolver *tail) { tail_ = tail; }
 
 private:
   PetscErrorCode Iterate(BondOperator &op, const MechLoad &load, BondBreaking *breaking, bool rigid, PetscInt64 *n_broken);
@@ -34,6 +37,7 @@ private:
   PetscErrorCode Allreduce(MPI_Comm comm, double *red) const;
 
   MechOptions          opt_;
+  NewtonSolver        *tail_ = nullptr;
   std::vector<double>  lambda_, v_, f_prev_, u_save_;
   std::vector<uint8_t> fmask_, amask_; // lane masks of free dofs and active points (AdrLaneMasks)
   double               xbar_[3] = {0, 0, 0}, jinv_[9] = {0};

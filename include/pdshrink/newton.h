@@ -41,6 +41,11 @@ public:
   PetscErrorCode Setup(const BondOperator &op, const MechOptions &opt);
   PetscErrorCode Equilibrate(BondOperator &op, const MechLoad &load, BondBreaking *breaking, PetscInt64 *n_broken) override;
 
+  /// Newton-Krylov solve of the current bond set from the current u to rtol x load_norm (no
+  /// breaking): the tail of an ADR relaxation (-mech_adr_krylov_tail). Stats() tells how it ended;
+  /// the force of the final u is in op.Force(). Collective.
+  PetscErrorCode SolveTail(BondOperator &op, const MechLoad &load, double load_norm, bool rigid);
+
   /// Applications of K0 (matrix-free Krylov products) since Setup: each costs about one sweep.
   PetscInt64 MatVecs() const { return matvecs_; }
   /// Krylov iterations, Newton steps and preconditioner builds since Setup.
@@ -54,6 +59,7 @@ public:
 
 private:
   static PetscErrorCode Mult(Mat A, Vec x, Vec y);
+  static PetscErrorCode Diagonal(Mat A, Vec d);
   PetscErrorCode        AssemblePmat(const std::vector<uint8_t> &fixed);
   PetscErrorCode        BuildNullSpace(const std::vector<uint8_t> &fixed, bool rigid);
   /// One Newton solve of the current bond set from the current u. Collective.
@@ -69,7 +75,7 @@ private:
   std::vector<uint8_t>        fixed_pmat_; // fixed flags P was built with
   PetscInt64                  broken_at_build_ = -1, broken_seen_ = 0;
   PetscInt                    its_after_build_ = 0, passes_ = 0;
-  bool                        need_build_      = true;
+  bool                        need_build_ = true, tail_mode_ = false;
   PetscInt64                  matvecs_ = 0, krylov_its_ = 0, newton_steps_ = 0, pc_builds_ = 0;
 };
 
