@@ -70,8 +70,10 @@ PetscErrorCode MechProcessOptions(MPI_Comm comm, MechOptions *o)
                              "Equilibrium solver: adaptive dynamic relaxation (adr, the solver of record) or modified Newton-Krylov on the reference bond stiffness with breaking at equilibrium "
                              "(newton; its Krylov solver and preconditioner take the prefix -mech_newton_, default CG and GAMG)",
                              "", MechSolverTypes, (PetscEnum)o->solver, (PetscEnum *)&o->solver, nullptr));
-  PetscCall(PetscOptionsEnum("-newton_pmat", "newton: preconditioner matrix: none (matrix-free, Jacobi on the diagonal of K0; no storage), the full diagonal blocks with the off-diagonal blocks of the 26 nearest neighbours (near, for GAMG) or of every bond (full)", "",
-                             MechPmats, (PetscEnum)o->newton_pmat, (PetscEnum *)&o->newton_pmat, nullptr));
+  PetscCall(PetscOptionsEnum("-newton_pmat",
+                             "newton: preconditioner matrix: none (matrix-free, Jacobi on the diagonal of K0; no storage), the full diagonal blocks with the off-diagonal blocks of the 26 nearest "
+                             "neighbours (near, for GAMG) or of every bond (full)",
+                             "", MechPmats, (PetscEnum)o->newton_pmat, (PetscEnum *)&o->newton_pmat, nullptr));
   PetscCall(PetscOptionsReal("-newton_eta", "newton: smallest Krylov relative tolerance (2-norm) of a Newton step [-], (0, 0.1]", "", o->newton_eta, &o->newton_eta, nullptr));
   PetscCall(PetscOptionsInt("-newton_max_it", "newton: Newton steps per equilibrium [-], >= 1", "", o->newton_max_it, &o->newton_max_it, nullptr));
   PetscCall(PetscOptionsInt("-newton_ksp_max_it", "newton: Krylov iterations per Newton step [-], >= 1", "", o->newton_ksp_max_it, &o->newton_ksp_max_it, nullptr));
@@ -79,8 +81,12 @@ PetscErrorCode MechProcessOptions(MPI_Comm comm, MechOptions *o)
                              "newton: rebuild the preconditioner after breaking once a Krylov solve takes this many times the iterations of the first solve after the last build [-], >= 1", "",
                              o->newton_rebuild, &o->newton_rebuild, nullptr));
   PetscCall(PetscOptionsBool("-adr_hold_damping", "ADR: keep the last damping when the Rayleigh quotient is not positive (instead of c = 0)", "", o->adr_hold_damping, &o->adr_hold_damping, nullptr));
-  PetscCall(PetscOptionsBool("-adr_intact_mass", "ADR: fictitious mass from the intact bonds only, recomputed after every breaking (instead of all bonds)", "", o->adr_intact_mass, &o->adr_intact_mass, nullptr));
-  PetscCall(PetscOptionsReal("-adr_krylov_tail", "ADR with breaking during: once the residual is below -mech_break_rtol x load and no bond broke for this many iterations, solve the rest of the equilibrium with the Newton-Krylov solver of the current bonds, then check the bonds (0: never) [-], >= 0", "", o->adr_krylov_tail, &o->adr_krylov_tail, nullptr));
+  PetscCall(PetscOptionsBool("-adr_intact_mass", "ADR: fictitious mass from the intact bonds only, recomputed after every breaking (instead of all bonds)", "", o->adr_intact_mass, &o->adr_intact_mass,
+                             nullptr));
+  PetscCall(PetscOptionsReal("-adr_krylov_tail",
+                             "ADR with breaking during: once the residual is below -mech_break_rtol x load and no bond broke for this many iterations, solve the rest of the equilibrium with the "
+                             "Newton-Krylov solver of the current bonds, then check the bonds (0: never) [-], >= 0",
+                             "", o->adr_krylov_tail, &o->adr_krylov_tail, nullptr));
   PetscCall(PetscOptionsHasName(nullptr, nullptr, "-mech_break_mode", &mode_set));
   PetscOptionsEnd();
   PetscCheck(!(o->solver == MECH_SOLVER_NEWTON && mode_set && o->break_mode == MECH_BREAK_DURING), comm, PETSC_ERR_ARG_INCOMP,

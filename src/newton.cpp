@@ -400,9 +400,9 @@ PetscErrorCode NewtonSolver::Equilibrate(BondOperator &op, const MechLoad &load,
   }
   bool zero = false;
   PetscCall(load.IsZero(op, &zero));
-  stats_           = EquilibriumStats();
-  PetscInt64 total = 0;
-  passes_          = 0;
+  stats_                   = EquilibriumStats();
+  PetscInt64 total         = 0;
+  passes_                  = 0;
   const PetscInt64 builds0 = pc_builds_, mv0 = matvecs_, sw0 = op.Sweeps();
   if (!zero) {
     PetscCall(ReferenceLoadNorm(op, load, u_save, &stats_.load));
@@ -434,7 +434,9 @@ PetscErrorCode NewtonSolver::Equilibrate(BondOperator &op, const MechLoad &load,
   if (n_broken) *n_broken = total;
   const MechConvergedReason reason = stats_.reason;
   if (opt_.converged_reason)
-    PetscCall(PetscPrintf(comm, "Mechanics Newton %s due to %s Krylov iterations %" PetscInt_FMT " (residual %g, load %g N/mm^3); %" PetscInt_FMT " passes, %" PetscInt64_FMT " pairs broken, %" PetscInt64_FMT " PC builds, %" PetscInt64_FMT " products + %" PetscInt64_FMT " sweeps\n",
+    PetscCall(PetscPrintf(comm,
+                          "Mechanics Newton %s due to %s Krylov iterations %" PetscInt_FMT " (residual %g, load %g N/mm^3); %" PetscInt_FMT " passes, %" PetscInt64_FMT
+                          " pairs broken, %" PetscInt64_FMT " PC builds, %" PetscInt64_FMT " products + %" PetscInt64_FMT " sweeps\n",
                           reason > 0                   ? "converged"
                           : reason == MECH_INTERRUPTED ? "stopped"
                                                        : "diverged",

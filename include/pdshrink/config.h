@@ -40,7 +40,7 @@ PetscErrorCode CheckOptionValues(MPI_Comm comm);
 /// Collective on comm (all ranks hold the same value). why (may be null) is appended.
 /// Options of the solvers PETSc reads when they are created (prefixes flow_ksp_, flow_pc_, flow_mg_,
 /// mech_newton_ksp_, mech_newton_pc_, mech_newton_mg_). Not collective.
-bool IsSolverOption(const char *name);
+bool           IsSolverOption(const char *name);
 PetscErrorCode CheckRange(MPI_Comm comm, const char *name, double value, const char *interval, const char *unit = "", const char *why = nullptr);
 
 /// All option structs of a run, read.
