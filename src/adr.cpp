@@ -41,20 +41,6 @@ bool Invert3(const double a[9], double inv[9])
   return true;
 }
 
-/// Max norm of the free components of f (bad: one is not finite). Not collective.
-double LocalMaxNorm(const std::vector<double> &f, const std::vector<uint8_t> &fixed, bool *bad)
-{
-  double m = 0;
-  bool   b = false;
-  for (size_t k = 0; k < f.size(); ++k) {
-    if (fixed[k]) continue;
-    const double a = std::fabs(f[k]);
-    if (!(a < INFINITY)) b = true;
-    else if (a > m) m = a;
-  }
-  *bad = b;
-  return m;
-}
 } // namespace
 
 PetscErrorCode AdrSolver::Setup(const BondOperator &op, const MechOptions &opt)
@@ -112,6 +98,26 @@ PetscErrorCode AdrSolver::Setup(const BondOperator &op, const MechOptions &opt)
   PetscFunctionReturn(0);
 }
 
+PetscErrorCode AdrSolver::IntactMass(const BondOperator &op)
+{
+  PetscFunctionBeginUser;
+  const Domain  &dom   = op.Dom();
+  const auto    &st    = dom.stencil.entries;
+  const auto    &bc    = op.Constants();
+  const int32_t *start = op.Start();
+  const float   *k     = op.Coefficient();
+  for (PetscInt i = 0; i < op.NumOwned(); ++i) {
+    double lam = 0;
+    for (int32_t b = start[i]; b < start[i + 1]; ++b) {
+      if (k[b] == 0.0f) continue;
+      const auto &e = st[op.StencilIndex()[b]];
+      lam += FictitiousMassTerm(bc.c[op.Class()[b]], (double)op.SurfaceFactor()[b], dom.volume, e.beta, e.length);
+    }
+    if (lam > 0) lambda_[i] = 0.25 * opt_.sf * lam;
+  }
+  PetscFunctionReturn(0);
+}
+
 PetscErrorCode AdrSolver::Allreduce(MPI_Comm comm, double *red) const
 {
   PetscFunctionBeginUser;
@@ -153,41 +159,6 @@ PetscErrorCode AdrSolver::ProjectRigid(const BondOperator &op, double *v) const
   PetscFunctionReturn(0);
 }
 
-PetscErrorCode AdrSolver::SetReference(BondOperator &op, const MechLoad &load) const
-{
-  PetscFunctionBeginUser;
-  double *u4 = op.State();
-  for (PetscInt i = 0; i < op.NumOwned(); ++i)
-    for (int a = 0; a < 3; ++a) u4[4 * i + a] = load.fixed[3 * i + a] ? load.u_bc[3 * i + a] : 0.0;
-  PetscCall(op.GhostUpdate());
-  PetscFunctionReturn(0);
-}
-
-PetscErrorCode AdrSolver::Restore(BondOperator &op) const
-{
-  PetscFunctionBeginUser;
-  double *u4 = op.State();
-  for (PetscInt i = 0; i < op.NumOwned(); ++i)
-    for (int a = 0; a < 3; ++a) u4[4 * i + a] = u_save_[3 * i + a];
-  PetscCall(op.GhostUpdate());
-  PetscFunctionReturn(0);
-}
-
-PetscErrorCode AdrSolver::ReferenceLoadNorm(BondOperator &op, const MechLoad &load, double *norm)
-{
-  PetscFunctionBeginUser;
-  // The load at u_ref: prescribed values on constrained dofs, zero elsewhere.
-  PetscCall(SetReference(op, load));
-  PetscCall(op.Evaluate(load.body.data()));
-  bool   bad;
-  double m = LocalMaxNorm(op.Force(), load.fixed, &bad);
-  if (bad) m = INFINITY;
-  PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, &m, 1, MPI_DOUBLE, MPI_MAX, op.Comm()));
-  PetscCall(Restore(op));
-  *norm = m;
-  PetscFunctionReturn(0);
-}
-
 PetscErrorCode AdrSolver::Equilibrate(BondOperator &op, const MechLoad &load, BondBreaking *breaking, PetscInt64 *n_broken)
 {
   PetscFunctionBeginUser;
@@ -214,14 +185,14 @@ PetscErrorCode AdrSolver::Equilibrate(BondOperator &op, const MechLoad &load, Bo
       PetscCall(ProjectRigid(op, u_save_.data()));
       for (size_t k = 0; k < nd; ++k) u4[4 * (k / 3) + k % 3] = u_save_[k];
     }
-    PetscCall(ReferenceLoadNorm(op, load, &stats_.load));
+    PetscCall(ReferenceLoadNorm(op, load, u_save_, &stats_.load));
     PetscCheck(std::isfinite(stats_.load), comm, PETSC_ERR_FP, "Mechanics::Relax: the load at u = 0 is not finite (NaN or Inf in the free stretch or body force)");
   }
   stats_.iterations = 0;
   stats_.reason     = MECH_CONVERGED_ITERATING;
   if (zero || stats_.load == 0) {
     // No load: the equilibrium is u_ref, for any bond set (no bond is stretched there).
-    PetscCall(SetReference(op, load));
+    PetscCall(SetReferenceState(op, load));
     PetscCall(op.Evaluate(load.body.data()));
     stats_.residual = 0;
     stats_.reason   = MECH_CONVERGED_ZERO_LOAD;
@@ -255,6 +226,8 @@ PetscErrorCode AdrSolver::Iterate(BondOperator &op, const MechLoad &load, BondBr
   bool          just_broke = false; // f_prev_ is from the old bond set: keep c for one iteration
   bool          first      = true;  // no velocity step taken yet
   int           below      = 0;     // successive iterates with r <= tol
+  PetscInt      last_break = 0;     // iteration of the last breaking (or tail solve)
+  const bool    use_tail   = tail_ && breaking && opt_.adr_krylov_tail > 0;
   // Fused breaking: a check iteration's force sweep itself breaks the over-stretched bonds, so
   // f is already the force of the new bond set; checked = f came from such a sweep, n_dir its
   // local count of directed bonds broken (summed in the iteration's packed reduction).
@@ -282,12 +255,13 @@ PetscErrorCode AdrSolver::Iterate(BondOperator &op, const MechLoad &load, BondBr
     stats_.iterations             = it;
     const PetscInt64 fused_broken = (PetscInt64)red[4] / 2; // pairs broken by this f's sweep
     if (fused_broken) {
+      last_break = it;
       *n_broken += fused_broken;
       breaking->AddBroken(fused_broken);
       just_broke = true;
     }
     if (!std::isfinite(r) || !std::isfinite(red[0])) {
-      PetscCall(Restore(op));
+      PetscCall(SetOwnedDisplacement(op, u_save_));
       stats_.reason = MECH_DIVERGED_NANORINF;
       SETERRQ(comm, PETSC_ERR_FP, "Mechanics ADR diverged: non-finite force at iteration %" PetscInt_FMT " (load norm %g N/mm^3, -mech_sf %g); u restored to its value at entry", it, stats_.load,
               opt_.sf);
@@ -296,9 +270,34 @@ PetscErrorCode AdrSolver::Iterate(BondOperator &op, const MechLoad &load, BondBr
       stats_.reason = MECH_INTERRUPTED;
       break;
     }
-    if (!first && !just_broke) c = AdrDamping(red[0], red[2]);
+    if (!first && !just_broke) {
+      const double cn = AdrDamping(red[0], red[2]);
+      if (!(opt_.adr_hold_damping && cn == 0.0)) c = cn;
+    }
+    if (just_broke && opt_.adr_intact_mass) PetscCall(IntactMass(op));
     just_broke = false;
-    if (opt_.monitor && (it % opt_.monitor_every == 0)) PetscCall(PetscPrintf(comm, "  %" PetscInt_FMT " ADR residual norm %14.12e, damping %g\n", it, r, c));
+    if (opt_.monitor && (it % opt_.monitor_every == 0))
+      PetscCall(PetscPrintf(comm, "  %" PetscInt_FMT " ADR residual norm %14.12e, damping %g, pairs broken %" PetscInt64_FMT "\n", it, r, c, *n_broken));
+    if (use_tail && r > tol && r <= btol && it - last_break >= (PetscInt)opt_.adr_krylov_tail) {
+      // The cascade has stopped: solve the rest with the Krylov solver of the current bonds, then
+      // check the bonds at that state and restart the relaxation from it (v^{1/2} = F/(2 lambda)).
+      PetscCall(tail_->SolveTail(op, load, stats_.load, rigid));
+      last_break = it;
+      first      = true;
+      c          = 0;
+      if (fused) {
+        PetscCall(breaking->EvaluateBreaking(op, body, &n_dir));
+        checked = true;
+      } else if (tail_->Stats().reason == MECH_CONVERGED_RTOL) {
+        PetscInt64 nb = 0;
+        PetscCall(breaking->Break(op, &nb));
+        if (nb) {
+          *n_broken += nb;
+          PetscCall(op.Evaluate(body));
+        }
+      }
+      continue;
+    }
     if (fused && r <= tol && !(checked && !fused_broken)) {
       // At rtol, but f is not from a check sweep that broke none: check at this u.
       PetscCall(breaking->EvaluateBreaking(op, body, &n_dir));
@@ -311,6 +310,7 @@ PetscErrorCode AdrSolver::Iterate(BondOperator &op, const MechLoad &load, BondBr
       PetscInt64 nb = 0;
       PetscCall(breaking->Break(op, &nb));
       if (nb) {
+        last_break = it;
         *n_broken += nb;
         PetscCall(op.Evaluate(body)); // f with the new bonds; f_prev_ keeps the last step's
         just_broke = true;

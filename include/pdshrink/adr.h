@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "pdshrink/equilibrium.h"
+#include "pdshrink/newton.h"
 
 namespace pdshrink {
 
@@ -25,18 +26,18 @@ public:
   /// Fictitious mass and rigid modes of op's bonds and points. Collective.
   PetscErrorCode Setup(const BondOperator &op, const MechOptions &opt);
   PetscErrorCode Equilibrate(BondOperator &op, const MechLoad &load, BondBreaking *breaking, PetscInt64 *n_broken) override;
+  /// The Krylov solver of the tails (-mech_adr_krylov_tail); nullptr: none. Not collective.
+  void SetTailSolver(NewtonSolver *tail) { tail_ = tail; }
 
 private:
   PetscErrorCode Iterate(BondOperator &op, const MechLoad &load, BondBreaking *breaking, bool rigid, PetscInt64 *n_broken);
-  PetscErrorCode ReferenceLoadNorm(BondOperator &op, const MechLoad &load, double *norm);
+  /// lambda from the intact bonds (-mech_adr_intact_mass). Not collective.
+  PetscErrorCode IntactMass(const BondOperator &op);
   PetscErrorCode ProjectRigid(const BondOperator &op, double *v) const;
   PetscErrorCode Allreduce(MPI_Comm comm, double *red) const;
-  /// Set u = u_ref (the prescribed values, 0 elsewhere) and update ghosts. Collective.
-  PetscErrorCode SetReference(BondOperator &op, const MechLoad &load) const;
-  /// Restore u to its value at entry and update ghosts. Collective.
-  PetscErrorCode Restore(BondOperator &op) const;
 
   MechOptions          opt_;
+  NewtonSolver        *tail_ = nullptr;
   std::vector<double>  lambda_, v_, f_prev_, u_save_;
   std::vector<uint8_t> fmask_, amask_; // lane masks of free dofs and active points (AdrLaneMasks)
   double               xbar_[3] = {0, 0, 0}, jinv_[9] = {0};
