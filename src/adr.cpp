@@ -228,6 +228,7 @@ PetscErrorCode AdrSolver::Iterate(BondOperator &op, const MechLoad &load, BondBr
   int           below      = 0;     // successive iterates with r <= tol
   PetscInt      last_break = 0;     // iteration of the last breaking (or tail solve)
   const bool    use_tail   = tail_ && breaking && opt_.adr_krylov_tail > 0;
+  bool          tail_off   = false; // a tail solve failed: the ADR alone finishes this equilibrium
   // Fused breaking: a check iteration's force sweep itself breaks the over-stretched bonds, so
   // f is already the force of the new bond set; checked = f came from such a sweep, n_dir its
   // local count of directed bonds broken (summed in the iteration's packed reduction).
@@ -278,17 +279,22 @@ PetscErrorCode AdrSolver::Iterate(BondOperator &op, const MechLoad &load, BondBr
     just_broke = false;
     if (opt_.monitor && (it % opt_.monitor_every == 0))
       PetscCall(PetscPrintf(comm, "  %" PetscInt_FMT " ADR residual norm %14.12e, damping %g, pairs broken %" PetscInt64_FMT "\n", it, r, c, *n_broken));
-    if (use_tail && r > tol && r <= btol && it - last_break >= (PetscInt)opt_.adr_krylov_tail) {
+    if (use_tail && !tail_off && r > tol && r <= btol && it - last_break >= (PetscInt)opt_.adr_krylov_tail) {
       // The cascade has stopped: solve the rest with the Krylov solver of the current bonds, then
       // check the bonds at that state and restart the relaxation from it (v^{1/2} = F/(2 lambda)).
       PetscCall(tail_->SolveTail(op, load, stats_.load, rigid));
       last_break = it;
       first      = true;
       c          = 0;
+      if (tail_->Stats().reason != MECH_CONVERGED_RTOL) {
+        tail_off = true; // the relaxation goes on from the best Newton state (F is current)
+        checked  = false;
+        continue;
+      }
       if (fused) {
         PetscCall(breaking->EvaluateBreaking(op, body, &n_dir));
         checked = true;
-      } else if (tail_->Stats().reason == MECH_CONVERGED_RTOL) {
+      } else {
         PetscInt64 nb = 0;
         PetscCall(breaking->Break(op, &nb));
         if (nb) {

@@ -24,6 +24,7 @@ const char *MechConvergedReasonName(MechConvergedReason r)
   case MECH_CONVERGED_ZERO_LOAD: return "CONVERGED_ZERO_LOAD";
   case MECH_DIVERGED_MAX_IT: return "DIVERGED_MAX_IT";
   case MECH_DIVERGED_NANORINF: return "DIVERGED_NANORINF";
+  case MECH_DIVERGED_STEP: return "DIVERGED_NEWTON_STEP";
   case MECH_INTERRUPTED: return "INTERRUPTED";
   }
   return "UNKNOWN";

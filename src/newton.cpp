@@ -49,6 +49,7 @@ PetscErrorCode NewtonSolver::Setup(const BondOperator &op, const MechOptions &op
   PetscCall(VecDestroy(&vg_));
   PetscCall(MatNullSpaceDestroy(&ns_));
   PetscCall(dom.CreateGhostVec(3, &vg_));
+  u_step_.assign(3 * (size_t)n, 0.0);
   PetscCall(VecCreateMPI(op.Comm(), 3 * n, PETSC_DETERMINE, &b_));
   PetscCall(VecSetBlockSize(b_, 3));
   PetscCall(VecDuplicate(b_, &x_));
@@ -295,6 +296,10 @@ PetscErrorCode NewtonSolver::Solve(BondOperator &op, const MechLoad &load, bool 
     need_build_ = true;
     PetscCall(BuildNullSpace(load.fixed, rigid));
   }
+  // A step that raises the residual (a soft, nearly detached part of a cracked body makes K0
+  // nearly singular there, and the modified Newton step is then far off) is undone: u goes back to
+  // the step's start and the solve ends with MECH_DIVERGED_STEP.
+  double r_prev = INFINITY;
   for (PetscInt step = 0;; ++step) {
     PetscCall(op.Evaluate(load.body.data()));
     bool   bad;
@@ -303,7 +308,17 @@ PetscErrorCode NewtonSolver::Solve(BondOperator &op, const MechLoad &load, bool 
     PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, red, 2, MPI_DOUBLE, MPI_MAX, comm));
     stats_.residual = red[0];
     if (opt_.monitor) PetscCall(PetscPrintf(comm, "  %" PetscInt_FMT " Newton residual norm %14.12e (load %g)\n", step, red[0], stats_.load));
-    PetscCheck(std::isfinite(red[0]), comm, PETSC_ERR_FP, "Mechanics Newton diverged: non-finite force at step %" PetscInt_FMT " (load norm %g N/mm^3)", step, stats_.load);
+    PetscCheck(std::isfinite(red[0]) || std::isfinite(r_prev), comm, PETSC_ERR_FP, "Mechanics Newton diverged: non-finite force at step %" PetscInt_FMT " (load norm %g N/mm^3)", step, stats_.load);
+    if (!(red[0] <= 2 * r_prev)) {
+      for (PetscInt i = 0; i < n; ++i)
+        for (int a = 0; a < 3; ++a) u4[4 * i + a] = u_step_[3 * i + a];
+      PetscCall(op.GhostUpdate());
+      PetscCall(op.Evaluate(load.body.data()));
+      stats_.residual = r_prev;
+      stats_.reason   = MECH_DIVERGED_STEP;
+      break;
+    }
+    r_prev = red[0];
     if (red[0] <= tol) {
       stats_.reason = MECH_CONVERGED_RTOL;
       break;
@@ -360,6 +375,8 @@ PetscErrorCode NewtonSolver::Solve(BondOperator &op, const MechLoad &load, bool 
     }
     if (rigid) PetscCall(MatNullSpaceRemove(ns_, x_));
     const double *xa;
+    for (PetscInt i = 0; i < n; ++i)
+      for (int a = 0; a < 3; ++a) u_step_[3 * i + a] = u4[4 * i + a];
     PetscCall(VecGetArrayRead(x_, &xa));
     for (PetscInt i = 0; i < n; ++i)
       for (int a = 0; a < 3; ++a)
@@ -441,6 +458,9 @@ PetscErrorCode NewtonSolver::Equilibrate(BondOperator &op, const MechLoad &load,
                           : reason == MECH_INTERRUPTED ? "stopped"
                                                        : "diverged",
                           MechConvergedReasonName(reason), stats_.iterations, stats_.residual, stats_.load, passes_, total, pc_builds_ - builds0, matvecs_ - mv0, op.Sweeps() - sw0));
+  PetscCheck(reason != MECH_DIVERGED_STEP, comm, PETSC_ERR_NOT_CONVERGED,
+             "Mechanics Newton diverged: a step raised the residual from %g (load %g N/mm^3); the bond stiffness is nearly singular in a cracked part. Use -mech_solver adr", stats_.residual,
+             stats_.load);
   PetscCheck(reason != MECH_DIVERGED_MAX_IT || !opt_.error_if_not_converged, comm, PETSC_ERR_NOT_CONVERGED,
              "Mechanics Newton did not converge in -mech_newton_max_it %" PetscInt_FMT " steps: residual %g > -mech_rtol %g x load %g N/mm^3", opt_.newton_max_it, stats_.residual, opt_.rtol,
              stats_.load);

@@ -33,6 +33,7 @@ enum MechConvergedReason {
   MECH_CONVERGED_ZERO_LOAD = 3,
   MECH_DIVERGED_MAX_IT     = -3,
   MECH_DIVERGED_NANORINF   = -9,
+  MECH_DIVERGED_STEP       = -5,  // a Newton step raised the residual (u is back at the step's start)
   MECH_INTERRUPTED         = -10, // the interrupt test (SetInterrupt) was true on some rank: u is an iterate
 };
 const char *MechConvergedReasonName(MechConvergedReason r);
