@@ -98,26 +98,6 @@ PetscErrorCode AdrSolver::Setup(const BondOperator &op, const MechOptions &opt)
   PetscFunctionReturn(0);
 }
 
-PetscErrorCode AdrSolver::IntactMass(const BondOperator &op)
-{
-  PetscFunctionBeginUser;
-  const Domain  &dom   = op.Dom();
-  const auto    &st    = dom.stencil.entries;
-  const auto    &bc    = op.Constants();
-  const int32_t *start = op.Start();
-  const float   *k     = op.Coefficient();
-  for (PetscInt i = 0; i < op.NumOwned(); ++i) {
-    double lam = 0;
-    for (int32_t b = start[i]; b < start[i + 1]; ++b) {
-      if (k[b] == 0.0f) continue;
-      const auto &e = st[op.StencilIndex()[b]];
-      lam += FictitiousMassTerm(bc.c[op.Class()[b]], (double)op.SurfaceFactor()[b], dom.volume, e.beta, e.length);
-    }
-    if (lam > 0) lambda_[i] = 0.25 * opt_.sf * lam;
-  }
-  PetscFunctionReturn(0);
-}
-
 PetscErrorCode AdrSolver::Allreduce(MPI_Comm comm, double *red) const
 {
   PetscFunctionBeginUser;
@@ -271,11 +251,7 @@ PetscErrorCode AdrSolver::Iterate(BondOperator &op, const MechLoad &load, BondBr
       stats_.reason = MECH_INTERRUPTED;
       break;
     }
-    if (!first && !just_broke) {
-      const double cn = AdrDamping(red[0], red[2]);
-      if (!(opt_.adr_hold_damping && cn == 0.0)) c = cn;
-    }
-    if (just_broke && opt_.adr_intact_mass) PetscCall(IntactMass(op));
+    if (!first && !just_broke) c = AdrDamping(red[0], red[2]);
     just_broke = false;
     if (opt_.monitor && (it % opt_.monitor_every == 0))
       PetscCall(PetscPrintf(comm, "  %" PetscInt_FMT " ADR residual norm %14.12e, damping %g, pairs broken %" PetscInt64_FMT "\n", it, r, c, *n_broken));

@@ -81,9 +81,6 @@ PetscErrorCode MechProcessOptions(MPI_Comm comm, MechOptions *o)
   PetscCall(PetscOptionsReal("-newton_rebuild",
                              "newton: rebuild the preconditioner after breaking once a Krylov solve takes this many times the iterations of the first solve after the last build [-], >= 1", "",
                              o->newton_rebuild, &o->newton_rebuild, nullptr));
-  PetscCall(PetscOptionsBool("-adr_hold_damping", "ADR: keep the last damping when the Rayleigh quotient is not positive (instead of c = 0)", "", o->adr_hold_damping, &o->adr_hold_damping, nullptr));
-  PetscCall(PetscOptionsBool("-adr_intact_mass", "ADR: fictitious mass from the intact bonds only, recomputed after every breaking (instead of all bonds)", "", o->adr_intact_mass, &o->adr_intact_mass,
-                             nullptr));
   PetscCall(PetscOptionsReal("-adr_krylov_tail",
                              "ADR with breaking during: once the residual is below -mech_break_rtol x load and no bond broke for this many iterations, solve the rest of the equilibrium with the "
                              "Newton-Krylov solver of the current bonds, then check the bonds (0: never) [-], >= 0",

@@ -31,8 +31,6 @@ public:
 
 private:
   PetscErrorCode Iterate(BondOperator &op, const MechLoad &load, BondBreaking *breaking, bool rigid, PetscInt64 *n_broken);
-  /// lambda from the intact bonds (-mech_adr_intact_mass). Not collective.
-  PetscErrorCode IntactMass(const BondOperator &op);
   PetscErrorCode ProjectRigid(const BondOperator &op, double *v) const;
   PetscErrorCode Allreduce(MPI_Comm comm, double *red) const;
 

@@ -58,8 +58,6 @@ struct MechOptions {
   PetscBool      remove_rigid           = PETSC_TRUE; // remove rigid modes when no displacement is prescribed
   MechKernel     kernel                 = MECH_KERNEL_BOTH_ENDS;
   MechSolverType solver                 = MECH_SOLVER_ADR;
-  PetscBool      adr_hold_damping       = PETSC_FALSE; // keep the last damping when the Rayleigh quotient is not positive
-  PetscBool      adr_intact_mass        = PETSC_FALSE; // fictitious mass from the intact bonds (recomputed after breaking)
   MechPmat       newton_pmat            = MECH_PMAT_NONE;
   double         adr_krylov_tail        = 0;     // ADR: Krylov-solve the tail once no bond broke for this many iterations x 100 below break_rtol (0: never) [-]
   double         newton_eta             = 1e-3;  // smallest Krylov relative tolerance per Newton step [-], (0, 0.1]
