@@ -186,7 +186,7 @@ PetscErrorCode Run(MPI_Comm comm, const char *scene)
     PetscCall(KSPSetOptionsPrefix(ksp, "mech_newton_"));
     PetscCall(KSPSetType(ksp, KSPCG));
     PetscCall(KSPGetPC(ksp, &pc));
-    PetscCall(PCSetType(pc, PCGAMG));
+    PetscCall(PCSetType(pc, mech.newton_pmat == MECH_PMAT_NONE ? PCJACOBI : PCGAMG));
     PetscCall(KSPSetFromOptions(ksp));
     PetscCall(KSPDestroy(&ksp));
     PetscCall(PetscLogStagePop());

@@ -18,7 +18,7 @@ assert out.returncode == 0, out.stderr
 n, bad = 0, []
 for line in out.stdout.splitlines():
     m = re.match(r"^  -(geom|part|out|paste|agg|itz|meso|flow|mech|time|run)_[a-z_0-9A-Z]+ ", line)
-    if not m or re.match(r"^  -flow_(ksp|pc|mg)_", line):
+    if not m or re.match(r"^  -(flow|mech_newton)_(ksp|pc|mg)_", line):
         continue
     n += 1
     if "choose" in line or re.search(r"<(TRUE|FALSE)", line) or re.search(r"-out_(dir|prefix)|_file |_restart |_sizes|_fractions|_outputs|_shapes ", line):

@@ -39,7 +39,7 @@ def help_values(path):
         if not m:
             continue
         name = m.group(1)
-        if not (re.match(FAMILIES, name) or name == "restart") or (re.match(r"flow_(ksp|pc|mg)_", name) and name not in KSP):
+        if not (re.match(FAMILIES, name) or name == "restart") or (re.match(r"flow_(ksp|pc|mg)_", name) and name not in KSP) or re.match(r"mech_newton_(ksp|pc|mg)_", name):
             continue
         is_list = " : " not in line.split(">")[0]  # arrays print <v1,v2,...> with no default part
         out[name] = None if is_list else m.group(2).strip()
