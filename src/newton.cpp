@@ -17,7 +17,10 @@ inline void BondBlock(const double *tab4, double k, double T[9])
     for (int c = 0; c < 3; ++c) T[3 * a + c] = w * tab4[a] * tab4[c];
 }
 /// Stencil entries with |xi| <= sqrt(3) dx (plus round-off): the 26 nearest lattice neighbours.
-inline bool NearEntry(const double *tab4, double dx) { return tab4[0] * tab4[0] + tab4[1] * tab4[1] + tab4[2] * tab4[2] <= 3.0 * dx * dx * (1 + 1e-9); }
+/// Krylov iterations of one Newton step of an ADR tail: a tail that needs more sits on a nearly
+/// singular (cracked) stiffness, where the step is not trusted; the ADR then finishes alone.
+constexpr PetscInt kTailKrylovMax = 300;
+inline bool        NearEntry(const double *tab4, double dx) { return tab4[0] * tab4[0] + tab4[1] * tab4[1] + tab4[2] * tab4[2] <= 3.0 * dx * dx * (1 + 1e-9); }
 } // namespace
 
 NewtonSolver::~NewtonSolver()
@@ -348,7 +351,7 @@ PetscErrorCode NewtonSolver::Solve(BondOperator &op, const MechLoad &load, bool 
     for (PetscInt k = 0; k < 3 * n; ++k) bb[k] = load.fixed[k] ? 0.0 : op.Force()[k];
     PetscCall(VecRestoreArray(b_, &bb));
     const double eta = std::min(0.1, std::max(opt_.newton_eta, 0.5 * tol / red[0]));
-    PetscCall(KSPSetTolerances(ksp_, eta, 0.0, 1e300, opt_.newton_ksp_max_it));
+    PetscCall(KSPSetTolerances(ksp_, eta, 0.0, 1e300, tail_mode_ ? std::min<PetscInt>(opt_.newton_ksp_max_it, kTailKrylovMax) : opt_.newton_ksp_max_it));
     PetscCall(KSPSolve(ksp_, b_, x_));
     PetscCall(KSPSetReusePreconditioner(ksp_, PETSC_TRUE));
     KSPConvergedReason kr;
@@ -357,7 +360,7 @@ PetscErrorCode NewtonSolver::Solve(BondOperator &op, const MechLoad &load, bool 
     PetscCall(KSPGetIterationNumber(ksp_, &its));
     krylov_its_ += its;
     stats_.iterations += its;
-    if (tail_mode_ && !(kr > 0 || kr == KSP_DIVERGED_ITS)) { // the ADR goes on from here
+    if (tail_mode_ && !(kr > 0)) { // the ADR goes on from here (a tail that needs more is not worth it)
       stats_.reason = MECH_DIVERGED_MAX_IT;
       break;
     }
