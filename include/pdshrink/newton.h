@@ -1,5 +1,5 @@
 #pragma once
-/// Modified Newton-Krylov equilibrium (`-mech_solver newton`, docs/model.md §3.7): an
+/// Modified Newton-Krylov equilibrium (`-mech_solver newton`, docs/model.md §3.9): an
 /// EquilibriumSolver beside the adaptive dynamic relaxation of record (adr.h).
 ///
 /// The Newton step solves K0 du = F(u) with the bond stiffness of the reference configuration,
@@ -10,12 +10,12 @@
 /// application). The tangent at the solution differs from K0 by O(strain + |s*|) ~ 1e-3, so each
 /// Newton step contracts the error by about that: two or three steps reach -mech_rtol.
 ///
-/// The preconditioner (PETSc KSP/PC, prefix -mech_newton_, CG and GAMG by default) is built from
-/// an assembled matrix P: the full diagonal blocks of K0 and the off-diagonal blocks of the bonds
-/// with |xi| <= sqrt(3) dx only (`-mech_newton_pmat near`, 27 blocks per point instead of the whole
-/// stencil's), or of every bond (`full`). P is rebuilt from the current bonds when bonds broke since
-/// it was built and a Krylov solve needed more than -mech_newton_rebuild times the iterations of the
-/// first solve after the last build.
+/// The preconditioner (PETSc KSP/PC, prefix -mech_newton_; CG by default) is Jacobi on diag K0,
+/// matrix-free (`-mech_newton_pmat none`, the default), or built from an assembled matrix P: the
+/// full diagonal blocks of K0 and the off-diagonal blocks of the bonds with |xi| <= sqrt(3) dx
+/// only (`near`, 27 blocks per point, for GAMG), or of every bond (`full`). P is rebuilt from the
+/// current bonds when bonds broke since it was built and a Krylov solve needed more than
+/// -mech_newton_rebuild times the iterations of the first solve after the last build.
 ///
 /// Breaking (the spec's rule, docs/model.md §3.4): bonds are tested only at equilibrium; after
 /// breaks the state is re-equilibrated, until a pass breaks none (at most -mech_max_passes).
