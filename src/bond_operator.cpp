@@ -49,6 +49,13 @@ PetscErrorCode BondOperator::Setup(const Domain &dom, const Materials &mat, cons
   // Mechanical CSR: MECH bonds only (flow-only bonds to shell points drop out).
   start_.assign(n_ + 1, 0);
   partner_.clear(), stencil_.clear(), cls_.clear(), broken_.clear(), k_.clear(), g_.clear(), domain_bond_.clear();
+  {
+    // Exact sizes (a grown vector keeps up to twice its bytes: ~19 B per directed bond here).
+    size_t nb = 0;
+    for (PetscInt i = 0; i < n_; ++i)
+      for (int32_t b = dom.bond_start[i]; b < dom.bond_start[i + 1]; ++b) nb += (dom.bond_flags[b] & BOND_MECH) && kept[i] && kept[dom.bond_partner[b]];
+    partner_.reserve(nb), stencil_.reserve(nb), cls_.reserve(nb), broken_.reserve(nb), k_.reserve(nb), g_.reserve(nb), domain_bond_.reserve(nb);
+  }
   active_.assign(n_, 0);
   int32_t max_row = 0;
   for (PetscInt i = 0; i < n_; ++i) {
@@ -281,6 +288,7 @@ void BondOperator::BuildPointGroups()
     return;
   }
   soa_.assign(4 * soa_n_, 0.0);
+  grp_k_.shrink_to_fit(), grp_cls_.shrink_to_fit(), grp_base_.shrink_to_fit(), grp_rows_.shrink_to_fit(), grp_self_.shrink_to_fit(), rest_rows_.shrink_to_fit();
 }
 
 void BondOperator::FillGroupState()
