@@ -150,14 +150,20 @@ TEST(MechNewton, FreeShrinkageReachesExactField)
 }
 
 namespace {
+/// The 3 x 2 x 2 mm box at dx 0.2 with the sphere aggregate, no shell, surface correction.
+PetscErrorCode SphereBox(MPI_Comm comm, Domain *d)
+{
+  SpherePhase sph = Sphere();
+  return BuildBox(comm, 3.0, 2.0, 2.0, 0.2, 0, true, &sph, d);
+}
+
 /// Box 3 x 2 x 2 mm, sphere aggregate, ends x = 0 and x = 3 pulled apart by +-1e-3 mm, free stretch
 /// kStar in the paste: returns the owned displacement.
 PetscErrorCode PulledBox(MPI_Comm comm, MechSolverType solver, double rtol, std::vector<double> *u)
 {
   PetscFunctionBeginUser;
-  SpherePhase sph = Sphere();
-  Domain      d;
-  PetscCall(BuildBox(comm, 3.0, 2.0, 2.0, 0.2, 0, true, &sph, &d));
+  Domain d;
+  PetscCall(SphereBox(comm, &d));
   Materials   mat;
   MechOptions opt;
   opt.rtol   = rtol;
@@ -198,9 +204,8 @@ struct CrackResult {
 PetscErrorCode CrackingBox(MPI_Comm comm, MechSolverType solver, MechBreakMode mode, double tail, CrackResult *res)
 {
   PetscFunctionBeginUser;
-  SpherePhase sph = Sphere();
-  Domain      d;
-  PetscCall(BuildBox(comm, 3.0, 2.0, 2.0, 0.2, 0, true, &sph, &d));
+  Domain d;
+  PetscCall(SphereBox(comm, &d));
   Materials   mat;
   MechOptions opt;
   opt.rtol            = 1e-7;
