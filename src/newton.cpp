@@ -341,6 +341,7 @@ PetscErrorCode NewtonSolver::Solve(BondOperator &op, const MechLoad &load, bool 
       PetscCall(KSPSetReusePreconditioner(ksp_, PETSC_FALSE));
       PetscInt64 nb = 0;
       for (uint8_t q : op.Broken()) nb += q;
+      PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, &nb, 1, MPIU_INT64, MPI_SUM, comm)); // global, as the test below
       broken_at_build_ = nb;
     }
     // Right-hand side: F on the free dofs. The Krylov tolerance asks for the max norm the test

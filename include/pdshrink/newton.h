@@ -73,8 +73,8 @@ private:
   Vec                         b_ = nullptr, x_ = nullptr, vg_ = nullptr; // rhs, step, ghosted bs-3 input of Apply
   MatNullSpace                ns_ = nullptr;
   std::vector<uint8_t>        fixed_pmat_;
-  std::vector<double>         u_step_; // u at the start of the last Newton step // fixed flags P was built with
-  PetscInt64                  broken_at_build_ = -1, broken_seen_ = 0;
+  std::vector<double>         u_step_;               // u at the start of the last Newton step // fixed flags P was built with
+  PetscInt64                  broken_at_build_ = -1; // global broken directed bonds when P was built
   PetscInt                    its_after_build_ = 0, passes_ = 0;
   bool                        need_build_ = true, tail_mode_ = false;
   PetscInt64                  matvecs_ = 0, krylov_its_ = 0, newton_steps_ = 0, pc_builds_ = 0;
