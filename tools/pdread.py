@@ -55,11 +55,7 @@ class Run:
     @property
     def options(self):
         """The options attribute as a dict {"-name": "value"} (value "" for flags)."""
-        out, tok = {}, self.attrs.get("options", "").split()
-        for i, w in enumerate(tok):
-            if w.startswith("-") and not _is_number(w):
-                out[w] = tok[i + 1] if i + 1 < len(tok) and (not tok[i + 1].startswith("-") or _is_number(tok[i + 1])) else ""
-        return out
+        return parse_options(self.attrs.get("options", ""))
 
     def units(self, name):
         return self._info.get(name, ("", ""))[0]
@@ -102,6 +98,16 @@ class Run:
         with h5py.File(self.path, "r") as f:
             g = f["steps"][self.step_name(t)]
             return g["broken_pairs"][...] if "broken_pairs" in g else np.zeros((0, 2), dtype=np.int64)
+
+
+def parse_options(text):
+    """Options text "-a 1 -b -c x" as {"-name": "value"} (value "" for flags; later occurrences win,
+    as in PETSc; negative numbers are values)."""
+    out, tok = {}, text.split()
+    for i, w in enumerate(tok):
+        if w.startswith("-") and not _is_number(w):
+            out[w] = tok[i + 1] if i + 1 < len(tok) and (not tok[i + 1].startswith("-") or _is_number(tok[i + 1])) else ""
+    return out
 
 
 def _is_number(w):

@@ -28,6 +28,9 @@ import sys
 import h5py
 import numpy as np
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from pdread import parse_options  # noqa: E402  (the project's one reader of the options text)
+
 PHASE_PASTE, PHASE_AGGREGATE, PHASE_SHELL = 0, 1, 2
 DEFAULTS = {"-paste_gamma_factor": 3.0, "-itz_strength_factor": 0.5, "-geom_m": 3.015}
 REGIONS = ("surface", "near_aggregate", "internal")
@@ -46,19 +49,7 @@ def _text(v):
 
 def options_of(f):
     """The options attribute as {"-name": "value"} (later occurrences win, as in PETSc)."""
-    out, tok = {}, _text(f.attrs.get("options", "")).split()
-    for i, w in enumerate(tok):
-        if w.startswith("-") and not _is_number(w):
-            out[w] = tok[i + 1] if i + 1 < len(tok) and (not tok[i + 1].startswith("-") or _is_number(tok[i + 1])) else ""
-    return out
-
-
-def _is_number(w):
-    try:
-        float(w)
-        return True
-    except ValueError:
-        return False
+    return parse_options(_text(f.attrs.get("options", "")))
 
 
 def complete_steps(f):
