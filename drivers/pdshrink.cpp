@@ -39,16 +39,28 @@ bool Rank0() // before MPI is up: the launcher's rank variable
   return !r || !std::strcmp(r, "0");
 }
 
+bool g_rank0 = true; // set from MPI_Comm_rank once MPI is up
+
 int Fail(const char *fmt, ...)
 {
-  if (Rank0()) {
+  if (g_rank0) {
     va_list ap;
     va_start(ap, fmt);
     std::fputs("pdshrink: error: ", stderr);
     std::vfprintf(stderr, fmt, ap);
     std::fputc('\n', stderr);
     va_end(ap);
+    std::fflush(stderr);
   }
+  return 1;
+}
+
+/// An error found before PETSc is up, on every rank alike: rank 0 has printed it before any rank
+/// exits (mpirun aborts the job at the first non-zero exit, killing a rank that has not printed).
+int FailCollective()
+{
+  MPI_Barrier(MPI_COMM_WORLD);
+  MPI_Finalize();
   return 1;
 }
 
@@ -104,12 +116,18 @@ PetscErrorCode CaptureErrorPrintf(const char format[], ...)
 int main(int argc, char **argv)
 {
   pdshrink::InstallSetupStopHandlers(Rank0() ? 0 : 1);
+  // MPI before PETSc, so that the checks below fail on all ranks together (PETSc then leaves
+  // MPI_Finalize to this program).
+  MPI_Init(&argc, &argv);
+  int rank = 0;
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+  g_rank0 = rank == 0;
   std::string scene;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "-options_file") || !std::strcmp(argv[i], "-options_file_yaml")) {
-      if (i + 1 >= argc) return Fail("%s needs a file name", argv[i]);
+      if (i + 1 >= argc) return Fail("%s needs a file name", argv[i]), FailCollective();
       std::set<std::string> open;
-      if (CheckOptionsFile(argv[i], argv[i + 1], &open, 0)) return 1;
+      if (CheckOptionsFile(argv[i], argv[i + 1], &open, 0)) return FailCollective();
       scene += scene.empty() ? "options file " : ", then options file ";
       scene += argv[++i];
     }
@@ -134,5 +152,6 @@ int main(int argc, char **argv)
   ierr = pdshrink::Run(PETSC_COMM_WORLD, scene.c_str());
   // One PetscFinalize on every path (the run's objects are destroyed inside Run).
   const PetscErrorCode fin = PetscFinalize();
+  MPI_Finalize();
   return ierr || fin ? 1 : 0;
 }
