@@ -490,6 +490,7 @@ PetscErrorCode Simulation::WriteCheckpointTo(H5Checked &f, const std::string &pa
   PetscCall(f.WriteNatural(dom_, "/state/sp_eq", sp_eq_.data(), 1));
   PetscCall(f.WriteNatural(dom_, "/state/sp_check", sp_check_.data(), 1));
   PetscCall(f.WriteNatural(dom_, "/state/theta_dot", theta_dot_.data(), 1));
+  PetscCall(f.WriteNatural(dom_, "/state/theta_owed", theta_owed_.data(), 1));
   PetscCall(f.WriteNatural(dom_, "/state/u", u.data(), 3));
   if (pending_eq_) PetscCall(f.WriteNatural(dom_, "/state/u_last_equilibrium", u_prev_eq_.data(), 3));
   // Broken bonds as pairs of natural ids (each pair once), so any rank count can read them.
@@ -564,13 +565,14 @@ PetscErrorCode Simulation::ReadCheckpoint(const char *path)
   PetscCall(f.ReadString(S, "csv_rows", &csv_rows_));
   const PetscInt n = dom_.n_owned;
   hist.P.resize(n), hist.P_prev.resize(n), hist.pc_diag.resize(n);
-  sp_eq_.resize(n), sp_check_.resize(n), theta_dot_.resize(n);
+  sp_eq_.resize(n), sp_check_.resize(n), theta_dot_.resize(n), theta_owed_.resize(n);
   PetscCall(f.ReadNatural(dom_, "/state/P", 1, hist.P.data()));
   PetscCall(f.ReadNatural(dom_, "/state/P_prev", 1, hist.P_prev.data()));
   PetscCall(f.ReadNatural(dom_, "/state/pc_diag", 1, hist.pc_diag.data()));
   PetscCall(f.ReadNatural(dom_, "/state/sp_eq", 1, sp_eq_.data()));
   PetscCall(f.ReadNatural(dom_, "/state/sp_check", 1, sp_check_.data()));
   PetscCall(f.ReadNatural(dom_, "/state/theta_dot", 1, theta_dot_.data()));
+  PetscCall(f.ReadNatural(dom_, "/state/theta_owed", 1, theta_owed_.data()));
   std::vector<double> u(3 * n);
   PetscCall(f.ReadNatural(dom_, "/state/u", 3, u.data()));
   if (pending_eq_) {

@@ -63,8 +63,8 @@ PetscErrorCode Simulation::Setup(MPI_Comm comm, const GeomOptions &geom, const P
   PetscCall(flow_.Setup(dom_, mat_, flow));
   if (topt_.coupling != COUPLING_FLOW_ONLY) PetscCall(mech_.Setup(dom_, mat_, mech));
   sp_eq_.assign(dom_.n_owned, 0.0);
-  theta_eq_.assign(dom_.n_owned, 0.0);
   theta_dot_.assign(dom_.n_owned, 0.0);
+  theta_owed_.assign(dom_.n_owned, 0.0);
   sp_check_.assign(dom_.n_owned, 0.0);
   interval_ = topt_.interval_initial;
   PetscCall(ProblemRecordOf(dom_, meso, have_meso_ ? meso_.particles.size() : 0, mat_, fopt_, mech, topt_, &problem_));
@@ -146,7 +146,18 @@ PetscErrorCode Simulation::Equilibrate(double t, const double *u_eq)
     PetscCall(OwnedDilatation(&th_now));
     PetscCall(mech_.SetDisplacement(u_prev.data()));
     PetscCall(OwnedDilatation(&th_prev));
-    for (PetscInt l = 0; l < n; ++l) theta_dot_[l] = (th_now[l] - th_prev[l]) / (t - t_eq_);
+    const double dt = t - t_eq_;
+    if (topt_.fixed_stress_its > 0) {
+      // Each interval is replayed with its own rate: the lagged one only starts the iteration.
+      for (PetscInt l = 0; l < n; ++l) theta_dot_[l] = (th_now[l] - th_prev[l]) / dt;
+    } else {
+      // Owed: this increment plus what the last interval left uncharged; charged at the rate of
+      // the interval just ended, and never beyond what is owed (ChargeDilatation).
+      for (PetscInt l = 0; l < n; ++l) {
+        theta_owed_[l] += th_now[l] - th_prev[l];
+        theta_dot_[l] = theta_owed_[l] / dt;
+      }
+    }
     PetscCall(mech_.SetDisplacement(u_now.data()));
     PetscCall(flow_.SetDilatationRate(theta_dot_.data()));
   }
@@ -154,6 +165,23 @@ PetscErrorCode Simulation::Equilibrate(double t, const double *u_eq)
   sp_eq_ = sp;
   t_eq_  = t;
   if (fopt_.crack_flow == CRACK_FLOW_CUBIC) PetscCall(UpdateCrackFlow());
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Simulation::ChargeDilatation(double h)
+{
+  PetscFunctionBeginUser;
+  // The lagged rate over the next flow interval [t, t + h], capped so that the flow is not
+  // charged more dilatation than the equilibria have produced (docs/model.md §5.2): the intervals
+  // adapt, so the one after an equilibrium can be longer than the one its rate was formed over.
+  const PetscInt n = dom_.n_owned;
+  theta_rate_.resize(n);
+  for (PetscInt l = 0; l < n; ++l) {
+    const double owed = theta_owed_[l], r = theta_dot_[l];
+    theta_rate_[l] = owed * r <= 0 ? 0.0 : (std::fabs(r * h) > std::fabs(owed) ? owed / h : r);
+    theta_owed_[l] -= theta_rate_[l] * h;
+  }
+  PetscCall(flow_.SetDilatationRate(theta_rate_.data()));
   PetscFunctionReturn(0);
 }
 
@@ -428,10 +456,11 @@ PetscErrorCode Simulation::Run()
 {
   PetscFunctionBeginUser;
   if (nothing_to_do_) PetscFunctionReturn(0);
-  const bool mech = topt_.coupling != COUPLING_FLOW_ONLY;
-  const bool fs   = mech && topt_.coupling == COUPLING_TWO_WAY && topt_.fixed_stress_its > 0;
-  double     t    = flow_.Time();
-  t_start_        = t;
+  const bool mech   = topt_.coupling != COUPLING_FLOW_ONLY;
+  const bool fs     = mech && topt_.coupling == COUPLING_TWO_WAY && topt_.fixed_stress_its > 0;
+  const bool lagged = topt_.coupling == COUPLING_TWO_WAY && !fs;
+  double     t      = flow_.Time();
+  t_start_          = t;
   std::vector<double> sp, u_eq;
   FlowHistory         h_eq;
   FlowPass            pass;
@@ -450,6 +479,7 @@ PetscErrorCode Simulation::Run()
       at_out              = t + interval_ >= t_out * (1 - 1e-12);
       const double t_next = at_out ? t_out : t + interval_;
       PetscCall(PetscLogStagePush(g_log.stage_flow));
+      if (lagged) PetscCall(ChargeDilatation(t_next - t));
       if (fs) { // the first pass of the fixed-stress iteration is the lagged scheme, recorded
         PetscCall(flow_.GetHistory(&h_eq));
         pass = FlowPass();

@@ -114,6 +114,7 @@ private:
   /// -time_mech_extrapolate linear: move the state to the start extrapolated for the load sp (once
   /// two equilibria are recorded); record u and S P of a completed equilibrium. Collective.
   PetscErrorCode ExtrapolateStart(const std::vector<double> &sp);
+  PetscErrorCode ChargeDilatation(double h);
   PetscErrorCode RecordForExtrapolation();
   PetscErrorCode HygralInput(std::vector<double> *sp) const;
   PetscErrorCode WriteOutput(double t);
@@ -139,10 +140,11 @@ private:
   Mechanics     mech_;
   Output        out_;
 
-  std::vector<double> sp_eq_;     // S P at the last equilibrium, per owned point [MPa]
-  std::vector<double> theta_eq_;  // theta at the last equilibrium, per owned point
-  std::vector<double> theta_dot_; // lagged dilatation rate [1/s]
-  std::vector<double> sp_check_;  // S P at the last coupling check, per owned point [MPa]
+  std::vector<double> sp_eq_;      // S P at the last equilibrium, per owned point [MPa]
+  std::vector<double> theta_owed_; // dilatation not yet charged to the flow (lagged coupling), per owned point
+  std::vector<double> theta_dot_;  // lagged dilatation rate of the last equilibrium interval [1/s]
+  std::vector<double> theta_rate_; // the rate charged over the current flow interval [1/s]
+  std::vector<double> sp_check_;   // S P at the last coupling check, per owned point [MPa]
   double              t_eq_ = 0, interval_ = 1;
   PetscInt            next_output_ = 0, n_equilibria_ = 0, adr_its_ = 0, flow_steps_ = 0;
   PetscInt            adr_its_restart_ = 0; // sweeps done before the restart (progress counter)

@@ -21,12 +21,12 @@
 // equilibrium interval, whose length is proportional to dsp, so the error is first order in dsp.
 // Observed order and Richardson extrapolation: see the test body.
 //
-// First coupling interval 0.01 s instead of the default 1 s: the first equilibrium sees the
-// step at the drained faces, and its increment theta(t1) - 0 is charged to the flow at the rate
-// theta(t1)/t1 over the following interval, whose length differs from t1 (the interval
-// adapts), so part of it is never charged. That error does not shrink with dsp (it scales like
-// sqrt(t1)): with t1 = 1 s the extrapolated water loss is 1.00 % below the reference (measured: the
-// test would fail), with t1 = 0.01 s 0.003 %.
+// The first coupling interval is the default 1 s. The first equilibrium sees the step at the
+// drained faces, and the interval after it differs in length from t1: the flow is charged what
+// the equilibria owe it, not the rate times the next interval (docs/model.md §5.2). With the
+// earlier form, theta(t1)/t1 over the next interval, the extrapolated water loss here was 1.00 %
+// below the reference (the test failed unless t1 was cut to 0.01 s); with the owed charge it is
+// within 0.01 %.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -72,7 +72,7 @@ PetscErrorCode RunBar(double dsp, CouplingKind kind, double storage, double t_en
   TimeOptions to;
   to.outputs           = {t_end};
   to.mech_dsp          = dsp;
-  to.interval_initial  = 0.01;
+  to.interval_initial  = 1.0; // the default
   to.coupling          = kind;
   to.checkpoint_wall   = 0;
   to.progress_interval = 1e9;
@@ -148,7 +148,7 @@ TEST(CoupledConsolidation, FreeBarAgainstTerzaghi)
   // 17 % higher (one_way, measured): the bounds below are 50 times finer than that.
   const char *name[2] = {"water loss", "centre pressure"};
   for (int q = 0; q < 2; ++q) {
-    // Observed order in dsp: first order expected (measured 0.96 loss, 1.08 centre). The window
+    // Observed order in dsp: first order expected (measured 1.07 loss, 0.90 centre). The window
     // [0.7, 1.3] requires the runs to be in the asymptotic range, where the extrapolation holds:
     // starting at dsp 0.08 (pre-asymptotic, centre order 0.77) the extrapolation is off by 0.34 %.
     const double d1 = e[q][0] - e[q][1], d2 = e[q][1] - e[q][2];
@@ -160,11 +160,11 @@ TEST(CoupledConsolidation, FreeBarAgainstTerzaghi)
     EXPECT_LT(order, 1.3);
     // dsp -> 0 leaves the errors that are not the lag: the flow's time error (steps differ
     // between runs, about 0.02 % at dS_max 0.005), theta against alpha P/K (0.16 % of theta,
-    // 0.03 % of the loss), ADR (rtol 1e-6 of the full load, at most 10 rtol / 0.01 of each
-    // increment: 1e-3 of the coupling term) and the first interval (0.01 s; 1.00 % at 1 s, about
-    // 0.1 % at 0.01 s by its sqrt(t1) scaling): 0.25 % in all.
-    EXPECT_LE(std::fabs(ext), 2.5e-3);
+    // 0.03 % of the loss) and the ADR (rtol 1e-6 of the full load, at most 10 rtol / 0.01 of
+    // each increment: 1e-3 of the coupling term, 0.02 % of the loss): 0.07 %, doubled for the
+    // extrapolation itself (observed orders 0.9-1.07, not 1): 0.15 %.
+    EXPECT_LE(std::fabs(ext), 1.5e-3);
     // The finest run: its lag error from the observed order plus that remainder.
-    EXPECT_LE(std::fabs(e[q][2]), std::fabs(d2) / (std::pow(2.0, order) - 1) + 2.5e-3);
+    EXPECT_LE(std::fabs(e[q][2]), std::fabs(d2) / (std::pow(2.0, order) - 1) + 1.5e-3);
   }
 }
