@@ -9,7 +9,7 @@
 # deviation from it, and the largest deviation among the seeds. Resumable (finished runs are kept).
 #   tools/bench_break_mode.sh [-o DIR] [-np N] [-seeds N] [-outputs LIST] [-bin PATH]
 set -euo pipefail
-OUT=bench_break_mode_out NP=2 NSEEDS=3 OUTPUTS=60,300,1800 PD=build/pdshrink
+OUT=bench_break_mode_out NP=2 NSEEDS=3 OUTPUTS=60,300 PD=build/pdshrink
 while [[ $# -gt 0 ]]; do
   case $1 in
     -o) OUT=$2; shift 2 ;;
