@@ -57,15 +57,14 @@ PetscErrorCode AdrSolver::Setup(const BondOperator &op, const MechOptions &opt)
   const auto    &st     = dom.stencil.entries;
   const auto    &bc     = op.Constants();
   const auto    &active = op.Active();
-  const int32_t *start  = op.Start();
   // Fictitious mass: every mechanical bond, broken or not (psi not applied).
   lambda_.assign(n, 0.0);
   for (PetscInt i = 0; i < n; ++i) {
     double lam = 0;
-    for (int32_t b = start[i]; b < start[i + 1]; ++b) {
+    op.ForEachBond(i, [&](int32_t b, int32_t db) {
       const auto &e = st[op.StencilIndex()[b]];
-      lam += FictitiousMassTerm(bc.c[op.Class()[b]], (double)op.SurfaceFactor()[b], dom.volume, e.beta, e.length);
-    }
+      lam += FictitiousMassTerm(bc.c[op.Class()[b]], (double)op.SurfaceFactor(b, db), dom.volume, e.beta, e.length);
+    });
     lambda_[i] = 0.25 * opt_.sf * lam;
   }
   f_prev_.assign(3 * (size_t)n, 0.0);

@@ -39,29 +39,31 @@ PetscErrorCode BondOperator::Setup(const Domain &dom, const Materials &mat, cons
   }
 
   // Points taking part (all local points, ghosts included) and, for a cut body, its own g.
-  std::vector<uint8_t> kept(n_local_, 1);
-  std::vector<double>  gkept;
+  kept_.clear();
+  std::vector<double> gkept;
   if (keep) {
-    for (PetscInt l = 0; l < n_local_; ++l) kept[l] = dom.phase[l] != PHASE_SHELL && keep(&dom.x[3 * l]);
-    if (dom.geom.surface_corr) PetscCall(KeptSurfaceCorrection(kept, &gkept));
+    kept_.assign(n_local_, 0);
+    for (PetscInt l = 0; l < n_local_; ++l) kept_[l] = dom.phase[l] != PHASE_SHELL && keep(&dom.x[3 * l]);
+    if (dom.geom.surface_corr) PetscCall(KeptSurfaceCorrection(&gkept));
   }
 
   // Mechanical CSR: MECH bonds only (flow-only bonds to shell points drop out).
   start_.assign(n_ + 1, 0);
-  partner_.clear(), stencil_.clear(), cls_.clear(), broken_.clear(), k_.clear(), g_.clear(), domain_bond_.clear();
+  partner_.clear(), stencil_.clear(), cls_.clear(), broken_.clear(), k_.clear(), g_.clear();
   {
-    // Exact sizes (a grown vector keeps up to twice its bytes: ~19 B per directed bond here).
+    // Exact sizes (a grown vector keeps up to twice its bytes: ~15 B per directed bond here).
     size_t nb = 0;
     for (PetscInt i = 0; i < n_; ++i)
-      for (int32_t b = dom.bond_start[i]; b < dom.bond_start[i + 1]; ++b) nb += (dom.bond_flags[b] & BOND_MECH) && kept[i] && kept[dom.bond_partner[b]];
-    partner_.reserve(nb), stencil_.reserve(nb), cls_.reserve(nb), broken_.reserve(nb), k_.reserve(nb), g_.reserve(nb), domain_bond_.reserve(nb);
+      for (int32_t b = dom.bond_start[i]; b < dom.bond_start[i + 1]; ++b) nb += IsMechBond(i, b);
+    partner_.reserve(nb), stencil_.reserve(nb), cls_.reserve(nb), broken_.reserve(nb), k_.reserve(nb);
+    if (!gkept.empty()) g_.reserve(nb);
   }
   active_.assign(n_, 0);
   int32_t max_row = 0;
   for (PetscInt i = 0; i < n_; ++i) {
     for (int32_t b = dom.bond_start[i]; b < dom.bond_start[i + 1]; ++b) {
       const uint8_t fl = dom.bond_flags[b];
-      if (!(fl & BOND_MECH) || !kept[i] || !kept[dom.bond_partner[b]]) continue;
+      if (!IsMechBond(i, b)) continue;
       const int     s   = dom.bond_stencil[b];
       const uint8_t cls = fl & BOND_CLASS_MASK;
       const bool    brk = fl & BOND_BROKEN;
@@ -70,9 +72,8 @@ PetscErrorCode BondOperator::Setup(const Domain &dom, const Materials &mat, cons
       stencil_.push_back((uint8_t)s);
       cls_.push_back(cls);
       broken_.push_back(brk ? 1 : 0);
-      g_.push_back((float)g);
+      if (!gkept.empty()) g_.push_back((float)g);
       k_.push_back(BondCoefficient(bc_.c[cls], g, V, st[s].beta, !brk));
-      domain_bond_.push_back(b);
     }
     start_[i + 1] = (int32_t)partner_.size();
     max_row       = std::max(max_row, start_[i + 1] - start_[i]);
@@ -97,8 +98,10 @@ PetscErrorCode BondOperator::Setup(const Domain &dom, const Materials &mat, cons
     if (increasing) MechStencilOctets((int32_t)n_, ns, start_.data(), stencil_.data(), &oct_);
     scratch_.assign(3 * (size_t)((std::max<int32_t>(max_row, np) + kMechLanes - 1) / kMechLanes * kMechLanes + kMechLanes), 0.0);
   }
+  PetscCall(MemoryPhase(comm_, "mechanical bonds"));
   if (kernel_ == MECH_KERNEL_PAIR_ONCE) RebuildHalf();
   BuildPointGroups();
+  PetscCall(MemoryPhase(comm_, "point groups"));
 
   u4_.assign(4 * (size_t)n_local_, 0.0);
   f_.assign(3 * (size_t)n_, 0.0);
@@ -116,11 +119,11 @@ PetscErrorCode BondOperator::Setup(const Domain &dom, const Materials &mat, cons
   PetscFunctionReturn(0);
 }
 
-PetscErrorCode BondOperator::KeptSurfaceCorrection(const std::vector<uint8_t> &kept, std::vector<double> *g) const
+PetscErrorCode BondOperator::KeptSurfaceCorrection(std::vector<double> *g) const
 {
   PetscFunctionBeginUser;
   // Energy method (Madenci & Oterkus) under u = eps x_a e_a, bond energy ~ beta V xi_a^4/|xi|^3,
-  // over the kept bonds; reference = the same sum of a bulk point.
+  // over the kept bonds (kept_); reference = the same sum of a bulk point.
   const Domain &d       = *dom_;
   const auto   &st      = d.stencil.entries;
   double        bulk[3] = {0, 0, 0};
@@ -133,7 +136,7 @@ PetscErrorCode BondOperator::KeptSurfaceCorrection(const std::vector<uint8_t> &k
   for (PetscInt i = 0; i < n_; ++i) {
     double sm[3] = {0, 0, 0};
     for (int32_t b = d.bond_start[i]; b < d.bond_start[i + 1]; ++b) {
-      if (!(d.bond_flags[b] & BOND_MECH) || !kept[i] || !kept[d.bond_partner[b]]) continue;
+      if (!IsMechBond(i, b)) continue;
       const auto &e = st[d.bond_stencil[b]];
       for (int a = 0; a < 3; ++a) sm[a] += e.beta * d.volume * std::pow(e.d[a] * d.dx, 4) / std::pow(e.length, 3);
     }
@@ -189,8 +192,9 @@ PetscErrorCode BondOperator::GhostUpdate()
 
 void BondOperator::BuildPointGroups()
 {
-  auto clear = [&] {
-    lex_pos_.clear(), soa_.clear(), grp_rows_.clear(), grp_self_.clear(), grp_base_.clear(), rest_rows_.clear(), grp_k_.clear(), grp_cls_.clear(), row_group_.clear();
+  auto clear = [&] { // releases the buffers too
+    auto release = [](auto &v) { std::remove_reference_t<decltype(v)>().swap(v); };
+    release(lex_pos_), release(soa_), release(grp_rows_), release(grp_self_), release(grp_base_), release(rest_rows_), release(grp_k_), release(grp_cls_), release(row_group_);
     soa_n_ = 0, grp_bonds_ = 0;
   };
   clear();
@@ -247,36 +251,54 @@ void BondOperator::BuildPointGroups()
   const std::vector<StencilEntry> &st = dom_->stencil.entries;
   std::vector<int32_t>             cursor(kMechLanes);
   bool                             ok = true;
-  for (const Line &L : lines) {
-    std::vector<int32_t> cell(L.hi - L.lo + 1, -1); // owned local index per cell of the line
-    const int            j = (int)((L.key & ((1 << 21) - 1)) - (1 << 20)), k = (int)((L.key >> 21) - (1 << 20));
-    auto                 it = std::lower_bound(lex_perm.begin(), lex_perm.end(), L.key, [&](int32_t a, int64_t key) { return line[a] < key; });
+  // First the groups (their lanes), then the per-(group, entry) arrays at their exact sizes (a
+  // grown vector holds up to twice its bytes, and its discarded buffers stay in the heap).
+  std::vector<int32_t> grp_line; // line of each group (build only)
+  std::vector<int32_t> cell;     // owned local index per cell of a line
+  for (size_t li = 0; li < lines.size(); ++li) {
+    const Line &L = lines[li];
+    cell.assign(L.hi - L.lo + 1, -1);
+    auto it = std::lower_bound(lex_perm.begin(), lex_perm.end(), L.key, [&](int32_t a, int64_t key) { return line[a] < key; });
     for (; it != lex_perm.end() && line[*it] == L.key; ++it)
       if (*it < n_ && start_[*it + 1] > start_[*it]) cell[ci[*it] - L.lo] = *it; // owned, with bonds
     for (int x = L.lo; x <= L.hi; ++x) {
       if (cell[x - L.lo] < 0 || row_group_[cell[x - L.lo]] >= 0) continue;
       const int32_t g = (int32_t)grp_self_.size();
       grp_self_.push_back(L.off + (x - L.lo));
+      grp_line.push_back((int32_t)li);
       for (int l = 0; l < kMechLanes; ++l) {
         const int32_t r = x + l <= L.hi ? cell[x + l - L.lo] : -1;
         grp_rows_.push_back(r);
         if (r >= 0) row_group_[r] = kMechLanes * g + l;
-        cursor[l] = r >= 0 ? start_[r] : 0;
       }
-      for (int32_t q = 0; q < ns; ++q) {
-        const Line   *P    = find_line(line_key(j + st[q].d[1], k + st[q].d[2]));
-        const int     px   = x + st[q].d[0];
-        const int32_t base = P && px >= P->lo && px + kPad <= P->hi ? P->off + (px - P->lo) : zero_slot;
-        grp_base_.push_back(base);
-        for (int l = 0; l < kMechLanes; ++l) {
-          const int32_t r = grp_rows_[(size_t)kMechLanes * g + l];
-          int32_t       b = -1;
-          if (r >= 0 && cursor[l] < start_[r + 1] && stencil_[cursor[l]] == q) b = cursor[l]++;
-          if (b >= 0 && lex_pos_[partner_[b]] != base + l) ok = false;
-          grp_k_.push_back(b >= 0 ? k_[b] : 0.0f);
-          grp_bonds_ += b >= 0;
-          grp_cls_.push_back(b >= 0 ? cls_[b] : 0);
-        }
+    }
+  }
+  const size_t ngrp = grp_self_.size();
+  grp_base_.resize(ngrp * ns);
+  grp_k_.resize(ngrp * ns * kMechLanes);
+  grp_cls_.resize(ngrp * ns * kMechLanes);
+  for (size_t g = 0; g < ngrp; ++g) {
+    const Line &L = lines[grp_line[g]];
+    const int   j = (int)((L.key & ((1 << 21) - 1)) - (1 << 20)), k = (int)((L.key >> 21) - (1 << 20));
+    const int   x = L.lo + (grp_self_[g] - L.off);
+    for (int l = 0; l < kMechLanes; ++l) {
+      const int32_t r = grp_rows_[kMechLanes * g + l];
+      cursor[l]       = r >= 0 ? start_[r] : 0;
+    }
+    for (int32_t q = 0; q < ns; ++q) {
+      const Line   *P       = find_line(line_key(j + st[q].d[1], k + st[q].d[2]));
+      const int     px      = x + st[q].d[0];
+      const int32_t base    = P && px >= P->lo && px + kPad <= P->hi ? P->off + (px - P->lo) : zero_slot;
+      grp_base_[g * ns + q] = base;
+      for (int l = 0; l < kMechLanes; ++l) {
+        const int32_t r = grp_rows_[kMechLanes * g + l];
+        int32_t       b = -1;
+        if (r >= 0 && cursor[l] < start_[r + 1] && stencil_[cursor[l]] == q) b = cursor[l]++;
+        if (b >= 0 && lex_pos_[partner_[b]] != base + l) ok = false;
+        const size_t slot = (g * ns + q) * kMechLanes + l;
+        grp_k_[slot]      = b >= 0 ? k_[b] : 0.0f;
+        grp_cls_[slot]    = b >= 0 ? cls_[b] : 0;
+        grp_bonds_ += b >= 0;
       }
     }
   }
@@ -288,7 +310,6 @@ void BondOperator::BuildPointGroups()
     return;
   }
   soa_.assign(4 * soa_n_, 0.0);
-  grp_k_.shrink_to_fit(), grp_cls_.shrink_to_fit(), grp_base_.shrink_to_fit(), grp_rows_.shrink_to_fit(), grp_self_.shrink_to_fit(), rest_rows_.shrink_to_fit();
 }
 
 void BondOperator::FillGroupState()
@@ -359,6 +380,15 @@ void BondOperator::SyncHalf()
 {
   if (kernel_ == MECH_KERNEL_PAIR_ONCE)
     for (size_t h = 0; h < hk_.size(); ++h) hk_[h] = k_[hbond_[h]];
+}
+
+int32_t BondOperator::DomainBondOf(PetscInt i, int32_t b) const
+{
+  int32_t db = -1;
+  ForEachBond(i, [&](int32_t c, int32_t e) {
+    if (c == b) db = e;
+  });
+  return db;
 }
 
 PetscInt BondOperator::RowOf(int32_t b) const { return std::upper_bound(start_.begin(), start_.end(), b) - start_.begin() - 1; }

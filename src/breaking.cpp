@@ -21,13 +21,14 @@ void BondBreaking::Setup(const BondOperator &op, const MechOptions &opt)
 
 void BondBreaking::MarkBroken(BondOperator &op, int32_t b)
 {
-  const Domain &d = op.Dom();
-  const auto   &e = d.stencil.entries[op.StencilIndex()[b]];
-  const double  V = d.volume;
-  const uint8_t c = op.Class()[b];
-  const float   g = op.SurfaceFactor()[b];
-  op.Broken()[b]  = 1;
-  op.ZeroBond(op.RowOf(b), b);
+  const Domain  &d = op.Dom();
+  const auto    &e = d.stencil.entries[op.StencilIndex()[b]];
+  const double   V = d.volume;
+  const uint8_t  c = op.Class()[b];
+  const PetscInt i = op.RowOf(b);
+  const float    g = op.SurfaceFactor(b, op.DomainBondOf(i, b));
+  op.Broken()[b]   = 1;
+  op.ZeroBond(i, b);
   const double wg = CriticalBondEnergy(op.Constants().c[c], g, op.Constants().s0[c], e.length) * V * V * e.beta;
   broken_energy_[0] += wg;
   broken_energy_[1] += wg / g;

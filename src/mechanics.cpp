@@ -133,6 +133,7 @@ PetscErrorCode Mechanics::Setup(const Domain &dom, const Materials &mat, const M
   brk_.Setup(op_, opt);
   PetscCall(adr_.Setup(op_, opt));
   if (opt.solver == MECH_SOLVER_NEWTON || opt.adr_krylov_tail > 0) PetscCall(newton_.Setup(op_, opt));
+  PetscCall(MemoryPhase(comm_, "mechanics set-up"));
   if (opt.solver == MECH_SOLVER_NEWTON) solver_ = &newton_;
   adr_.SetTailSolver(opt.adr_krylov_tail > 0 ? &newton_ : nullptr);
   PetscCall(VecDestroy(&damage_));
@@ -378,21 +379,20 @@ PetscErrorCode Mechanics::ComputeDilatation()
 PetscErrorCode Mechanics::StrainEnergy(double *W) const
 {
   PetscFunctionBeginUser;
-  const int32_t *start = op_.Start(), *partner = op_.Partner();
+  const int32_t *partner = op_.Partner();
   const uint8_t *stencil = op_.StencilIndex();
   const double  *u4      = op_.State();
   const auto    &broken  = op_.Broken();
   const uint8_t *cls     = op_.Class();
-  const float   *g       = op_.SurfaceFactor();
   double         acc[2]  = {0, 0};
   const double   V       = dom_->volume;
   for (PetscInt i = 0; i < n_; ++i)
-    for (int32_t b = start[i]; b < start[i + 1]; ++b) {
+    op_.ForEachBond(i, [&](int32_t b, int32_t db) {
       const auto  &e = dom_->stencil.entries[stencil[b]];
       double       r;
       const double ms = BondMechanicalStretch(op_.Table(stencil[b]), &u4[4 * i], &u4[4 * (size_t)partner[b]], &r);
-      DDAdd(&acc[0], &acc[1], 0.5 * BondEnergy(op_.Constants().c[cls[b]], g[b], ms, e.length, !broken[b]) * V * V * e.beta);
-    }
+      DDAdd(&acc[0], &acc[1], 0.5 * BondEnergy(op_.Constants().c[cls[b]], op_.SurfaceFactor(b, db), ms, e.length, !broken[b]) * V * V * e.beta);
+    });
   PetscCall(DDAllreduce(comm_, acc, 1));
   *W = acc[0];
   PetscFunctionReturn(0);

@@ -58,8 +58,20 @@ public:
   const uint8_t *StencilIndex() const { return stencil_.data(); }
   const uint8_t *Class() const { return cls_.data(); }
   const float   *Coefficient() const { return k_.data(); }
-  const float   *SurfaceFactor() const { return g_.data(); }
-  const int32_t *DomainBond() const { return domain_bond_.data(); }
+  /// g of CSR bond b, whose bond in the Domain's CSR is db (ForEachBond, DomainBondOf): the Domain's
+  /// g_mech, or for a cut body (Setup's keep) its own.
+  float SurfaceFactor(int32_t b, int32_t db) const { return g_.empty() ? dom_->g_mech[db] : g_[b]; }
+  /// f(b, db) for the CSR bonds b of owned row i in order, with their bonds db in the Domain's CSR
+  /// (the mechanical bonds are the Domain's MECH bonds of the row between kept points, in order).
+  template <class F> void ForEachBond(PetscInt i, F &&f) const
+  {
+    const Domain &d = *dom_;
+    int32_t       b = start_[i];
+    for (int32_t db = d.bond_start[i]; b < start_[i + 1]; ++db)
+      if (IsMechBond(i, db)) f(b++, db);
+  }
+  /// The Domain's CSR bond of CSR bond b of row i (a walk of the row). Not collective.
+  int32_t DomainBondOf(PetscInt i, int32_t b) const;
   /// {xi_x, xi_y, xi_z, 1/|xi|} of stencil entry s.
   const double *Table(int s) const { return &tab_[4 * (size_t)s]; }
   /// Per CSR bond: 1 = broken. Not collective.
@@ -89,7 +101,8 @@ public:
   PetscInt64 LocalGroupSlots() const { return (PetscInt64)grp_k_.size(); }
 
 private:
-  PetscErrorCode KeptSurfaceCorrection(const std::vector<uint8_t> &kept, std::vector<double> *g) const;
+  bool           IsMechBond(PetscInt i, int32_t db) const { return (dom_->bond_flags[db] & BOND_MECH) && (kept_.empty() || (kept_[i] && kept_[dom_->bond_partner[db]])); }
+  PetscErrorCode KeptSurfaceCorrection(std::vector<double> *g) const;
   void           RebuildHalf();
   /// Find the point groups (MechPointGroups) and the remaining rows. Not collective.
   void BuildPointGroups();
@@ -107,8 +120,9 @@ private:
   // Mechanical CSR over owned points (MECH bonds only), rows in the Domain's stencil order.
   std::vector<int32_t> start_, partner_;
   std::vector<uint8_t> stencil_, cls_, broken_;
-  std::vector<float>   k_, g_;
-  std::vector<int32_t> domain_bond_; // index of the bond in the Domain's CSR
+  std::vector<float>   k_;
+  std::vector<float>   g_;    // per CSR bond for a cut body with its own surface correction, else empty (the Domain's g_mech)
+  std::vector<uint8_t> kept_; // per local point for a cut body (Setup's keep), else empty (all kept)
   // Half CSR (partner > i) for the once-per-pair kernel.
   std::vector<int32_t> hstart_, hpartner_, hbond_;
   std::vector<uint8_t> hstencil_;

@@ -139,8 +139,10 @@ public:
   void BrokenDomainBonds(uint8_t *domain_broken) const
   {
     const auto &broken = op_.Broken();
-    for (size_t b = 0; b < broken.size(); ++b)
-      if (broken[b]) domain_broken[op_.DomainBond()[b]] = 1;
+    for (PetscInt i = 0; i < op_.NumOwned(); ++i)
+      op_.ForEachBond(i, [&](int32_t b, int32_t db) {
+        if (broken[b]) domain_broken[db] = 1;
+      });
   }
   PetscInt64 NumBondPairs() const { return op_.NumPairs(); }
   PetscInt64 ForceSweeps() const { return op_.Sweeps(); }
