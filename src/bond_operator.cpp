@@ -49,17 +49,18 @@ PetscErrorCode BondOperator::Setup(const Domain &dom, const Materials &mat, cons
 
   // Mechanical CSR: MECH bonds only (flow-only bonds to shell points drop out).
   start_.assign(n_ + 1, 0);
-  partner_.clear(), stencil_.clear(), cls_.clear(), broken_.clear(), k_.clear(), g_.clear();
+  partner_.clear(), stencil_.clear(), cls_.clear(), k_.clear(), g_.clear();
   {
-    // Exact sizes (a grown vector keeps up to twice its bytes: ~15 B per directed bond here).
+    // Exact sizes (a grown vector keeps up to twice its bytes: ~14 B per directed bond here).
     size_t nb = 0;
     for (PetscInt i = 0; i < n_; ++i)
       for (int32_t b = dom.bond_start[i]; b < dom.bond_start[i + 1]; ++b) nb += IsMechBond(i, b);
-    partner_.reserve(nb), stencil_.reserve(nb), cls_.reserve(nb), broken_.reserve(nb), k_.reserve(nb);
+    partner_.reserve(nb), stencil_.reserve(nb), cls_.reserve(nb), k_.reserve(nb);
     if (!gkept.empty()) g_.reserve(nb);
   }
   active_.assign(n_, 0);
-  int32_t max_row = 0;
+  int32_t    max_row = 0;
+  PetscInt64 zero_k  = 0; // intact bonds with k = 0 (would read as broken)
   for (PetscInt i = 0; i < n_; ++i) {
     for (int32_t b = dom.bond_start[i]; b < dom.bond_start[i + 1]; ++b) {
       const uint8_t fl = dom.bond_flags[b];
@@ -71,9 +72,9 @@ PetscErrorCode BondOperator::Setup(const Domain &dom, const Materials &mat, cons
       partner_.push_back(dom.bond_partner[b]);
       stencil_.push_back((uint8_t)s);
       cls_.push_back(cls);
-      broken_.push_back(brk ? 1 : 0);
       if (!gkept.empty()) g_.push_back((float)g);
       k_.push_back(BondCoefficient(bc_.c[cls], g, V, st[s].beta, !brk));
+      zero_k += !brk && !(k_.back() > 0.0f);
     }
     start_[i + 1] = (int32_t)partner_.size();
     max_row       = std::max(max_row, start_[i + 1] - start_[i]);
@@ -109,9 +110,9 @@ PetscErrorCode BondOperator::Setup(const Domain &dom, const Materials &mat, cons
   PetscCall(VecDestroy(&state_));
   PetscCall(VecCreateGhostBlockWithArray(comm_, 4, 4 * n_, PETSC_DECIDE, dom.n_ghost, dom.ghosts.data(), u4_.data(), &state_));
 
-  PetscInt64 loc[2] = {(PetscInt64)partner_.size(), 0}, glob[2];
-  for (uint8_t b : broken_) loc[1] += b;
-  PetscCallMPI(MPI_Allreduce(loc, glob, 2, MPIU_INT64, MPI_SUM, comm_));
+  PetscInt64 loc[3] = {(PetscInt64)partner_.size(), LocalBrokenBonds() - zero_k, zero_k}, glob[3];
+  PetscCallMPI(MPI_Allreduce(loc, glob, 3, MPIU_INT64, MPI_SUM, comm_));
+  PetscCheck(glob[2] == 0, comm_, PETSC_ERR_SUP, "%" PetscInt64_FMT " intact mechanical bonds have a zero coefficient c g V beta (a broken bond is one with k = 0)", glob[2]);
   n_pairs_        = glob[0] / 2;
   n_broken_setup_ = glob[1] / 2;
   sweeps_         = 0;
@@ -389,6 +390,13 @@ int32_t BondOperator::DomainBondOf(PetscInt i, int32_t b) const
     if (c == b) db = e;
   });
   return db;
+}
+
+PetscInt64 BondOperator::LocalBrokenBonds() const
+{
+  PetscInt64 n = 0;
+  for (float k : k_) n += k == 0.0f;
+  return n;
 }
 
 PetscInt BondOperator::RowOf(int32_t b) const { return std::upper_bound(start_.begin(), start_.end(), b) - start_.begin() - 1; }

@@ -27,7 +27,6 @@ void BondBreaking::MarkBroken(BondOperator &op, int32_t b)
   const uint8_t  c = op.Class()[b];
   const PetscInt i = op.RowOf(b);
   const float    g = op.SurfaceFactor(b, op.DomainBondOf(i, b));
-  op.Broken()[b]   = 1;
   op.ZeroBond(i, b);
   const double wg = CriticalBondEnergy(op.Constants().c[c], g, op.Constants().s0[c], e.length) * V * V * e.beta;
   broken_energy_[0] += wg;
@@ -41,14 +40,13 @@ PetscErrorCode BondBreaking::Break(BondOperator &op, PetscInt64 *n_broken)
   const MPI_Comm comm  = op.Comm();
   const int32_t *start = op.Start(), *partner = op.Partner();
   const uint8_t *stencil = op.StencilIndex(), *cls = op.Class();
-  const auto    &broken = op.Broken();
   const double  *u4 = op.State(), *s0 = op.Constants().s0;
   // Candidates: intact bonds with (s - s*)/s0 >= 1, ratio stored as its (monotone) bit pattern.
   auto &cand = cand_;
   cand.clear();
   for (PetscInt i = 0; i < op.NumOwned(); ++i)
     for (int32_t b = start[i]; b < start[i + 1]; ++b) {
-      if (broken[b]) continue;
+      if (op.Broken(b)) continue;
       double       r;
       const double ms    = BondMechanicalStretch(op.Table(stencil[b]), &u4[4 * i], &u4[4 * (size_t)partner[b]], &r);
       const double ratio = ms / s0[cls[b]];
@@ -112,13 +110,11 @@ PetscErrorCode BondBreaking::BreakIf(BondOperator &op, const std::function<bool(
   PetscFunctionBeginUser;
   const Domain  &d     = op.Dom();
   const int32_t *start = op.Start(), *partner = op.Partner();
-  auto          &broken = op.Broken();
-  PetscInt64     nb     = 0;
+  PetscInt64     nb = 0;
   for (PetscInt i = 0; i < op.NumOwned(); ++i)
     for (int32_t b = start[i]; b < start[i + 1]; ++b) {
       const double *xi = &d.x[3 * i], *xj = &d.x[3 * (size_t)partner[b]];
-      if (broken[b] || !(cut(xi, xj) || cut(xj, xi))) continue;
-      broken[b] = 1;
+      if (op.Broken(b) || !(cut(xi, xj) || cut(xj, xi))) continue;
       op.ZeroBond(i, b);
       ++nb;
     }

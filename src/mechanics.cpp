@@ -334,7 +334,6 @@ PetscErrorCode Mechanics::ComputeDamage()
   PetscFunctionBeginUser;
   const int32_t *start   = op_.Start();
   const uint8_t *stencil = op_.StencilIndex();
-  const auto    &broken  = op_.Broken();
   PetscScalar   *d;
   PetscCall(VecGetArray(damage_, &d));
   for (PetscInt i = 0; i < n_; ++i) {
@@ -342,7 +341,7 @@ PetscErrorCode Mechanics::ComputeDamage()
     for (int32_t b = start[i]; b < start[i + 1]; ++b) {
       const double beta = dom_->stencil.entries[stencil[b]].beta;
       total += beta;
-      if (!broken[b]) intact += beta;
+      if (!op_.Broken(b)) intact += beta;
     }
     d[i] = pdshrink::Damage(intact, total);
   }
@@ -356,7 +355,6 @@ PetscErrorCode Mechanics::ComputeDilatation()
   const int32_t *start = op_.Start(), *partner = op_.Partner();
   const uint8_t *stencil = op_.StencilIndex();
   const double  *u4      = op_.State();
-  const auto    &broken  = op_.Broken();
   PetscScalar   *t;
   const double   V = dom_->volume;
   PetscCall(VecGetArray(theta_, &t));
@@ -366,7 +364,7 @@ PetscErrorCode Mechanics::ComputeDilatation()
       const auto &e = dom_->stencil.entries[stencil[b]];
       double      r, nb, wb;
       BondMechanicalStretch(op_.Table(stencil[b]), &u4[4 * i], &u4[4 * (size_t)partner[b]], &r);
-      DilatationTerms(r, e.length, V, e.beta, !broken[b], &nb, &wb);
+      DilatationTerms(r, e.length, V, e.beta, !op_.Broken(b), &nb, &wb);
       num += nb;
       wsum += wb;
     }
@@ -382,7 +380,6 @@ PetscErrorCode Mechanics::StrainEnergy(double *W) const
   const int32_t *partner = op_.Partner();
   const uint8_t *stencil = op_.StencilIndex();
   const double  *u4      = op_.State();
-  const auto    &broken  = op_.Broken();
   const uint8_t *cls     = op_.Class();
   double         acc[2]  = {0, 0};
   const double   V       = dom_->volume;
@@ -391,7 +388,7 @@ PetscErrorCode Mechanics::StrainEnergy(double *W) const
       const auto  &e = dom_->stencil.entries[stencil[b]];
       double       r;
       const double ms = BondMechanicalStretch(op_.Table(stencil[b]), &u4[4 * i], &u4[4 * (size_t)partner[b]], &r);
-      DDAdd(&acc[0], &acc[1], 0.5 * BondEnergy(op_.Constants().c[cls[b]], op_.SurfaceFactor(b, db), ms, e.length, !broken[b]) * V * V * e.beta);
+      DDAdd(&acc[0], &acc[1], 0.5 * BondEnergy(op_.Constants().c[cls[b]], op_.SurfaceFactor(b, db), ms, e.length, !op_.Broken(b)) * V * V * e.beta);
     });
   PetscCall(DDAllreduce(comm_, acc, 1));
   *W = acc[0];

@@ -339,8 +339,7 @@ PetscErrorCode NewtonSolver::Solve(BondOperator &op, const MechLoad &load, bool 
       if (P_) PetscCall(AssemblePmat(load.fixed));
       PetscCall(KSPSetOperators(ksp_, A_, P_ ? P_ : A_));
       PetscCall(KSPSetReusePreconditioner(ksp_, PETSC_FALSE));
-      PetscInt64 nb = 0;
-      for (uint8_t q : op.Broken()) nb += q;
+      PetscInt64 nb = op.LocalBrokenBonds();
       PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, &nb, 1, MPIU_INT64, MPI_SUM, comm)); // global, as the test below
       broken_at_build_ = nb;
     }
@@ -370,8 +369,7 @@ PetscErrorCode NewtonSolver::Solve(BondOperator &op, const MechLoad &load, bool 
       its_after_build_ = its;
       need_build_      = false;
     } else if (its > opt_.newton_rebuild * std::max<PetscInt>(its_after_build_, 1)) {
-      PetscInt64 nb = 0;
-      for (uint8_t q : op.Broken()) nb += q;
+      PetscInt64 nb = op.LocalBrokenBonds();
       PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, &nb, 1, MPIU_INT64, MPI_SUM, comm));
       int stale = nb != broken_at_build_;
       PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, &stale, 1, MPI_INT, MPI_MAX, comm));

@@ -74,13 +74,14 @@ public:
   int32_t DomainBondOf(PetscInt i, int32_t b) const;
   /// {xi_x, xi_y, xi_z, 1/|xi|} of stencil entry s.
   const double *Table(int s) const { return &tab_[4 * (size_t)s]; }
-  /// Per CSR bond: 1 = broken. Not collective.
-  std::vector<uint8_t>       &Broken() { return broken_; }
-  const std::vector<uint8_t> &Broken() const { return broken_; }
+  /// CSR bond b is broken: its k is 0 (Setup checks that every intact bond has k > 0). Not collective.
+  bool Broken(int32_t b) const { return k_[b] == 0.0f; }
+  /// Broken CSR bonds of this rank. Not collective.
+  PetscInt64 LocalBrokenBonds() const;
   /// Owned point i is a specimen point with mechanical bonds.
   const std::vector<uint8_t> &Active() const { return active_; }
-  /// k of CSR bond b of row i becomes 0 in every copy of the bonds (CSR, point groups; the half
-  /// CSR at SyncHalf). Not collective.
+  /// Break CSR bond b of row i: its k becomes 0 in every copy of the bonds (CSR, point groups; the
+  /// half CSR at SyncHalf). Not collective.
   void ZeroBond(PetscInt i, int32_t b);
   /// Copy k to the half CSR of the pair_once kernel (after a batch of ZeroBond). Not collective.
   void SyncHalf();
@@ -119,8 +120,8 @@ private:
 
   // Mechanical CSR over owned points (MECH bonds only), rows in the Domain's stencil order.
   std::vector<int32_t> start_, partner_;
-  std::vector<uint8_t> stencil_, cls_, broken_;
-  std::vector<float>   k_;
+  std::vector<uint8_t> stencil_, cls_;
+  std::vector<float>   k_;    // 0 = broken
   std::vector<float>   g_;    // per CSR bond for a cut body with its own surface correction, else empty (the Domain's g_mech)
   std::vector<uint8_t> kept_; // per local point for a cut body (Setup's keep), else empty (all kept)
   // Half CSR (partner > i) for the once-per-pair kernel.

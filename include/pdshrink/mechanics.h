@@ -138,10 +138,9 @@ public:
   /// entries untouched). Not collective.
   void BrokenDomainBonds(uint8_t *domain_broken) const
   {
-    const auto &broken = op_.Broken();
     for (PetscInt i = 0; i < op_.NumOwned(); ++i)
       op_.ForEachBond(i, [&](int32_t b, int32_t db) {
-        if (broken[b]) domain_broken[db] = 1;
+        if (op_.Broken(b)) domain_broken[db] = 1;
       });
   }
   PetscInt64 NumBondPairs() const { return op_.NumPairs(); }
