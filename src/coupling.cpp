@@ -150,16 +150,17 @@ PetscErrorCode Simulation::Equilibrate(double t, const double *u_eq)
     if (topt_.fixed_stress_its > 0) {
       // Each interval is replayed with its own rate: the lagged one only starts the iteration.
       for (PetscInt l = 0; l < n; ++l) theta_dot_[l] = (th_now[l] - th_prev[l]) / dt;
+      PetscCall(flow_.SetDilatationRate(theta_dot_.data()));
     } else {
       // Owed: this increment plus what the last interval left uncharged; charged at the rate of
-      // the interval just ended, and never beyond what is owed (ChargeDilatation).
+      // the interval just ended, and never beyond what is owed: ChargeDilatation sets the flow's
+      // rate before each flow interval.
       for (PetscInt l = 0; l < n; ++l) {
         theta_owed_[l] += th_now[l] - th_prev[l];
         theta_dot_[l] = theta_owed_[l] / dt;
       }
     }
     PetscCall(mech_.SetDisplacement(u_now.data()));
-    PetscCall(flow_.SetDilatationRate(theta_dot_.data()));
   }
   if (topt_.mech_extrapolate == MECH_EXTRAPOLATE_LINEAR) PetscCall(RecordForExtrapolation());
   sp_eq_ = sp;
