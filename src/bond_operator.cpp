@@ -97,7 +97,7 @@ PetscErrorCode BondOperator::Setup(const Domain &dom, const Materials &mat, cons
       for (int32_t b = start_[i] + 1; b < start_[i + 1] && increasing; ++b) increasing = stencil_[b] > stencil_[b - 1];
     oct_.clear();
     if (increasing) MechStencilOctets((int32_t)n_, ns, start_.data(), stencil_.data(), &oct_);
-    scratch_.assign(3 * (size_t)((std::max<int32_t>(max_row, np) + kMechLanes - 1) / kMechLanes * kMechLanes + kMechLanes), 0.0);
+    scratch_.assign(4 * (size_t)((std::max<int32_t>(max_row, np) + kMechLanes - 1) / kMechLanes * kMechLanes + kMechLanes), 0.0);
   }
   PetscCall(MemoryPhase(comm_, "mechanical bonds"));
   if (kernel_ == MECH_KERNEL_PAIR_ONCE) RebuildHalf();
@@ -334,7 +334,7 @@ void BondOperator::ZeroBond(PetscInt i, int32_t b)
 
 void BondOperator::ForceSweep(const MechBreakSink *sink)
 {
-  double *sx = scratch_.data(), *sy = sx + scratch_.size() / 3, *sz = sy + scratch_.size() / 3;
+  double *sx = scratch_.data(), *sy = sx + scratch_.size() / 4, *sz = sy + scratch_.size() / 4, *ss = sz + scratch_.size() / 4;
   if (kernel_ == MECH_KERNEL_PAIR_ONCE) {
     std::fill(f_local_.begin(), f_local_.end(), 0.0);
     MechForcePairOnce(0, (int32_t)n_, hstart_.data(), hpartner_.data(), hstencil_.data(), hk_.data(), tab_.data(), u4_.data(), f_local_.data(), sx, sy, sz);
@@ -358,7 +358,7 @@ void BondOperator::ForceSweep(const MechBreakSink *sink)
       return;
     }
 #endif
-    MechForceBothEndsRows(0, (int32_t)n_, start_.data(), partner_.data(), stencil_.data(), k_.data(), tab_.data(), rt, u4_.data(), f_.data(), sx, sy, sz, sink);
+    MechForceBothEndsRows(0, (int32_t)n_, start_.data(), partner_.data(), stencil_.data(), k_.data(), tab_.data(), rt, u4_.data(), f_.data(), sx, sy, sz, sink, ss);
   }
   ++sweeps_;
 }

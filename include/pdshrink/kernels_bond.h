@@ -100,10 +100,16 @@ struct MechRowTable {
 /// Force density of every owned point i in [i0, i1), each bond evaluated from both ends, full rows
 /// with contiguous table loads (the portable kernel). scratch sx, sy, sz: 3 arrays of at least the
 /// padded stencil size (MechRowTable) or the longest row rounded up to kMechLanes.
-inline void MechForceBothEndsRows(int32_t i0, int32_t i1, const int32_t *__restrict start, const int32_t *__restrict partner, const uint8_t *__restrict stencil, const float *__restrict k,
-                                  const double *__restrict tab, const MechRowTable &rt, const double *__restrict u4, double *__restrict f, double *__restrict sx, double *__restrict sy,
-                                  double *__restrict sz, const MechBreakSink       *brk = nullptr)
+/// With brk, ss (a fourth scratch array) takes each bond's mechanical stretch from the sweep's own r,
+/// and only bonds within 1e-9 relative of the smallest s0 get the exact test of Mechanics::Break.
+template <bool kTest>
+inline void MechForceBothEndsRowsT(int32_t i0, int32_t i1, const int32_t *__restrict start, const int32_t *__restrict partner, const uint8_t *__restrict stencil, const float *__restrict k,
+                                   const double *__restrict tab, const MechRowTable &rt, const double *__restrict u4, double *__restrict f, double *__restrict sx, double *__restrict sy,
+                                   double *__restrict sz, const MechBreakSink       *brk, double *__restrict ss)
 {
+  // A candidate's estimate and Break()'s stretch differ by round-off (~1e-16 absolute), far inside
+  // the margin (1e-9 s0 ~ 1e-13).
+  const double thr            = kTest ? MechMinS0(brk) * (1 - 1e-9) : 0.0;
   const double *__restrict tx = rt.x, *__restrict ty = rt.y, *__restrict tz = rt.z, *__restrict il = rt.inv_len;
   for (int32_t i = i0; i < i1; ++i) {
     const double   uxi = u4[4 * i], uyi = u4[4 * i + 1], uzi = u4[4 * i + 2], hi = u4[4 * i + 3];
@@ -120,6 +126,7 @@ inline void MechForceBothEndsRows(int32_t i0, int32_t i1, const int32_t *__restr
         sx[q]           = t * yx;
         sy[q]           = t * yy;
         sz[q]           = t * yz;
+        if constexpr (kTest) ss[q] = r * il[q] - 1.0 - (hi + u4[4 * j + 3]);
       }
     } else {
       // A surface row: with rows in stencil order (rt.n > 0) bond q goes to the slot of its stencil
@@ -135,13 +142,14 @@ inline void MechForceBothEndsRows(int32_t i0, int32_t i1, const int32_t *__restr
         sx[w]           = t * yx;
         sy[w]           = t * yy;
         sz[w]           = t * yz;
+        if constexpr (kTest) ss[q] = r * tab[4 * s + 3] - 1.0 - (hi + u4[4 * j + 3]);
       }
     }
-    if (brk) {
+    if constexpr (kTest) {
       // The breaking test of Mechanics::Break (the same stretch and ratio bits); a bond that
       // breaks drops out of this sweep's sum.
       for (int32_t q = 0; q < m; ++q) {
-        if (kp[q] == 0.0f) continue;
+        if (!(ss[q] >= thr) || kp[q] == 0.0f) continue;
         const int32_t j  = p[q];
         const double *t4 = &tab[4 * sp[q]];
         double        r;
@@ -159,6 +167,14 @@ inline void MechForceBothEndsRows(int32_t i0, int32_t i1, const int32_t *__restr
     f[3 * i + 1] = LaneSum(sy, mp);
     f[3 * i + 2] = LaneSum(sz, mp);
   }
+}
+/// The portable kernel (see MechForceBothEndsRowsT); with brk, ss must be given.
+inline void MechForceBothEndsRows(int32_t i0, int32_t i1, const int32_t *__restrict start, const int32_t *__restrict partner, const uint8_t *__restrict stencil, const float *__restrict k,
+                                  const double *__restrict tab, const MechRowTable &rt, const double *__restrict u4, double *__restrict f, double *__restrict sx, double *__restrict sy,
+                                  double *__restrict sz, const MechBreakSink       *brk = nullptr, double *__restrict ss = nullptr)
+{
+  if (brk) MechForceBothEndsRowsT<true>(i0, i1, start, partner, stencil, k, tab, rt, u4, f, sx, sy, sz, brk, ss);
+  else MechForceBothEndsRowsT<false>(i0, i1, start, partner, stencil, k, tab, rt, u4, f, sx, sy, sz, nullptr, nullptr);
 }
 
 /// Stencil octets of rows [0, n) in stencil order: oct[noct i + o] has bit l set when entry 8 o + l
