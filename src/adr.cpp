@@ -52,6 +52,7 @@ PetscErrorCode AdrSolver::Setup(const BondOperator &op, const MechOptions &opt)
     PetscCallMPI(MPI_Op_create(AdrReduce, 1, &g_adr_op));
   }
   opt_                  = opt;
+  rtol_                 = opt.rtol;
   const Domain  &dom    = op.Dom();
   const PetscInt n      = op.NumOwned();
   const auto    &st     = dom.stencil.entries;
@@ -186,7 +187,7 @@ PetscErrorCode AdrSolver::Equilibrate(BondOperator &op, const MechLoad &load, Bo
                                                        : "diverged",
                           MechConvergedReasonName(reason), stats_.iterations, stats_.residual, stats_.load));
   PetscCheck(reason != MECH_DIVERGED_MAX_IT || !opt_.error_if_not_converged, comm, PETSC_ERR_NOT_CONVERGED,
-             "Mechanics ADR did not converge in -mech_max_it %" PetscInt_FMT " iterations: residual %g > -mech_rtol %g x load %g N/mm^3", opt_.max_it, stats_.residual, opt_.rtol, stats_.load);
+             "Mechanics ADR did not converge in -mech_max_it %" PetscInt_FMT " iterations: residual %g > rtol %g x load %g N/mm^3", opt_.max_it, stats_.residual, rtol_, stats_.load);
   PetscFunctionReturn(0);
 }
 
@@ -199,7 +200,7 @@ PetscErrorCode AdrSolver::Iterate(BondOperator &op, const MechLoad &load, BondBr
   double        *u4   = op.State();
   auto          &f    = op.Force();
   PetscCall(op.Evaluate(body));
-  const double  tol = opt_.rtol * stats_.load, btol = opt_.break_rtol * stats_.load;
+  const double  tol = rtol_ * stats_.load, btol = opt_.break_rtol * stats_.load;
   const double *X          = op.Dom().x.data();
   double        c          = 0;
   bool          just_broke = false; // f_prev_ is from the old bond set: keep c for one iteration

@@ -210,6 +210,9 @@ PetscErrorCode TimeProcessOptions(MPI_Comm comm, TimeOptions *opt)
   text += ")";
   PetscCall(PetscOptionsRealArray("-outputs", text.c_str(), "", outs.data(), &nout, &set));
   PetscCall(PetscOptionsReal("-mech_dsp", "Re-equilibrate the mechanics when max |Delta(S P)| since the last equilibrium exceeds this [MPa], > 0", "", opt->mech_dsp, &opt->mech_dsp, nullptr));
+  PetscCall(PetscOptionsReal("-mech_rtol_between",
+                             "Relative residual of the mechanical equilibria between output times (the equilibria at output times keep -mech_rtol) [-], 0 or [1e-12, 1e-2] (0: -mech_rtol)", "",
+                             opt->mech_rtol_between, &opt->mech_rtol_between, nullptr));
   PetscCall(PetscOptionsReal("-interval_initial", "First coupling interval [s], > 0", "", opt->interval_initial, &opt->interval_initial, nullptr));
   PetscCall(PetscOptionsReal("-interval_max", "Largest coupling interval [s], > 0", "", opt->interval_max, &opt->interval_max, nullptr));
   PetscCall(PetscOptionsEnum("-coupling", "two_way (flow <-> mechanics), one_way (flow -> mechanics), flow_only", "", CouplingKinds, (PetscEnum)opt->coupling, (PetscEnum *)&opt->coupling, nullptr));
@@ -255,6 +258,7 @@ PetscErrorCode TimeProcessOptions(MPI_Comm comm, TimeOptions *opt)
   RecordOption("time_", "outputs", OptionListText(opt->outputs.data(), opt->outputs.size())); // the whole list, given or default
   RecordOption("time_", "restart", opt->restart);                                             // -time_restart or its alias -restart
   PetscCall(CheckRange(comm, "-time_mech_dsp", opt->mech_dsp, "(0, inf)", "MPa"));
+  if (opt->mech_rtol_between != 0) PetscCall(CheckRange(comm, "-time_mech_rtol_between", opt->mech_rtol_between, "[1e-12, 1e-2]", "", "or 0"));
   PetscCall(CheckRange(comm, "-time_interval_initial", opt->interval_initial, "(0, inf)", "s"));
   PetscCall(CheckRange(comm, "-time_interval_max", opt->interval_max, "[0, inf)", "s"));
   PetscCheck(opt->interval_max >= opt->interval_initial, comm, PETSC_ERR_USER_INPUT, "-time_interval_max must be >= -time_interval_initial %g s, got %g", opt->interval_initial, opt->interval_max);

@@ -115,7 +115,7 @@ PetscErrorCode Simulation::OwnedDilatation(std::vector<double> *theta)
   PetscFunctionReturn(0);
 }
 
-PetscErrorCode Simulation::Equilibrate(double t, const double *u_eq)
+PetscErrorCode Simulation::Equilibrate(double t, bool at_out, const double *u_eq)
 {
   std::vector<double> sp, u_prev;
   PetscFunctionBeginUser;
@@ -130,6 +130,8 @@ PetscErrorCode Simulation::Equilibrate(double t, const double *u_eq)
   // A stop signal ends the relaxation at its current iterate (checked collectively every ADR
   // iteration), so the run can checkpoint within mpirun's grace time instead of being killed.
   mech_.SetInterrupt([] { return g_stop_signal != 0; });
+  // Between output times the equilibria only carry the crack history on: -time_mech_rtol_between.
+  mech_.SetRtol(topt_.mech_rtol_between > 0 && !at_out ? topt_.mech_rtol_between : mech_.Options().rtol);
   PetscCall(mech_.RelaxAndBreak(&passes, &nb));
   mech_.SetInterrupt(nullptr);
   adr_its_ = adr_its_restart_ + (PetscInt)mech_.OperatorApplications(); // every sweep counts, across restarts
@@ -447,7 +449,7 @@ PetscErrorCode Simulation::CouplingCheck(double t, bool at_out, bool fs, const F
   if (fs || g[0] > topt_.mech_dsp || at_out) {
     eta_dsp_frac_ = 0;
     PetscCall(PetscLogStagePush(g_log.stage_mech));
-    PetscCall(Equilibrate(t, fs ? u_eq->data() : nullptr));
+    PetscCall(Equilibrate(t, at_out, fs ? u_eq->data() : nullptr));
     PetscCall(PetscLogStagePop());
   }
   PetscFunctionReturn(0);
@@ -474,7 +476,7 @@ PetscErrorCode Simulation::Run()
       at_out = t >= t_out * (1 - 1e-12);
       resume = pending_eq_ = false;
       PetscCall(PetscLogStagePush(g_log.stage_mech));
-      PetscCall(Equilibrate(t, u_prev_eq_.data()));
+      PetscCall(Equilibrate(t, at_out, u_prev_eq_.data()));
       PetscCall(PetscLogStagePop());
     } else {
       at_out              = t + interval_ >= t_out * (1 - 1e-12);

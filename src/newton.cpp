@@ -42,6 +42,7 @@ PetscErrorCode NewtonSolver::Setup(const BondOperator &op, const MechOptions &op
   PetscFunctionBeginUser;
   op_                = &op;
   opt_               = opt;
+  rtol_              = opt.rtol;
   const Domain  &dom = op.Dom();
   const PetscInt n   = op.NumOwned();
   PetscCall(MatDestroy(&A_));
@@ -287,7 +288,7 @@ PetscErrorCode NewtonSolver::Solve(BondOperator &op, const MechLoad &load, bool 
   PetscFunctionBeginUser;
   const MPI_Comm comm = op.Comm();
   const PetscInt n    = op.NumOwned();
-  const double   tol  = opt_.rtol * stats_.load;
+  const double   tol  = rtol_ * stats_.load;
   double        *u4   = op.State();
   fixed_              = &load.fixed;
   // Rebuild P when the fixed dofs changed or bonds broke since it was built (the latter only once
@@ -464,8 +465,7 @@ PetscErrorCode NewtonSolver::Equilibrate(BondOperator &op, const MechLoad &load,
              "Mechanics Newton diverged: a step raised the residual from %g (load %g N/mm^3); the bond stiffness is nearly singular in a cracked part. Use -mech_solver adr", stats_.residual,
              stats_.load);
   PetscCheck(reason != MECH_DIVERGED_MAX_IT || !opt_.error_if_not_converged, comm, PETSC_ERR_NOT_CONVERGED,
-             "Mechanics Newton did not converge in -mech_newton_max_it %" PetscInt_FMT " steps: residual %g > -mech_rtol %g x load %g N/mm^3", opt_.newton_max_it, stats_.residual, opt_.rtol,
-             stats_.load);
+             "Mechanics Newton did not converge in -mech_newton_max_it %" PetscInt_FMT " steps: residual %g > rtol %g x load %g N/mm^3", opt_.newton_max_it, stats_.residual, rtol_, stats_.load);
   PetscFunctionReturn(0);
 }
 

@@ -59,6 +59,7 @@ extern const char *const MechExtrapolates[];
 struct TimeOptions {
   std::vector<double> outputs                     = {1800, 3600, 18000}; // output times [s]
   double              mech_dsp                    = 2.0;                 // re-equilibrate when max |Delta(S P)| exceeds this [MPa]
+  double              mech_rtol_between           = 0;                   // relative residual of the equilibria between output times, 0 = -mech_rtol [-]
   double              interval_initial            = 1.0;                 // first coupling interval [s]
   double              interval_max                = 600;                 // largest coupling interval [s]
   CouplingKind        coupling                    = COUPLING_TWO_WAY;
@@ -103,7 +104,7 @@ public:
 
 private:
   /// u_eq: displacement (3 per owned point) of the last equilibrium, null = the current state.
-  PetscErrorCode Equilibrate(double t, const double *u_eq = nullptr);
+  PetscErrorCode Equilibrate(double t, bool at_out, const double *u_eq = nullptr);
   /// Nonlocal dilatation theta of the owned points at the current u. Collective.
   PetscErrorCode OwnedDilatation(std::vector<double> *theta);
   /// After a flow interval ending at t: the fixed-stress passes (fs), the S P change since the last

@@ -60,10 +60,13 @@ public:
   /// Interrupt test polled every iteration; true on any rank ends the solve at the current
   /// iterate with MECH_INTERRUPTED (not an error). nullptr: never. Not collective.
   void SetInterrupt(std::function<bool()> test) { interrupt_ = std::move(test); }
+  /// Relative residual of the next solves (the options' -mech_rtol until set). Not collective.
+  void SetRtol(double rtol) { rtol_ = rtol; }
 
 protected:
   EquilibriumStats      stats_;
   std::function<bool()> interrupt_;
+  double                rtol_ = 0; // set by each solver's Setup from its options
 };
 
 } // namespace pdshrink

@@ -70,6 +70,13 @@ public:
   /// relaxation (and RelaxAndBreak) at the current iterate with reason MECH_INTERRUPTED, which is
   /// not an error. nullptr: never. Not collective.
   void SetInterrupt(std::function<bool()> test) { solver_->SetInterrupt(std::move(test)); }
+  /// Relative residual of the next relaxations (ADR, Newton and the Krylov tail); -mech_rtol until
+  /// set. Not collective.
+  void SetRtol(double rtol)
+  {
+    adr_.SetRtol(rtol);
+    newton_.SetRtol(rtol);
+  }
   /// The solver of Relax and RelaxAndBreak (nullptr: adaptive dynamic relaxation, the default).
   /// It must outlive its use here; its interrupt test is set by SetInterrupt. Not collective.
   void SetEquilibriumSolver(EquilibriumSolver *solver) { solver_ = solver ? solver : &adr_; }
