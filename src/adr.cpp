@@ -253,8 +253,21 @@ PetscErrorCode AdrSolver::Iterate(BondOperator &op, const MechLoad &load, BondBr
     }
     if (!first && !just_broke) c = AdrDamping(red[0], red[2]);
     just_broke = false;
-    if (opt_.monitor && (it % opt_.monitor_every == 0))
-      PetscCall(PetscPrintf(comm, "  %" PetscInt_FMT " ADR residual norm %14.12e, damping %g, pairs broken %" PetscInt64_FMT "\n", it, r, c, *n_broken));
+    if (opt_.monitor && (it % opt_.monitor_every == 0)) {
+      // Where the residual is: the points with a free force component above rtol and above
+      // 100 rtol x load (how local the remaining relaxation is).
+      PetscInt64 cnt[2] = {0, 0};
+      for (PetscInt i = 0; i < n; ++i) {
+        double m = 0;
+        for (int a = 0; a < 3; ++a)
+          if (!load.fixed[3 * i + a]) m = std::max(m, std::fabs(f[3 * i + a]));
+        cnt[0] += m > tol, cnt[1] += m > 100 * tol;
+      }
+      PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, cnt, 2, MPI_INT64_T, MPI_SUM, comm));
+      PetscCall(PetscPrintf(comm,
+                            "  %" PetscInt_FMT " ADR residual norm %14.12e, damping %g, pairs broken %" PetscInt64_FMT ", points above rtol %" PetscInt64_FMT ", above 100 rtol %" PetscInt64_FMT "\n",
+                            it, r, c, *n_broken, cnt[0], cnt[1]));
+    }
     if (use_tail && !tail_off && r > tol && r <= btol && it - last_break >= (PetscInt)opt_.adr_krylov_tail) {
       // The cascade has stopped: solve the rest with the Krylov solver of the current bonds, then
       // check the bonds at that state and restart the relaxation from it (v^{1/2} = F/(2 lambda)).
