@@ -258,7 +258,7 @@ PetscErrorCode TimeProcessOptions(MPI_Comm comm, TimeOptions *opt)
   RecordOption("time_", "outputs", OptionListText(opt->outputs.data(), opt->outputs.size())); // the whole list, given or default
   RecordOption("time_", "restart", opt->restart);                                             // -time_restart or its alias -restart
   PetscCall(CheckRange(comm, "-time_mech_dsp", opt->mech_dsp, "(0, inf)", "MPa"));
-  if (opt->mech_rtol_between != 0) PetscCall(CheckRange(comm, "-time_mech_rtol_between", opt->mech_rtol_between, "[1e-12, 1e-2]", "", "or 0"));
+  if (opt->mech_rtol_between != 0) PetscCall(CheckRange(comm, "-time_mech_rtol_between", opt->mech_rtol_between, "[1e-12, 1e-2]", "", "or 0 to use -mech_rtol everywhere"));
   PetscCall(CheckRange(comm, "-time_interval_initial", opt->interval_initial, "(0, inf)", "s"));
   PetscCall(CheckRange(comm, "-time_interval_max", opt->interval_max, "[0, inf)", "s"));
   PetscCheck(opt->interval_max >= opt->interval_initial, comm, PETSC_ERR_USER_INPUT, "-time_interval_max must be >= -time_interval_initial %g s, got %g", opt->interval_initial, opt->interval_max);
