@@ -10,8 +10,12 @@
 #     (-mech_break_mode during) the flow's round-off differences between rank counts decide which
 #     of two nearly critical bonds an unconverged iterate breaks first, so the crack paths differ
 #     like two realisations of one network: the built-in default scene (~31,700 broken bonds at
-#     300 s) agrees within 1 % in length, volume and width at 300 s (measured 0.28 %, 0.6 %,
-#     0.4 %), and within 10 % at 60 s while the network forms (~10,000 bonds, measured 4.6 %);
+#     300 s) agrees within 2.5 % in length, volume and width at 300 s, and within 10 % at 60 s
+#     while the network forms (~10,000 bonds). Measured: AVX-512 kernel 0.28 / 0.6 / 0.4 % at
+#     300 s and 4.6 % at 60 s; portable kernel (an AVX2 machine) 1.43 / 1.18 / 0.27 % at 300 s
+#     and 1.5 % at 60 s. The bound is the scale the rank count must stay under: another seed of
+#     the same scene moves length and volume by 2.7 % and 4 % at 300 s (README, "How much the
+#     numbers move");
 #     with relax/break passes (breaking only at equilibrium) the same bonds break on the
 #     gradient scene at 1 and 3 ranks;
 #  4. tools' pdcracks recomputes the same measures from the output file.
@@ -49,7 +53,7 @@ print("surface drying, first output: surface", first["surface_length_mm"], "near
 if not float(first["surface_length_mm"]) > 0 or float(first["internal_length_mm"]) > 0.05 * float(first["surface_length_mm"]):
     print("FAIL: damage must start at the drying surface"); bad += 1
 g = {np: rows(f"default{np}") for np in (1, 2, 3)}
-tol = [0.10, 0.01]  # per output time (60 s, 300 s), see the header
+tol = [0.10, 0.025]  # per output time (60 s, 300 s), see the header
 for k in range(len(g[1])):
     for key in ("length_mm", "volume_mm3", "width_mm"):
         ref = float(g[1][k][key])
