@@ -7,6 +7,8 @@
 #include "pdshrink/kernels_adr.h"
 #include "pdshrink/log.h"
 
+#include <Eigen/Dense>
+
 namespace pdshrink {
 
 namespace {
@@ -59,15 +61,33 @@ PetscErrorCode AdrSolver::Setup(const BondOperator &op, const MechOptions &opt)
   const auto    &bc     = op.Constants();
   const auto    &active = op.Active();
   // Fictitious mass: every mechanical bond, broken or not (psi not applied).
+  // With stiffness damping beta the step is stable for rho(Lambda^-1 K) < 4/(1 + 2 beta) (c = 0).
+  // x^T K x = sum_bonds s (e.(x_i - x_j))^2 <= 2 sum_i x_i^T D_i x_i, D_i = sum_j s_ij e e^T, so
+  // lambda_i >= (1 + 2 beta) SF/2 lambda_max(D_i) bounds rho by 4/((1 + 2 beta) SF). The spec's
+  // lambda meets it in the bulk for beta <= 0.25 (lambda_max(D) = sum s/3 on the full stencil).
+  const double beta = opt_.adr_stiffness_damping;
   lambda_.assign(n, 0.0);
+  PetscInt64 raised = 0;
   for (PetscInt i = 0; i < n; ++i) {
-    double lam = 0;
+    double          lam = 0;
+    Eigen::Matrix3d D   = Eigen::Matrix3d::Zero();
     op.ForEachBond(i, [&](int32_t b, int32_t db) {
-      const auto &e = st[op.StencilIndex()[b]];
-      lam += FictitiousMassTerm(bc.c[op.Class()[b]], (double)op.SurfaceFactor(b, db), dom.volume, e.beta, e.length);
+      const auto  &e = st[op.StencilIndex()[b]];
+      const double s = FictitiousMassTerm(bc.c[op.Class()[b]], (double)op.SurfaceFactor(b, db), dom.volume, e.beta, e.length);
+      lam += s;
+      if (beta > 0) {
+        const Eigen::Vector3d dir = Eigen::Vector3d(e.d[0], e.d[1], e.d[2]).normalized();
+        D += s * dir * dir.transpose();
+      }
     });
     lambda_[i] = 0.25 * opt_.sf * lam;
+    if (beta > 0) {
+      const double need = (1 + 2 * beta) * 0.5 * opt_.sf * Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(D, Eigen::EigenvaluesOnly).eigenvalues().maxCoeff();
+      if (need > lambda_[i]) lambda_[i] = need, ++raised;
+    }
   }
+  PetscCallMPI(MPI_Allreduce(&raised, &n_raised_, 1, MPI_INT64_T, MPI_SUM, op.Comm()));
+  f_step_.assign(beta > 0 ? 3 * (size_t)n : 0, 0.0);
   f_prev_.assign(3 * (size_t)n, 0.0);
   v_.assign(3 * (size_t)n, 0.0);
   u_save_.assign(3 * (size_t)n, 0.0);
@@ -202,6 +222,7 @@ PetscErrorCode AdrSolver::Iterate(BondOperator &op, const MechLoad &load, BondBr
   PetscCall(op.Evaluate(body));
   const double  tol = rtol_ * stats_.load, btol = opt_.break_rtol * stats_.load;
   const double *X          = op.Dom().x.data();
+  const size_t  nd3        = 3 * (size_t)n;
   double        c          = 0;
   bool          just_broke = false; // f_prev_ is from the old bond set: keep c for one iteration
   bool          first      = true;  // no velocity step taken yet
@@ -252,7 +273,8 @@ PetscErrorCode AdrSolver::Iterate(BondOperator &op, const MechLoad &load, BondBr
       break;
     }
     if (!first && !just_broke) c = AdrDamping(red[0], red[2]);
-    just_broke = false;
+    const bool same_bonds = !just_broke; // f_prev_ is of the current bond set
+    just_broke            = false;
     if (opt_.monitor && (it % opt_.monitor_every == 0)) {
       // Where the residual is: the points with a free force component above rtol and above
       // 100 rtol x load (how local the remaining relaxation is).
@@ -326,11 +348,18 @@ PetscErrorCode AdrSolver::Iterate(BondOperator &op, const MechLoad &load, BondBr
     // Velocity update (Kilic & Madenci 2010, Dt = 1); v^{1/2} = F^0/(2 lambda) at every start.
     // Free specimen: the rigid moments of the new v are summed in the same pass, and removing
     // them is fused with u += v (the same arithmetic as ProjectRigid, so the same bits).
-    const double a = first ? 0.0 : (2 - c) / (2 + c), b = first ? 0.0 : 2 / (2 + c);
-    double       acc[12] = {0};
+    const double  a = first ? 0.0 : (2 - c) / (2 + c), b = first ? 0.0 : 2 / (2 + c);
+    double        acc[12] = {0};
+    const double *f_drive = f.data();
+    if (!f_step_.empty() && !first && same_bonds) {
+      // Stiffness-proportional damping: -beta K v^{n-1/2} = beta (F^n - F^{n-1}) (Dt = 1).
+      const double beta = opt_.adr_stiffness_damping;
+      for (size_t k = 0; k < nd3; ++k) f_step_[k] = f[k] + beta * (f[k] - f_prev_[k]);
+      f_drive = f_step_.data();
+    }
     {
       AdrLaneSums<6> S; // 0-2 sum v, 3-5 sum r x v
-      AdrVelocityStep((int32_t)n, first, a, b, f.data(), lambda_.data(), load.fixed.data(), op.Active().data(), fmask_.data(), amask_.data(), X, xbar_, rigid, v_.data(), u4, &S);
+      AdrVelocityStep((int32_t)n, first, a, b, f_drive, lambda_.data(), load.fixed.data(), op.Active().data(), fmask_.data(), amask_.data(), X, xbar_, rigid, v_.data(), u4, &S);
       for (int q = 0; q < 6; ++q) S.Total(q, &acc[2 * q], &acc[2 * q + 1]);
     }
     if (rigid) {

@@ -81,6 +81,10 @@ PetscErrorCode MechProcessOptions(MPI_Comm comm, MechOptions *o)
   PetscCall(PetscOptionsReal("-newton_rebuild",
                              "newton: rebuild the preconditioner after breaking once a Krylov solve takes this many times the iterations of the first solve after the last build [-], >= 1", "",
                              o->newton_rebuild, &o->newton_rebuild, nullptr));
+  PetscCall(PetscOptionsReal("-adr_stiffness_damping",
+                             "ADR: stiffness-proportional damping beta: the velocity step takes F^n + beta (F^n - F^{n-1}) (= F - beta K v), which damps the fast modes that breaking excites "
+                             "while the slow ones keep the adaptive damping; the fictitious mass is raised where needed to keep the step stable (0: the ADR of record) [-], [0, 1]",
+                             "", o->adr_stiffness_damping, &o->adr_stiffness_damping, nullptr));
   PetscCall(PetscOptionsReal("-adr_krylov_tail",
                              "ADR with breaking during: once the residual is below -mech_break_rtol x load and no bond broke for this many iterations, solve the rest of the equilibrium with the "
                              "Newton-Krylov solver of the current bonds, then check the bonds (0: never) [-], >= 0",
@@ -95,6 +99,7 @@ PetscErrorCode MechProcessOptions(MPI_Comm comm, MechOptions *o)
   PetscCall(CheckRange(comm, "-mech_newton_ksp_max_it", (double)o->newton_ksp_max_it, "[1, inf)"));
   PetscCall(CheckRange(comm, "-mech_newton_rebuild", o->newton_rebuild, "[1, inf)"));
   PetscCall(CheckRange(comm, "-mech_adr_krylov_tail", o->adr_krylov_tail, "[0, inf)"));
+  PetscCall(CheckRange(comm, "-mech_adr_stiffness_damping", o->adr_stiffness_damping, "[0, 1]"));
   PetscCall(CheckRange(comm, "-mech_rtol", o->rtol, "[1e-12, 1)", "", "below 1e-12 the residual cannot fall under its round-off"));
   PetscCall(CheckRange(comm, "-mech_max_it", (double)o->max_it, "[1, inf)"));
   PetscCall(CheckRange(comm, "-mech_sf", o->sf, "[1.02, 100]", "", "below 1.02 ADR is unstable"));

@@ -6,6 +6,10 @@
 ///   v^{n+1/2} = [(2 - c^n) v^{n-1/2} + 2 F^n/lambda]/(2 + c^n),  u^{n+1} = u^n + v^{n+1/2}
 ///   c^n = 2 sqrt(u K u / u u),  K_k = -(F^n_k - F^{n-1}_k)/(lambda_k v^{n-1/2}_k)   (dofs with v != 0)
 ///
+/// With -mech_adr_stiffness_damping beta > 0 the step takes F^n + beta (F^n - F^{n-1}) for F^n
+/// (stiffness-proportional damping, -beta K v^{n-1/2}; not after a change of the bond set), and
+/// lambda_i is raised to (1 + 2 beta) SF/2 lambda_max(sum_j s_ij e_ij e_ij^T) where that is larger,
+/// so that rho(Lambda^-1 K) <= 4/((1 + 2 beta) SF): the step stays stable (docs/model.md §3.6).
 /// Converged when max_k |F_k| (free dofs) <= rtol max_k |F_k(u_ref)| at two successive iterates
 /// (or at the start), u_ref = the prescribed displacements and zero elsewhere. A load that is
 /// exactly zero (MechLoad::IsZero) converges at once to u = u_ref (MECH_CONVERGED_ZERO_LOAD).
@@ -28,6 +32,8 @@ public:
   PetscErrorCode Equilibrate(BondOperator &op, const MechLoad &load, BondBreaking *breaking, PetscInt64 *n_broken) override;
   /// The Krylov solver of the tails (-mech_adr_krylov_tail); nullptr: none. Not collective.
   void SetTailSolver(NewtonSolver *tail) { tail_ = tail; }
+  /// Points whose fictitious mass -mech_adr_stiffness_damping raised above the spec's (all ranks).
+  PetscInt64 NumRaisedMass() const { return n_raised_; }
 
 private:
   PetscErrorCode Iterate(BondOperator &op, const MechLoad &load, BondBreaking *breaking, bool rigid, PetscInt64 *n_broken);
@@ -36,10 +42,11 @@ private:
 
   MechOptions          opt_;
   NewtonSolver        *tail_ = nullptr;
-  std::vector<double>  lambda_, v_, f_prev_, u_save_;
-  std::vector<uint8_t> fmask_, amask_; // lane masks of free dofs and active points (AdrLaneMasks)
+  std::vector<double>  lambda_, v_, f_prev_, u_save_, f_step_; // f_step_: F + beta (F - F_prev)
+  std::vector<uint8_t> fmask_, amask_;                         // lane masks of free dofs and active points (AdrLaneMasks)
   double               xbar_[3] = {0, 0, 0}, jinv_[9] = {0};
   PetscInt64           n_active_ = 0;
+  PetscInt64           n_raised_ = 0; // points whose lambda the stiffness damping raised (all ranks)
 };
 
 } // namespace pdshrink

@@ -59,6 +59,7 @@ struct MechOptions {
   MechKernel     kernel                 = MECH_KERNEL_BOTH_ENDS;
   MechSolverType solver                 = MECH_SOLVER_ADR;
   MechPmat       newton_pmat            = MECH_PMAT_NONE;
+  double         adr_stiffness_damping  = 0;     // ADR: stiffness-proportional damping beta, F + beta (F^n - F^{n-1}) drives the step (0: the spec's ADR) [-], [0, 1]
   double         adr_krylov_tail        = 0;     // ADR: Krylov-solve the tail once no bond broke for this many iterations x 100 below break_rtol (0: never) [-]
   double         newton_eta             = 1e-3;  // smallest Krylov relative tolerance per Newton step [-], (0, 0.1]
   PetscInt       newton_max_it          = 50;    // Newton steps per equilibrium [-], >= 1

@@ -77,6 +77,8 @@ public:
     adr_.SetRtol(rtol);
     newton_.SetRtol(rtol);
   }
+  /// Points whose ADR fictitious mass -mech_adr_stiffness_damping raised (all ranks). Not collective.
+  PetscInt64 NumRaisedMass() const { return adr_.NumRaisedMass(); }
   /// The solver of Relax and RelaxAndBreak (nullptr: adaptive dynamic relaxation, the default).
   /// It must outlive its use here; its interrupt test is set by SetInterrupt. Not collective.
   void SetEquilibriumSolver(EquilibriumSolver *solver) { solver_ = solver ? solver : &adr_; }

@@ -41,6 +41,7 @@ pdshrink_error_case(bad_fixed_stress_rtol 2 "-time_fixed_stress_rtol must lie in
 pdshrink_error_case(bad_mech_solver 2 "Unknown option foo for -mech_solver" -mech_solver foo)
 pdshrink_error_case(bad_newton_eta 2 "-mech_newton_eta must lie in \\(0, 0.1\\], got 0.5" -mech_newton_eta 0.5)
 pdshrink_error_case(bad_krylov_tail 2 "-mech_adr_krylov_tail must be >= 0, got -1" -mech_adr_krylov_tail -1)
+pdshrink_error_case(bad_stiffness_damping 2 "-mech_adr_stiffness_damping must lie in \\[0, 1\\], got 2" -mech_adr_stiffness_damping 2)
 pdshrink_error_case(newton_during 2 "-mech_solver newton breaks bonds at equilibrium only" -mech_solver newton -mech_break_mode during)
 pdshrink_error_case(bad_fixed_stress_K 2 "-time_fixed_stress_K must be >= 0 MPa, got -5" -time_fixed_stress_K -5)
 pdshrink_error_case(fixed_stress_one_way 2 "-time_fixed_stress_its 3 iterates the two-way split: it needs -time_coupling two_way" -time_fixed_stress_its 3 -time_coupling one_way -geom_diameter 4 -geom_height 4 -geom_dx 0.5 -meso_none)

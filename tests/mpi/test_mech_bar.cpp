@@ -17,14 +17,15 @@ struct BarResult {
   PetscInt iterations = 0;
 };
 
-PetscErrorCode PullBar(double length, double side, double dx, bool surface, double sigma, BarResult *res)
+PetscErrorCode PullBar(double length, double side, double dx, bool surface, double sigma, BarResult *res, double beta = 0)
 {
   PetscFunctionBeginUser;
   Domain d;
   PetscCall(mechtest::BuildBox(PETSC_COMM_WORLD, length, side, side, dx, 0, surface, nullptr, &d));
   Materials   mat;
   MechOptions opt;
-  opt.rtol = 1e-7;
+  opt.rtol                  = 1e-7;
+  opt.adr_stiffness_damping = beta;
   Mechanics mech;
   PetscCall(mech.Setup(d, mat, opt));
   // End slabs of thickness delta carry the traction sigma as a body-force density.
@@ -95,4 +96,23 @@ TEST(MechBar, UniaxialTensionAgainstE100)
     EXPECT_LE(std::fabs(inf), 0.5 * std::fabs(corr));
   }
   for (int is = 0; is < 2; ++is) EXPECT_LT(2 * std::fabs(err[is][1]), std::fabs(err[is][0]));
+}
+
+// The stiffness-damped ADR (-mech_adr_stiffness_damping) has the same fixed point: the same E_eff
+// as the spec's ADR within 1e-5 (both stop at 1e-7 of the load, a displacement error of ~1e-6 of
+// the bar's extension, so the fitted slope agrees to that order; 1e-5 leaves a factor 10), and the
+// mid-plane force carries the load as above. beta 0.1 (recommended) and 1 (every mass raised).
+TEST(MechBar, StiffnessDampedAdrGivesTheSameBar)
+{
+  const double E = 15000, dx = 0.2, L = 8.0, side = 1.2, sigma = 1.0;
+  BarResult    r0;
+  ASSERT_EQ(PullBar(L, side, dx, true, sigma, &r0), 0);
+  for (double beta : {0.1, 1.0}) {
+    BarResult r;
+    ASSERT_EQ(PullBar(L, side, dx, true, sigma, &r, beta), 0);
+    PetscPrintf(PETSC_COMM_WORLD, "  beta %g: E_eff %.4f E against %.4f E (relative %.2e), %d against %d ADR iterations\n", beta, r.E_eff / E, r0.E_eff / E, r.E_eff / r0.E_eff - 1, (int)r.iterations,
+                (int)r0.iterations);
+    EXPECT_NEAR(r.E_eff / r0.E_eff, 1.0, 1e-5);
+    EXPECT_NEAR(r.plane_force, r.applied, 1e-3 * r.applied);
+  }
 }

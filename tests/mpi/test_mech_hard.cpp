@@ -47,11 +47,12 @@ TEST(MechHard, StiffnessContrast100Converges)
 }
 
 // Breaking strategies: relax/break passes, breaking on the ADR iterate with a separate check
-// sweep, and with the test fused into the force sweep (the default).
+// sweep, and with the test fused into the force sweep (the default), also with -mech_adr_stiffness_damping.
 struct BreakVariant {
   MechBreakMode mode;
   bool          fused;
   const char   *name;
+  double        beta = 0; // -mech_adr_stiffness_damping
 };
 class Avalanche : public ::testing::TestWithParam<BreakVariant> {};
 
@@ -61,9 +62,10 @@ TEST_P(Avalanche, BreaksMostBondsAndStops)
   ASSERT_EQ(mechtest::BuildBox(PETSC_COMM_WORLD, 2.4, 1.2, 1.2, 0.2, 0, true, nullptr, &d), 0);
   Materials   mat;
   MechOptions opt;
-  opt.rtol        = 1e-5;
-  opt.break_mode  = GetParam().mode;
-  opt.break_fused = GetParam().fused ? PETSC_TRUE : PETSC_FALSE;
+  opt.rtol                  = 1e-5;
+  opt.break_mode            = GetParam().mode;
+  opt.break_fused           = GetParam().fused ? PETSC_TRUE : PETSC_FALSE;
+  opt.adr_stiffness_damping = GetParam().beta;
   Mechanics mech;
   ASSERT_EQ(mech.Setup(d, mat, opt), 0);
   // Shrinkage 6 s0 restrained by clamped end slabs: nearly every bond is over-stretched at once.
@@ -94,7 +96,7 @@ TEST_P(Avalanche, BreaksMostBondsAndStops)
 
 INSTANTIATE_TEST_SUITE_P(MechHard, Avalanche,
                          ::testing::Values(BreakVariant{MECH_BREAK_PASSES, false, "passes"}, BreakVariant{MECH_BREAK_DURING, false, "during_separate"},
-                                           BreakVariant{MECH_BREAK_DURING, true, "during_fused"}),
+                                           BreakVariant{MECH_BREAK_DURING, true, "during_fused"}, BreakVariant{MECH_BREAK_DURING, true, "during_fused_stiffness_damped", 0.1}),
                          [](const ::testing::TestParamInfo<BreakVariant> &i) { return std::string(i.param.name); });
 
 TEST(MechHard, ErrorsAreCollectiveAndClear)
