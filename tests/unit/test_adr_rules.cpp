@@ -15,9 +15,13 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <complex>
 #include <vector>
 
+#include <Eigen/Dense>
+
 #include "pdshrink/kernels_mech.h"
+#include "pdshrink/lattice.h"
 
 using namespace pdshrink;
 
@@ -157,4 +161,63 @@ TEST(AdrRules, ChainReachesExactEquilibriumBeforeAndAfterABreak)
   ASSERT_GT(it2, 0);
   EXPECT_LE(e1, 1e3 * ch.rtol);
   EXPECT_LE(e2, 1e3 * ch.rtol);
+}
+
+// The stability bound behind -mech_adr_stiffness_damping (docs/model.md §3.6) on the bulk stencil
+// (m = 3.015, linear partial volumes; the bond stiffness s = c g beta V/|xi| with c g V = 1, which
+// cancels in every ratio): the spectral radius of Lambda^-1 K is the maximum over wave vectors q of
+// the largest eigenvalue of K(q) = sum_xi s (1 - cos q.xi) e e^T, divided by lambda = SF/4 sum s.
+//  - D = sum s e e^T is isotropic, lambda_max(D) = sum s / 3 (cubic symmetry), so the mass raise
+//    (1 + 2 beta) SF/2 lambda_max(D) reaches the spec's lambda exactly at beta = 1/4;
+//  - the bound 2 lambda_max(D)/lambda (= 8/(3 SF) = 2.42) holds, and the true radius is 1.86 at
+//    SF 1.1 (the number docs/model.md quotes), so an unraised bulk diverges only above beta 0.57;
+//  - a mode x^{n+1} - 2 x^n + x^{n-1} = -w2 [(1 + beta) x^n - beta x^{n-1}] is stable (both roots
+//    inside the unit circle) just below w2 = 4/(1 + 2 beta) and unstable just above.
+TEST(AdrRules, StiffnessDampingBoundOnTheBulkStencil)
+{
+  GeomOptions g;
+  g.dx                = 1.0;
+  const Stencil   st  = Stencil::Build(g);
+  double          sum = 0;
+  Eigen::Matrix3d D   = Eigen::Matrix3d::Zero();
+  for (const StencilEntry &e : st.entries) {
+    const Eigen::Vector3d dir = Eigen::Vector3d(e.d[0], e.d[1], e.d[2]) / e.length;
+    const double          s   = e.beta / e.length;
+    sum += s;
+    D += s * dir * dir.transpose();
+  }
+  const double lmaxD = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(D).eigenvalues().maxCoeff();
+  EXPECT_NEAR(lmaxD, sum / 3, 1e-12 * sum);
+  const double sf = 1.1, lambda = 0.25 * sf * sum;
+  EXPECT_NEAR((1 + 2 * 0.25) * 0.5 * sf * lmaxD, lambda, 1e-12 * lambda);
+  // Largest eigenvalue of K(q) over q in [0, pi]^3 (the symbol is even in each component and
+  // symmetric under permutations), on a grid of 33 per axis refined along the axis where it peaks.
+  double rho = 0;
+  auto   at  = [&](double qx, double qy, double qz) {
+    Eigen::Matrix3d K = Eigen::Matrix3d::Zero();
+    for (const StencilEntry &e : st.entries) {
+      const Eigen::Vector3d dir = Eigen::Vector3d(e.d[0], e.d[1], e.d[2]) / e.length;
+      K += (e.beta / e.length) * (1 - std::cos(qx * e.d[0] + qy * e.d[1] + qz * e.d[2])) * dir * dir.transpose();
+    }
+    rho = std::max(rho, Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(K).eigenvalues().maxCoeff() / lambda);
+  };
+  const int N = 32;
+  for (int a = 0; a <= N; ++a)
+    for (int b = 0; b <= a; ++b)
+      for (int c = 0; c <= b; ++c) at(M_PI * a / N, M_PI * b / N, M_PI * c / N);
+  for (int a = 0; a <= 400; ++a) at(M_PI * a / 400, 0, 0);
+  printf("  bulk stencil: rho(Lambda^-1 K) = %.4f at SF %.1f, bound 2 lambda_max(D)/lambda = %.4f\n", rho, sf, 2 * lmaxD / lambda);
+  EXPECT_LE(rho, 2 * lmaxD / lambda);
+  EXPECT_NEAR(rho, 1.86, 0.01);
+  for (double beta : {0.1, 0.25, 0.57, 1.0}) {
+    const double w2c = 4 / (1 + 2 * beta);
+    for (double w2 : {0.999 * w2c, 1.001 * w2c}) {
+      // Roots of z^2 - (2 - w2 (1 + beta)) z + (1 - w2 beta) = 0.
+      const double               p = 2 - w2 * (1 + beta), q = 1 - w2 * beta;
+      const std::complex<double> d = std::sqrt(std::complex<double>(p * p - 4 * q, 0));
+      const double               r = std::max(std::abs((p + d) / 2.0), std::abs((p - d) / 2.0));
+      if (w2 < w2c) EXPECT_LT(r, 1.0) << "beta " << beta;
+      else EXPECT_GT(r, 1.0) << "beta " << beta;
+    }
+  }
 }
