@@ -139,11 +139,12 @@ TEST(MechHygral, AdrFromZeroReachesExactField)
 }
 
 // Stiffness-proportional damping (-mech_adr_stiffness_damping beta) leaves the fixed point alone:
-// the same exact field within the same 10 rtol. beta = 1 is the hard case: with the spec's lambda
+// the exact field within 10 rtol at beta 0.1. beta = 1 is the hard case: with the spec's lambda
 // the bulk has rho(Lambda^-1 K) = 1.86 (SF 1.1, from the lattice's Fourier symbol), above the
-// 4/(1 + 2 beta) = 1.33 the damped step needs, so it converges only because every point's lambda is
-// raised to (1 + 2 beta) SF/2 lambda_max(D_i) (without the raise it diverges: checked by hand); at beta = 0.1 the spec's lambda already suffices in
-// the bulk (raised only where the stencil is cut: fewer points than at beta = 1).
+// 4/(1 + 2 beta) = 1.33 the damped step needs, so it converges only because every point's lambda
+// is raised to (1 + 2 beta) SF/2 lambda_max(D_i) (without the raise it diverges: checked by hand).
+// At beta = 0.1 the spec's lambda already suffices in the bulk (raised only where the stencil is
+// cut: fewer points than at beta = 1).
 TEST(MechHygral, StiffnessDampedAdrReachesExactField)
 {
   const double rtol = 1e-8;

@@ -176,15 +176,21 @@ TEST(AdrRules, ChainReachesExactEquilibriumBeforeAndAfterABreak)
 TEST(AdrRules, StiffnessDampingBoundOnTheBulkStencil)
 {
   GeomOptions g;
-  g.dx                = 1.0;
-  const Stencil   st  = Stencil::Build(g);
-  double          sum = 0;
-  Eigen::Matrix3d D   = Eigen::Matrix3d::Zero();
-  for (const StencilEntry &e : st.entries) {
-    const Eigen::Vector3d dir = Eigen::Vector3d(e.d[0], e.d[1], e.d[2]) / e.length;
-    const double          s   = e.beta / e.length;
-    sum += s;
-    D += s * dir * dir.transpose();
+  g.dx = 1.0;
+  struct Bond {
+    Eigen::Vector3d d;  // integer offset
+    double          s;  // stiffness beta/|xi|
+    Eigen::Matrix3d ee; // e e^T
+  };
+  std::vector<Bond> bonds;
+  double            sum = 0;
+  Eigen::Matrix3d   D   = Eigen::Matrix3d::Zero();
+  for (const StencilEntry &e : Stencil::Build(g).entries) {
+    const Eigen::Vector3d d(e.d[0], e.d[1], e.d[2]);
+    const Eigen::Vector3d dir = d / e.length;
+    bonds.push_back({d, e.beta / e.length, dir * dir.transpose()});
+    sum += bonds.back().s;
+    D += bonds.back().s * bonds.back().ee;
   }
   const double lmaxD = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(D).eigenvalues().maxCoeff();
   EXPECT_NEAR(lmaxD, sum / 3, 1e-12 * sum);
@@ -194,11 +200,9 @@ TEST(AdrRules, StiffnessDampingBoundOnTheBulkStencil)
   // symmetric under permutations), on a grid of 33 per axis refined along the axis where it peaks.
   double rho = 0;
   auto   at  = [&](double qx, double qy, double qz) {
-    Eigen::Matrix3d K = Eigen::Matrix3d::Zero();
-    for (const StencilEntry &e : st.entries) {
-      const Eigen::Vector3d dir = Eigen::Vector3d(e.d[0], e.d[1], e.d[2]) / e.length;
-      K += (e.beta / e.length) * (1 - std::cos(qx * e.d[0] + qy * e.d[1] + qz * e.d[2])) * dir * dir.transpose();
-    }
+    const Eigen::Vector3d q(qx, qy, qz);
+    Eigen::Matrix3d       K = Eigen::Matrix3d::Zero();
+    for (const Bond &b : bonds) K += b.s * (1 - std::cos(q.dot(b.d))) * b.ee;
     rho = std::max(rho, Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(K).eigenvalues().maxCoeff() / lambda);
   };
   const int N = 32;
@@ -208,7 +212,7 @@ TEST(AdrRules, StiffnessDampingBoundOnTheBulkStencil)
   for (int a = 0; a <= 400; ++a) at(M_PI * a / 400, 0, 0);
   printf("  bulk stencil: rho(Lambda^-1 K) = %.4f at SF %.1f, bound 2 lambda_max(D)/lambda = %.4f\n", rho, sf, 2 * lmaxD / lambda);
   EXPECT_LE(rho, 2 * lmaxD / lambda);
-  EXPECT_NEAR(rho, 1.86, 0.01);
+  EXPECT_NEAR(rho, 1.86, 0.01); // independent: the symbol evaluated in numpy gave 1.8616; 0.01 = the quoted digits
   for (double beta : {0.1, 0.25, 0.57, 1.0}) {
     const double w2c = 4 / (1 + 2 * beta);
     for (double w2 : {0.999 * w2c, 1.001 * w2c}) {
