@@ -68,7 +68,7 @@ PetscErrorCode BondOperator::Setup(const Domain &dom, const Materials &mat, cons
       const int     s   = dom.bond_stencil[b];
       const uint8_t cls = fl & BOND_CLASS_MASK;
       const bool    brk = fl & BOND_BROKEN;
-      const double  g   = gkept.empty() ? (double)dom.g_mech[b] : gkept[b];
+      const double  g   = gkept.empty() ? (double)dom.MechCorrection(i, b) : gkept[b];
       partner_.push_back(dom.bond_partner[b]);
       stencil_.push_back((uint8_t)s);
       cls_.push_back(cls);
@@ -159,7 +159,7 @@ PetscErrorCode BondOperator::KeptSurfaceCorrection(std::vector<double> *g) const
         const double n = e.d[a] * d.dx / e.length, gb = 0.5 * (la[3 * i + a] + la[3 * q + a]);
         s += (n / gb) * (n / gb);
       }
-      (*g)[b] = (float)(1.0 / std::sqrt(s)); // rounded like Domain::g_mech
+      (*g)[b] = (float)(1.0 / std::sqrt(s)); // rounded like Domain::MechCorrection
     }
   PetscCall(VecRestoreArrayRead(lv, &la));
   PetscCall(VecGhostRestoreLocalForm(gv, &lv));

@@ -26,7 +26,7 @@ void BondBreaking::MarkBroken(BondOperator &op, int32_t b)
   const double   V = d.volume;
   const uint8_t  c = op.Class()[b];
   const PetscInt i = op.RowOf(b);
-  const float    g = op.SurfaceFactor(b, op.DomainBondOf(i, b));
+  const float    g = op.SurfaceFactor(i, b, op.DomainBondOf(i, b));
   op.ZeroBond(i, b);
   const double wg = CriticalBondEnergy(op.Constants().c[c], g, op.Constants().s0[c], e.length) * V * V * e.beta;
   broken_energy_[0] += wg;

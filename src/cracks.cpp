@@ -85,7 +85,7 @@ PetscErrorCode MeasureCracks(const Domain &d, const uint8_t *broken, const doubl
       // Each pair once: owned pairs from the smaller local index, cross-rank pairs from the smaller global index.
       const PetscInt gl = d.rstart + l, gq = q < d.n_owned ? d.rstart + q : d.ghosts[q - d.n_owned];
       if (gq < gl) continue;
-      const double w    = (double)d.g_mech[b] * d.volume * d.volume * e.beta;
+      const double w    = (double)d.MechCorrection(l, b) * d.volume * d.volume * e.beta;
       double       open = 0;
       if (u) {
         const double xi[3] = {e.d[0] * d.dx, e.d[1] * d.dx, e.d[2] * d.dx};

@@ -250,7 +250,6 @@ PetscErrorCode Domain::BuildBonds(const PhaseFunction *phases)
   n_bonds_mech         = glob[3] / 2;
   n_bonds_flow         = glob[4] / 2;
   cut_pairs            = glob[5] / 2;
-  g_mech.assign(bond_partner.size(), 1.0f);
   PetscCall(PetscLogEventEnd(g_log.bond_build, 0, 0, 0, 0));
   PetscFunctionReturn(0);
 }
@@ -265,7 +264,7 @@ PetscErrorCode Domain::CreateGhostVec(PetscInt bs, Vec *v) const
 PetscErrorCode Domain::SurfaceCorrection()
 {
   PetscFunctionBeginUser;
-  gf_point_.clear(), unit_.clear();
+  gm_point_.clear(), gf_point_.clear(), unit_.clear();
   if (!geom.surface_corr) PetscFunctionReturn(0);
   PetscCall(PetscLogEventBegin(g_log.surface_correction, 0, 0, 0, 0));
   // Energy method (Madenci & Oterkus): mechanics under u = eps x_a e_a gives a bond energy
@@ -327,20 +326,9 @@ PetscErrorCode Domain::SurfaceCorrection()
   const PetscScalar *am, *af;
   PetscCall(VecGetArrayRead(lm, &am));
   PetscCall(VecGetArrayRead(lf, &af));
-  for (PetscInt l = 0; l < n_owned; ++l)
-    for (int32_t b = bond_start[l]; b < bond_start[l + 1]; ++b) {
-      const int32_t q  = bond_partner[b];
-      const int     s  = bond_stencil[b];
-      double        sm = 0;
-      for (int a = 0; a < 3; ++a) {
-        const double n  = nrm[3 * s + a];
-        const double bm = 0.5 * (am[3 * l + a] + am[3 * q + a]);
-        sm += (n / bm) * (n / bm);
-      }
-      g_mech[b] = (bond_flags[b] & BOND_MECH) ? (float)(1.0 / std::sqrt(sm)) : 1.0f;
-    }
-  // The flow's factor per bond comes from the per-point factors on demand (FlowCorrection).
+  // The factor per bond comes from the per-point factors on demand (MechCorrection, FlowCorrection).
   const PetscInt nloc = n_owned + n_ghost;
+  gm_point_.assign(am, am + 3 * (size_t)nloc);
   gf_point_.assign(af, af + 3 * (size_t)nloc);
   unit_ = nrm;
   PetscCall(VecRestoreArrayRead(lm, &am));
@@ -353,7 +341,7 @@ PetscErrorCode Domain::SurfaceCorrection()
   PetscFunctionReturn(0);
 }
 
-float Domain::FlowCorrectionOf(const double *fi, const double *fj, const double *n)
+float Domain::CorrectionOf(const double *fi, const double *fj, const double *n)
 {
   double sf = 0;
   for (int a = 0; a < 3; ++a) {

@@ -393,7 +393,7 @@ PetscErrorCode Mechanics::StrainEnergy(double *W) const
       const auto  &e = dom_->stencil.entries[stencil[b]];
       double       r;
       const double ms = BondMechanicalStretch(op_.Table(stencil[b]), &u4[4 * i], &u4[4 * (size_t)partner[b]], &r);
-      DDAdd(&acc[0], &acc[1], 0.5 * BondEnergy(op_.Constants().c[cls[b]], op_.SurfaceFactor(b, db), ms, e.length, !op_.Broken(b)) * V * V * e.beta);
+      DDAdd(&acc[0], &acc[1], 0.5 * BondEnergy(op_.Constants().c[cls[b]], op_.SurfaceFactor(i, b, db), ms, e.length, !op_.Broken(b)) * V * V * e.beta);
     });
   PetscCall(DDAllreduce(comm_, acc, 1));
   *W = acc[0];

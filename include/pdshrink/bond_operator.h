@@ -58,9 +58,9 @@ public:
   const uint8_t *StencilIndex() const { return stencil_.data(); }
   const uint8_t *Class() const { return cls_.data(); }
   const float   *Coefficient() const { return k_.data(); }
-  /// g of CSR bond b, whose bond in the Domain's CSR is db (ForEachBond, DomainBondOf): the Domain's
-  /// g_mech, or for a cut body (Setup's keep) its own.
-  float SurfaceFactor(int32_t b, int32_t db) const { return g_.empty() ? dom_->g_mech[db] : g_[b]; }
+  /// g of CSR bond b of row i, whose bond in the Domain's CSR is db (ForEachBond, DomainBondOf): the
+  /// Domain's MechCorrection, or for a cut body (Setup's keep) its own.
+  float SurfaceFactor(PetscInt i, int32_t b, int32_t db) const { return g_.empty() ? dom_->MechCorrection(i, db) : g_[b]; }
   /// f(b, db) for the CSR bonds b of owned row i in order, with their bonds db in the Domain's CSR
   /// (the mechanical bonds are the Domain's MECH bonds of the row between kept points, in order).
   template <class F> void ForEachBond(PetscInt i, F &&f) const
@@ -122,7 +122,7 @@ private:
   std::vector<int32_t> start_, partner_;
   std::vector<uint8_t> stencil_, cls_;
   std::vector<float>   k_;    // 0 = broken
-  std::vector<float>   g_;    // per CSR bond for a cut body with its own surface correction, else empty (the Domain's g_mech)
+  std::vector<float>   g_;    // per CSR bond for a cut body with its own surface correction, else empty (the Domain's MechCorrection)
   std::vector<uint8_t> kept_; // per local point for a cut body (Setup's keep), else empty (all kept)
   // Half CSR (partner > i) for the once-per-pair kernel.
   std::vector<int32_t> hstart_, hpartner_, hbond_;

@@ -65,7 +65,15 @@ public:
   std::vector<int32_t> bond_partner;
   std::vector<uint8_t> bond_stencil;
   std::vector<uint8_t> bond_flags;
-  std::vector<float>   g_mech; // mechanical surface correction per bond (1 without correction)
+
+  /// Mechanical surface correction of bond b of owned point l (1 without correction or on a bond
+  /// that is not MECH): computed from two per-point factors like FlowCorrection, so the Domain
+  /// stores no per-bond array for it. Not collective.
+  float MechCorrection(PetscInt l, int32_t b) const
+  {
+    if (gm_point_.empty() || !(bond_flags[b] & BOND_MECH)) return 1.0f;
+    return CorrectionOf(&gm_point_[3 * (size_t)l], &gm_point_[3 * (size_t)bond_partner[b]], &unit_[3 * (size_t)bond_stencil[b]]);
+  }
 
   /// Flow surface correction of bond b of owned point l (1 without correction or on a bond that
   /// is not FLOW): computed from two per-point factors, so the Domain stores no per-bond array for
@@ -73,7 +81,7 @@ public:
   float FlowCorrection(PetscInt l, int32_t b) const
   {
     if (gf_point_.empty() || !(bond_flags[b] & BOND_FLOW)) return 1.0f;
-    return FlowCorrectionOf(&gf_point_[3 * (size_t)l], &gf_point_[3 * (size_t)bond_partner[b]], &unit_[3 * (size_t)bond_stencil[b]]);
+    return CorrectionOf(&gf_point_[3 * (size_t)l], &gf_point_[3 * (size_t)bond_partner[b]], &unit_[3 * (size_t)bond_stencil[b]]);
   }
 
   // Counts (global, for reports and tests).
@@ -85,8 +93,9 @@ private:
   PetscErrorCode BuildBonds(const PhaseFunction *phases);
   PetscErrorCode SurfaceCorrection();
   /// g = 1/sqrt(sum_a (n_a/gbar_a)^2), gbar_a the mean of the two points' factors, n the unit xi.
-  static float FlowCorrectionOf(const double *fi, const double *fj, const double *n);
+  static float CorrectionOf(const double *fi, const double *fj, const double *n);
 
+  std::vector<double> gm_point_; // mechanical correction factors, 3 per local point (empty without correction)
   std::vector<double> gf_point_; // flow correction factors, 3 per local point (empty without correction)
   std::vector<double> unit_;     // xi/|xi|, 3 per stencil entry
 };

@@ -114,9 +114,9 @@ PetscErrorCode PullNotched(double w, MechBreakMode mode, bool run, NotchedResult
       const int32_t j = d.bond_partner[b];
       if (!(d.bond_flags[b] & BOND_MECH)) continue;
       const double wb = bond_energy(b);
-      if ((d.x[3 * i] - x0) * (d.x[3 * j] - x0) < 0) loc[0] += 0.5 * wb * d.g_mech[b], loc[1] += 0.5 * wb;
-      if (notch(&d.x[3 * i], &d.x[3 * j]) || notch(&d.x[3 * j], &d.x[3 * i])) loc[2] += 0.5 * wb * d.g_mech[b], loc[3] += 0.5 * wb;
-      if (near_plane(d.x[3 * i], d.x[3 * j])) loc[4] += 0.5 * wb * d.g_mech[b];
+      if ((d.x[3 * i] - x0) * (d.x[3 * j] - x0) < 0) loc[0] += 0.5 * wb * d.MechCorrection(i, b), loc[1] += 0.5 * wb;
+      if (notch(&d.x[3 * i], &d.x[3 * j]) || notch(&d.x[3 * j], &d.x[3 * i])) loc[2] += 0.5 * wb * d.MechCorrection(i, b), loc[3] += 0.5 * wb;
+      if (near_plane(d.x[3 * i], d.x[3 * j])) loc[4] += 0.5 * wb * d.MechCorrection(i, b);
     }
   PetscCallMPI(MPI_Allreduce(loc, sum, 5, MPI_DOUBLE, MPI_SUM, d.comm));
   if (!run) { // the plane sums only
@@ -157,8 +157,8 @@ PetscErrorCode PullNotched(double w, MechBreakMode mode, bool run, NotchedResult
     for (int32_t b = d.bond_start[i]; b < d.bond_start[i + 1]; ++b) {
       if (!broken[b]) continue;
       const double xi = d.x[3 * i], xj = d.x[3 * d.bond_partner[b]];
-      if (near_plane(xi, xj)) bl[0] += 0.5 * bond_energy(b) * d.g_mech[b];
-      else if (std::min(xi, xj) < 2 * d.delta || std::max(xi, xj) > L - 2 * d.delta) bl[1] += 0.5 * bond_energy(b) * d.g_mech[b];
+      if (near_plane(xi, xj)) bl[0] += 0.5 * bond_energy(b) * d.MechCorrection(i, b);
+      else if (std::min(xi, xj) < 2 * d.delta || std::max(xi, xj) > L - 2 * d.delta) bl[1] += 0.5 * bond_energy(b) * d.MechCorrection(i, b);
       else bl[2] += 1;
     }
   PetscCallMPI(MPI_Allreduce(bl, bg, 3, MPI_DOUBLE, MPI_SUM, d.comm));

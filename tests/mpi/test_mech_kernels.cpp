@@ -61,7 +61,7 @@ void ReferenceForce(const Domain &d, const Materials &mat, std::vector<double> *
       for (int a = 0; a < 3; ++a) y[a] = (d.x[3 * j + a] - d.x[3 * i + a]) + (uj[a] - ui[a]);
       const double r  = std::sqrt(y[0] * y[0] + y[1] * y[1] + y[2] * y[2]);
       const double s  = (r - e.length) / e.length;
-      const double fm = c[d.bond_flags[b] & BOND_CLASS_MASK] * (double)d.g_mech[b] * (s - 0.5 * (sstar(i) + sstar(j))) * d.volume * e.beta;
+      const double fm = c[d.bond_flags[b] & BOND_CLASS_MASK] * (double)d.MechCorrection(i, b) * (s - 0.5 * (sstar(i) + sstar(j))) * d.volume * e.beta;
       for (int a = 0; a < 3; ++a) (*f)[3 * i + a] += fm * y[a] / r;
       (*fabs_sum)[i] += std::fabs(fm);
     }

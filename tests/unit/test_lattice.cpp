@@ -92,7 +92,7 @@ TEST(Domain, BondsShellAndSurfaceCorrection)
     for (int32_t b = d.bond_start[l]; b < d.bond_start[l + 1]; ++b) {
       ASSERT_TRUE(d.bond_flags[b] & BOND_MECH);
       ASSERT_TRUE(d.bond_flags[b] & BOND_FLOW);
-      EXPECT_NEAR(d.g_mech[b], 1.0, 1e-6);
+      EXPECT_NEAR(d.MechCorrection(l, b), 1.0, 1e-6);
       EXPECT_NEAR(d.FlowCorrection(l, b), 1.0, 1e-6);
       const auto &e = d.stencil.entries[d.bond_stencil[b]];
       sum += e.beta * e.length * d.volume;
@@ -104,7 +104,7 @@ TEST(Domain, BondsShellAndSurfaceCorrection)
   double gm_max = 0, gf_dev = 0;
   for (PetscInt l = 0; l < d.n_owned; ++l)
     for (int32_t b = d.bond_start[l]; b < d.bond_start[l + 1]; ++b) {
-      if (d.bond_flags[b] & BOND_MECH) gm_max = std::max(gm_max, (double)d.g_mech[b]);
+      if (d.bond_flags[b] & BOND_MECH) gm_max = std::max(gm_max, (double)d.MechCorrection(l, b));
       if (d.bond_flags[b] & BOND_FLOW) gf_dev = std::max(gf_dev, std::fabs(d.FlowCorrection(l, b) - 1.0));
     }
   EXPECT_LT(gf_dev, 1e-6);
