@@ -406,8 +406,12 @@ PetscErrorCode Simulation::Progress(double t, bool force)
   // since the last one, per unit of log t; at least one per output time ahead. The sweeps per
   // equilibrium are the latest equilibrium's, but at least kEtaCrackFactor times those of the
   // last one before any bond broke (relaxing the cracking needs about 3x the sweeps, measured
-  // on the default and cube scenes). Unknown (-1) until a rate and a sweep cost are measured.
-  constexpr double kEtaCrackFactor = 3;
+  // on the default and cube scenes). Once bonds break, at least the cracking's own law: the
+  // sweeps S so far grow as t^a (from the first broken bond to the end the log-log slope is 0.42 to
+  // 0.60, median 0.50, over 17 runs of the default scene and the paper cylinder at dx 0.3 and 0.2:
+  // the drying depth goes as sqrt(t)), slower from any later point on; a = 0.45 extrapolates S from
+  // the current point (README, "Running"). Unknown (-1) until a rate and a sweep cost are measured.
+  constexpr double kEtaCrackFactor = 3, kEtaSweepExponent = 0.45;
   const PetscInt64 nb              = topt_.coupling == COUPLING_FLOW_ONLY ? 0 : mech_.NumBrokenPairs();
   double           left            = -1;
   if (t < t_end && t > t_start_) {
@@ -416,7 +420,9 @@ PetscErrorCode Simulation::Progress(double t, bool force)
       const double rate    = ((double)(n_equilibria_ - eta_eq0_) + std::min(1.0, eta_dsp_frac_)) / std::log(t / progress_t0_);
       const double eq_left = std::max((double)((PetscInt)topt_.outputs.size() - next_output_), rate * std::log(t_end / t));
       const double per_eq  = std::max(eta_sweeps_per_eq_, kEtaCrackFactor * eta_sweeps_uncracked_);
-      left                 = eq_left * per_eq * (now - progress_wall0_) / dsweeps;
+      const double wall_per_sweep = (now - progress_wall0_) / dsweeps;
+      left                        = eq_left * per_eq * wall_per_sweep;
+      if (nb > 0) left = std::max(left, (double)adr_its_ * (std::pow(t_end / t, kEtaSweepExponent) - 1) * wall_per_sweep);
     } else if (topt_.coupling == COUPLING_FLOW_ONLY && t > 1.5 * progress_t0_) {
       left = (now - progress_wall0_) / std::log(t / progress_t0_) * std::log(t_end / t);
     }
