@@ -412,14 +412,14 @@ PetscErrorCode Simulation::Progress(double t, bool force)
   // the drying depth goes as sqrt(t)), slower from any later point on; a = 0.45 extrapolates S from
   // the current point (README, "Running"). Unknown (-1) until a rate and a sweep cost are measured.
   constexpr double kEtaCrackFactor = 3, kEtaSweepExponent = 0.45;
-  const PetscInt64 nb              = topt_.coupling == COUPLING_FLOW_ONLY ? 0 : mech_.NumBrokenPairs();
-  double           left            = -1;
+  const PetscInt64 nb   = topt_.coupling == COUPLING_FLOW_ONLY ? 0 : mech_.NumBrokenPairs();
+  double           left = -1;
   if (t < t_end && t > t_start_) {
     const PetscInt dsweeps = adr_its_ - eta_sweeps0_;
     if (t > progress_t0_ * (1 + 1e-9) && dsweeps > 0 && eta_sweeps_per_eq_ > 0) {
-      const double rate    = ((double)(n_equilibria_ - eta_eq0_) + std::min(1.0, eta_dsp_frac_)) / std::log(t / progress_t0_);
-      const double eq_left = std::max((double)((PetscInt)topt_.outputs.size() - next_output_), rate * std::log(t_end / t));
-      const double per_eq  = std::max(eta_sweeps_per_eq_, kEtaCrackFactor * eta_sweeps_uncracked_);
+      const double rate           = ((double)(n_equilibria_ - eta_eq0_) + std::min(1.0, eta_dsp_frac_)) / std::log(t / progress_t0_);
+      const double eq_left        = std::max((double)((PetscInt)topt_.outputs.size() - next_output_), rate * std::log(t_end / t));
+      const double per_eq         = std::max(eta_sweeps_per_eq_, kEtaCrackFactor * eta_sweeps_uncracked_);
       const double wall_per_sweep = (now - progress_wall0_) / dsweeps;
       left                        = eq_left * per_eq * wall_per_sweep;
       if (nb > 0) left = std::max(left, (double)adr_its_ * (std::pow(t_end / t, kEtaSweepExponent) - 1) * wall_per_sweep);
