@@ -28,6 +28,8 @@ ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 PY=${PDSHRINK_PYTHON:-/usr/bin/python3}
 die() { echo "bench_paper.sh: error: $*" >&2; exit 1; }
 usage() { sed -n '2,/^set -euo/p' "$0" | sed '$d' | sed 's/^# \{0,1\}//'; }
+# shellcheck source=tools/add_wall.sh
+source "$ROOT/tools/add_wall.sh"
 
 OUT=results/bench_paper SHAPES=sphere,icosahedron,dodecahedron,octahedron,cube NP=2 REF="" REFERENCE=0
 BIN="$ROOT/build/pdshrink" MPIEXEC="mpirun" DO_RUNS=1 EXTRA=()
@@ -75,11 +77,10 @@ run_one() { # shape
   fi
   echo "bench_paper: $s on $NP ranks: $MPIEXEC -n $NP $BIN ${opts[*]}"
   echo "$MPIEXEC -n $NP $BIN ${opts[*]}" >"$dir/command"
-  local t0 t1 rc=0
+  local t0 rc=0
   t0=$(date +%s.%N)
   $MPIEXEC -n "$NP" "$BIN" "${opts[@]}" >>"$log" 2>&1 || rc=$?
-  t1=$(date +%s.%N)
-  "$PY" -c "import sys; p='$dir/wall_s'; import os; w=float(open(p).read()) if os.path.exists(p) else 0.0; open(p,'w').write('%.3f\n' % (w + $t1 - $t0))"
+  add_wall "$dir/wall_s" "$t0"
   [[ $rc == 0 ]] || { echo "bench_paper: the $s run failed (exit $rc); its log: $log" >&2; return 1; }
 }
 

@@ -77,10 +77,9 @@ mkdir -p "$OUT"
 # Ctrl-C or SIGTERM: pdshrink writes its checkpoint and exits 0; stop the study there too (the same
 # command continues it).
 CUR_DIR="" CUR_T0=""
-add_wall() { # folder, start time: adds the wall time since then to the folder's study_wall_s
-  "$PY" -c "import os, sys, time; p = sys.argv[1]; w = float(open(p).read()) if os.path.exists(p) else 0.0; open(p, 'w').write('%.3f\n' % (w + time.time() - float(sys.argv[2])))" "$1/study_wall_s" "$2"
-}
-trap '[[ -n "$CUR_DIR" ]] && add_wall "$CUR_DIR" "$CUR_T0"; echo "study: interrupted; the same command continues the study" >&2; exit 130' INT TERM
+# shellcheck source=tools/add_wall.sh
+source "$ROOT/tools/add_wall.sh"
+trap '[[ -n "$CUR_DIR" ]] && add_wall "$CUR_DIR/study_wall_s" "$CUR_T0"; echo "study: interrupted; the same command continues the study" >&2; exit 130' INT TERM
 
 # One run: folder, then the pdshrink options. Skips a finished run, continues an unfinished one
 # from its checkpoint, refuses a finished run made with other options.
@@ -116,7 +115,7 @@ run_one() {
   CUR_DIR=$dir CUR_T0=$(date +%s.%N)
   # shellcheck disable=SC2086
   $MPIEXEC -n "$NP" "$BIN" "$@" "${restart[@]}" -out_dir "$dir" >> "$dir/study.log" 2>&1 || rc=$?
-  add_wall "$dir" "$CUR_T0"
+  add_wall "$dir/study_wall_s" "$CUR_T0"
   CUR_DIR=""
   if ((rc)); then
     echo "study: $name failed (exit $rc, log $dir/study.log):" >&2
