@@ -199,7 +199,7 @@ void BondOperator::BuildPointGroups()
     soa_n_ = 0, grp_bonds_ = 0;
   };
   clear();
-  if (!(kMechHaveAvx512 && kernel_ == MECH_KERNEL_BOTH_ENDS && point_groups_ && rowtab_n_ > 0)) return;
+  if (!((kMechHaveAvx512 || kMechHaveAvx2) && kernel_ == MECH_KERNEL_BOTH_ENDS && point_groups_ && rowtab_n_ > 0)) return;
   const int32_t ns = rowtab_n_;
   if (oct_.empty()) return; // rows not in stencil order: no groups
   // The state copy in lattice order: one stretch of slots per lattice line (j, k) of the local
@@ -304,7 +304,10 @@ void BondOperator::BuildPointGroups()
     }
   }
   for (PetscInt i = 0; i < n_; ++i)
-    if (row_group_[i] < 0) rest_rows_.push_back((int32_t)i);
+    if (row_group_[i] < 0) {
+      rest_rows_.push_back((int32_t)i);
+      ok = ok && start_[i + 1] == start_[i]; // every row with bonds starts or joins a group
+    }
   if (!ok || grp_self_.empty()) {
     // A partner slot off its lane (not expected on a lattice): keep the row kernel.
     clear();
@@ -358,12 +361,33 @@ void BondOperator::ForceSweep(const MechBreakSink *sink)
       return;
     }
 #endif
+#if !defined(__AVX512F__) && defined(__AVX2__) && defined(__FMA__)
+    if (kernel_ == MECH_KERNEL_BOTH_ENDS && soa_n_) {
+      FillGroupState();
+      MechPointGroups G;
+      G.n = (int32_t)grp_self_.size(), G.ns = rowtab_n_, G.rows = grp_rows_.data(), G.self = grp_self_.data(), G.base = grp_base_.data(), G.k = grp_k_.data(), G.cls = grp_cls_.data();
+      G.start = start_.data(), G.stencil = stencil_.data(), G.ux = soa_.data(), G.uy = G.ux + soa_n_, G.uz = G.uy + soa_n_, G.h = G.uz + soa_n_;
+      if (sink) MechForceGroupsAvx2T<true>(G, rt, f_.data(), sink);
+      else MechForceGroupsAvx2T<false>(G, rt, f_.data(), nullptr);
+      for (const int32_t i : rest_rows_) f_[3 * i] = f_[3 * i + 1] = f_[3 * i + 2] = 0; // rows without bonds
+      ++sweeps_;
+      return;
+    }
+#endif
     MechForceBothEndsRows(0, (int32_t)n_, start_.data(), partner_.data(), stencil_.data(), k_.data(), tab_.data(), rt, u4_.data(), f_.data(), sx, sy, sz, sink, ss);
   }
   ++sweeps_;
 }
 
 bool BondOperator::SweepUsesAvx512() const { return kMechHaveAvx512 && kernel_ == MECH_KERNEL_BOTH_ENDS && rowtab_n_ > 0; }
+
+const char *BondOperator::SweepKind() const
+{
+  if (kernel_ == MECH_KERNEL_PAIR_ONCE) return "pair_once";
+  if (SweepUsesAvx512()) return soa_n_ ? "AVX-512 point groups" : "AVX-512 rows";
+  if (kernel_ == MECH_KERNEL_BOTH_ENDS && soa_n_) return "AVX2 point groups";
+  return "portable";
+}
 
 PetscErrorCode BondOperator::Evaluate(const double *body, const MechBreakSink *sink)
 {

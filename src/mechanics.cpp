@@ -61,12 +61,14 @@ PetscErrorCode MechProcessOptions(MPI_Comm comm, MechOptions *o)
                              "-mech_break_max or -mech_kernel pair_once)",
                              "", o->break_fused, &o->break_fused, nullptr));
   PetscCall(PetscOptionsBool("-remove_rigid", "Remove rigid translation and rotation when no displacement is prescribed (free specimen)", "", o->remove_rigid, &o->remove_rigid, nullptr));
-  PetscCall(PetscOptionsBool(
-    "-point_groups", "both_ends with AVX-512: sweep groups of 8 points consecutive along x, rows padded to the full stencil, with contiguous loads instead of gathers (bitwise the same forces)", "",
-    o->point_groups, &o->point_groups, nullptr));
-  PetscCall(PetscOptionsEnum("-kernel",
-                             "Force sweep: each bond from both ends (partition-independent bits; AVX-512 when built for it), the same with the portable C kernel always, or each owned pair once", "",
-                             MechKernels, (PetscEnum)o->kernel, (PetscEnum *)&o->kernel, nullptr));
+  PetscCall(PetscOptionsBool("-point_groups",
+                             "both_ends built with AVX-512 or AVX2: sweep groups of 8 points consecutive along x, rows padded to the full stencil, with contiguous loads instead of gathers (AVX-512: "
+                             "bitwise the forces of its row kernel; AVX2: within 1e-13 of the portable kernel)",
+                             "", o->point_groups, &o->point_groups, nullptr));
+  PetscCall(PetscOptionsEnum(
+    "-kernel",
+    "Force sweep: each bond from both ends (partition-independent bits; AVX-512 or AVX2 point groups when built for them), the same with the portable C kernel always, or each owned pair once", "",
+    MechKernels, (PetscEnum)o->kernel, (PetscEnum *)&o->kernel, nullptr));
   PetscCall(PetscOptionsEnum("-solver",
                              "Equilibrium solver: adaptive dynamic relaxation (adr, the solver of record) or modified Newton-Krylov on the reference bond stiffness with breaking at equilibrium "
                              "(newton; its Krylov solver and preconditioner take the prefix -mech_newton_, default CG and GAMG)",

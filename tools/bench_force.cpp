@@ -57,11 +57,12 @@ const MechKernel kKernels[kNumKernels] = {MECH_KERNEL_BOTH_ENDS, MECH_KERNEL_BOT
 constexpr int    kFusedBreak = 3, kRowsOnly = 4;
 
 struct Row {
-  int        ranks, copies; // copies > 1: that many independent 1-rank runs at once (one per rank, MPI_COMM_SELF)
-  double     ms[kNumKernels], rate[kNumKernels], triad, adr_s, adr_ms_it, adr_sweep_ms_it, maxrel, grouped;
-  PetscInt   adr_its;
-  PetscInt64 bonds, adr_sweeps;
-  int        avx512;
+  int         ranks, copies; // copies > 1: that many independent 1-rank runs at once (one per rank, MPI_COMM_SELF)
+  double      ms[kNumKernels], rate[kNumKernels], triad, adr_s, adr_ms_it, adr_sweep_ms_it, maxrel, grouped;
+  PetscInt    adr_its;
+  PetscInt64  bonds, adr_sweeps;
+  int         avx512;
+  const char *kind;
   // Per-rank spread of the default kernel: own median sweep time and lane slots + row bonds (work units).
   double ms_rank_min, ms_rank_max, work_rank_min, work_rank_max;
 };
@@ -172,6 +173,7 @@ PetscErrorCode RunOn(MPI_Comm comm, const GeomOptions &geom, const PartitionOpti
     PetscCall(SetupBenchState(d, geom, mat, o, &m[kern]));
   }
   row->avx512 = m[0].SweepUsesAvx512();
+  row->kind   = m[0].SweepKind();
   std::vector<uint8_t> cls(m[kFusedBreak].LocalDirectedBonds(), 0); // class 0, s0 = inf: tested, never broken
   std::vector<int32_t> broken_out;
   MechBreakSink        sink;
@@ -300,7 +302,7 @@ int main(int argc, char **argv)
   }
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "\nForce sweep, %" PetscInt64_FMT " directed mechanical bonds (median of %" PetscInt_FMT " sweeps, kernels alternated); load average %.2f %.2f %.2f\n",
                         (PetscInt64)rows[0].bonds, sweeps, load[0], load[1], load[2]));
-  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "both_ends = %s; max |F - F_portable|/max |F| = %.2e\n", rows[0].avx512 ? "AVX-512 (rsqrt14 + 2 Newton)" : "portable", rows[0].maxrel));
+  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "both_ends = %s%s; max |F - F_portable|/max |F| = %.2e\n", rows[0].kind, rows[0].avx512 ? " (rsqrt14 + 2 Newton)" : "", rows[0].maxrel));
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "both_ends sweeps %.1f %% of the bonds in point groups (contiguous loads; -mech_point_groups) on 1 rank, %.1f %% on %d\n", 100 * rows[0].grouped,
                         100 * rows.back().grouped, rows.back().ranks));
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "ranks    | kernel              |     ms | bonds/s/core | eff  | triad GB/s\n"));

@@ -97,9 +97,12 @@ public:
   // --- Sweep layout (benchmarks).
   PetscInt64 LocalDirectedBonds() const { return (PetscInt64)partner_.size(); }
   bool       SweepUsesAvx512() const;
-  PetscInt64 LocalGroupedBonds() const { return grp_bonds_; }
-  bool       FullRow(PetscInt i) const { return start_[i + 1] - start_[i] == rowtab_n_; }
-  PetscInt64 LocalGroupSlots() const { return (PetscInt64)grp_k_.size(); }
+  /// The force sweep this operator runs: "AVX-512 point groups", "AVX-512 rows", "AVX2 point
+  /// groups", "portable" or "pair_once".
+  const char *SweepKind() const;
+  PetscInt64  LocalGroupedBonds() const { return grp_bonds_; }
+  bool        FullRow(PetscInt i) const { return start_[i + 1] - start_[i] == rowtab_n_; }
+  PetscInt64  LocalGroupSlots() const { return (PetscInt64)grp_k_.size(); }
 
 private:
   bool           IsMechBond(PetscInt i, int32_t db) const { return (dom_->bond_flags[db] & BOND_MECH) && (kept_.empty() || (kept_[i] && kept_[dom_->bond_partner[db]])); }

@@ -30,12 +30,16 @@
 ///                           the LaneSum lane order, rsqrt14 + 2 Newton steps instead of sqrt and
 ///                           division; partition-independent bits, ~1e-13 relative to the portable.
 ///   MechForceGroupsAvx512T  the same bits, 8 x-consecutive points per step with contiguous loads.
+///   MechForceGroupsAvx2T    (#if __AVX2__ and __FMA__ without __AVX512F__) the point groups in two
+///                           halves of 4 lanes, one accumulator per lane summed in increasing stencil
+///                           entry, exact sqrt and division; partition-independent bits, ~1e-13
+///                           relative to the portable kernel (not bitwise).
 ///   MechForcePairOnce       each owned pair once (not bitwise partition-independent).
 /// The fused breaking test inside a sweep is described in kernels_break.h.
 #include <cmath>
 #include <cstdint>
 #include <vector>
-#ifdef __AVX512F__
+#if defined(__AVX512F__) || (defined(__AVX2__) && defined(__FMA__))
 #include <immintrin.h>
 #endif
 
@@ -338,6 +342,8 @@ inline void MechForceBothEndsAvx512(int32_t i0, int32_t i1, const int32_t *__res
   else MechForceBothEndsAvx512T<false>(i0, i1, start, partner, stencil, k, rt, u4, f, nullptr, list, oct);
 }
 
+#endif
+
 /// Point groups: 8 consecutive lattice cells along x, each lane an owned point with bonds or a
 /// dummy. Every row is padded to all ns stencil entries (k = 0 where the bond is absent: at a
 /// surface, or for a dummy lane), so for every entry q the 8 partners are again 8 consecutive cells.
@@ -373,6 +379,7 @@ inline int32_t MechRowBond(const int32_t *start, const uint8_t *stencil, int32_t
   return lo;
 }
 
+#ifdef __AVX512F__
 template <bool kBreak> inline void MechForceGroupsAvx512T(const MechPointGroups &G, const MechRowTable &rt, double *__restrict f, const MechBreakSink *brk)
 {
   const __m512d one = _mm512_set1_pd(1.0), zero = _mm512_setzero_pd();
@@ -430,6 +437,74 @@ template <bool kBreak> inline void MechForceGroupsAvx512T(const MechPointGroups 
 }
 #else
 constexpr bool kMechHaveAvx512 = false;
+#endif
+
+#if !defined(__AVX512F__) && defined(__AVX2__) && defined(__FMA__)
+constexpr bool kMechHaveAvx2 = true;
+
+/// The point groups (MechPointGroups) with AVX2: each group in two halves of 4 lanes; lane l sums
+/// its padded row in increasing stencil entry into one accumulator per component (FMA), so a
+/// lane's force depends only on its own row: bitwise the same for any partition. Exact sqrt and
+/// division (on the AMD EPYC of docs/NOTES_mech.md faster than rsqrt_ps with 3 Newton steps, and
+/// than 1/sqrt times oh); not bitwise the portable kernel's (FMA in |y|^2 and in the sums, the
+/// accumulation order; ~1e-13 relative). The two directed copies of a bond see the same |y| and
+/// stretch bits (y changes sign exactly). With brk, the fused breaking test: mechanical stretch
+/// r/|xi| - (1 + s*) against the smallest s0 first, then s0 of the lane's class; a lane that breaks
+/// adds no force and its CSR index is appended (in group, half, entry, lane order).
+template <bool kBreak> inline void MechForceGroupsAvx2T(const MechPointGroups &G, const MechRowTable &rt, double *__restrict f, const MechBreakSink *brk)
+{
+  const __m256d one = _mm256_set1_pd(1.0), zero = _mm256_setzero_pd();
+  const __m256d s0min = _mm256_set1_pd(kBreak ? MechMinS0(brk) : 0.0);
+  const int32_t ns    = G.ns;
+  for (int32_t g = 0; g < G.n; ++g) {
+    const int32_t      s0i = G.self[g];
+    const int32_t     *bq  = G.base + (size_t)g * ns;
+    const float       *kq  = G.k + (size_t)g * ns * kMechLanes;
+    alignas(32) double xs[kMechLanes], ys[kMechLanes], zs[kMechLanes];
+    for (int half = 0; half < 2; ++half) {
+      const int     o   = 4 * half;
+      const __m256d uxi = _mm256_loadu_pd(G.ux + s0i + o), uyi = _mm256_loadu_pd(G.uy + s0i + o), uzi = _mm256_loadu_pd(G.uz + s0i + o), hi = _mm256_loadu_pd(G.h + s0i + o);
+      __m256d       ax = zero, ay = zero, az = zero;
+      for (int32_t q = 0; q < ns; ++q) {
+        const int32_t j  = bq[q] + o;
+        const __m256d kk = _mm256_cvtps_pd(_mm_loadu_ps(kq + (size_t)q * kMechLanes + o));
+        const __m256d yx = _mm256_add_pd(_mm256_set1_pd(rt.x[q]), _mm256_sub_pd(_mm256_loadu_pd(G.ux + j), uxi));
+        const __m256d yy = _mm256_add_pd(_mm256_set1_pd(rt.y[q]), _mm256_sub_pd(_mm256_loadu_pd(G.uy + j), uyi));
+        const __m256d yz = _mm256_add_pd(_mm256_set1_pd(rt.z[q]), _mm256_sub_pd(_mm256_loadu_pd(G.uz + j), uzi));
+        const __m256d r2 = _mm256_fmadd_pd(yz, yz, _mm256_fmadd_pd(yy, yy, _mm256_mul_pd(yx, yx)));
+        const __m256d oh = _mm256_add_pd(one, _mm256_add_pd(hi, _mm256_loadu_pd(G.h + j)));
+        const __m256d il = _mm256_set1_pd(rt.inv_len[q]);
+        const __m256d r  = _mm256_sqrt_pd(r2);
+        __m256d       t  = _mm256_mul_pd(kk, _mm256_sub_pd(il, _mm256_div_pd(oh, r)));
+        if (kBreak) {
+          // Intact lanes only (the padding and broken bonds have k = 0).
+          const __m256d ms   = _mm256_fmsub_pd(r, il, oh);
+          const int     cand = _mm256_movemask_pd(_mm256_and_pd(_mm256_cmp_pd(kk, zero, _CMP_NEQ_OQ), _mm256_cmp_pd(ms, s0min, _CMP_GE_OQ)));
+          if (cand) {
+            alignas(32) double msv[4], keep[4] = {1, 1, 1, 1};
+            _mm256_store_pd(msv, ms);
+            const uint8_t *cl = G.cls + ((size_t)g * ns + q) * kMechLanes + o;
+            for (int l = 0; l < 4; ++l)
+              if ((cand & (1 << l)) && msv[l] >= brk->s0[cl[l]]) {
+                brk->out->push_back(MechRowBond(G.start, G.stencil, G.rows[kMechLanes * g + o + l], q));
+                keep[l] = 0;
+              }
+            t = _mm256_mul_pd(t, _mm256_load_pd(keep));
+          }
+        }
+        ax = _mm256_fmadd_pd(t, yx, ax);
+        ay = _mm256_fmadd_pd(t, yy, ay);
+        az = _mm256_fmadd_pd(t, yz, az);
+      }
+      _mm256_store_pd(xs + o, ax), _mm256_store_pd(ys + o, ay), _mm256_store_pd(zs + o, az);
+    }
+    const int32_t *rw = G.rows + kMechLanes * (size_t)g;
+    for (int l = 0; l < kMechLanes; ++l)
+      if (rw[l] >= 0) f[3 * rw[l]] = xs[l], f[3 * rw[l] + 1] = ys[l], f[3 * rw[l] + 2] = zs[l];
+  }
+}
+#else
+constexpr bool kMechHaveAvx2   = false;
 #endif
 
 /// Once-per-pair variant over a half CSR (row i holds the bonds with partner j > i, ghosts

@@ -6,7 +6,7 @@
 namespace pdshrink {
 
 /// both_ends: each bond from both ends, AVX-512 when compiled with it (rsqrt + Newton), else the
-/// portable kernel; both_ends_portable: the portable C kernel always (exact sqrt and division);
+/// AVX2 point groups when compiled with AVX2 and FMA, else the portable kernel; both_ends_portable: the portable C kernel always (exact sqrt and division);
 /// pair_once: each owned pair once (not bitwise partition-independent).
 enum MechKernel { MECH_KERNEL_BOTH_ENDS, MECH_KERNEL_PAIR_ONCE, MECH_KERNEL_BOTH_ENDS_PORTABLE };
 extern const char *const MechKernels[];
@@ -54,7 +54,7 @@ struct MechOptions {
   double         break_rtol             = 1e-2;       // during: break only once the residual is below this x load [-], [rtol, 1]
   PetscInt       break_interval         = 1;          // during: ADR iterations between break checks [-], >= 1
   PetscBool      break_fused            = PETSC_TRUE; // during: test bonds inside the force sweep of a check iteration
-  PetscBool      point_groups           = PETSC_TRUE; // both_ends AVX-512: sweep groups of 8 x-consecutive points with contiguous loads
+  PetscBool      point_groups           = PETSC_TRUE; // both_ends AVX-512 or AVX2: sweep groups of 8 x-consecutive points with contiguous loads
   PetscBool      remove_rigid           = PETSC_TRUE; // remove rigid modes when no displacement is prescribed
   MechKernel     kernel                 = MECH_KERNEL_BOTH_ENDS;
   MechSolverType solver                 = MECH_SOLVER_ADR;

@@ -166,6 +166,8 @@ public:
   /// True when the both_ends kernel runs the AVX-512 path (compiled with __AVX512F__ and the rows
   /// are in stencil order). Not collective.
   bool SweepUsesAvx512() const { return op_.SweepUsesAvx512(); }
+  /// The force sweep in use (BondOperator::SweepKind). Not collective.
+  const char *SweepKind() const { return op_.SweepKind(); }
   /// Directed bonds of this rank swept in point groups (contiguous loads). Not collective.
   PetscInt64 LocalGroupedBonds() const { return op_.LocalGroupedBonds(); }
   /// True when owned point i has every stencil entry as a bond (an interior row). Not collective.

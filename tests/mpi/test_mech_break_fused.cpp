@@ -127,12 +127,16 @@ TEST(FusedBreak, RelaxAndBreakAgreesWithSeparateCheck)
 INSTANTIATE_TEST_SUITE_P(MechBreak, FusedBreak, ::testing::Values(MECH_KERNEL_BOTH_ENDS, MECH_KERNEL_BOTH_ENDS_PORTABLE),
                          [](const ::testing::TestParamInfo<MechKernel> &i) { return std::string(MechKernels[i.param]); });
 
-// Point groups (-mech_point_groups, AVX-512 both_ends): rows padded to the full stencil (k = 0 where
-// a bond is absent), swept 8 points at a time with contiguous loads from a lattice-ordered copy of
-// the state. Every directed bond must be in a group, and the forces must be bitwise those of the
-// row kernel, which sums a surface row in the same padded order (stencil octets): at the same u,
-// with and without the fused breaking test (which must break the same bonds), and along a whole
-// ADR relaxation.
+// Point groups (-mech_point_groups, both_ends built with AVX-512 or AVX2 + FMA): rows padded to the
+// full stencil (k = 0 where a bond is absent), swept 8 points at a time with contiguous loads from a
+// lattice-ordered copy of the state. Every directed bond must be in a group. With AVX-512 the forces
+// must be bitwise those of the row kernel, which sums a surface row in the same padded order
+// (stencil octets): at the same u, with and without the fused breaking test (which must break the
+// same bonds), and along a whole ADR relaxation. With AVX2 the rows run the portable kernel, whose
+// sums differ by round-off (FMA, order): forces within 1e-12 of the load (test_mech_kernels' bound
+// against the portable kernel), the same broken pairs up to bonds within round-off of s0 (0.1 %),
+// and ADR iterates that differ by the propagated round-off only (1e-9 of max |u|, 1e4 times the
+// force round-off, far below the rtol 1e-6 of the relaxation), in about the same iterations.
 TEST(PointGroups, TheRowKernelForces)
 {
   mechtest::SpherePhase sph;
@@ -146,9 +150,11 @@ TEST(PointGroups, TheRowKernelForces)
     opt.point_groups = v ? PETSC_TRUE : PETSC_FALSE;
     ASSERT_EQ(SetupShrunk(d, mat, opt, &m[v]), 0);
   }
-  if (!m[1].SweepUsesAvx512()) GTEST_SKIP() << "not built with AVX-512";
   PetscInt64 l[3] = {m[1].LocalGroupedBonds(), m[1].LocalDirectedBonds(), m[1].LocalGroupSlots()}, g[3] = {0, 0, 0};
   MPI_Allreduce(l, g, 3, MPIU_INT64, MPI_SUM, PETSC_COMM_WORLD);
+  if (g[0] == 0) GTEST_SKIP() << "no point-group kernel in this build (needs AVX-512, or AVX2 and FMA)";
+  const bool bitwise = m[1].SweepUsesAvx512();
+  PetscPrintf(PETSC_COMM_WORLD, "  sweeps: %s (groups) against %s (rows)\n", m[1].SweepKind(), m[0].SweepKind());
   PetscPrintf(PETSC_COMM_WORLD, "  point groups hold %lld of %lld directed bonds in %lld lane slots\n", (long long)g[0], (long long)g[1], (long long)g[2]);
   EXPECT_EQ(g[0], g[1]) << "every bond in a group";
   EXPECT_EQ(m[0].LocalGroupedBonds(), 0);
@@ -159,13 +165,15 @@ TEST(PointGroups, TheRowKernelForces)
   load = mechtest::GlobalMax(PETSC_COMM_WORLD, load);
   // Relaxed separately: the same iterates.
   for (int v = 0; v < 2; ++v) ASSERT_EQ(m[v].Relax(), 0);
-  EXPECT_EQ(m[0].Iterations(), m[1].Iterations());
+  if (bitwise) EXPECT_EQ(m[0].Iterations(), m[1].Iterations());
+  else EXPECT_NEAR((double)m[1].Iterations(), (double)m[0].Iterations(), 0.02 * (double)m[0].Iterations() + 2);
   double du = 0, umax = 0;
   for (PetscInt i = 0; i < d.n_owned; ++i)
     for (int a = 0; a < 3; ++a) du = std::max(du, std::fabs(m[0].State()[4 * i + a] - m[1].State()[4 * i + a])), umax = std::max(umax, std::fabs(m[0].State()[4 * i + a]));
   du = mechtest::GlobalMax(PETSC_COMM_WORLD, du), umax = mechtest::GlobalMax(PETSC_COMM_WORLD, umax);
   PetscPrintf(PETSC_COMM_WORLD, "  ADR: %lld (rows) and %lld (groups) iterations, max |du| %.3g of max |u| %.3g\n", (long long)m[0].Iterations(), (long long)m[1].Iterations(), du, umax);
-  EXPECT_EQ(du, 0.0) << "ADR iterates";
+  if (bitwise) EXPECT_EQ(du, 0.0) << "ADR iterates";
+  else EXPECT_LE(du, 1e-9 * umax) << "ADR iterates";
   // The same u in both, then the forces and the fused test at this partly over-stretched state.
   std::vector<double> u3(3 * (size_t)d.n_owned);
   for (PetscInt i = 0; i < d.n_owned; ++i)
@@ -181,8 +189,10 @@ TEST(PointGroups, TheRowKernelForces)
       }
     dfull = mechtest::GlobalMax(PETSC_COMM_WORLD, dfull), dall = mechtest::GlobalMax(PETSC_COMM_WORLD, dall);
     PetscPrintf(PETSC_COMM_WORLD, "  %s: max |F_groups - F_rows| %.3g (full rows %.3g), load %.3g N/mm^3\n", what, dall, dfull, load);
-    EXPECT_EQ(dfull, 0.0) << what << ": full rows";
-    EXPECT_EQ(dall, 0.0) << what << ": surface rows";
+    if (bitwise) {
+      EXPECT_EQ(dfull, 0.0) << what << ": full rows";
+      EXPECT_EQ(dall, 0.0) << what << ": surface rows";
+    } else EXPECT_LE(dall, 1e-12 * load) << what;
   };
   PetscInt64 nb[2];
   for (int pass = 0; pass < 2; ++pass) {
@@ -190,7 +200,8 @@ TEST(PointGroups, TheRowKernelForces)
     compare(pass ? "with the fused breaking test" : "force sweep");
   }
   PetscPrintf(PETSC_COMM_WORLD, "  fused test broke %lld (rows) and %lld (groups) pairs\n", (long long)nb[0], (long long)nb[1]);
-  EXPECT_EQ(nb[0], nb[1]);
+  if (bitwise) EXPECT_EQ(nb[0], nb[1]);
+  else EXPECT_LE(std::llabs((long long)(nb[0] - nb[1])), std::max(1LL, (long long)nb[0] / 1000));
   EXPECT_GT(nb[0], 0);
   EXPECT_LT(nb[0], g[1] / 4);
   // After breaking, the group copy of k is in step: the next sweep agrees too.
