@@ -22,7 +22,8 @@
 # or starts again when it has none. A finished run made with other options is an error (use another
 # -o). Each folder keeps the options (study_command), the log (study.log) and the summed wall time
 # of its attempts (study_wall_s).
-# The paper's protocol (5 shapes x 5 seeds at dx 0.2 mm to 18,000 s; 20-46 min a run today):
+# The paper's protocol (5 shapes x 5 seeds at dx 0.2 mm to 18,000 s; 13-20 min a run on 2 ranks with
+# the AVX2 point-group sweep, results/bench_paper; about 6 hours):
 #   tools/study.sh -o results/study_dx02
 # The sensitivity runs of issue 15 (cube and sphere, 3 seeds, dx 0.3; -gamma and -itz together
 # run every combination, so the two sweeps go to two folders):

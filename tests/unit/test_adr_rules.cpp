@@ -86,6 +86,32 @@ TEST(AdrRules, StiffnessSumsAndVelocityStep)
     }
 }
 
+// A non-finite free force component is flagged and left out of the max norm, wherever the point
+// falls (a full block of the vector pass or the tail); a fixed one is ignored.
+TEST(AdrRules, ResidualFlagsNonFiniteFreeForces)
+{
+  const int n = 11;
+  for (const int kbad : {4, 31}) { // point 1 (a block) and point 10 (the tail)
+    for (const bool fix : {false, true}) {
+      std::vector<double>  f(3 * n), fp(3 * n, 0.0), v(3 * n, 0.1), u4(4 * n, 0.5), lam(n, 1.0);
+      std::vector<uint8_t> fixed(3 * n, 0), active(n, 1), fm(3 * (n / kAdrLanes + 1)), am(n / kAdrLanes + 1);
+      double               rmax = 0;
+      for (int k = 0; k < 3 * n; ++k) f[k] = 0.1 + 0.01 * k;
+      f[kbad]     = kbad % 2 ? INFINITY : NAN;
+      fixed[kbad] = fix;
+      for (int k = 0; k < 3 * n; ++k)
+        if (k != kbad) rmax = std::max(rmax, std::fabs(f[k]));
+      AdrLaneMasks(n, fixed.data(), active.data(), fm.data(), am.data());
+      AdrLaneSums<2> S;
+      double         r;
+      bool           bad;
+      AdrResidualSums(n, f.data(), fp.data(), v.data(), u4.data(), lam.data(), fixed.data(), fm.data(), true, &r, &bad, &S);
+      EXPECT_EQ(bad, !fix) << "dof " << kbad;
+      EXPECT_EQ(r, rmax) << "dof " << kbad;
+    }
+  }
+}
+
 namespace {
 // Chain along x: point i at x = i; link m between m and m+1 of stiffness k_link[m] (two springs).
 struct Chain {
