@@ -346,13 +346,20 @@ void BondOperator::ForceSweep(const MechBreakSink *sink)
     const size_t np = rowtab_.size() / 4;
     MechRowTable rt;
     rt.x = rowtab_.data(), rt.y = rt.x + np, rt.z = rt.y + np, rt.inv_len = rt.z + np, rt.n = rowtab_n_;
+#if defined(__AVX512F__) || (defined(__AVX2__) && defined(__FMA__))
+    // The point groups over the state copied into their lattice-ordered layout.
+    auto groups = [&] {
+      FillGroupState();
+      MechPointGroups G;
+      G.n = (int32_t)grp_self_.size(), G.ns = rowtab_n_, G.rows = grp_rows_.data(), G.self = grp_self_.data(), G.base = grp_base_.data(), G.k = grp_k_.data(), G.cls = grp_cls_.data();
+      G.start = start_.data(), G.stencil = stencil_.data(), G.ux = soa_.data(), G.uy = G.ux + soa_n_, G.uz = G.uy + soa_n_, G.h = G.uz + soa_n_;
+      return G;
+    };
+#endif
 #ifdef __AVX512F__
     if (kernel_ == MECH_KERNEL_BOTH_ENDS && rowtab_n_ > 0) {
       if (soa_n_) {
-        FillGroupState();
-        MechPointGroups G;
-        G.n = (int32_t)grp_self_.size(), G.ns = rowtab_n_, G.rows = grp_rows_.data(), G.self = grp_self_.data(), G.base = grp_base_.data(), G.k = grp_k_.data(), G.cls = grp_cls_.data();
-        G.start = start_.data(), G.stencil = stencil_.data(), G.ux = soa_.data(), G.uy = G.ux + soa_n_, G.uz = G.uy + soa_n_, G.h = G.uz + soa_n_;
+        const MechPointGroups G = groups();
         if (sink) MechForceGroupsAvx512T<true>(G, rt, f_.data(), sink);
         else MechForceGroupsAvx512T<false>(G, rt, f_.data(), nullptr);
         MechForceBothEndsAvx512(0, (int32_t)rest_rows_.size(), start_.data(), partner_.data(), stencil_.data(), k_.data(), rt, u4_.data(), f_.data(), sink, rest_rows_.data(), oct());
@@ -363,10 +370,7 @@ void BondOperator::ForceSweep(const MechBreakSink *sink)
 #endif
 #if !defined(__AVX512F__) && defined(__AVX2__) && defined(__FMA__)
     if (kernel_ == MECH_KERNEL_BOTH_ENDS && soa_n_) {
-      FillGroupState();
-      MechPointGroups G;
-      G.n = (int32_t)grp_self_.size(), G.ns = rowtab_n_, G.rows = grp_rows_.data(), G.self = grp_self_.data(), G.base = grp_base_.data(), G.k = grp_k_.data(), G.cls = grp_cls_.data();
-      G.start = start_.data(), G.stencil = stencil_.data(), G.ux = soa_.data(), G.uy = G.ux + soa_n_, G.uz = G.uy + soa_n_, G.h = G.uz + soa_n_;
+      const MechPointGroups G = groups();
       if (sink) MechForceGroupsAvx2T<true>(G, rt, f_.data(), sink);
       else MechForceGroupsAvx2T<false>(G, rt, f_.data(), nullptr);
       for (const int32_t i : rest_rows_) f_[3 * i] = f_[3 * i + 1] = f_[3 * i + 2] = 0; // rows without bonds
