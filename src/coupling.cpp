@@ -61,7 +61,11 @@ PetscErrorCode Simulation::Setup(MPI_Comm comm, const GeomOptions &geom, const P
   }
   // The options were checked against each other before any work (VerifyConfiguration, config.cpp).
   PetscCall(flow_.Setup(dom_, mat_, flow));
-  if (topt_.coupling != COUPLING_FLOW_ONLY) PetscCall(mech_.Setup(dom_, mat_, mech));
+  if (topt_.coupling != COUPLING_FLOW_ONLY) {
+    PetscCall(mech_.Setup(dom_, mat_, mech));
+    // Which sweep runs sets the cost per sweep (about 2x between the vector and portable kernels).
+    PetscCall(PetscPrintf(comm, "Force sweep: %s (-mech_kernel, -mech_point_groups)\n", mech_.SweepKind()));
+  }
   sp_eq_.assign(dom_.n_owned, 0.0);
   theta_dot_.assign(dom_.n_owned, 0.0);
   theta_owed_.assign(dom_.n_owned, 0.0);
