@@ -12,7 +12,9 @@ when the model and the paper differ by more than 10x.
 PREFIX_fig3.png, the Figure 3 analogue: damage on the vertical section through the axis (x-z at
 the axis) and the horizontal one (x-y at mid-height), one row per shape, one column per output
 time (vertical and horizontal side by side), aggregates grey, one colour scale for every panel;
-one run per shape (the seed of --seed, default the smallest), sections by tools/render_damage.py.
+one run per shape (the seed of --seed, default the smallest), sections by tools/render_damage.py
+from the output file, or, when that is gone, from the run's study_sections.npz (study_collect.py
+--record).
 A study with several gamma / ITZ factors or dx gets one pair of figures per combination
 (PREFIX_fig4_dx<dx>_g<gamma>_i<itz>.png, ...) and PREFIX_sensitivity.png: the cube/sphere ratio of
 length and volume (Fieller 95 %, tools/study_stats.py) at the last output time against the gamma
@@ -42,6 +44,7 @@ PAPER = {"length_mm": ((0.5, 1600.0), (1.0, 1000.0)), "volume_mm3": ((0.5, 4e-3)
          "width_um": ((0.5, 1e3 * 4e-3 / (1600.0 * 0.2)), (1.0, 1e3 * 2.5e-3 / (1000.0 * 0.2)))}
 PANELS = [("length_mm", "crack length $L_c$ [mm]"), ("width_um", "mean crack width $\\bar w$ [$\\mu$m]"), ("volume_mm3", "crack volume $V_c$ [mm$^3$]")]
 GROUP = ("dx_mm", "gamma_factor", "itz_strength_factor")
+SECTIONS = "study_sections.npz"  # a run folder's Figure 3 sections once its output file is gone
 
 
 def mean_std(v):
@@ -92,14 +95,13 @@ def figure3(rows, base, png, seed, vmax):
     for s in shapes:
         seeds = sorted({int(r["seed"]) for r in rows if r["shape"] == s})
         sd = seed if seed in seeds else seeds[0]
-        h5 = next(r["h5"] for r in rows if r["shape"] == s and int(r["seed"]) == sd)
-        run = pdread.Run(os.path.join(base, h5))
-        spec = run.lattice["phase"] != pdread.PHASE_SHELL
-        xyz = run.lattice["coordinates"][spec]
-        dx = float(np.asarray(run.attrs["grid_spacing"]))
-        yc, zc = 0.5 * (xyz[:, 1].min() + xyz[:, 1].max()), 0.5 * (xyz[:, 2].min() + xyz[:, 2].max())
-        lo, hi = xyz.min(axis=0) - dx, xyz.max(axis=0) + dx
-        data[s] = (sd, [render_damage.sections(run, t, yc, zc) for t in times], lo, hi)
+        r0 = next(r for r in rows if r["shape"] == s and int(r["seed"]) == sd)
+        h5 = os.path.join(base, r0["h5"])
+        if os.path.isfile(h5):
+            secs, lo, hi = render_damage.specimen_sections(pdread.Run(h5), times)
+        else:  # a kept run without its output file: its sections (tools/study_collect.py --record)
+            secs, lo, hi = render_damage.load_sections(os.path.join(base, r0["run"], SECTIONS), times)
+        data[s] = (sd, secs, lo, hi)
     if vmax is None:
         vmax = max(float(np.nanmax(np.where(p == pdread.PHASE_PASTE, d, 0))) for _, secs, _, _ in data.values() for sec in secs for d, p, _ in sec[:2]) or 1.0
     _, _, lo0, hi0 = data[shapes[0]]

@@ -35,6 +35,41 @@ def sections(run, t, y_cut, z_cut):
     return (d[:, j, :], ph[:, j, :], y[j]), (d[k, :, :], ph[k, :, :], z[k]), (x, y, z)
 
 
+def specimen_sections(run, times):
+    """Figure 3's sections of a run at the given times: ([sections(run, t, ...)], lo, hi), cut
+    through the specimen's axis and mid-height; lo, hi: the specimen's box grown by one spacing."""
+    spec = run.lattice["phase"] != pdread.PHASE_SHELL
+    xyz = run.lattice["coordinates"][spec]
+    dx = float(np.asarray(run.attrs["grid_spacing"]))
+    yc, zc = 0.5 * (xyz[:, 1].min() + xyz[:, 1].max()), 0.5 * (xyz[:, 2].min() + xyz[:, 2].max())
+    return [sections(run, t, yc, zc) for t in times], xyz.min(axis=0) - dx, xyz.max(axis=0) + dx
+
+
+def save_sections(path, times, secs, lo, hi):
+    """specimen_sections() to a compressed .npz (about 100 kB for the paper cylinder at dx 0.2):
+    what Figure 3 needs once the output file is gone. Damage is kept in single precision."""
+    arrays = {"times": np.asarray(times, dtype=float), "lo": lo, "hi": hi}
+    for i, ((dv, pv, yv), (dh, phh, zh), (x, y, z)) in enumerate(secs):
+        arrays.update({f"dv{i}": dv.astype(np.float32), f"pv{i}": pv.astype(np.int8), f"yv{i}": yv,
+                       f"dh{i}": dh.astype(np.float32), f"ph{i}": phh.astype(np.int8), f"zh{i}": zh})
+    x, y, z = secs[0][2] if secs else (np.zeros(0),) * 3
+    np.savez_compressed(path, x=x, y=y, z=z, **arrays)
+
+
+def load_sections(path, times):
+    """save_sections() back, for the given times (KeyError when one is not in the file)."""
+    with np.load(path) as f:
+        have = list(f["times"])
+        secs = []
+        for t in times:
+            i = next((k for k, tk in enumerate(have) if abs(tk - t) <= 1e-9 * max(1.0, abs(t))), None)
+            if i is None:
+                raise KeyError(f"{path} holds no sections at t = {t:g} s")
+            secs.append(((f[f"dv{i}"].astype(float), f[f"pv{i}"], float(f[f"yv{i}"])),
+                         (f[f"dh{i}"].astype(float), f[f"ph{i}"], float(f[f"zh{i}"])), (f["x"], f["y"], f["z"])))
+        return secs, f["lo"], f["hi"]
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("h5", help="pdshrink output file (<prefix>.h5)")

@@ -20,8 +20,12 @@
 # Resumable: a run whose output file holds its last output time (as a complete step, with its row
 # in the crack CSV) is skipped; an unfinished run continues from its checkpoint (-time_restart),
 # or starts again when it has none. A finished run made with other options is an error (use another
-# -o). Each folder keeps the options (study_command), the log (study.log) and the summed wall time
-# of its attempts (study_wall_s).
+# -o). Each folder keeps the options (study_command; an options file inside the repository by its
+# path from the repository's top, so a study folder moves between checkouts), the log (study.log),
+# the summed wall time of its attempts (study_wall_s) and, once finished, its record
+# (study_rows.csv, study_sections.npz: tools/study_collect.py --record). The record is what the
+# report needs: a finished run whose pdshrink.h5 was removed (it is too big for the repository)
+# still counts as finished and still gives its rows and Figure 3 sections.
 # The paper's protocol (5 shapes x 5 seeds at dx 0.2 mm to 18,000 s; 13-20 min a run on 2 ranks with
 # the AVX2 point-group sweep, results/bench_paper; about 6 hours):
 #   tools/study.sh -o results/study_dx02
@@ -88,8 +92,9 @@ run_one() {
   local dir=$1 name
   shift
   name=$(basename "$dir")
-  local want
-  want=$(printf '%s\n' "$@")
+  local want a rec=()
+  for a in "$@"; do rec+=("${a#"$ROOT"/}"); done
+  want=$(printf '%s\n' "${rec[@]}")
   if [[ -f "$dir/study_command" ]] && [[ "$(cat "$dir/study_command")" != "$want" ]]; then
     if "$PY" "$ROOT/tools/study_collect.py" --finished "$dir"; then
       die "$dir was run with other options (see $dir/study_command): use another -o"
@@ -99,6 +104,9 @@ run_one() {
   fi
   if [[ -f "$dir/study_command" ]] && "$PY" "$ROOT/tools/study_collect.py" --finished "$dir"; then
     echo "study: $name finished already, skipped"
+    if [[ -f "$dir/pdshrink.h5" && ! -f "$dir/study_rows.csv" ]]; then
+      "$PY" "$ROOT/tools/study_collect.py" --record "$dir" > /dev/null || return 1
+    fi
     return 0
   fi
   local restart=()
@@ -125,6 +133,7 @@ run_one() {
   fi
   "$PY" "$ROOT/tools/study_collect.py" --finished "$dir" || { echo "study: $name ended without its last output time (see $dir/study.log)" >&2; return 1; }
   rm -f "$dir/study_restart.h5"
+  "$PY" "$ROOT/tools/study_collect.py" --record "$dir" > /dev/null || { echo "study: $name: its record could not be written" >&2; return 1; }
 }
 
 failed=0

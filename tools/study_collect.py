@@ -2,6 +2,7 @@
 
     /usr/bin/python3 tools/study_collect.py OUT [-o OUT/study_runs.csv]
     /usr/bin/python3 tools/study_collect.py --finished RUN_DIR    # exit 0 when the run is finished
+    /usr/bin/python3 tools/study_collect.py --record RUN_DIR      # keep a finished run without its .h5
 
 Each run folder holds pdshrink.h5, pdshrink_cracks.csv and study.log (pdshrink's console output),
 study_wall_s. Taken from the output file (not from folder names or tables): the shape, seed, gamma
@@ -17,6 +18,12 @@ CSV: every crack measure with its surface / near-aggregate / internal split and 
 from the log: the broken bonds of each region (pdshrink prints them, its CSV does not). A run is
 finished when its file holds the last output time asked for (the -time_outputs of its study_command,
 else of the file) as a complete step and the CSV has that row; unfinished runs are left out with a note.
+
+A run's record (--record) is what the study needs of it once its output file is gone (the .h5 of
+a paper run is about 150 MB, too big to keep in the repository): RUN_DIR/study_rows.csv, its rows
+of the study CSV, and RUN_DIR/study_sections.npz, its Figure 3 sections (tools/render_damage.py).
+A run folder with a record and no output file counts as finished when the record holds the last
+output time its study_command asks for, and the study CSV takes its rows from the record.
 """
 import argparse
 import csv
@@ -29,7 +36,11 @@ import h5py
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import pdread  # noqa: E402
+import render_damage  # noqa: E402
 from pdread import parse_options  # noqa: E402  (the project's one reader of the options text)
+
+RECORD_ROWS, RECORD_SECTIONS = "study_rows.csv", "study_sections.npz"
 
 PHASE_PASTE, PHASE_AGGREGATE, PHASE_SHELL = 0, 1, 2
 DEFAULTS = {"-paste_gamma_factor": 3.0, "-itz_strength_factor": 0.5, "-geom_m": 3.015}
@@ -91,10 +102,24 @@ def requested_outputs(run_dir):
     return value
 
 
+def _is_time(t, last):
+    return abs(t - last) <= 1e-9 * max(1.0, abs(last))
+
+
 def finished(run_dir):
     """True when the run's output file holds the last output time asked for (study_command, else
-    the file's own -time_outputs) as a complete step and its crack CSV has that row."""
+    the file's own -time_outputs) as a complete step and its crack CSV has that row; without the
+    output file, when the run's record holds the last time its study_command asks for."""
     h5, cc = os.path.join(run_dir, "pdshrink.h5"), os.path.join(run_dir, "pdshrink_cracks.csv")
+    rec = os.path.join(run_dir, RECORD_ROWS)
+    if not os.path.isfile(h5) and os.path.isfile(rec):
+        want = requested_outputs(run_dir)
+        try:
+            rows = read_crack_csv(rec)
+            times = [float(r["time_s"]) for r in rows]
+        except (OSError, KeyError, ValueError):
+            return False
+        return bool(want) and any(_is_time(t, max(float(w) for w in want.split(","))) for t in times)
     if not (os.path.isfile(h5) and os.path.isfile(cc)):
         return False
     try:
@@ -108,8 +133,7 @@ def finished(run_dir):
     if not steps or not rows or not want:
         return False
     last = max(float(t) for t in want.split(","))
-    close = lambda a: abs(a - last) <= 1e-9 * max(1.0, abs(last))  # noqa: E731
-    return any(close(t) for t, _ in steps) and any(close(float(r["time_s"])) for r in rows)
+    return any(_is_time(t, last) for t, _ in steps) and any(_is_time(float(r["time_s"]), last) for r in rows)
 
 
 def log_region_bonds(path):
@@ -199,27 +223,61 @@ def collect_run(run_dir, root):
     return out
 
 
+def write_rows(path, rows):
+    with open(path, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=COLUMNS)
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: (f"{v:.10g}" if isinstance(v, float) else v) for k, v in r.items()})
+
+
+def record(run_dir):
+    """Write the run's record (RECORD_ROWS, RECORD_SECTIONS) from its output file."""
+    run_dir = os.path.abspath(run_dir).rstrip("/")
+    rows = collect_run(run_dir, os.path.dirname(run_dir))
+    if not rows:
+        raise KeyError("no output time in both the output file and the crack CSV")
+    write_rows(os.path.join(run_dir, RECORD_ROWS), rows)
+    times = [float(r["time_s"]) for r in rows]
+    secs, lo, hi = render_damage.specimen_sections(pdread.Run(os.path.join(run_dir, "pdshrink.h5")), times)
+    render_damage.save_sections(os.path.join(run_dir, RECORD_SECTIONS), times, secs, lo, hi)
+    return rows
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], epilog=__doc__.split("\n\n", 2)[2], formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("folder", help="study folder (run folders inside) or, with --finished, one run folder")
     ap.add_argument("-o", "--out", help="CSV to write (default FOLDER/study_runs.csv)")
     ap.add_argument("--finished", action="store_true", help="only test whether FOLDER is a finished run (exit 0) or not (exit 1)")
+    ap.add_argument("--record", action="store_true", help="write the record of the finished run FOLDER (its rows and Figure 3 sections)")
     a = ap.parse_args(argv)
     if a.finished:
         return 0 if finished(a.folder) else 1
+    if a.record:
+        if not finished(a.folder) or not os.path.isfile(os.path.join(a.folder, "pdshrink.h5")):
+            print(f"study_collect: error: '{a.folder}' is not a finished run with its output file", file=sys.stderr)
+            return 1
+        try:
+            rows = record(a.folder)
+        except (OSError, KeyError, ValueError) as e:
+            print(f"study_collect: error: {a.folder}: {e}", file=sys.stderr)
+            return 1
+        print(f"study_collect: recorded {a.folder} ({len(rows)} rows)")
+        return 0
     if not os.path.isdir(a.folder):
         print(f"study_collect: error: '{a.folder}' is not a folder", file=sys.stderr)
         return 1
     rows, left = [], []
     for d in sorted(glob.glob(os.path.join(a.folder, "*", ""))):
         d = d.rstrip("/")
-        if not os.path.isfile(os.path.join(d, "pdshrink.h5")):
+        has_h5 = os.path.isfile(os.path.join(d, "pdshrink.h5"))
+        if not has_h5 and not os.path.isfile(os.path.join(d, RECORD_ROWS)):
             continue
         if not finished(d):
             left.append(os.path.basename(d))
             continue
         try:
-            rows += collect_run(d, a.folder)
+            rows += collect_run(d, a.folder) if has_h5 else read_crack_csv(os.path.join(d, RECORD_ROWS))
         except (OSError, KeyError, ValueError) as e:
             print(f"study_collect: {d} left out: {e}", file=sys.stderr)
     for col, what, why in (("commit", "commits", ""), ("ranks", "rank counts", ": crack measures move by about 1 % between rank counts (README)")):
@@ -232,11 +290,7 @@ def main(argv=None):
         print(f"study_collect: error: no finished run in {a.folder}", file=sys.stderr)
         return 1
     out = a.out or os.path.join(a.folder, "study_runs.csv")
-    with open(out, "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=COLUMNS)
-        w.writeheader()
-        for r in rows:
-            w.writerow({k: (f"{v:.10g}" if isinstance(v, float) else v) for k, v in r.items()})
+    write_rows(out, rows)
     print(f"study_collect: wrote {out} ({len(rows)} rows, {len({r['run'] for r in rows})} runs)")
     return 0
 

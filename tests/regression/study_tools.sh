@@ -13,7 +13,11 @@
 #     restart is exact: regression.restart_append);
 #  3. the statistics against hand computations on synthetic data (slope and t interval of points
 #     off a line, an exact line, Fieller's ratio interval, the pooled seed spread);
-#  4. the figures are written.
+#  4. the figures are written;
+#  5. the records: with every pdshrink.h5 removed (a study folder as the repository keeps it, moved
+#     to another place), a call skips the 4 runs, the study CSV comes out byte for byte the same as
+#     from the output files, Figure 3 is drawn from the kept sections, and study_command names the
+#     base file by its path from the repository's top.
 #   study_tools.sh PDSHRINK MPIEXEC PYTHON SRC WORK
 set -euo pipefail
 PDSHRINK=$1 MPIEXEC=$2 PYTHON=$3 SRC=$4 WORK=$5
@@ -43,7 +47,7 @@ rm -rf "$WORK/st/cube_s2" && mkdir -p "$WORK/st/cube_s2"
 printf '%s\n' "$cmd" > "$WORK/st/cube_s2/study_command"
 mapfile -t OPTS < "$WORK/st/cube_s2/study_command"
 # shellcheck disable=SC2086
-$MPIEXEC -n 1 "$PDSHRINK" "${OPTS[@]}" -time_outputs 60 -out_dir "$WORK/st/cube_s2" > "$WORK/st/cube_s2/study.log" 2>&1
+(cd "$SRC" && $MPIEXEC -n 1 "$PDSHRINK" "${OPTS[@]}" -time_outputs 60 -out_dir "$WORK/st/cube_s2") > "$WORK/st/cube_s2/study.log" 2>&1
 echo 1.5 > "$WORK/st/cube_s2/study_wall_s"
 if "$PYTHON" "$SRC/tools/study_collect.py" --finished "$WORK/st/cube_s2"; then fail "a run that reached 60 of 300 s counts as finished"; fi
 "${STUDY[@]}" -- "${SCENE[@]}" > "$WORK/resume.out" 2>&1 || { cat "$WORK/resume.out"; fail "the resuming call"; }
@@ -169,4 +173,19 @@ if bad:
     print("study_tools: FAIL (statistics):\n  " + "\n  ".join(bad)); sys.exit(1)
 print("study_tools: statistics match the hand computations")
 PY
+# 5. the records, without the output files, in another folder
+[[ "$(sed -n 2p "$WORK/st/cube_s1/study_command")" == inputs/default.opts ]] || fail "study_command does not name the base file as inputs/default.opts: $(sed -n 2p "$WORK/st/cube_s1/study_command")"
+rm -rf "$WORK/kept" && cp -r "$WORK/st" "$WORK/kept" && rm -f "$WORK"/kept/*/pdshrink.h5 "$WORK"/kept/study_*
+for r in cube_s1 cube_s2 sphere_s1 sphere_s2; do
+  [[ -s "$WORK/kept/$r/study_rows.csv" && -s "$WORK/kept/$r/study_sections.npz" ]] || fail "$r has no record"
+done
+KEPT=("${STUDY[@]}")
+KEPT[3]="$WORK/kept"
+"${KEPT[@]}" -- "${SCENE[@]}" > "$WORK/kept.out" 2>&1 || { cat "$WORK/kept.out"; fail "the call on the kept folder"; }
+[[ $(grep -c 'finished already, skipped' "$WORK/kept.out") == 4 ]] || { cat "$WORK/kept.out"; fail "the kept runs were not skipped"; }
+# the h5 column still names the (removed) output file; everything else from the records
+cmp "$WORK/st/study_runs.csv" "$WORK/kept/study_runs.csv" || fail "the study CSV from the records differs from the one from the output files"
+[[ -s "$WORK/kept/study_fig3.png" ]] || fail "no Figure 3 from the records"
+if "$PYTHON" "$SRC/tools/study_collect.py" --record "$WORK/kept/cube_s1" 2> "$WORK/rec.err"; then fail "--record without an output file was not refused"; fi
+grep -q "not a finished run with its output file" "$WORK/rec.err" || fail "--record without an output file: $(cat "$WORK/rec.err")"
 echo "study_tools: OK"
