@@ -73,7 +73,7 @@ PetscErrorCode AdrSolver::Setup(const BondOperator &op, const MechOptions &opt)
     Eigen::Matrix3d D   = Eigen::Matrix3d::Zero();
     op.ForEachBond(i, [&](int32_t b, int32_t db) {
       const auto  &e = st[op.StencilIndex()[b]];
-      const double s = FictitiousMassTerm(bc.c[op.Class()[b]], (double)op.SurfaceFactor(i, b, db), dom.volume, e.beta, e.length);
+      const double s = FictitiousMassTerm(bc.c[op.ClassOf(i, b)], (double)op.SurfaceFactor(i, b, db), dom.volume, e.beta, e.length);
       lam += s;
       if (beta > 0) {
         const Eigen::Vector3d dir = Eigen::Vector3d(e.d[0], e.d[1], e.d[2]).normalized();

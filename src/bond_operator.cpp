@@ -110,7 +110,7 @@ PetscErrorCode BondOperator::Setup(const Domain &dom, const Materials &mat, cons
   PetscCall(VecDestroy(&state_));
   PetscCall(VecCreateGhostBlockWithArray(comm_, 4, 4 * n_, PETSC_DECIDE, dom.n_ghost, dom.ghosts.data(), u4_.data(), &state_));
 
-  PetscInt64 loc[3] = {(PetscInt64)partner_.size(), LocalBrokenBonds() - zero_k, zero_k}, glob[3];
+  PetscInt64 loc[3] = {LocalDirectedBonds(), LocalBrokenBonds() - zero_k, zero_k}, glob[3];
   PetscCallMPI(MPI_Allreduce(loc, glob, 3, MPIU_INT64, MPI_SUM, comm_));
   PetscCheck(glob[2] == 0, comm_, PETSC_ERR_SUP, "%" PetscInt64_FMT " intact mechanical bonds have a zero coefficient c g V beta (a broken bond is one with k = 0)", glob[2]);
   n_pairs_        = glob[0] / 2;
@@ -195,8 +195,9 @@ void BondOperator::BuildPointGroups()
 {
   auto clear = [&] { // releases the buffers too
     auto release = [](auto &v) { std::remove_reference_t<decltype(v)>().swap(v); };
-    release(lex_pos_), release(soa_), release(grp_rows_), release(grp_self_), release(grp_base_), release(rest_rows_), release(grp_k_), release(grp_cls_), release(row_group_);
-    soa_n_ = 0, grp_bonds_ = 0;
+    release(lex_pos_), release(soa_), release(grp_rows_), release(grp_self_), release(grp_base_), release(rest_rows_), release(grp_k_), release(grp_cls_), release(row_group_),
+      release(slot_local_);
+    soa_n_ = 0, grp_bonds_ = 0, compact_ = false;
   };
   clear();
   if (!((kMechHaveAvx512 || kMechHaveAvx2) && kernel_ == MECH_KERNEL_BOTH_ENDS && point_groups_ && rowtab_n_ > 0)) return;
@@ -314,6 +315,13 @@ void BondOperator::BuildPointGroups()
     return;
   }
   soa_.assign(4 * soa_n_, 0.0);
+  // Every bond is in a group (checked above): the groups' copies of partner, k and class serve
+  // every reader (PartnerOf, K, ClassOf), and the CSR's are released.
+  slot_local_.assign(soa_n_, -1);
+  for (PetscInt l = 0; l < n_local_; ++l) slot_local_[lex_pos_[l]] = (int32_t)l;
+  auto release = [](auto &v) { std::remove_reference_t<decltype(v)>().swap(v); };
+  release(partner_), release(k_), release(cls_);
+  compact_ = true;
 }
 
 void BondOperator::FillGroupState()
@@ -328,11 +336,8 @@ void BondOperator::FillGroupState()
 
 void BondOperator::ZeroBond(PetscInt i, int32_t b)
 {
-  k_[b] = 0.0f;
-  if (!row_group_.empty() && row_group_[i] >= 0) {
-    const int32_t gl = row_group_[i], g = gl / kMechLanes, l = gl % kMechLanes, q = stencil_[b];
-    grp_k_[((size_t)g * rowtab_n_ + q) * kMechLanes + l] = 0.0f;
-  }
+  if (!k_.empty()) k_[b] = 0.0f;
+  if (!row_group_.empty() && row_group_[i] >= 0) grp_k_[GroupSlot(i, b)] = 0.0f;
 }
 
 void BondOperator::ForceSweep(const MechBreakSink *sink)
@@ -362,7 +367,7 @@ void BondOperator::ForceSweep(const MechBreakSink *sink)
         const MechPointGroups G = groups();
         if (sink) MechForceGroupsAvx512T<true>(G, rt, f_.data(), sink);
         else MechForceGroupsAvx512T<false>(G, rt, f_.data(), nullptr);
-        MechForceBothEndsAvx512(0, (int32_t)rest_rows_.size(), start_.data(), partner_.data(), stencil_.data(), k_.data(), rt, u4_.data(), f_.data(), sink, rest_rows_.data(), oct());
+        for (const int32_t i : rest_rows_) f_[3 * i] = f_[3 * i + 1] = f_[3 * i + 2] = 0; // rows without bonds (BuildPointGroups)
       } else MechForceBothEndsAvx512(0, (int32_t)n_, start_.data(), partner_.data(), stencil_.data(), k_.data(), rt, u4_.data(), f_.data(), sink, nullptr, oct());
       ++sweeps_;
       return;
@@ -400,7 +405,7 @@ PetscErrorCode BondOperator::Evaluate(const double *body, const MechBreakSink *s
   ForceSweep(sink);
   if (body)
     for (size_t k = 0; k < f_.size(); ++k) f_[k] += body[k];
-  PetscCall(PetscLogFlops(kFlopsPerBond * (kernel_ == MECH_KERNEL_PAIR_ONCE ? hpartner_.size() : partner_.size())));
+  PetscCall(PetscLogFlops(kFlopsPerBond * (kernel_ == MECH_KERNEL_PAIR_ONCE ? (PetscInt64)hpartner_.size() : LocalDirectedBonds())));
   PetscCall(PetscLogEventEnd(g_log.mech_force, 0, 0, 0, 0));
   PetscFunctionReturn(0);
 }
@@ -423,7 +428,8 @@ int32_t BondOperator::DomainBondOf(PetscInt i, int32_t b) const
 PetscInt64 BondOperator::LocalBrokenBonds() const
 {
   PetscInt64 n = 0;
-  for (float k : k_) n += k == 0.0f;
+  for (PetscInt i = 0; i < n_; ++i)
+    for (int32_t b = start_[i]; b < start_[i + 1]; ++b) n += Broken(i, b);
   return n;
 }
 

@@ -24,8 +24,8 @@ void BondBreaking::MarkBroken(BondOperator &op, int32_t b)
   const Domain  &d = op.Dom();
   const auto    &e = d.stencil.entries[op.StencilIndex()[b]];
   const double   V = d.volume;
-  const uint8_t  c = op.Class()[b];
   const PetscInt i = op.RowOf(b);
+  const uint8_t  c = op.ClassOf(i, b);
   const float    g = op.SurfaceFactor(i, b, op.DomainBondOf(i, b));
   op.ZeroBond(i, b);
   const double wg = CriticalBondEnergy(op.Constants().c[c], g, op.Constants().s0[c], e.length) * V * V * e.beta;
@@ -38,18 +38,18 @@ PetscErrorCode BondBreaking::Break(BondOperator &op, PetscInt64 *n_broken)
   PetscFunctionBeginUser;
   PetscCall(PetscLogEventBegin(g_log.mech_break, 0, 0, 0, 0));
   const MPI_Comm comm  = op.Comm();
-  const int32_t *start = op.Start(), *partner = op.Partner();
-  const uint8_t *stencil = op.StencilIndex(), *cls = op.Class();
+  const int32_t *start   = op.Start();
+  const uint8_t *stencil = op.StencilIndex();
   const double  *u4 = op.State(), *s0 = op.Constants().s0;
   // Candidates: intact bonds with (s - s*)/s0 >= 1, ratio stored as its (monotone) bit pattern.
   auto &cand = cand_;
   cand.clear();
   for (PetscInt i = 0; i < op.NumOwned(); ++i)
     for (int32_t b = start[i]; b < start[i + 1]; ++b) {
-      if (op.Broken(b)) continue;
+      if (op.Broken(i, b)) continue;
       double       r;
-      const double ms    = BondMechanicalStretch(op.Table(stencil[b]), &u4[4 * i], &u4[4 * (size_t)partner[b]], &r);
-      const double ratio = ms / s0[cls[b]];
+      const double ms    = BondMechanicalStretch(op.Table(stencil[b]), &u4[4 * i], &u4[4 * (size_t)op.PartnerOf(i, b)], &r);
+      const double ratio = ms / s0[op.ClassOf(i, b)];
       if (ratio >= 1.0) {
         int64_t bits;
         std::memcpy(&bits, &ratio, sizeof bits);
@@ -109,12 +109,12 @@ PetscErrorCode BondBreaking::BreakIf(BondOperator &op, const std::function<bool(
 {
   PetscFunctionBeginUser;
   const Domain  &d     = op.Dom();
-  const int32_t *start = op.Start(), *partner = op.Partner();
-  PetscInt64     nb = 0;
+  const int32_t *start = op.Start();
+  PetscInt64     nb    = 0;
   for (PetscInt i = 0; i < op.NumOwned(); ++i)
     for (int32_t b = start[i]; b < start[i + 1]; ++b) {
-      const double *xi = &d.x[3 * i], *xj = &d.x[3 * (size_t)partner[b]];
-      if (op.Broken(b) || !(cut(xi, xj) || cut(xj, xi))) continue;
+      const double *xi = &d.x[3 * i], *xj = &d.x[3 * (size_t)op.PartnerOf(i, b)];
+      if (op.Broken(i, b) || !(cut(xi, xj) || cut(xj, xi))) continue;
       op.ZeroBond(i, b);
       ++nb;
     }
@@ -130,7 +130,7 @@ PetscErrorCode BondBreaking::EvaluateBreaking(BondOperator &op, const double *bo
   PetscFunctionBeginUser;
   PetscCheck(!pair_once_, PETSC_COMM_SELF, PETSC_ERR_SUP, "Fused breaking needs a both_ends kernel");
   MechBreakSink sink;
-  sink.cls = op.Class();
+  sink.cls = op.ClassArray();
   for (int c = 0; c < 3; ++c) sink.s0[c] = op.Constants().s0[c];
   for (int c = 3; c < 8; ++c) sink.s0[c] = INFINITY;
   newly_broken_.clear();

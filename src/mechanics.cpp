@@ -320,16 +320,15 @@ void Mechanics::LocalHalfFreeStretch(double *h) const
 PetscErrorCode Mechanics::MaxBondForce(double *fmax) const
 {
   PetscFunctionBeginUser;
-  const int32_t *start = op_.Start(), *partner = op_.Partner();
+  const int32_t *start   = op_.Start();
   const uint8_t *stencil = op_.StencilIndex();
   const double  *u4      = op_.State();
-  const float   *k       = op_.Coefficient();
   double         m       = 0;
   for (PetscInt i = 0; i < n_; ++i)
     for (int32_t b = start[i]; b < start[i + 1]; ++b) {
       double       r;
-      const double ms = BondMechanicalStretch(op_.Table(stencil[b]), &u4[4 * i], &u4[4 * (size_t)partner[b]], &r);
-      const double f  = std::fabs((double)k[b] * ms);
+      const double ms = BondMechanicalStretch(op_.Table(stencil[b]), &u4[4 * i], &u4[4 * (size_t)op_.PartnerOf(i, b)], &r);
+      const double f  = std::fabs((double)op_.K(i, b) * ms);
       if (!(f <= m)) m = std::isfinite(f) ? f : INFINITY;
     }
   PetscCallMPI(MPI_Allreduce(&m, fmax, 1, MPI_DOUBLE, MPI_MAX, comm_));
@@ -348,7 +347,7 @@ PetscErrorCode Mechanics::ComputeDamage()
     for (int32_t b = start[i]; b < start[i + 1]; ++b) {
       const double beta = dom_->stencil.entries[stencil[b]].beta;
       total += beta;
-      if (!op_.Broken(b)) intact += beta;
+      if (!op_.Broken(i, b)) intact += beta;
     }
     d[i] = pdshrink::Damage(intact, total);
   }
@@ -359,7 +358,7 @@ PetscErrorCode Mechanics::ComputeDamage()
 PetscErrorCode Mechanics::ComputeDilatation()
 {
   PetscFunctionBeginUser;
-  const int32_t *start = op_.Start(), *partner = op_.Partner();
+  const int32_t *start   = op_.Start();
   const uint8_t *stencil = op_.StencilIndex();
   const double  *u4      = op_.State();
   PetscScalar   *t;
@@ -370,8 +369,8 @@ PetscErrorCode Mechanics::ComputeDilatation()
     for (int32_t b = start[i]; b < start[i + 1]; ++b) {
       const auto &e = dom_->stencil.entries[stencil[b]];
       double      r, nb, wb;
-      BondMechanicalStretch(op_.Table(stencil[b]), &u4[4 * i], &u4[4 * (size_t)partner[b]], &r);
-      DilatationTerms(r, e.length, V, e.beta, !op_.Broken(b), &nb, &wb);
+      BondMechanicalStretch(op_.Table(stencil[b]), &u4[4 * i], &u4[4 * (size_t)op_.PartnerOf(i, b)], &r);
+      DilatationTerms(r, e.length, V, e.beta, !op_.Broken(i, b), &nb, &wb);
       num += nb;
       wsum += wb;
     }
@@ -384,18 +383,16 @@ PetscErrorCode Mechanics::ComputeDilatation()
 PetscErrorCode Mechanics::StrainEnergy(double *W) const
 {
   PetscFunctionBeginUser;
-  const int32_t *partner = op_.Partner();
   const uint8_t *stencil = op_.StencilIndex();
   const double  *u4      = op_.State();
-  const uint8_t *cls     = op_.Class();
   double         acc[2]  = {0, 0};
   const double   V       = dom_->volume;
   for (PetscInt i = 0; i < n_; ++i)
     op_.ForEachBond(i, [&](int32_t b, int32_t db) {
       const auto  &e = dom_->stencil.entries[stencil[b]];
       double       r;
-      const double ms = BondMechanicalStretch(op_.Table(stencil[b]), &u4[4 * i], &u4[4 * (size_t)partner[b]], &r);
-      DDAdd(&acc[0], &acc[1], 0.5 * BondEnergy(op_.Constants().c[cls[b]], op_.SurfaceFactor(i, b, db), ms, e.length, !op_.Broken(b)) * V * V * e.beta);
+      const double ms = BondMechanicalStretch(op_.Table(stencil[b]), &u4[4 * i], &u4[4 * (size_t)op_.PartnerOf(i, b)], &r);
+      DDAdd(&acc[0], &acc[1], 0.5 * BondEnergy(op_.Constants().c[op_.ClassOf(i, b)], op_.SurfaceFactor(i, b, db), ms, e.length, !op_.Broken(i, b)) * V * V * e.beta);
     });
   PetscCall(DDAllreduce(comm_, acc, 1));
   *W = acc[0];
@@ -405,19 +402,18 @@ PetscErrorCode Mechanics::StrainEnergy(double *W) const
 PetscErrorCode Mechanics::PlaneForce(int axis, double position, double force[3]) const
 {
   PetscFunctionBeginUser;
-  const int32_t *start = op_.Start(), *partner = op_.Partner();
+  const int32_t *start   = op_.Start();
   const uint8_t *stencil = op_.StencilIndex();
   const double  *u4      = op_.State();
-  const float   *k       = op_.Coefficient();
   double         acc[6]  = {0};
   const double   V       = dom_->volume;
   for (PetscInt i = 0; i < n_; ++i) {
     if (!(dom_->x[3 * i + axis] < position)) continue;
     for (int32_t b = start[i]; b < start[i + 1]; ++b) {
-      const int32_t j = partner[b];
+      const int32_t j = op_.PartnerOf(i, b);
       if (!(dom_->x[3 * (size_t)j + axis] > position)) continue;
       double       y[3];
-      const double t = BondForceFactor(op_.Table(stencil[b]), &u4[4 * i], &u4[4 * (size_t)j], (double)k[b], y);
+      const double t = BondForceFactor(op_.Table(stencil[b]), &u4[4 * i], &u4[4 * (size_t)j], (double)op_.K(i, b), y);
       for (int a = 0; a < 3; ++a) DDAdd(&acc[2 * a], &acc[2 * a + 1], t * y[a] * V);
     }
   }

@@ -79,13 +79,13 @@ PetscErrorCode NewtonSolver::Setup(const BondOperator &op, const MechOptions &op
   stats_                                              = EquilibriumStats();
   if (opt_.newton_pmat == MECH_PMAT_NONE) PetscFunctionReturn(0);
   // P: blocks of 3, preallocated for every bond of the chosen pattern (broken ones stay as zeros).
-  const int32_t        *start = op.Start(), *partner = op.Partner();
-  const uint8_t        *sten = op.StencilIndex();
+  const int32_t        *start = op.Start();
+  const uint8_t        *sten  = op.StencilIndex();
   std::vector<PetscInt> dnz(n, 1), onz(n, 0);
   for (PetscInt i = 0; i < n; ++i)
     for (int32_t b = start[i]; b < start[i + 1]; ++b) {
       if (opt_.newton_pmat == MECH_PMAT_NEAR && !NearEntry(op.Table(sten[b]), dom.dx)) continue;
-      (partner[b] < n ? dnz[i] : onz[i])++;
+      (op.PartnerOf(i, b) < n ? dnz[i] : onz[i])++;
     }
   PetscCall(MatCreate(op.Comm(), &P_));
   PetscCall(MatSetSizes(P_, 3 * n, 3 * n, PETSC_DETERMINE, PETSC_DETERMINE));
@@ -105,14 +105,13 @@ PetscErrorCode NewtonSolver::Diagonal(Mat A, Vec d)
   const BondOperator &op    = *s->op_;
   const int32_t      *start = op.Start();
   const uint8_t      *sten  = op.StencilIndex();
-  const float        *kk    = op.Coefficient();
   double             *da;
   PetscCall(VecGetArray(d, &da));
   for (PetscInt i = 0; i < op.NumOwned(); ++i) {
     double D[3] = {0, 0, 0};
     for (int32_t b = start[i]; b < start[i + 1]; ++b) {
       const double *t = op.Table(sten[b]);
-      const double  w = (double)kk[b] * t[3] * t[3] * t[3];
+      const double  w = (double)op.K(i, b) * t[3] * t[3] * t[3];
       for (int a = 0; a < 3; ++a) D[a] += w * t[a] * t[a];
     }
     // Fixed dofs and dofs without stiffness: 1 (the identity rows of Apply, or an inert dof).
@@ -153,17 +152,16 @@ PetscErrorCode NewtonSolver::Apply(const double *x, double *y, const std::vector
   PetscCall(VecGhostGetLocalForm(vg_, &lf));
   const double *vl;
   PetscCall(VecGetArrayRead(lf, &vl));
-  const int32_t *start = op.Start(), *partner = op.Partner();
-  const uint8_t *sten = op.StencilIndex();
-  const float   *kk   = op.Coefficient();
+  const int32_t *start = op.Start();
+  const uint8_t *sten  = op.StencilIndex();
   for (PetscInt i = 0; i < n; ++i) {
     const double vi0 = vl[3 * i], vi1 = vl[3 * i + 1], vi2 = vl[3 * i + 2];
     double       a0 = 0, a1 = 0, a2 = 0;
     for (int32_t b = start[i]; b < start[i + 1]; ++b) {
       const double *t = op.Table(sten[b]);
-      const int32_t j = partner[b];
+      const int32_t j = op.PartnerOf(i, b);
       const double  d = t[0] * (vi0 - vl[3 * j]) + t[1] * (vi1 - vl[3 * j + 1]) + t[2] * (vi2 - vl[3 * j + 2]);
-      const double  w = (double)kk[b] * t[3] * t[3] * t[3] * d;
+      const double  w = (double)op.K(i, b) * t[3] * t[3] * t[3] * d;
       a0 += w * t[0], a1 += w * t[1], a2 += w * t[2];
     }
     y[3 * i]     = fixed[3 * i] ? x[3 * i] : a0;
@@ -195,18 +193,17 @@ PetscErrorCode NewtonSolver::AssemblePmat(const std::vector<uint8_t> &fixed)
   PetscCall(VecGhostGetLocalForm(vg_, &lf));
   const double *fl;
   PetscCall(VecGetArrayRead(lf, &fl));
-  const int32_t *start = op.Start(), *partner = op.Partner();
-  const uint8_t *sten = op.StencilIndex();
-  const float   *kk   = op.Coefficient();
+  const int32_t *start = op.Start();
+  const uint8_t *sten  = op.StencilIndex();
   PetscCall(MatZeroEntries(P_));
   for (PetscInt i = 0; i < n; ++i) {
     const PetscInt gi   = dom.rstart + i;
     double         D[9] = {0};
     for (int32_t b = start[i]; b < start[i + 1]; ++b) {
       const double *t = op.Table(sten[b]);
-      const int32_t j = partner[b];
+      const int32_t j = op.PartnerOf(i, b);
       double        T[9];
-      BondBlock(t, (double)kk[b], T);
+      BondBlock(t, (double)op.K(i, b), T);
       for (int e = 0; e < 9; ++e) D[e] += T[e];
       if (opt_.newton_pmat == MECH_PMAT_NEAR && !NearEntry(t, dom.dx)) continue;
       const PetscInt gj = j < n ? dom.rstart + j : dom.ghosts[j - n];

@@ -54,10 +54,19 @@ public:
   PetscInt       NumOwned() const { return n_; }
   PetscInt       NumLocal() const { return n_local_; }
   const int32_t *Start() const { return start_.data(); }
-  const int32_t *Partner() const { return partner_.data(); }
   const uint8_t *StencilIndex() const { return stencil_.data(); }
-  const uint8_t *Class() const { return cls_.data(); }
-  const float   *Coefficient() const { return k_.data(); }
+  /// Partner (local point), coefficient k = c g psi V beta (0 = broken) and class of CSR bond b of
+  /// owned row i. With point groups the groups hold them (Compact()): a lookup through the row's
+  /// group and lane; otherwise the CSR arrays. Not collective.
+  int32_t PartnerOf(PetscInt i, int32_t b) const { return compact_ ? slot_local_[grp_base_[GroupEntry(i, b)] + row_group_[i] % kMechLanes] : partner_[b]; }
+  float   K(PetscInt i, int32_t b) const { return compact_ ? grp_k_[GroupSlot(i, b)] : k_[b]; }
+  uint8_t ClassOf(PetscInt i, int32_t b) const { return compact_ ? grp_cls_[GroupSlot(i, b)] : cls_[b]; }
+  /// Bond classes per CSR bond for the row kernels' fused breaking (nullptr when Compact(): the
+  /// group kernels read the groups' own).
+  const uint8_t *ClassArray() const { return compact_ ? nullptr : cls_.data(); }
+  /// The point groups hold the partners, coefficients and classes, and the CSR keeps only the row
+  /// starts and stencil indices (9 B per directed bond less). Not collective.
+  bool Compact() const { return compact_; }
   /// g of CSR bond b of row i, whose bond in the Domain's CSR is db (ForEachBond, DomainBondOf): the
   /// Domain's MechCorrection, or for a cut body (Setup's keep) its own.
   float SurfaceFactor(PetscInt i, int32_t b, int32_t db) const { return g_.empty() ? dom_->MechCorrection(i, db) : g_[b]; }
@@ -74,8 +83,8 @@ public:
   int32_t DomainBondOf(PetscInt i, int32_t b) const;
   /// {xi_x, xi_y, xi_z, 1/|xi|} of stencil entry s.
   const double *Table(int s) const { return &tab_[4 * (size_t)s]; }
-  /// CSR bond b is broken: its k is 0 (Setup checks that every intact bond has k > 0). Not collective.
-  bool Broken(int32_t b) const { return k_[b] == 0.0f; }
+  /// CSR bond b of row i is broken: its k is 0 (Setup checks that every intact bond has k > 0). Not collective.
+  bool Broken(PetscInt i, int32_t b) const { return K(i, b) == 0.0f; }
   /// Broken CSR bonds of this rank. Not collective.
   PetscInt64 LocalBrokenBonds() const;
   /// Owned point i is a specimen point with mechanical bonds.
@@ -95,7 +104,7 @@ public:
   PetscInt64 NumPairsBrokenAtSetup() const { return n_broken_setup_; }
 
   // --- Sweep layout (benchmarks).
-  PetscInt64 LocalDirectedBonds() const { return (PetscInt64)partner_.size(); }
+  PetscInt64 LocalDirectedBonds() const { return start_.empty() ? 0 : (PetscInt64)start_[n_]; }
   bool       SweepUsesAvx512() const;
   /// The force sweep this operator runs: "AVX-512 point groups", "AVX-512 rows", "AVX2 point
   /// groups", "portable" or "pair_once".
@@ -113,6 +122,9 @@ private:
   /// Copy u4 into the structure-of-arrays state in lattice order (before a grouped sweep).
   void           FillGroupState();
   const uint8_t *oct() const { return oct_.empty() ? nullptr : oct_.data(); }
+  /// (group, stencil entry) of CSR bond b of a grouped row i, and its lane slot.
+  size_t GroupEntry(PetscInt i, int32_t b) const { return (size_t)(row_group_[i] / kMechLanes) * rowtab_n_ + stencil_[b]; }
+  size_t GroupSlot(PetscInt i, int32_t b) const { return GroupEntry(i, b) * kMechLanes + row_group_[i] % kMechLanes; }
 
   const Domain *dom_ = nullptr;
   BondConstants bc_;
@@ -146,7 +158,9 @@ private:
   std::vector<float>   grp_k_;
   std::vector<uint8_t> grp_cls_;
   std::vector<uint8_t> oct_;       // stencil octets per row (MechStencilOctets), empty when rows are not in stencil order
-  std::vector<int32_t> row_group_; // per owned row: 8 g + lane, or -1
+  std::vector<int32_t> row_group_;  // per owned row: 8 g + lane, or -1
+  std::vector<int32_t> slot_local_; // state slot -> local point (-1 for holes), when compact_
+  bool                 compact_ = false;
   size_t               soa_n_     = 0;
   PetscInt64           grp_bonds_ = 0; // directed bonds held by the groups
   PetscInt64           n_pairs_ = 0, n_broken_setup_ = 0, sweeps_ = 0;

@@ -149,7 +149,7 @@ public:
   {
     for (PetscInt i = 0; i < op_.NumOwned(); ++i)
       op_.ForEachBond(i, [&](int32_t b, int32_t db) {
-        if (op_.Broken(b)) domain_broken[db] = 1;
+        if (op_.Broken(i, b)) domain_broken[db] = 1;
       });
   }
   PetscInt64 NumBondPairs() const { return op_.NumPairs(); }
