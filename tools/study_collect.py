@@ -15,7 +15,8 @@ D >= 0.3 and D >= 0.5 (the damage field on the specimen points, shell excluded) 
 pairs by bond class (broken_pairs with /lattice/phase and /lattice/particle_id: paste-paste,
 ITZ = paste-aggregate or two different particles, aggregate = inside one particle). From the crack
 CSV: every crack measure with its surface / near-aggregate / internal split and the water loss;
-from the log: the broken bonds of each region (pdshrink prints them, its CSV does not). A run is
+from the log: the broken bonds of each region (pdshrink prints them, its CSV does not) and the
+force sweep the run used (a warning when the runs differ in it). A run is
 finished when its file holds the last output time asked for (the -time_outputs of its study_command,
 else of the file) as a complete step and the CSV has that row; unfinished runs are left out with a note.
 
@@ -51,7 +52,7 @@ COLUMNS = (["run", "shape", "sphericity", "particles", "seed", "dx_mm", "delta_m
            + ["length_area_over_dx_mm", "length_area_over_delta_mm", "broken_bonds"]
            + [f"{r}_bonds" for r in REGIONS]
            + ["paste_bonds", "itz_bonds", "aggregate_bonds", "paste_share", "itz_share", "aggregate_share", "surface_share",
-              "damaged_points_d03", "damaged_points_d05", "specimen_points", "water_loss_mm3", "wall_s", "ranks", "commit", "h5"])
+              "damaged_points_d03", "damaged_points_d05", "specimen_points", "water_loss_mm3", "wall_s", "ranks", "force_sweep", "commit", "h5"])
 
 
 def _text(v):
@@ -156,6 +157,18 @@ def log_region_bonds(path):
     return out
 
 
+def log_force_sweep(path):
+    """The force sweep the run used ("AVX2 point groups", "portable", ...: pdshrink's "Force sweep:"
+    line; "" for a log without it). The sweeps differ by about 1e-13, which the breaking can grow
+    into crack measures about 1-2 % apart (README), so a study should not mix them."""
+    if os.path.isfile(path):
+        with open(path, errors="replace") as fh:
+            for line in fh:
+                if line.startswith("Force sweep: "):
+                    return line[len("Force sweep: "):].split(" (")[0].strip()
+    return ""
+
+
 def lookup(d, t):
     for k, v in d.items():
         if abs(k - t) <= 1e-6 * max(1.0, abs(t)):  # the log prints %g: 6 digits
@@ -167,6 +180,7 @@ def collect_run(run_dir, root):
     h5 = os.path.join(run_dir, "pdshrink.h5")
     rows_csv = read_crack_csv(os.path.join(run_dir, "pdshrink_cracks.csv"))
     region_bonds = log_region_bonds(os.path.join(run_dir, "study.log"))
+    sweep = log_force_sweep(os.path.join(run_dir, "study.log"))
     wall = float(open(os.path.join(run_dir, "study_wall_s")).read()) if os.path.isfile(os.path.join(run_dir, "study_wall_s")) else float("nan")
     out = []
     with h5py.File(h5, "r") as f:
@@ -211,7 +225,7 @@ def collect_run(run_dir, root):
                    "itz_share": share(nb - n_paste - n_agg), "aggregate_share": share(n_agg),
                    "surface_share": share(rb["surface"]) if "surface" in rb else float("nan"),
                    "damaged_points_d03": int(np.count_nonzero(spec & (dmg >= 0.3))), "damaged_points_d05": int(np.count_nonzero(spec & (dmg >= 0.5))),
-                   "specimen_points": int(np.count_nonzero(spec)), "wall_s": wall, "ranks": ranks, "commit": commit, "h5": os.path.relpath(h5, root)}
+                   "specimen_points": int(np.count_nonzero(spec)), "wall_s": wall, "ranks": ranks, "force_sweep": sweep, "commit": commit, "h5": os.path.relpath(h5, root)}
             for k in ("length_mm", "area_mm2", "volume_mm3", "width_mm", "L_times_w_mm2", "broken_bonds", "water_loss_mm3") + tuple(
                     f"{reg}_{q}" for reg in REGIONS for q in ("length_mm", "volume_mm3", "width_mm")):
                 row[k] = r[k]
@@ -280,7 +294,8 @@ def main(argv=None):
             rows += collect_run(d, a.folder) if has_h5 else read_crack_csv(os.path.join(d, RECORD_ROWS))
         except (OSError, KeyError, ValueError) as e:
             print(f"study_collect: {d} left out: {e}", file=sys.stderr)
-    for col, what, why in (("commit", "commits", ""), ("ranks", "rank counts", ": crack measures move by about 1 % between rank counts (README)")):
+    for col, what, why in (("commit", "commits", ""), ("ranks", "rank counts", ": crack measures move by about 1 % between rank counts (README)"),
+                           ("force_sweep", "force sweeps", ": crack measures move by about 1-2 % between them (README)")):
         vals = sorted({str(r[col]) for r in rows})
         if len(vals) > 1:
             print(f"study_collect: warning: the runs were made with {len(vals)} {what} ({', '.join(vals)}){why}", file=sys.stderr)

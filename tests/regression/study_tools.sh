@@ -68,7 +68,7 @@ want = ("run shape sphericity particles seed dx_mm delta_mm gamma_factor itz_str
         "width_um L_times_w_mm2 surface_length_mm surface_volume_mm3 surface_width_mm near_aggregate_length_mm near_aggregate_volume_mm3 "
         "near_aggregate_width_mm internal_length_mm internal_volume_mm3 internal_width_mm length_area_over_dx_mm length_area_over_delta_mm "
         "broken_bonds surface_bonds near_aggregate_bonds internal_bonds paste_bonds itz_bonds aggregate_bonds paste_share itz_share "
-        "aggregate_share surface_share damaged_points_d03 damaged_points_d05 specimen_points water_loss_mm3 wall_s ranks commit h5").split()
+        "aggregate_share surface_share damaged_points_d03 damaged_points_d05 specimen_points water_loss_mm3 wall_s ranks force_sweep commit h5").split()
 bad = []
 def check(ok, what):
     if not ok:
@@ -94,6 +94,7 @@ for r in rows:
     check(int(r["paste_bonds"]) + int(r["itz_bonds"]) + int(r["aggregate_bonds"]) == nb, f"{name}: bond classes")
     check(rel(r["width_um"], 1e3 * float(r["width_mm"]), 1e-9) or float(r["width_mm"]) == 0, f"{name}: width in um")
     check(float(r["wall_s"]) > 0 and r["commit"] not in ("", "unknown") and r["ranks"] == "1", f"{name}: wall time, commit, ranks")
+    check(r["force_sweep"] in ("AVX-512 point groups", "AVX-512 rows", "AVX2 point groups", "portable"), f"{name}: force sweep '{r['force_sweep']}'")
     with h5py.File(os.path.join(st, r["h5"]), "r") as f:
         pid = f["lattice/particle_id"][...]
         step = next(g for g in f["steps"].values() if abs(g.attrs["time"] - float(r["time_s"])) < 1e-9)
