@@ -305,21 +305,30 @@ PetscErrorCode Simulation::BrokenDomainBonds(std::vector<uint8_t> *broken) const
   PetscFunctionReturn(0);
 }
 
-PetscErrorCode Simulation::BrokenPairs(std::vector<int64_t> *pairs) const
+PetscErrorCode Simulation::BrokenPairs(std::vector<int64_t> *pairs, const std::vector<uint8_t> *broken) const
 {
-  std::vector<uint8_t> broken;
+  std::vector<uint8_t> own;
   PetscFunctionBeginUser;
-  PetscCall(BrokenDomainBonds(&broken));
-  pairs->clear();
-  for (PetscInt l = 0; l < dom_.n_owned; ++l)
-    for (int32_t b = dom_.bond_start[l]; b < dom_.bond_start[l + 1]; ++b) {
-      if (!broken[b]) continue;
-      const int64_t a = dom_.natural[l], c = dom_.natural[dom_.bond_partner[b]];
-      if (a < c) {
-        pairs->push_back(a);
-        pairs->push_back(c);
+  if (!broken) PetscCall(BrokenDomainBonds(&own));
+  const std::vector<uint8_t> &br = broken ? *broken : own;
+  // Two passes: the pairs at their exact size (late in a paper run 1.5 M pairs, 24 MB; a grown
+  // vector would hold up to twice that at the output's peak).
+  for (int pass = 0; pass < 2; ++pass) {
+    size_t n = 0;
+    for (PetscInt l = 0; l < dom_.n_owned; ++l)
+      for (int32_t b = dom_.bond_start[l]; b < dom_.bond_start[l + 1]; ++b) {
+        if (!br[b]) continue;
+        const int64_t a = dom_.natural[l], c = dom_.natural[dom_.bond_partner[b]];
+        if (a < c) {
+          if (pass) (*pairs)[n] = a, (*pairs)[n + 1] = c;
+          n += 2;
+        }
       }
+    if (!pass) {
+      std::vector<int64_t>().swap(*pairs);
+      pairs->resize(n);
     }
+  }
   PetscFunctionReturn(0);
 }
 
@@ -371,7 +380,7 @@ PetscErrorCode Simulation::WriteOutput(double t)
       PetscCall(VecRestoreArrayRead(mech_.Dilatation(), &a));
       PetscCall(out_.WriteStepField("theta", buf.data(), 1, false));
       std::vector<int64_t> pairs;
-      PetscCall(BrokenPairs(&pairs));
+      PetscCall(BrokenPairs(&pairs, &broken));
       PetscCall(out_.WriteStepPairs("broken_pairs", pairs));
     }
     PetscCall(out_.EndStep());

@@ -127,7 +127,8 @@ private:
   PetscErrorCode PrintRunSummary() const;
   PetscErrorCode BrokenDomainBonds(std::vector<uint8_t> *broken) const;
   PetscErrorCode LocalDisplacement(std::vector<double> *u) const;
-  PetscErrorCode BrokenPairs(std::vector<int64_t> *pairs) const;
+  /// broken: BrokenDomainBonds() when the caller has it (else made here); pairs sized exactly.
+  PetscErrorCode BrokenPairs(std::vector<int64_t> *pairs, const std::vector<uint8_t> *broken = nullptr) const;
 
   MPI_Comm      comm_ = MPI_COMM_NULL;
   Materials     mat_;
