@@ -9,6 +9,8 @@ namespace pdshrink {
 
 namespace {
 constexpr double kFlopsPerBond = 22; // y (6), r^2 (5), sqrt, t (4), f (3), lane sums (3)
+/// Empty a vector and give its buffer back.
+template <class V> void Release(V &v) { V().swap(v); }
 } // namespace
 
 BondOperator::~BondOperator()
@@ -194,9 +196,8 @@ PetscErrorCode BondOperator::GhostUpdate()
 void BondOperator::BuildPointGroups()
 {
   auto clear = [&] { // releases the buffers too
-    auto release = [](auto &v) { std::remove_reference_t<decltype(v)>().swap(v); };
-    release(lex_pos_), release(soa_), release(grp_rows_), release(grp_self_), release(grp_base_), release(rest_rows_), release(grp_k_), release(grp_cls_), release(row_group_),
-      release(slot_local_);
+    Release(lex_pos_), Release(soa_), Release(grp_rows_), Release(grp_self_), Release(grp_base_), Release(rest_rows_), Release(grp_k_), Release(grp_cls_), Release(row_group_),
+      Release(slot_local_);
     soa_n_ = 0, grp_bonds_ = 0, compact_ = false;
   };
   clear();
@@ -319,8 +320,7 @@ void BondOperator::BuildPointGroups()
   // every reader (PartnerOf, K, ClassOf), and the CSR's are released.
   slot_local_.assign(soa_n_, -1);
   for (PetscInt l = 0; l < n_local_; ++l) slot_local_[lex_pos_[l]] = (int32_t)l;
-  auto release = [](auto &v) { std::remove_reference_t<decltype(v)>().swap(v); };
-  release(partner_), release(k_), release(cls_);
+  Release(partner_), Release(k_), Release(cls_);
   compact_ = true;
 }
 

@@ -44,7 +44,6 @@ PAPER = {"length_mm": ((0.5, 1600.0), (1.0, 1000.0)), "volume_mm3": ((0.5, 4e-3)
          "width_um": ((0.5, 1e3 * 4e-3 / (1600.0 * 0.2)), (1.0, 1e3 * 2.5e-3 / (1000.0 * 0.2)))}
 PANELS = [("length_mm", "crack length $L_c$ [mm]"), ("width_um", "mean crack width $\\bar w$ [$\\mu$m]"), ("volume_mm3", "crack volume $V_c$ [mm$^3$]")]
 GROUP = ("dx_mm", "gamma_factor", "itz_strength_factor")
-SECTIONS = "study_sections.npz"  # a run folder's Figure 3 sections once its output file is gone
 
 
 def mean_std(v):
@@ -100,7 +99,7 @@ def figure3(rows, base, png, seed, vmax):
         if os.path.isfile(h5):
             secs, lo, hi = render_damage.specimen_sections(pdread.Run(h5), times)
         else:  # a kept run without its output file: its sections (tools/study_collect.py --record)
-            secs, lo, hi = render_damage.load_sections(os.path.join(base, r0["run"], SECTIONS), times)
+            secs, lo, hi = render_damage.load_sections(os.path.join(base, r0["run"], render_damage.SECTIONS_FILE), times)
         data[s] = (sd, secs, lo, hi)
     if vmax is None:
         vmax = max(float(np.nanmax(np.where(p == pdread.PHASE_PASTE, d, 0))) for _, secs, _, _ in data.values() for sec in secs for d, p, _ in sec[:2]) or 1.0

@@ -35,6 +35,9 @@ def sections(run, t, y_cut, z_cut):
     return (d[:, j, :], ph[:, j, :], y[j]), (d[k, :, :], ph[k, :, :], z[k]), (x, y, z)
 
 
+SECTIONS_FILE = "study_sections.npz"  # a study run's Figure 3 sections (save_sections), kept in its folder
+
+
 def specimen_sections(run, times):
     """Figure 3's sections of a run at the given times: ([sections(run, t, ...)], lo, hi), cut
     through the specimen's axis and mid-height; lo, hi: the specimen's box grown by one spacing."""
@@ -46,7 +49,7 @@ def specimen_sections(run, times):
 
 
 def save_sections(path, times, secs, lo, hi):
-    """specimen_sections() to a compressed .npz (about 100 kB for the paper cylinder at dx 0.2):
+    """specimen_sections() to a compressed .npz (about 35 kB for the paper cylinder at dx 0.2):
     what Figure 3 needs once the output file is gone. Damage is kept in single precision."""
     arrays = {"times": np.asarray(times, dtype=float), "lo": lo, "hi": hi}
     for i, ((dv, pv, yv), (dh, phh, zh), (x, y, z)) in enumerate(secs):

@@ -41,7 +41,7 @@ import pdread  # noqa: E402
 import render_damage  # noqa: E402
 from pdread import parse_options  # noqa: E402  (the project's one reader of the options text)
 
-RECORD_ROWS, RECORD_SECTIONS = "study_rows.csv", "study_sections.npz"
+RECORD_ROWS, RECORD_SECTIONS = "study_rows.csv", render_damage.SECTIONS_FILE
 
 PHASE_PASTE, PHASE_AGGREGATE, PHASE_SHELL = 0, 1, 2
 DEFAULTS = {"-paste_gamma_factor": 3.0, "-itz_strength_factor": 0.5, "-geom_m": 3.015}
@@ -116,11 +116,13 @@ def finished(run_dir):
     if not os.path.isfile(h5) and os.path.isfile(rec):
         want = requested_outputs(run_dir)
         try:
-            rows = read_crack_csv(rec)
-            times = [float(r["time_s"]) for r in rows]
+            times = [float(r["time_s"]) for r in read_crack_csv(rec)]
         except (OSError, KeyError, ValueError):
             return False
-        return bool(want) and any(_is_time(t, max(float(w) for w in want.split(","))) for t in times)
+        if not want:
+            return False
+        last = max(float(w) for w in want.split(","))
+        return any(_is_time(t, last) for t in times)
     if not (os.path.isfile(h5) and os.path.isfile(cc)):
         return False
     try:

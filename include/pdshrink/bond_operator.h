@@ -56,17 +56,15 @@ public:
   const int32_t *Start() const { return start_.data(); }
   const uint8_t *StencilIndex() const { return stencil_.data(); }
   /// Partner (local point), coefficient k = c g psi V beta (0 = broken) and class of CSR bond b of
-  /// owned row i. With point groups the groups hold them (Compact()): a lookup through the row's
-  /// group and lane; otherwise the CSR arrays. Not collective.
+  /// owned row i. With point groups the groups hold them (the CSR keeps only the row starts and
+  /// stencil indices): a lookup through the row's group and lane; otherwise the CSR arrays. Not
+  /// collective.
   int32_t PartnerOf(PetscInt i, int32_t b) const { return compact_ ? slot_local_[grp_base_[GroupEntry(i, b)] + row_group_[i] % kMechLanes] : partner_[b]; }
   float   K(PetscInt i, int32_t b) const { return compact_ ? grp_k_[GroupSlot(i, b)] : k_[b]; }
   uint8_t ClassOf(PetscInt i, int32_t b) const { return compact_ ? grp_cls_[GroupSlot(i, b)] : cls_[b]; }
-  /// Bond classes per CSR bond for the row kernels' fused breaking (nullptr when Compact(): the
+  /// Bond classes per CSR bond for the row kernels' fused breaking (nullptr with point groups: the
   /// group kernels read the groups' own).
   const uint8_t *ClassArray() const { return compact_ ? nullptr : cls_.data(); }
-  /// The point groups hold the partners, coefficients and classes, and the CSR keeps only the row
-  /// starts and stencil indices (9 B per directed bond less). Not collective.
-  bool Compact() const { return compact_; }
   /// g of CSR bond b of row i, whose bond in the Domain's CSR is db (ForEachBond, DomainBondOf): the
   /// Domain's MechCorrection, or for a cut body (Setup's keep) its own.
   float SurfaceFactor(PetscInt i, int32_t b, int32_t db) const { return g_.empty() ? dom_->MechCorrection(i, db) : g_[b]; }
@@ -160,7 +158,7 @@ private:
   std::vector<uint8_t> oct_;       // stencil octets per row (MechStencilOctets), empty when rows are not in stencil order
   std::vector<int32_t> row_group_;  // per owned row: 8 g + lane, or -1
   std::vector<int32_t> slot_local_; // state slot -> local point (-1 for holes), when compact_
-  bool                 compact_ = false;
+  bool                 compact_ = false; // the groups hold partner, k and class (9 B per directed bond less in the CSR)
   size_t               soa_n_     = 0;
   PetscInt64           grp_bonds_ = 0; // directed bonds held by the groups
   PetscInt64           n_pairs_ = 0, n_broken_setup_ = 0, sweeps_ = 0;
