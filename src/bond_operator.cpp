@@ -31,7 +31,6 @@ PetscErrorCode BondOperator::Setup(const Domain &dom, const Materials &mat, cons
   bc_             = mat.Constants(dom.delta, dom.calibration);
   n_              = dom.n_owned;
   n_local_        = dom.n_owned + dom.n_ghost;
-  const double V  = dom.volume;
   const auto  &st = dom.stencil.entries;
   PetscCheck(st.size() <= 256, comm_, PETSC_ERR_SUP, "the stencil has %zu entries; the mechanics stores a one-byte stencil index per bond", st.size());
   tab_.resize(4 * st.size());
@@ -49,36 +48,28 @@ PetscErrorCode BondOperator::Setup(const Domain &dom, const Materials &mat, cons
     if (dom.geom.surface_corr) PetscCall(KeptSurfaceCorrection(&gkept));
   }
 
-  // Mechanical CSR: MECH bonds only (flow-only bonds to shell points drop out).
+  // Mechanical rows: MECH bonds only (flow-only bonds to shell points drop out). First the row
+  // starts and stencil entries (exact sizes: a grown vector keeps up to twice its bytes); the
+  // partner, coefficient and class go either into the point groups, built straight from the Domain,
+  // or, without groups, into the CSR: never both at once (docs/NOTES_memory.md, session 14).
   start_.assign(n_ + 1, 0);
   partner_.clear(), stencil_.clear(), cls_.clear(), k_.clear(), g_.clear();
   {
-    // Exact sizes (a grown vector keeps up to twice its bytes: ~14 B per directed bond here).
     size_t nb = 0;
     for (PetscInt i = 0; i < n_; ++i)
       for (int32_t b = dom.bond_start[i]; b < dom.bond_start[i + 1]; ++b) nb += IsMechBond(i, b);
-    partner_.reserve(nb), stencil_.reserve(nb), cls_.reserve(nb), k_.reserve(nb);
-    if (!gkept.empty()) g_.reserve(nb);
+    stencil_.reserve(nb);
   }
   active_.assign(n_, 0);
   int32_t    max_row = 0;
   PetscInt64 zero_k  = 0; // intact bonds with k = 0 (would read as broken)
   for (PetscInt i = 0; i < n_; ++i) {
     for (int32_t b = dom.bond_start[i]; b < dom.bond_start[i + 1]; ++b) {
-      const uint8_t fl = dom.bond_flags[b];
       if (!IsMechBond(i, b)) continue;
-      const int     s   = dom.bond_stencil[b];
-      const uint8_t cls = fl & BOND_CLASS_MASK;
-      const bool    brk = fl & BOND_BROKEN;
-      const double  g   = gkept.empty() ? (double)dom.MechCorrection(i, b) : gkept[b];
-      partner_.push_back(dom.bond_partner[b]);
-      stencil_.push_back((uint8_t)s);
-      cls_.push_back(cls);
-      if (!gkept.empty()) g_.push_back((float)g);
-      k_.push_back(BondCoefficient(bc_.c[cls], g, V, st[s].beta, !brk));
-      zero_k += !brk && !(k_.back() > 0.0f);
+      stencil_.push_back((uint8_t)dom.bond_stencil[b]);
+      zero_k += !(dom.bond_flags[b] & BOND_BROKEN) && !(MechCoefficient(i, b, gkept) > 0.0f);
     }
-    start_[i + 1] = (int32_t)partner_.size();
+    start_[i + 1] = (int32_t)stencil_.size();
     max_row       = std::max(max_row, start_[i + 1] - start_[i]);
     active_[i]    = dom.phase[i] != PHASE_SHELL && start_[i + 1] > start_[i];
   }
@@ -101,10 +92,21 @@ PetscErrorCode BondOperator::Setup(const Domain &dom, const Materials &mat, cons
     if (increasing) MechStencilOctets((int32_t)n_, ns, start_.data(), stencil_.data(), &oct_);
     scratch_.assign(4 * (size_t)((std::max<int32_t>(max_row, np) + kMechLanes - 1) / kMechLanes * kMechLanes + kMechLanes), 0.0);
   }
-  PetscCall(MemoryPhase(comm_, "mechanical bonds"));
+  BuildPointGroups(gkept);
+  const size_t nb = stencil_.size();
+  if (!gkept.empty()) g_.reserve(nb); // a cut body's own g, per bond, for SurfaceFactor
+  if (!compact_) partner_.reserve(nb), cls_.reserve(nb), k_.reserve(nb);
+  for (PetscInt i = 0; i < n_ && (!compact_ || !gkept.empty()); ++i)
+    for (int32_t b = dom.bond_start[i]; b < dom.bond_start[i + 1]; ++b) {
+      if (!IsMechBond(i, b)) continue;
+      if (!gkept.empty()) g_.push_back((float)gkept[b]);
+      if (compact_) continue;
+      partner_.push_back(dom.bond_partner[b]);
+      cls_.push_back(dom.bond_flags[b] & BOND_CLASS_MASK);
+      k_.push_back(MechCoefficient(i, b, gkept));
+    }
   if (kernel_ == MECH_KERNEL_PAIR_ONCE) RebuildHalf();
-  BuildPointGroups();
-  PetscCall(MemoryPhase(comm_, "point groups"));
+  PetscCall(MemoryPhase(comm_, compact_ ? "mechanical bonds (point groups)" : "mechanical bonds (CSR)"));
 
   u4_.assign(4 * (size_t)n_local_, 0.0);
   f_.assign(3 * (size_t)n_, 0.0);
@@ -120,6 +122,13 @@ PetscErrorCode BondOperator::Setup(const Domain &dom, const Materials &mat, cons
   sweeps_         = 0;
   PetscCall(GhostUpdate());
   PetscFunctionReturn(0);
+}
+
+float BondOperator::MechCoefficient(PetscInt i, int32_t db, const std::vector<double> &gkept) const
+{
+  const uint8_t fl = dom_->bond_flags[db];
+  const double  g  = gkept.empty() ? (double)dom_->MechCorrection(i, db) : gkept[db];
+  return BondCoefficient(bc_.c[fl & BOND_CLASS_MASK], g, dom_->volume, dom_->stencil.entries[dom_->bond_stencil[db]].beta, !(fl & BOND_BROKEN));
 }
 
 PetscErrorCode BondOperator::KeptSurfaceCorrection(std::vector<double> *g) const
@@ -193,7 +202,7 @@ PetscErrorCode BondOperator::GhostUpdate()
   PetscFunctionReturn(0);
 }
 
-void BondOperator::BuildPointGroups()
+void BondOperator::BuildPointGroups(const std::vector<double> &gkept)
 {
   auto clear = [&] { // releases the buffers too
     Release(lex_pos_), Release(soa_), Release(grp_rows_), Release(grp_self_), Release(grp_base_), Release(rest_rows_), Release(grp_k_), Release(grp_cls_), Release(row_group_),
@@ -253,6 +262,10 @@ void BondOperator::BuildPointGroups()
   row_group_.assign(n_, -1);
   const std::vector<StencilEntry> &st = dom_->stencil.entries;
   std::vector<int32_t>             cursor(kMechLanes);
+  auto next_mech = [&](int32_t r, int32_t db) { // the first mechanical bond of row r at or after Domain bond db
+    while (db < dom_->bond_start[r + 1] && !IsMechBond(r, db)) ++db;
+    return db;
+  };
   bool                             ok = true;
   // First the groups (their lanes), then the per-(group, entry) arrays at their exact sizes (a
   // grown vector holds up to twice its bytes, and its discarded buffers stay in the heap).
@@ -284,9 +297,9 @@ void BondOperator::BuildPointGroups()
     const Line &L = lines[grp_line[g]];
     const int   j = (int)((L.key & ((1 << 21) - 1)) - (1 << 20)), k = (int)((L.key >> 21) - (1 << 20));
     const int   x = L.lo + (grp_self_[g] - L.off);
-    for (int l = 0; l < kMechLanes; ++l) {
+    for (int l = 0; l < kMechLanes; ++l) { // the Domain bond of each lane's next mechanical bond
       const int32_t r = grp_rows_[kMechLanes * g + l];
-      cursor[l]       = r >= 0 ? start_[r] : 0;
+      cursor[l]       = r >= 0 ? next_mech(r, dom_->bond_start[r]) : 0;
     }
     for (int32_t q = 0; q < ns; ++q) {
       const Line   *P       = find_line(line_key(j + st[q].d[1], k + st[q].d[2]));
@@ -295,13 +308,13 @@ void BondOperator::BuildPointGroups()
       grp_base_[g * ns + q] = base;
       for (int l = 0; l < kMechLanes; ++l) {
         const int32_t r = grp_rows_[kMechLanes * g + l];
-        int32_t       b = -1;
-        if (r >= 0 && cursor[l] < start_[r + 1] && stencil_[cursor[l]] == q) b = cursor[l]++;
-        if (b >= 0 && lex_pos_[partner_[b]] != base + l) ok = false;
+        int32_t       db = -1;
+        if (r >= 0 && cursor[l] < dom_->bond_start[r + 1] && dom_->bond_stencil[cursor[l]] == q) db = cursor[l], cursor[l] = next_mech(r, cursor[l] + 1);
+        if (db >= 0 && lex_pos_[dom_->bond_partner[db]] != base + l) ok = false;
         const size_t slot = (g * ns + q) * kMechLanes + l;
-        grp_k_[slot]      = b >= 0 ? k_[b] : 0.0f;
-        grp_cls_[slot]    = b >= 0 ? cls_[b] : 0;
-        grp_bonds_ += b >= 0;
+        grp_k_[slot]      = db >= 0 ? MechCoefficient(r, db, gkept) : 0.0f;
+        grp_cls_[slot]    = db >= 0 ? dom_->bond_flags[db] & BOND_CLASS_MASK : 0;
+        grp_bonds_ += db >= 0;
       }
     }
   }
@@ -316,11 +329,10 @@ void BondOperator::BuildPointGroups()
     return;
   }
   soa_.assign(4 * soa_n_, 0.0);
-  // Every bond is in a group (checked above): the groups' copies of partner, k and class serve
-  // every reader (PartnerOf, K, ClassOf), and the CSR's are released.
+  // Every bond is in a group (checked above): the groups hold partner, k and class for every
+  // reader (PartnerOf, K, ClassOf), and Setup builds no CSR of them.
   slot_local_.assign(soa_n_, -1);
   for (PetscInt l = 0; l < n_local_; ++l) slot_local_[lex_pos_[l]] = (int32_t)l;
-  Release(partner_), Release(k_), Release(cls_);
   compact_ = true;
 }
 

@@ -56,12 +56,13 @@ struct NaturalScatter {
     PetscCall(VecGetOwnershipRange(to, &lo, &hi));
     lo /= nc, hi /= nc;
     PetscCall(VecGetOwnershipRange(from, &flo, &fhi));
-    std::vector<PetscInt> idx(nc * d.n_owned);
-    for (PetscInt l = 0; l < d.n_owned; ++l)
-      for (PetscInt c = 0; c < nc; ++c) idx[nc * l + c] = (PetscInt)d.natural[l] * nc + c;
+    // Block index sets (a point's nc values move as one unit): the scatter holds one entry per
+    // point, not per value.
+    std::vector<PetscInt> ifrom(d.n_owned), ito(d.n_owned);
+    for (PetscInt l = 0; l < d.n_owned; ++l) ifrom[l] = flo / nc + l, ito[l] = (PetscInt)d.natural[l];
     IS ix, iy;
-    PetscCall(ISCreateStride(PETSC_COMM_SELF, fhi - flo, flo, 1, &ix));
-    PetscCall(ISCreateGeneral(PETSC_COMM_SELF, (PetscInt)idx.size(), idx.data(), PETSC_COPY_VALUES, &iy));
+    PetscCall(ISCreateBlock(PETSC_COMM_SELF, nc, d.n_owned, ifrom.data(), PETSC_COPY_VALUES, &ix));
+    PetscCall(ISCreateBlock(PETSC_COMM_SELF, nc, d.n_owned, ito.data(), PETSC_COPY_VALUES, &iy));
     PetscCall(VecScatterCreate(from, ix, to, iy, &sc));
     PetscCall(ISDestroy(&ix));
     PetscCall(ISDestroy(&iy));

@@ -85,6 +85,7 @@ PetscErrorCode Simulation::Setup(MPI_Comm comm, const GeomOptions &geom, const P
   if (oopt_.enable) {
     // A restart appends to the run it continues: the steps up to its last output are kept.
     PetscCall(out_.Open(dom_, oopt_, topt_.restart[0] != 0, last_output_t_));
+    PetscCall(MemoryPhase(comm_, "output open"));
     if (have_meso_ && !out_.Appended()) PetscCall(MesoWriteHDF5(out_.File(), meso_));
     PetscCall(csv_.Open(comm_, std::string(oopt_.dir) + "/" + oopt_.prefix + "_cracks.csv", csv_rows_));
   }
@@ -138,6 +139,10 @@ PetscErrorCode Simulation::Equilibrate(double t, bool at_out, const double *u_eq
   mech_.SetRtol(topt_.mech_rtol_between > 0 && !at_out ? topt_.mech_rtol_between : mech_.Options().rtol);
   PetscCall(mech_.RelaxAndBreak(&passes, &nb));
   mech_.SetInterrupt(nullptr);
+  if (!first_eq_done_) {
+    PetscCall(MemoryPhase(comm_, "first equilibrium"));
+    first_eq_done_ = true;
+  }
   adr_its_ = adr_its_restart_ + (PetscInt)mech_.OperatorApplications(); // every sweep counts, across restarts
   if (mech_.Reason() == MECH_INTERRUPTED) {
     pending_eq_ = true;
@@ -359,11 +364,18 @@ PetscErrorCode Simulation::WriteOutput(double t)
     PetscCall(MeasureCracks(dom_, broken.data(), u.data(), h.data(), &rep));
     PetscCall(PrintCracks(comm_, t, rep));
   }
+  PetscCall(MemoryPhase(comm_, "crack measures"));
   reports_.push_back(rep);
   out_times_.push_back(t);
   out_water_loss_.push_back(flow_.WaterLoss());
   if (oopt_.enable) {
     PetscCall(out_.BeginStep(t));
+    if (topt_.coupling != COUPLING_FLOW_ONLY) { // the pairs first: then the broken bytes (a byte per Domain bond) and the pairs are freed before the fields' scatters
+      std::vector<int64_t> pairs;
+      PetscCall(BrokenPairs(&pairs, &broken));
+      std::vector<uint8_t>().swap(broken);
+      PetscCall(out_.WriteStepPairs("broken_pairs", pairs));
+    }
     PetscCall(out_.WriteStepField("P", flow_.Pressure(), 1, false));
     PetscCall(out_.WriteStepField("S", flow_.Saturation(), 1, false));
     if (topt_.coupling != COUPLING_FLOW_ONLY) {
@@ -379,11 +391,9 @@ PetscErrorCode Simulation::WriteOutput(double t)
       for (PetscInt l = 0; l < n; ++l) buf[l] = a[l];
       PetscCall(VecRestoreArrayRead(mech_.Dilatation(), &a));
       PetscCall(out_.WriteStepField("theta", buf.data(), 1, false));
-      std::vector<int64_t> pairs;
-      PetscCall(BrokenPairs(&pairs, &broken));
-      PetscCall(out_.WriteStepPairs("broken_pairs", pairs));
     }
     PetscCall(out_.EndStep());
+    PetscCall(MemoryPhase(comm_, "output write"));
     const std::string row = CrackCsvRow(t, rep, flow_.WaterLoss());
     PetscCall(csv_.Append(row));
     csv_rows_ += row;

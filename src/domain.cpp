@@ -1,5 +1,6 @@
 #include "pdshrink/domain.h"
 
+#include <malloc.h>
 #include <sys/resource.h>
 #include <unistd.h>
 
@@ -31,10 +32,15 @@ PetscErrorCode MemoryPhase(MPI_Comm comm, const char *phase)
 {
   PetscFunctionBeginUser;
   if (!g_memory_phases) PetscFunctionReturn(0);
-  double v[2], s[2];
+  double v[3] = {0, 0, -1}, s[3];
   ResidentMemory(&v[0], &v[1]);
-  PetscCallMPI(MPI_Allreduce(v, s, 2, MPI_DOUBLE, MPI_SUM, comm));
-  PetscCall(PetscPrintf(comm, "memory after %-28s now %8.1f MB, peak %8.1f MB (sums over ranks)\n", phase, s[0], s[1]));
+#if defined(__GLIBC__)
+  const struct mallinfo2 mi = mallinfo2(); // what the heap holds for the program, freed blocks not counted
+  v[2] = (double)(mi.uordblks + mi.hblkhd) / (1024.0 * 1024.0);
+#endif
+  PetscCallMPI(MPI_Allreduce(v, s, 3, MPI_DOUBLE, MPI_SUM, comm));
+  if (v[2] >= 0) PetscCall(PetscPrintf(comm, "memory after %-28s now %8.1f MB, peak %8.1f MB, heap in use %8.1f MB (sums over ranks)\n", phase, s[0], s[1], s[2]));
+  else PetscCall(PetscPrintf(comm, "memory after %-28s now %8.1f MB, peak %8.1f MB (sums over ranks)\n", phase, s[0], s[1]));
   PetscFunctionReturn(0);
 }
 

@@ -157,6 +157,11 @@ PetscErrorCode OutputProcessOptions(MPI_Comm comm, OutputOptions *opt)
 Output::~Output()
 {
   if (file_ >= 0) H5Fclose(file_);
+  ReleaseScatters();
+}
+
+void Output::ReleaseScatters()
+{
   for (int c = 0; c < 4; ++c) {
     if (sc_[c]) VecScatterDestroy(&sc_[c]);
     if (from_[c]) VecDestroy(&from_[c]);
@@ -447,6 +452,7 @@ PetscErrorCode Output::WriteNatural(hid_t file, const std::string &path, const d
     st = H5Dwrite(ds, type, ms, fs, xfer, ib.data());
   } else st = H5Dwrite(ds, type, ms, fs, xfer, b);
   PetscCall(VecRestoreArrayRead(to, &b));
+  ReleaseScatters();
   PetscCall(Collective(st >= 0, "writing", path));
   PetscCall(PetscLogEventEnd(g_log.output_write, 0, 0, 0, 0));
   PetscFunctionReturn(0);
@@ -486,6 +492,7 @@ PetscErrorCode Output::WriteGrid(const std::string &path, const double *owned, P
   PetscCall(VecGetArrayRead(to, &b));
   const herr_t st = H5Dwrite(ds, H5T_NATIVE_DOUBLE, ms, fs, xfer, b);
   PetscCall(VecRestoreArrayRead(to, &b));
+  ReleaseScatters();
   PetscCall(Collective(st >= 0, "writing", path));
   const FieldInfo *fi = Info(name);
   int              ok = !fi || (StringAttr(ds, "units", fi->units) >= 0 && StringAttr(ds, "description", fi->description) >= 0);

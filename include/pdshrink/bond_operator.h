@@ -114,9 +114,11 @@ public:
 private:
   bool           IsMechBond(PetscInt i, int32_t db) const { return (dom_->bond_flags[db] & BOND_MECH) && (kept_.empty() || (kept_[i] && kept_[dom_->bond_partner[db]])); }
   PetscErrorCode KeptSurfaceCorrection(std::vector<double> *g) const;
+  /// The coefficient c g V beta of Domain bond db of row i (0 if broken); g from gkept when given.
+  float MechCoefficient(PetscInt i, int32_t db, const std::vector<double> &gkept) const;
   void           RebuildHalf();
   /// Find the point groups (MechPointGroups) and the remaining rows. Not collective.
-  void BuildPointGroups();
+  void BuildPointGroups(const std::vector<double> &gkept); // gkept: a cut body's own g per Domain bond, else empty
   /// Copy u4 into the structure-of-arrays state in lattice order (before a grouped sweep).
   void           FillGroupState();
   const uint8_t *oct() const { return oct_.empty() ? nullptr : oct_.data(); }

@@ -172,6 +172,7 @@ private:
   CrackCsv                 csv_;
   std::string              csv_rows_;              // the CSV rows written so far (recorded in checkpoints)
   ProblemRecord            problem_;               // what this run solves (checkpoints are checked against it)
+  bool                     first_eq_done_ = false; // -run_memory_phases: the first equilibrium's line printed
   double                   last_output_t_ = -1;    // time of the last output written, -1 = none [s]
   bool                     nothing_to_do_ = false; // restarted after the last output time
 };

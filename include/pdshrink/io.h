@@ -103,6 +103,9 @@ private:
   PetscErrorCode WriteXdmf();
   std::string    XdmfText(bool grid) const;
   PetscErrorCode ScatterFor(PetscInt ncomp, Vec *from, Vec *to, VecScatter *sc);
+  /// Frees the scatters and their vectors (24 MB for 3 components at paper scale): each write
+  /// builds its own and frees it, so none is held between writes or stacks on another.
+  void ReleaseScatters();
   /// Scatter to the structured box (k planes split over ranks); specimen_only leaves shell points
   /// at the fill value. Collective.
   PetscErrorCode GridScatterFor(PetscInt ncomp, bool specimen_only, Vec *from, Vec *to, VecScatter *sc);
