@@ -61,14 +61,10 @@ PetscErrorCode BondOperator::Setup(const Domain &dom, const Materials &mat, cons
     stencil_.reserve(nb);
   }
   active_.assign(n_, 0);
-  int32_t    max_row = 0;
-  PetscInt64 zero_k  = 0; // intact bonds with k = 0 (would read as broken)
+  int32_t max_row = 0;
   for (PetscInt i = 0; i < n_; ++i) {
-    for (int32_t b = dom.bond_start[i]; b < dom.bond_start[i + 1]; ++b) {
-      if (!IsMechBond(i, b)) continue;
-      stencil_.push_back((uint8_t)dom.bond_stencil[b]);
-      zero_k += !(dom.bond_flags[b] & BOND_BROKEN) && !(MechCoefficient(i, b, gkept) > 0.0f);
-    }
+    for (int32_t b = dom.bond_start[i]; b < dom.bond_start[i + 1]; ++b)
+      if (IsMechBond(i, b)) stencil_.push_back((uint8_t)dom.bond_stencil[b]);
     start_[i + 1] = (int32_t)stencil_.size();
     max_row       = std::max(max_row, start_[i + 1] - start_[i]);
     active_[i]    = dom.phase[i] != PHASE_SHELL && start_[i + 1] > start_[i];
@@ -94,18 +90,22 @@ PetscErrorCode BondOperator::Setup(const Domain &dom, const Materials &mat, cons
   }
   BuildPointGroups(gkept);
   const size_t nb = stencil_.size();
-  if (!gkept.empty()) g_.reserve(nb); // a cut body's own g, per bond, for SurfaceFactor
-  if (!compact_) partner_.reserve(nb), cls_.reserve(nb), k_.reserve(nb);
-  for (PetscInt i = 0; i < n_ && (!compact_ || !gkept.empty()); ++i)
-    for (int32_t b = dom.bond_start[i]; b < dom.bond_start[i + 1]; ++b) {
-      if (!IsMechBond(i, b)) continue;
-      if (!gkept.empty()) g_.push_back((float)gkept[b]);
-      if (compact_) continue;
-      partner_.push_back(dom.bond_partner[b]);
-      cls_.push_back(dom.bond_flags[b] & BOND_CLASS_MASK);
-      k_.push_back(MechCoefficient(i, b, gkept));
-    }
+  if (!gkept.empty()) { // a cut body's own g, per bond, for SurfaceFactor
+    g_.resize(nb);
+    for (PetscInt i = 0; i < n_; ++i) ForEachBond(i, [&](int32_t b, int32_t db) { g_[b] = (float)gkept[db]; });
+  }
+  if (!compact_) {
+    partner_.resize(nb), cls_.resize(nb), k_.resize(nb);
+    for (PetscInt i = 0; i < n_; ++i)
+      ForEachBond(i, [&](int32_t b, int32_t db) {
+        partner_[b] = dom.bond_partner[db];
+        cls_[b]     = dom.bond_flags[db] & BOND_CLASS_MASK;
+        k_[b]       = MechCoefficient(i, db, gkept);
+      });
+  }
   if (kernel_ == MECH_KERNEL_PAIR_ONCE) RebuildHalf();
+  PetscInt64 zero_k = 0; // intact bonds with k = 0 (would read as broken)
+  for (PetscInt i = 0; i < n_; ++i) ForEachBond(i, [&](int32_t b, int32_t db) { zero_k += !(dom.bond_flags[db] & BOND_BROKEN) && !(K(i, b) > 0.0f); });
   PetscCall(MemoryPhase(comm_, compact_ ? "mechanical bonds (point groups)" : "mechanical bonds (CSR)"));
 
   u4_.assign(4 * (size_t)n_local_, 0.0);
