@@ -84,9 +84,10 @@ PetscErrorCode Simulation::Setup(MPI_Comm comm, const GeomOptions &geom, const P
   }
   if (oopt_.enable) {
     // A restart appends to the run it continues: the steps up to its last output are kept.
-    PetscCall(out_.Open(dom_, oopt_, topt_.restart[0] != 0, last_output_t_));
+    PetscCall(out_.Open(dom_, oopt_, topt_.restart[0] != 0, last_output_t_, next_output_));
     PetscCall(MemoryPhase(comm_, "output open"));
     if (have_meso_ && !out_.Appended()) PetscCall(MesoWriteHDF5(out_.File(), meso_));
+    PetscCall(out_.Flush()); // readable from here on, even if the run is killed before its first output
     PetscCall(csv_.Open(comm_, std::string(oopt_.dir) + "/" + oopt_.prefix + "_cracks.csv", csv_rows_));
   }
   PetscFunctionReturn(0);

@@ -257,7 +257,7 @@ PetscErrorCode Output::Attach(const Domain &dom)
   PetscFunctionReturn(0);
 }
 
-PetscErrorCode Output::Open(const Domain &dom, const OutputOptions &opt, bool append, double keep_until)
+PetscErrorCode Output::Open(const Domain &dom, const OutputOptions &opt, bool append, double keep_until, PetscInt steps_done)
 {
   PetscFunctionBeginUser;
   dom_            = &dom;
@@ -273,16 +273,31 @@ PetscErrorCode Output::Open(const Domain &dom, const OutputOptions &opt, bool ap
     exists = std::filesystem::exists(h5_path_, ec) ? 1 : 0;
   }
   PetscCallMPI(MPI_Bcast(&exists, 1, MPI_INT, 0, dom.comm));
-  appended_ = exists != 0;
   {
     H5Id fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
     int  ok = fapl.ok() && H5Pset_fapl_mpio(fapl, dom.comm, MPI_INFO_NULL) >= 0;
-    if (ok) file_ = exists ? H5Fopen(h5_path_.c_str(), H5F_ACC_RDWR, fapl) : H5Fcreate(h5_path_.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl);
+    if (ok && exists) {
+      // A run killed before the file's first flush leaves no HDF5 signature. With no output time
+      // done before the checkpoint, nothing in it is kept: write it anew.
+      file_      = H5Fopen(h5_path_.c_str(), H5F_ACC_RDWR, fapl);
+      int opened = file_ >= 0, all_opened = 0;
+      PetscCallMPI(MPI_Allreduce(&opened, &all_opened, 1, MPI_INT, MPI_MIN, dom.comm));
+      if (!all_opened) {
+        if (file_ >= 0) H5Fclose(file_);
+        file_ = -1;
+        PetscCheck(steps_done == 0, dom.comm, PETSC_ERR_FILE_OPEN, "cannot reopen %s to append to it (not a readable HDF5 file), and the checkpoint counts %" PetscInt_FMT " output time(s) in it: restart into another -out_dir or rerun from the start",
+                   h5_path_.c_str(), steps_done);
+        PetscCall(PetscPrintf(dom.comm, "Output: %s is not a readable HDF5 file (a run killed before its first output); the checkpoint counts no output time in it, so it is written anew\n", h5_path_.c_str()));
+        exists = 0;
+      }
+    }
+    if (ok && !exists) file_ = H5Fcreate(h5_path_.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl);
     int all = 0;
     ok      = ok && file_ >= 0;
     PetscCallMPI(MPI_Allreduce(&ok, &all, 1, MPI_INT, MPI_MIN, dom.comm));
     PetscCheck(all, dom.comm, PETSC_ERR_FILE_OPEN, "cannot %s HDF5 file %s", exists ? "reopen (to append to it) the" : "create", h5_path_.c_str());
   }
+  appended_ = exists != 0;
   if (exists) {
     int ok = H5Lexists(file_, "/lattice", H5P_DEFAULT) > 0 && H5Lexists(file_, "/lattice/coordinates", H5P_DEFAULT) > 0 && H5Lexists(file_, "/steps", H5P_DEFAULT) > 0;
     if (ok) {
@@ -671,6 +686,13 @@ PetscErrorCode Output::EndStep()
   }
   PetscCallMPI(MPI_Bcast(&step_bytes_, 1, MPI_DOUBLE, 0, dom_->comm));
   PetscCall(WriteXdmf());
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Output::Flush()
+{
+  PetscFunctionBeginUser;
+  PetscCall(Collective(file_ >= 0 && H5Fflush(file_, H5F_SCOPE_GLOBAL) >= 0, "flushing", h5_path_));
   PetscFunctionReturn(0);
 }
 

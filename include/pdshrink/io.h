@@ -23,7 +23,9 @@
 ///
 /// Append (restart): Open(dom, opt, true, t) reopens an existing .h5 written for the same lattice,
 /// keeps its steps with time <= t (later ones, written after the checkpoint, are unlinked) and
-/// continues the numbering; the XDMF files are rebuilt from the steps found in the .h5.
+/// continues the numbering; the XDMF files are rebuilt from the steps found in the .h5. A file
+/// that does not open (killed before its first flush) is created anew when the checkpoint counts
+/// no output time done: nothing in it was kept.
 #include <hdf5.h>
 
 #include <cstdint>
@@ -55,8 +57,12 @@ public:
   /// Create the file and write the static lattice fields. Collective.
   /// append: reopen the existing .h5 of this prefix instead (it must hold the same lattice), keep
   /// its steps with time <= keep_until (later steps are unlinked) and append after them; no file
-  /// yet means a fresh one. Collective.
-  PetscErrorCode Open(const Domain &dom, const OutputOptions &opt, bool append = false, double keep_until = 1e300);
+  /// yet means a fresh one. steps_done: the output times the checkpoint counts as written; when it
+  /// is 0 an unreadable file (a run killed before its first flush) is written anew, otherwise it is
+  /// a collective error that says what is lost. Collective.
+  PetscErrorCode Open(const Domain &dom, const OutputOptions &opt, bool append = false, double keep_until = 1e300, PetscInt steps_done = 0);
+  /// Flush the file to disk (a run killed after this finds a readable file). Collective.
+  PetscErrorCode Flush();
   /// Write a per-point field to any open parallel HDF5 file, in natural order. Collective.
   PetscErrorCode WriteNatural(hid_t file, const std::string &path, const double *owned, PetscInt ncomp, bool as_int);
   /// Write rows of int64 pairs from every rank, concatenated in rank order. Collective.

@@ -6,7 +6,11 @@
 #     times, and the first three CSV rows are the first run's, byte for byte;
 #  2. the continued run equals the uninterrupted run with the five outputs: the same CSV (every
 #     digit) and bitwise the same final fields (nothing in the solver history is lost);
-#  3. restarting the finished run says "nothing to do", exits 0 and leaves every file unchanged.
+#  3. restarting the finished run says "nothing to do", exits 0 and leaves every file unchanged;
+#  4. an .h5 without its HDF5 signature (a run killed before the file's first flush): restarting
+#     from the 60 s checkpoint with outputs 120, 300 (none done before it) writes the file anew,
+#     and its last step equals the uninterrupted run's bitwise; with outputs 10 ... 300 (three done
+#     in the lost file) the restart refuses with one line and a non-zero exit.
 #   restart_append.sh PDSHRINK MPIEXEC PYTHON SRC WORK
 set -euo pipefail
 PDSHRINK=$1 MPIEXEC=$2 PYTHON=$3 SRC=$4 WORK=$5
@@ -25,6 +29,17 @@ diff "$WORK/full/pdshrink_cracks.csv" "$WORK/run/pdshrink_cracks.csv"
 "$MPIEXEC" -n 2 "$PDSHRINK" "${S[@]}" -time_outputs 10,30,60,120,300 -time_restart "$WORK/run/pdshrink_checkpoint.h5" -out_dir "$WORK/run" > "$WORK/again.log" 2>&1
 grep -q "nothing to do" "$WORK/again.log" || { echo "restart of a finished run: no 'nothing to do'"; cat "$WORK/again.log"; exit 1; }
 (cd "$WORK/run" && md5sum -c --quiet "$WORK/before.md5") || { echo "restart of a finished run changed a file"; exit 1; }
+# 4. an unreadable .h5: written anew when nothing in it is kept, refused when outputs are lost
+mkdir -p "$WORK/lost" && cp "$WORK/run/pdshrink.h5" "$WORK/lost/" && dd if=/dev/zero of="$WORK/lost/pdshrink.h5" bs=4096 count=1 conv=notrunc status=none
+"$MPIEXEC" -n 2 "$PDSHRINK" "${S[@]}" -time_outputs 120,300 -time_restart "$WORK/ckpt60.h5" -out_dir "$WORK/lost" > "$WORK/lost.log" 2>&1 || { echo "restart over an unreadable .h5 with no output done failed"; cat "$WORK/lost.log"; exit 1; }
+grep -q "written anew" "$WORK/lost.log" || { echo "no 'written anew' notice"; cat "$WORK/lost.log"; exit 1; }
+"$PYTHON" "$SRC/tests/regression/compare_final.py" "$WORK/full/pdshrink.h5" "$WORK/lost/pdshrink.h5" --bitwise
+dd if=/dev/zero of="$WORK/lost/pdshrink.h5" bs=4096 count=1 conv=notrunc status=none
+if "$MPIEXEC" -n 2 "$PDSHRINK" "${S[@]}" -time_outputs 10,30,60,120,300 -time_restart "$WORK/ckpt60.h5" -out_dir "$WORK/lost" > "$WORK/lost3.log" 2>&1; then
+  echo "restart over an unreadable .h5 that held three outputs did not fail"; exit 1
+fi
+n=$(grep -c "cannot reopen .*3 output time(s)" "$WORK/lost3.log" || true)
+[ "$n" -ge 1 ] || { echo "no one-line error naming the 3 lost output times"; cat "$WORK/lost3.log"; exit 1; }
 "$PYTHON" - "$WORK" <<'PY'
 import sys, h5py, re
 work = sys.argv[1]
