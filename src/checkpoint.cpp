@@ -35,41 +35,6 @@ hid_t Collective()
   return x;
 }
 
-/// Owned values (Domain order) <-> a natural-order Vec split into whole points.
-struct NaturalScatter {
-  Vec        from = nullptr, to = nullptr;
-  VecScatter sc = nullptr;
-  PetscInt   lo = 0, hi = 0; // natural rows of this rank
-  ~NaturalScatter()
-  {
-    VecScatterDestroy(&sc);
-    VecDestroy(&from);
-    VecDestroy(&to);
-  }
-  PetscErrorCode Build(const Domain &d, PetscInt nc)
-  {
-    PetscFunctionBeginUser;
-    PetscInt n = PETSC_DECIDE, N = d.n_global, flo, fhi;
-    PetscCall(PetscSplitOwnership(d.comm, &n, &N));
-    PetscCall(VecCreateMPI(d.comm, nc * d.n_owned, PETSC_DETERMINE, &from));
-    PetscCall(VecCreateMPI(d.comm, nc * n, nc * N, &to));
-    PetscCall(VecGetOwnershipRange(to, &lo, &hi));
-    lo /= nc, hi /= nc;
-    PetscCall(VecGetOwnershipRange(from, &flo, &fhi));
-    // Block index sets (a point's nc values move as one unit): the scatter holds one entry per
-    // point, not per value.
-    std::vector<PetscInt> ifrom(d.n_owned), ito(d.n_owned);
-    for (PetscInt l = 0; l < d.n_owned; ++l) ifrom[l] = flo / nc + l, ito[l] = (PetscInt)d.natural[l];
-    IS ix, iy;
-    PetscCall(ISCreateBlock(PETSC_COMM_SELF, nc, d.n_owned, ifrom.data(), PETSC_COPY_VALUES, &ix));
-    PetscCall(ISCreateBlock(PETSC_COMM_SELF, nc, d.n_owned, ito.data(), PETSC_COPY_VALUES, &iy));
-    PetscCall(VecScatterCreate(from, ix, to, iy, &sc));
-    PetscCall(ISDestroy(&ix));
-    PetscCall(ISDestroy(&iy));
-    PetscFunctionReturn(0);
-  }
-};
-
 uint64_t Mix(uint64_t z)
 {
   z += 0x9E3779B97F4A7C15ull;

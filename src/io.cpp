@@ -157,20 +157,6 @@ PetscErrorCode OutputProcessOptions(MPI_Comm comm, OutputOptions *opt)
 Output::~Output()
 {
   if (file_ >= 0) H5Fclose(file_);
-  ReleaseScatters();
-}
-
-void Output::ReleaseScatters()
-{
-  for (int c = 0; c < 4; ++c) {
-    if (sc_[c]) VecScatterDestroy(&sc_[c]);
-    if (from_[c]) VecDestroy(&from_[c]);
-    if (to_[c]) VecDestroy(&to_[c]);
-  }
-  for (int c = 0; c < 8; ++c) {
-    if (gsc_[c]) VecScatterDestroy(&gsc_[c]);
-    if (gto_[c]) VecDestroy(&gto_[c]);
-  }
 }
 
 PetscErrorCode Output::Collective(int ok, const char *what, const std::string &path)
@@ -186,69 +172,90 @@ PetscErrorCode Output::Collective(int ok, const char *what, const std::string &p
   PetscFunctionReturn(0);
 }
 
-PetscErrorCode Output::ScatterFor(PetscInt ncomp, Vec *from, Vec *to, VecScatter *sc)
+NaturalScatter::~NaturalScatter()
+{
+  VecScatterDestroy(&sc);
+  VecDestroy(&from);
+  VecDestroy(&to);
+}
+
+PetscErrorCode NaturalScatter::Build(const Domain &d, PetscInt nc)
 {
   PetscFunctionBeginUser;
-  PetscCheck(ncomp >= 1 && ncomp <= 3, PETSC_COMM_SELF, PETSC_ERR_ARG_OUTOFRANGE, "fields have 1 to 3 components");
-  if (!sc_[ncomp]) {
-    const Domain &d = *dom_;
-    PetscCall(VecCreateMPI(d.comm, ncomp * d.n_owned, PETSC_DETERMINE, &from_[ncomp]));
-    PetscCall(VecSetBlockSize(from_[ncomp], ncomp));
-    // Whole points per rank: split the point count, not the value count.
-    PetscInt nat = PETSC_DECIDE, N = d.n_global;
-    PetscCall(PetscSplitOwnership(d.comm, &nat, &N));
-    PetscCall(VecCreateMPI(d.comm, ncomp * nat, ncomp * d.n_global, &to_[ncomp]));
-    std::vector<PetscInt> ifrom(d.n_owned), ito(d.n_owned);
-    for (PetscInt l = 0; l < d.n_owned; ++l) {
-      ifrom[l] = d.rstart + l;
-      ito[l]   = (PetscInt)d.natural[l];
-    }
-    IS isf, ist;
-    PetscCall(ISCreateBlock(d.comm, ncomp, d.n_owned, ifrom.data(), PETSC_COPY_VALUES, &isf));
-    PetscCall(ISCreateBlock(d.comm, ncomp, d.n_owned, ito.data(), PETSC_COPY_VALUES, &ist));
-    PetscCall(VecScatterCreate(from_[ncomp], isf, to_[ncomp], ist, &sc_[ncomp]));
-    PetscCall(ISDestroy(&isf));
-    PetscCall(ISDestroy(&ist));
-  }
-  *from = from_[ncomp];
-  *to   = to_[ncomp];
-  *sc   = sc_[ncomp];
+  PetscCheck(!sc, PETSC_COMM_SELF, PETSC_ERR_ORDER, "NaturalScatter built twice");
+  PetscInt n = PETSC_DECIDE, N = d.n_global, flo, fhi;
+  PetscCall(PetscSplitOwnership(d.comm, &n, &N)); // whole points per rank: split the point count
+  PetscCall(VecCreateMPI(d.comm, nc * d.n_owned, PETSC_DETERMINE, &from));
+  PetscCall(VecCreateMPI(d.comm, nc * n, nc * N, &to));
+  PetscCall(VecGetOwnershipRange(to, &lo, &hi));
+  lo /= nc, hi /= nc;
+  PetscCall(VecGetOwnershipRange(from, &flo, &fhi));
+  // Block index sets (a point's nc values move as one unit): one scatter entry per point.
+  std::vector<PetscInt> ifrom(d.n_owned), ito(d.n_owned);
+  for (PetscInt l = 0; l < d.n_owned; ++l) ifrom[l] = flo / nc + l, ito[l] = (PetscInt)d.natural[l];
+  IS ix, iy;
+  PetscCall(ISCreateBlock(PETSC_COMM_SELF, nc, d.n_owned, ifrom.data(), PETSC_COPY_VALUES, &ix));
+  PetscCall(ISCreateBlock(PETSC_COMM_SELF, nc, d.n_owned, ito.data(), PETSC_COPY_VALUES, &iy));
+  PetscCall(VecScatterCreate(from, ix, to, iy, &sc));
+  PetscCall(ISDestroy(&ix));
+  PetscCall(ISDestroy(&iy));
   PetscFunctionReturn(0);
 }
 
-PetscErrorCode Output::GridScatterFor(PetscInt ncomp, bool specimen_only, Vec *from, Vec *to, VecScatter *sc)
-{
-  Vec        nto;
-  VecScatter nsc;
-  PetscFunctionBeginUser;
-  PetscCall(ScatterFor(ncomp, from, &nto, &nsc)); // the owned layout is shared
-  const int c = (int)(2 * ncomp) + (specimen_only ? 1 : 0);
-  if (!gsc_[c]) {
-    const Domain  &d     = *dom_;
+namespace {
+/// Owned values -> the structured box (whole k planes per rank); specimen_only leaves the shell's
+/// cells at the fill value. Built for one write and freed with it. Collective.
+struct GridScatter {
+  Vec        from = nullptr, to = nullptr;
+  VecScatter sc = nullptr;
+  GridScatter() = default;
+  GridScatter(const GridScatter &) = delete;
+  GridScatter &operator=(const GridScatter &) = delete;
+  ~GridScatter()
+  {
+    VecScatterDestroy(&sc);
+    VecDestroy(&from);
+    VecDestroy(&to);
+  }
+  PetscErrorCode Build(const Domain &d, PetscInt nc, bool specimen_only)
+  {
+    PetscFunctionBeginUser;
     const Lattice &lat   = d.lattice;
     const PetscInt plane = (PetscInt)lat.NI() * lat.NJ();
-    PetscInt       nkl = PETSC_DECIDE, NK = lat.NK();
-    PetscCall(PetscSplitOwnership(d.comm, &nkl, &NK)); // whole k planes per rank
-    PetscCall(VecCreateMPI(d.comm, ncomp * nkl * plane, ncomp * NK * plane, &gto_[c]));
+    PetscInt       nkl = PETSC_DECIDE, NK = lat.NK(), flo, fhi;
+    PetscCall(PetscSplitOwnership(d.comm, &nkl, &NK));
+    PetscCall(VecCreateMPI(d.comm, nc * d.n_owned, PETSC_DETERMINE, &from));
+    PetscCall(VecCreateMPI(d.comm, nc * nkl * plane, nc * NK * plane, &to));
+    PetscCall(VecGetOwnershipRange(from, &flo, &fhi));
     std::vector<PetscInt> ifrom, ito;
     for (PetscInt l = 0; l < d.n_owned; ++l) {
       if (specimen_only && d.phase[l] == PHASE_SHELL) continue;
       int i, j, k;
       lat.CellOf(&d.x[3 * l], &i, &j, &k);
-      ifrom.push_back(d.rstart + l);
+      ifrom.push_back(flo / nc + l);
       ito.push_back(((PetscInt)(k - lat.K0()) * lat.NJ() + (j - lat.J0())) * lat.NI() + (i - lat.I0()));
     }
-    IS isf, ist;
-    PetscCall(ISCreateBlock(d.comm, ncomp, (PetscInt)ifrom.size(), ifrom.data(), PETSC_COPY_VALUES, &isf));
-    PetscCall(ISCreateBlock(d.comm, ncomp, (PetscInt)ito.size(), ito.data(), PETSC_COPY_VALUES, &ist));
-    PetscCall(VecScatterCreate(*from, isf, gto_[c], ist, &gsc_[c]));
-    PetscCall(ISDestroy(&isf));
-    PetscCall(ISDestroy(&ist));
+    IS ix, iy;
+    PetscCall(ISCreateBlock(PETSC_COMM_SELF, nc, (PetscInt)ifrom.size(), ifrom.data(), PETSC_COPY_VALUES, &ix));
+    PetscCall(ISCreateBlock(PETSC_COMM_SELF, nc, (PetscInt)ito.size(), ito.data(), PETSC_COPY_VALUES, &iy));
+    PetscCall(VecScatterCreate(from, ix, to, iy, &sc));
+    PetscCall(ISDestroy(&ix));
+    PetscCall(ISDestroy(&iy));
+    PetscFunctionReturn(0);
   }
-  *to = gto_[c];
-  *sc = gsc_[c];
+};
+
+/// Copy owned values into a scatter's source vector.
+PetscErrorCode FillFrom(Vec from, const double *owned, PetscInt n)
+{
+  PetscScalar *a;
+  PetscFunctionBeginUser;
+  PetscCall(VecGetArray(from, &a));
+  for (PetscInt i = 0; i < n; ++i) a[i] = owned[i];
+  PetscCall(VecRestoreArray(from, &a));
   PetscFunctionReturn(0);
 }
+} // namespace
 
 PetscErrorCode Output::Attach(const Domain &dom)
 {
@@ -433,20 +440,15 @@ std::vector<double> Output::StepTimes() const
 
 PetscErrorCode Output::WriteNatural(hid_t file, const std::string &path, const double *owned, PetscInt ncomp, bool as_int)
 {
-  Vec        from, to;
-  VecScatter sc;
   PetscFunctionBeginUser;
+  PetscCheck(ncomp >= 1 && ncomp <= 3, PETSC_COMM_SELF, PETSC_ERR_ARG_OUTOFRANGE, "fields have 1 to 3 components");
   PetscCall(PetscLogEventBegin(g_log.output_write, 0, 0, 0, 0));
-  PetscCall(ScatterFor(ncomp, &from, &to, &sc));
-  PetscScalar *a;
-  PetscCall(VecGetArray(from, &a));
-  for (PetscInt i = 0; i < ncomp * dom_->n_owned; ++i) a[i] = owned[i];
-  PetscCall(VecRestoreArray(from, &a));
-  PetscCall(VecScatterBegin(sc, from, to, INSERT_VALUES, SCATTER_FORWARD));
-  PetscCall(VecScatterEnd(sc, from, to, INSERT_VALUES, SCATTER_FORWARD));
-  PetscInt lo, hi;
-  PetscCall(VecGetOwnershipRange(to, &lo, &hi));
-  PetscCheck(lo % ncomp == 0 && hi % ncomp == 0, PETSC_COMM_SELF, PETSC_ERR_PLIB, "natural layout splits a point");
+  NaturalScatter ns;
+  PetscCall(ns.Build(*dom_, ncomp));
+  PetscCall(FillFrom(ns.from, owned, ncomp * dom_->n_owned));
+  PetscCall(VecScatterBegin(ns.sc, ns.from, ns.to, INSERT_VALUES, SCATTER_FORWARD));
+  PetscCall(VecScatterEnd(ns.sc, ns.from, ns.to, INSERT_VALUES, SCATTER_FORWARD));
+  const PetscInt lo = ns.lo * ncomp, hi = ns.hi * ncomp; // value range of this rank
 
   const hsize_t N = (hsize_t)dom_->n_global, nc = (hsize_t)ncomp;
   const hsize_t dims[2] = {N, nc}, start[2] = {(hsize_t)(lo / ncomp), 0}, count[2] = {(hsize_t)((hi - lo) / ncomp), nc};
@@ -459,15 +461,14 @@ PetscErrorCode Output::WriteNatural(hid_t file, const std::string &path, const d
   H5Id xfer(CollectiveTransfer(), H5Pclose);
   PetscCall(Collective(ms.ok() && xfer.ok(), "selecting the rows of", path));
   const PetscScalar *b;
-  PetscCall(VecGetArrayRead(to, &b));
+  PetscCall(VecGetArrayRead(ns.to, &b));
   herr_t st;
   if (as_int) {
     std::vector<int32_t> ib(hi - lo);
     for (PetscInt i = 0; i < hi - lo; ++i) ib[i] = (int32_t)b[i];
     st = H5Dwrite(ds, type, ms, fs, xfer, ib.data());
   } else st = H5Dwrite(ds, type, ms, fs, xfer, b);
-  PetscCall(VecRestoreArrayRead(to, &b));
-  ReleaseScatters();
+  PetscCall(VecRestoreArrayRead(ns.to, &b));
   PetscCall(Collective(st >= 0, "writing", path));
   PetscCall(PetscLogEventEnd(g_log.output_write, 0, 0, 0, 0));
   PetscFunctionReturn(0);
@@ -475,22 +476,19 @@ PetscErrorCode Output::WriteNatural(hid_t file, const std::string &path, const d
 
 PetscErrorCode Output::WriteGrid(const std::string &path, const double *owned, PetscInt ncomp, bool specimen_only, double fill, const char *name)
 {
-  Vec        from, to;
-  VecScatter sc;
   PetscFunctionBeginUser;
   PetscCall(PetscLogEventBegin(g_log.output_write, 0, 0, 0, 0));
-  PetscCall(GridScatterFor(ncomp, specimen_only, &from, &to, &sc));
+  GridScatter gs;
+  PetscCall(gs.Build(*dom_, ncomp, specimen_only));
+  PetscCall(FillFrom(gs.from, owned, ncomp * dom_->n_owned));
+  PetscInt     lo, hi;
   PetscScalar *a;
-  PetscCall(VecGetArray(from, &a));
-  for (PetscInt i = 0; i < ncomp * dom_->n_owned; ++i) a[i] = owned[i];
-  PetscCall(VecRestoreArray(from, &a));
-  PetscInt lo, hi;
-  PetscCall(VecGetOwnershipRange(to, &lo, &hi));
-  PetscCall(VecGetArray(to, &a));
+  PetscCall(VecGetOwnershipRange(gs.to, &lo, &hi));
+  PetscCall(VecGetArray(gs.to, &a));
   for (PetscInt i = 0; i < hi - lo; ++i) a[i] = fill; // off the lattice (and the shell): fill
-  PetscCall(VecRestoreArray(to, &a));
-  PetscCall(VecScatterBegin(sc, from, to, INSERT_VALUES, SCATTER_FORWARD));
-  PetscCall(VecScatterEnd(sc, from, to, INSERT_VALUES, SCATTER_FORWARD));
+  PetscCall(VecRestoreArray(gs.to, &a));
+  PetscCall(VecScatterBegin(gs.sc, gs.from, gs.to, INSERT_VALUES, SCATTER_FORWARD));
+  PetscCall(VecScatterEnd(gs.sc, gs.from, gs.to, INSERT_VALUES, SCATTER_FORWARD));
   const Lattice &lat      = dom_->lattice;
   const hsize_t  plane    = (hsize_t)lat.NI() * lat.NJ() * ncomp;
   const hsize_t  dims[4]  = {(hsize_t)lat.NK(), (hsize_t)lat.NJ(), (hsize_t)lat.NI(), (hsize_t)ncomp};
@@ -504,10 +502,9 @@ PetscErrorCode Output::WriteGrid(const std::string &path, const double *owned, P
   H5Id xfer(CollectiveTransfer(), H5Pclose);
   PetscCall(Collective(ms.ok() && xfer.ok(), "selecting the planes of", path));
   const PetscScalar *b;
-  PetscCall(VecGetArrayRead(to, &b));
+  PetscCall(VecGetArrayRead(gs.to, &b));
   const herr_t st = H5Dwrite(ds, H5T_NATIVE_DOUBLE, ms, fs, xfer, b);
-  PetscCall(VecRestoreArrayRead(to, &b));
-  ReleaseScatters();
+  PetscCall(VecRestoreArrayRead(gs.to, &b));
   PetscCall(Collective(st >= 0, "writing", path));
   const FieldInfo *fi = Info(name);
   int              ok = !fi || (StringAttr(ds, "units", fi->units) >= 0 && StringAttr(ds, "description", fi->description) >= 0);
@@ -517,12 +514,11 @@ PetscErrorCode Output::WriteGrid(const std::string &path, const double *owned, P
 }
 PetscErrorCode Output::ReadNatural(hid_t file, const std::string &path, PetscInt ncomp, double *owned)
 {
-  Vec        from, to;
-  VecScatter sc;
   PetscFunctionBeginUser;
-  PetscCall(ScatterFor(ncomp, &from, &to, &sc));
-  PetscInt lo, hi;
-  PetscCall(VecGetOwnershipRange(to, &lo, &hi));
+  PetscCheck(ncomp >= 1 && ncomp <= 3, PETSC_COMM_SELF, PETSC_ERR_ARG_OUTOFRANGE, "fields have 1 to 3 components");
+  NaturalScatter ns;
+  PetscCall(ns.Build(*dom_, ncomp));
+  const PetscInt lo = ns.lo * ncomp, hi = ns.hi * ncomp; // value range of this rank
   hid_t ds = H5Dopen2(file, path.c_str(), H5P_DEFAULT);
   int   ok = ds >= 0, all = 0;
   if (ok) {
@@ -540,20 +536,20 @@ PetscErrorCode Output::ReadNatural(hid_t file, const std::string &path, PetscInt
   const int     rankd = ncomp == 1 ? 1 : 2;
   hid_t         fs = H5Dget_space(ds), ms = SelectRows(fs, rankd, start, count), xfer = CollectiveTransfer();
   PetscScalar  *b;
-  PetscCall(VecGetArray(to, &b));
+  PetscCall(VecGetArray(ns.to, &b));
   const herr_t st = H5Dread(ds, H5T_NATIVE_DOUBLE, ms, fs, xfer, b);
-  PetscCall(VecRestoreArray(to, &b));
+  PetscCall(VecRestoreArray(ns.to, &b));
   H5Pclose(xfer);
   H5Sclose(ms);
   H5Sclose(fs);
   H5Dclose(ds);
   PetscCheck(st >= 0, PETSC_COMM_SELF, PETSC_ERR_FILE_READ, "H5Dread failed for %s", path.c_str());
-  PetscCall(VecScatterBegin(sc, to, from, INSERT_VALUES, SCATTER_REVERSE));
-  PetscCall(VecScatterEnd(sc, to, from, INSERT_VALUES, SCATTER_REVERSE));
+  PetscCall(VecScatterBegin(ns.sc, ns.to, ns.from, INSERT_VALUES, SCATTER_REVERSE));
+  PetscCall(VecScatterEnd(ns.sc, ns.to, ns.from, INSERT_VALUES, SCATTER_REVERSE));
   const PetscScalar *a;
-  PetscCall(VecGetArrayRead(from, &a));
+  PetscCall(VecGetArrayRead(ns.from, &a));
   for (PetscInt i = 0; i < ncomp * dom_->n_owned; ++i) owned[i] = a[i];
-  PetscCall(VecRestoreArrayRead(from, &a));
+  PetscCall(VecRestoreArrayRead(ns.from, &a));
   PetscFunctionReturn(0);
 }
 

@@ -49,6 +49,19 @@ const char *ProgramCommit();
 /// Read -out_* options; create the folder and check that it is writable. Collective.
 PetscErrorCode OutputProcessOptions(MPI_Comm comm, OutputOptions *opt);
 
+/// Owned values (Domain order, nc per point) <-> a natural-order Vec split into whole points
+/// (natural rows lo .. hi-1 on this rank). Built for one read or write and freed with it. Collective.
+struct NaturalScatter {
+  Vec        from = nullptr, to = nullptr;
+  VecScatter sc = nullptr;
+  PetscInt   lo = 0, hi = 0;
+  NaturalScatter() = default;
+  NaturalScatter(const NaturalScatter &) = delete;
+  NaturalScatter &operator=(const NaturalScatter &) = delete;
+  ~NaturalScatter();
+  PetscErrorCode Build(const Domain &d, PetscInt nc);
+};
+
 class Output {
 public:
   ~Output();
@@ -108,13 +121,6 @@ private:
   PetscErrorCode Write(const std::string &path, const double *owned, PetscInt ncomp, bool as_int) { return WriteNatural(file_, path, owned, ncomp, as_int); }
   PetscErrorCode WriteXdmf();
   std::string    XdmfText(bool grid) const;
-  PetscErrorCode ScatterFor(PetscInt ncomp, Vec *from, Vec *to, VecScatter *sc);
-  /// Frees the scatters and their vectors (24 MB for 3 components at paper scale): each write
-  /// builds its own and frees it, so none is held between writes or stacks on another.
-  void ReleaseScatters();
-  /// Scatter to the structured box (k planes split over ranks); specimen_only leaves shell points
-  /// at the fill value. Collective.
-  PetscErrorCode GridScatterFor(PetscInt ncomp, bool specimen_only, Vec *from, Vec *to, VecScatter *sc);
   PetscErrorCode WriteGrid(const std::string &path, const double *owned, PetscInt ncomp, bool specimen_only, double fill, const char *name);
   PetscErrorCode WriteStaticFields();
   PetscErrorCode ReadBackSteps(double keep_until);
@@ -129,12 +135,6 @@ private:
   uintmax_t                last_size_  = 0;
   std::vector<FieldRecord> static_;
   std::vector<StepRecord>  steps_;
-  // Natural-order scatter per component count (index = ncomp).
-  Vec        from_[4] = {nullptr, nullptr, nullptr, nullptr}, to_[4] = {nullptr, nullptr, nullptr, nullptr};
-  VecScatter sc_[4] = {nullptr, nullptr, nullptr, nullptr};
-  // Structured-box scatter, index 2 * ncomp + specimen_only (ncomp 1 or 3).
-  Vec        gto_[8] = {};
-  VecScatter gsc_[8] = {};
 };
 
 } // namespace pdshrink
