@@ -245,6 +245,7 @@ PetscErrorCode Simulation::UpdateCrackFlow()
   mech_.LocalHalfFreeStretch(h.data());
   CubicLawFactors(dom_, broken.data(), u.data(), h.data(), mat_.paste.k, &f);
   PetscCall(flow_.SetBondPermeabilityFactor(f.data()));
+  PetscCall(MemoryPhase(comm_, "crack flow factors"));
   PetscFunctionReturn(0);
 }
 
