@@ -233,8 +233,8 @@ PetscErrorCode Simulation::RecordForExtrapolation()
 
 PetscErrorCode Simulation::UpdateCrackFlow()
 {
-  std::vector<uint8_t> broken;
-  std::vector<double>  f;
+  BondBits            broken;
+  std::vector<double> f;
   PetscFunctionBeginUser;
   PetscCall(BrokenDomainBonds(&broken));
   // Ghost displacements and h are current: the last operation on the state was a SetDisplacement
@@ -243,7 +243,7 @@ PetscErrorCode Simulation::UpdateCrackFlow()
   std::vector<double> u(3 * nloc), h(nloc);
   mech_.LocalDisplacement(u.data());
   mech_.LocalHalfFreeStretch(h.data());
-  CubicLawFactors(dom_, broken.data(), u.data(), h.data(), mat_.paste.k, &f);
+  CubicLawFactors(dom_, broken, u.data(), h.data(), mat_.paste.k, &f);
   PetscCall(flow_.SetBondPermeabilityFactor(f.data()));
   PetscCall(MemoryPhase(comm_, "crack flow factors"));
   PetscFunctionReturn(0);
@@ -304,20 +304,20 @@ PetscErrorCode Simulation::IterateFixedStress(double t, const FlowHistory &h_eq,
   PetscFunctionReturn(0);
 }
 
-PetscErrorCode Simulation::BrokenDomainBonds(std::vector<uint8_t> *broken) const
+PetscErrorCode Simulation::BrokenDomainBonds(BondBits *broken) const
 {
   PetscFunctionBeginUser;
-  broken->assign(dom_.bond_partner.size(), 0);
-  if (topt_.coupling != COUPLING_FLOW_ONLY) mech_.BrokenDomainBonds(broken->data());
+  broken->Assign(dom_.bond_partner.size());
+  if (topt_.coupling != COUPLING_FLOW_ONLY) mech_.BrokenDomainBonds(broken);
   PetscFunctionReturn(0);
 }
 
-PetscErrorCode Simulation::BrokenPairs(std::vector<int64_t> *pairs, const std::vector<uint8_t> *broken) const
+PetscErrorCode Simulation::BrokenPairs(std::vector<int64_t> *pairs, const BondBits *broken) const
 {
-  std::vector<uint8_t> own;
+  BondBits own;
   PetscFunctionBeginUser;
   if (!broken) PetscCall(BrokenDomainBonds(&own));
-  const std::vector<uint8_t> &br = broken ? *broken : own;
+  const BondBits &br = broken ? *broken : own;
   // Two passes: the pairs at their exact size (late in a paper run 1.5 M pairs, 24 MB; a grown
   // vector would hold up to twice that at the output's peak).
   for (int pass = 0; pass < 2; ++pass) {
@@ -355,15 +355,15 @@ PetscErrorCode Simulation::WriteOutput(double t)
   PetscCall(PetscLogStagePush(g_log.stage_output));
   const PetscInt       n    = dom_.n_owned;
   const PetscInt       nloc = n + dom_.n_ghost;
-  std::vector<double>  u, buf(n);
-  std::vector<uint8_t> broken;
+  std::vector<double> u, buf(n);
+  BondBits            broken;
   PetscCall(LocalDisplacement(&u));
   PetscCall(BrokenDomainBonds(&broken));
   CrackReport rep;
   if (topt_.coupling != COUPLING_FLOW_ONLY) {
     std::vector<double> h(nloc);
     mech_.LocalHalfFreeStretch(h.data());
-    PetscCall(MeasureCracks(dom_, broken.data(), u.data(), h.data(), &rep));
+    PetscCall(MeasureCracks(dom_, &broken, u.data(), h.data(), &rep));
     PetscCall(PrintCracks(comm_, t, rep));
   }
   PetscCall(MemoryPhase(comm_, "crack measures"));
@@ -372,10 +372,10 @@ PetscErrorCode Simulation::WriteOutput(double t)
   out_water_loss_.push_back(flow_.WaterLoss());
   if (oopt_.enable) {
     PetscCall(out_.BeginStep(t));
-    if (topt_.coupling != COUPLING_FLOW_ONLY) { // the pairs first: then the broken bytes (a byte per Domain bond) and the pairs are freed before the fields' scatters
+    if (topt_.coupling != COUPLING_FLOW_ONLY) { // the pairs first: then the broken bits and the pairs are freed before the fields' scatters
       std::vector<int64_t> pairs;
       PetscCall(BrokenPairs(&pairs, &broken));
-      std::vector<uint8_t>().swap(broken);
+      broken.Release();
       PetscCall(out_.WriteStepPairs("broken_pairs", pairs));
     }
     PetscCall(out_.WriteStepField("P", flow_.Pressure(), 1, false));

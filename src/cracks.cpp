@@ -22,7 +22,7 @@ void CrackConstants(const Domain &d, double *beta_A, double *beta_V)
   }
 }
 
-PetscErrorCode MeasureCracks(const Domain &d, const uint8_t *broken, const double *u, const double *h, CrackReport *rep)
+PetscErrorCode MeasureCracks(const Domain &d, const BondBits *broken, const double *u, const double *h, CrackReport *rep)
 {
   PetscFunctionBeginUser;
   PetscCall(PetscLogEventBegin(g_log.crack_measure, 0, 0, 0, 0));
@@ -75,7 +75,7 @@ PetscErrorCode MeasureCracks(const Domain &d, const uint8_t *broken, const doubl
     for (int32_t b = d.bond_start[l]; b < d.bond_start[l + 1]; ++b) {
       if (!(d.bond_flags[b] & BOND_MECH)) continue;
       const auto   &e   = d.stencil.entries[d.bond_stencil[b]];
-      const bool    brk = broken ? broken[b] != 0 : (d.bond_flags[b] & BOND_BROKEN) != 0;
+      const bool    brk = broken ? (*broken)[b] : (d.bond_flags[b] & BOND_BROKEN) != 0;
       const int32_t q   = d.bond_partner[b];
       vb_all += d.volume * e.beta;
       if (!brk) {

@@ -77,7 +77,7 @@ PetscErrorCode Flow::PlaneFlux(int axis, double position, double *q) const
   PetscFunctionReturn(0);
 }
 
-void CubicLawFactors(const Domain &d, const uint8_t *broken, const double *u, const double *h, double k, std::vector<double> *f)
+void CubicLawFactors(const Domain &d, const BondBits &broken, const double *u, const double *h, double k, std::vector<double> *f)
 {
   f->assign(d.bond_partner.size(), 1.0);
   for (PetscInt l = 0; l < d.n_owned; ++l)

@@ -206,15 +206,15 @@ static PetscErrorCode Run()
         H5Dclose(ds);
       }
     }
-    std::vector<uint8_t> broken(dom.bond_partner.size(), 0);
+    BondBits             broken(dom.bond_partner.size());
     for (PetscInt l = 0; l < n; ++l)
       for (int32_t b = dom.bond_start[l]; b < dom.bond_start[l + 1]; ++b) {
         int64_t p = dom.natural[l], q = dom.natural[dom.bond_partner[b]];
         if (p > q) std::swap(p, q);
-        broken[b] = pairs.count(p * dom.n_global + q) ? 1 : 0;
+        if (pairs.count(p * dom.n_global + q)) broken.Set(b);
       }
     CrackReport rep;
-    PetscCall(MeasureCracks(dom, broken.data(), u.data(), sh.data(), &rep));
+    PetscCall(MeasureCracks(dom, &broken, u.data(), sh.data(), &rep));
     PetscCall(PrintCracks(PETSC_COMM_WORLD, t, rep));
     if (csv) {
       const CrackMeasure &m = rep.region[CRACK_TOTAL];

@@ -125,10 +125,10 @@ private:
   PetscErrorCode Progress(double t, bool force);
   /// End of the run: the crack measures and water loss per output time, and the files written.
   PetscErrorCode PrintRunSummary() const;
-  PetscErrorCode BrokenDomainBonds(std::vector<uint8_t> *broken) const;
+  PetscErrorCode BrokenDomainBonds(BondBits *broken) const;
   PetscErrorCode LocalDisplacement(std::vector<double> *u) const;
   /// broken: BrokenDomainBonds() when the caller has it (else made here); pairs sized exactly.
-  PetscErrorCode BrokenPairs(std::vector<int64_t> *pairs, const std::vector<uint8_t> *broken = nullptr) const;
+  PetscErrorCode BrokenPairs(std::vector<int64_t> *pairs, const BondBits *broken = nullptr) const;
 
   MPI_Comm      comm_ = MPI_COMM_NULL;
   Materials     mat_;

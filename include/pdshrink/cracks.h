@@ -33,11 +33,11 @@ struct CrackReport {
 /// The normalising constants beta_A, beta_V [mm^4] of the Domain's stencil. Not collective.
 void CrackConstants(const Domain &d, double *beta_A, double *beta_V);
 
-/// Measure the cracks. broken: per CSR bond, nonzero when broken (null: the Domain's BOND_BROKEN
+/// Measure the cracks. broken: a bit per CSR bond, set when broken (null: the Domain's BOND_BROKEN
 /// flags). u_local: displacements of owned and ghost points (xyz, ghosts up to date).
 /// h_local: half free stretch h_i per local point, s*_ij = h_i + h_j (Mechanics::LocalHalfFreeStretch;
 /// null: s* = 0). The opening of a bond is BondOpening (kernels_bond.h). Collective.
-PetscErrorCode MeasureCracks(const Domain &d, const uint8_t *broken, const double *u_local, const double *h_local, CrackReport *rep);
+PetscErrorCode MeasureCracks(const Domain &d, const BondBits *broken, const double *u_local, const double *h_local, CrackReport *rep);
 
 /// One line per region on stdout (rank 0). Collective.
 PetscErrorCode PrintCracks(MPI_Comm comm, double time, const CrackReport &rep);

@@ -22,6 +22,31 @@ namespace pdshrink {
 enum BondClass : uint8_t { BOND_PASTE = 0, BOND_AGGREGATE = 1, BOND_ITZ = 2 };
 enum BondFlag : uint8_t { BOND_CLASS_MASK = 3, BOND_MECH = 4, BOND_FLOW = 8, BOND_BROKEN = 128 };
 
+/// One bit per Domain CSR bond (e.g. "broken"): an eighth of a byte array (2 MB instead of 17 MB
+/// at paper scale, the crack measures' largest transient).
+class BondBits {
+public:
+  BondBits() = default;
+  explicit BondBits(size_t n, bool value = false) { Assign(n, value); }
+  void Assign(size_t n, bool value = false)
+  {
+    std::vector<uint64_t>((n + 63) / 64, value ? ~uint64_t(0) : 0).swap(w_);
+    n_ = n;
+  }
+  void   Set(size_t b) { w_[b >> 6] |= uint64_t(1) << (b & 63); }
+  bool   operator[](size_t b) const { return (w_[b >> 6] >> (b & 63)) & 1; }
+  size_t size() const { return n_; }
+  void   Release()
+  {
+    std::vector<uint64_t>().swap(w_);
+    n_ = 0;
+  }
+
+private:
+  std::vector<uint64_t> w_;
+  size_t                n_ = 0;
+};
+
 /// Resident memory of this rank now and at its peak [MB] (/proc/self/statm, getrusage). Not collective.
 void ResidentMemory(double *current_mb, double *peak_mb);
 /// When set (-run_memory_phases), MemoryPhase prints one line per set-up phase. Not collective.

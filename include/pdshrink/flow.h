@@ -94,10 +94,10 @@ struct FlowPass {
 /// Cubic-law conductance factors of the broken bonds (docs/model.md §4.7): per
 /// Domain CSR bond, f = (k + w^3/(12 dx))/k with w = BondOpening (kernels_bond.h) =
 /// max(0, |y_j - y_i| - (1 + s*_ij)|xi_ij|), y = x + u, s*_ij = h_i + h_j; f = 1 on intact bonds.
-/// broken: per CSR bond, nonzero when the mechanical bond is broken. u: 3 per local point, h: the
+/// broken: a bit per CSR bond, set when the mechanical bond is broken. u: 3 per local point, h: the
 /// half free stretch per local point, owned and ghosts up to date (Mechanics::LocalDisplacement,
 /// LocalHalfFreeStretch). k [mm^2], lengths [mm]. Not collective.
-void CubicLawFactors(const Domain &d, const uint8_t *broken, const double *u, const double *h, double k, std::vector<double> *f);
+void CubicLawFactors(const Domain &d, const BondBits &broken, const double *u, const double *h, double k, std::vector<double> *f);
 
 /// The state a restart needs to continue a run bitwise: pressure, the extrapolation history, the
 /// step controller and the preconditioner's schedule and data (pc_dt = 0: rebuilt at the next

@@ -143,13 +143,13 @@ public:
   double              ResidualNorm() const { return solver_->Stats().residual; }
   double              LoadNorm() const { return solver_->Stats().load; }
   PetscInt64          NumBrokenPairs() const { return brk_.NumBrokenPairs(); }
-  /// Mark the broken mechanical bonds in an array over the Domain's CSR bonds (1 = broken; other
-  /// entries untouched). Not collective.
-  void BrokenDomainBonds(uint8_t *domain_broken) const
+  /// Set the bits of the broken mechanical bonds over the Domain's CSR bonds (other bits
+  /// untouched). Not collective.
+  void BrokenDomainBonds(BondBits *domain_broken) const
   {
     for (PetscInt i = 0; i < op_.NumOwned(); ++i)
       op_.ForEachBond(i, [&](int32_t b, int32_t db) {
-        if (op_.Broken(i, b)) domain_broken[db] = 1;
+        if (op_.Broken(i, b)) domain_broken->Set(db);
       });
   }
   PetscInt64 NumBondPairs() const { return op_.NumPairs(); }

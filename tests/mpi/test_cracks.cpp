@@ -17,9 +17,9 @@ using namespace pdshrink;
 
 namespace {
 struct Synthetic {
-  Domain               d;
-  std::vector<uint8_t> broken;
-  std::vector<double>  u;
+  Domain              d;
+  BondBits            broken;
+  std::vector<double> u;
 
   void Build(unsigned faces, const PhaseFunction *phases = nullptr)
   {
@@ -37,10 +37,10 @@ struct Synthetic {
   /// Break every mechanical bond that `cuts` and set u from `disp` at every local point.
   void Impose(const std::function<bool(const double *, const double *)> &cuts, const std::function<void(const double *, double *)> &disp)
   {
-    broken.assign(d.bond_partner.size(), 0);
+    broken.Assign(d.bond_partner.size());
     for (PetscInt l = 0; l < d.n_owned; ++l)
       for (int32_t b = d.bond_start[l]; b < d.bond_start[l + 1]; ++b)
-        if ((d.bond_flags[b] & BOND_MECH) && cuts(&d.x[3 * l], &d.x[3 * d.bond_partner[b]])) broken[b] = 1;
+        if ((d.bond_flags[b] & BOND_MECH) && cuts(&d.x[3 * l], &d.x[3 * d.bond_partner[b]])) broken.Set(b);
     const PetscInt nloc = d.n_owned + d.n_ghost;
     u.assign(3 * nloc, 0.0);
     for (PetscInt l = 0; l < nloc; ++l) disp(&d.x[3 * l], &u[3 * l]);
@@ -48,7 +48,7 @@ struct Synthetic {
   CrackReport Measure(const double *h = nullptr)
   {
     CrackReport r;
-    EXPECT_EQ(0, MeasureCracks(d, broken.data(), u.data(), h, &r));
+    EXPECT_EQ(0, MeasureCracks(d, &broken, u.data(), h, &r));
     return r;
   }
 };

@@ -19,7 +19,7 @@ using namespace pdshrink;
 
 namespace {
 /// The test builds u and h packed as {u_x, u_y, u_z, h} per local point; the library takes them apart.
-void CubicLawFactorsPacked(const Domain &d, const uint8_t *broken, const std::vector<double> &u4, double k, std::vector<double> *f)
+void CubicLawFactorsPacked(const Domain &d, const BondBits &broken, const std::vector<double> &u4, double k, std::vector<double> *f)
 {
   const size_t        nloc = u4.size() / 4;
   std::vector<double> u(3 * nloc), h(nloc);
@@ -100,11 +100,11 @@ TEST(CrackFlow, CubicLawPlaneConductance)
 
   // The crack: every flow bond across z0 broken, u_z = w above, uniform free stretch s*.
   const double         w = 1e-4, sstar = -2e-4; // [mm], [-] (shrinkage, as in drying)
-  std::vector<uint8_t> broken(d.bond_partner.size(), 0);
+  BondBits             broken(d.bond_partner.size());
   for (PetscInt l = 0; l < d.n_owned; ++l)
     for (int32_t k = d.bond_start[l]; k < d.bond_start[l + 1]; ++k) {
       const double zi = d.x[3 * l + 2], zj = d.x[3 * d.bond_partner[k] + 2];
-      if ((zi - b.z0) * (zj - b.z0) < 0) broken[k] = 1;
+      if ((zi - b.z0) * (zj - b.z0) < 0) broken.Set(k);
     }
   std::vector<double> u4(4 * nloc, 0.0);
   for (PetscInt l = 0; l < nloc; ++l) {
@@ -112,7 +112,7 @@ TEST(CrackFlow, CubicLawPlaneConductance)
     u4[4 * l + 3] = 0.5 * sstar; // h = s*_i/2, s*_ij = h_i + h_j
   }
   std::vector<double> fac;
-  CubicLawFactorsPacked(d, broken.data(), u4, b.mat.paste.k, &fac);
+  CubicLawFactorsPacked(d, broken, u4, b.mat.paste.k, &fac);
   double fmax = 0;
   for (double x : fac) fmax = std::max(fmax, x);
   MPI_Allreduce(MPI_IN_PLACE, &fmax, 1, MPI_DOUBLE, MPI_MAX, PETSC_COMM_WORLD);
@@ -153,13 +153,13 @@ TEST(CrackFlow, FactorsAreSymmetricAndOneOnIntactBonds)
   b.Build();
   const Domain        &d    = b.d;
   const PetscInt       nloc = d.n_owned + d.n_ghost;
-  std::vector<uint8_t> broken(d.bond_partner.size(), 1); // all broken
+  BondBits             broken(d.bond_partner.size(), true); // all broken
   std::vector<double>  u4(4 * nloc);
   for (PetscInt l = 0; l < nloc; ++l) // a smooth expansion with a random-looking part
     for (int a = 0; a < 3; ++a) u4[4 * l + a] = 1e-3 * d.x[3 * l + a] + 1e-4 * std::sin(7.0 * d.x[3 * l] + 3.0 * d.x[3 * l + 1] + a * d.x[3 * l + 2]);
   for (PetscInt l = 0; l < nloc; ++l) u4[4 * l + 3] = 1e-4 * std::cos(d.x[3 * l + 2]);
   std::vector<double> fac;
-  CubicLawFactorsPacked(d, broken.data(), u4, b.mat.paste.k, &fac);
+  CubicLawFactorsPacked(d, broken, u4, b.mat.paste.k, &fac);
   // f_ij == f_ji bitwise for owned pairs.
   PetscInt pairs = 0, above = 0;
   for (PetscInt l = 0; l < d.n_owned; ++l)
@@ -175,8 +175,8 @@ TEST(CrackFlow, FactorsAreSymmetricAndOneOnIntactBonds)
     }
   EXPECT_GT(pairs, 0);
   EXPECT_GT(above, 0);
-  std::vector<uint8_t> none(d.bond_partner.size(), 0);
-  CubicLawFactorsPacked(d, none.data(), u4, b.mat.paste.k, &fac);
+  BondBits none(d.bond_partner.size());
+  CubicLawFactorsPacked(d, none, u4, b.mat.paste.k, &fac);
   for (double x : fac) EXPECT_EQ(x, 1.0);
   EXPECT_DOUBLE_EQ(CubicLawFactor(0.0, 0.2, 1e-14), 1.0);
   EXPECT_NEAR(CubicLawFactor(1e-3, 0.2, 1e-14), 1.0 + 1e-9 / (12 * 0.2 * 1e-14), 1e-9);

@@ -150,8 +150,8 @@ PetscErrorCode PullNotched(double w, MechBreakMode mode, bool run, NotchedResult
   // Broken bonds by where they lie: an end within delta of the plane (the crack), else an end
   // within delta of a grip's inner face (the clamped corners, where g reaches 4, break a few),
   // else anywhere in the gauge length (a second crack or a branch).
-  std::vector<uint8_t> broken(d.bond_partner.size(), 0);
-  mech.BrokenDomainBonds(broken.data());
+  BondBits broken(d.bond_partner.size());
+  mech.BrokenDomainBonds(&broken);
   double bl[3] = {0, 0, 0}, bg[3]; // energy near the plane (with g), next to the grips, count elsewhere
   for (PetscInt i = 0; i < d.n_owned; ++i)
     for (int32_t b = d.bond_start[i]; b < d.bond_start[i + 1]; ++b) {

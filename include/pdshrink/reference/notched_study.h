@@ -99,11 +99,11 @@ inline double ObservedOrder(double h1, double h2, double h3, double F1, double F
 }
 
 /// Largest (s - s*)/s0 over the intact mechanical bonds (global). Collective.
-inline PetscErrorCode MaxStretchRatio(const pdshrink::Domain &d, const pdshrink::Mechanics &mech, const pdshrink::BondConstants &bc, std::vector<uint8_t> *brk, double *ratio)
+inline PetscErrorCode MaxStretchRatio(const pdshrink::Domain &d, const pdshrink::Mechanics &mech, const pdshrink::BondConstants &bc, pdshrink::BondBits *brk, double *ratio)
 {
   PetscFunctionBeginUser;
-  brk->assign(d.bond_partner.size(), 0);
-  mech.BrokenDomainBonds(brk->data());
+  brk->Assign(d.bond_partner.size());
+  mech.BrokenDomainBonds(brk);
   const double *u4 = mech.State();
   double        r  = 0;
   for (PetscInt i = 0; i < d.n_owned; ++i)
@@ -204,7 +204,7 @@ inline PetscErrorCode Run(MPI_Comm comm, const Study &st, double dx, Result *res
   res->dx = dx, res->delta = d.delta, res->lx = lx;
   res->points = d.n_specimen_points, res->bond_pairs = mech.NumBondPairs(), res->notch_pairs = n_notch;
 
-  std::vector<uint8_t> brk;
+  pdshrink::BondBits   brk;
   std::vector<double>  u1(3 * (size_t)d.n_owned); // elastic solution of step 1 (compliance warm start)
   const double         zero[3] = {0, 0, 0};
   double               D = 1e-6 * st.L, peak_lo = 0, peak_hi = 0, sampled = 0, D_peak = 0;
