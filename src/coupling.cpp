@@ -353,8 +353,8 @@ PetscErrorCode Simulation::WriteOutput(double t)
 {
   PetscFunctionBeginUser;
   PetscCall(PetscLogStagePush(g_log.stage_output));
-  const PetscInt       n    = dom_.n_owned;
-  const PetscInt       nloc = n + dom_.n_ghost;
+  const PetscInt      n    = dom_.n_owned;
+  const PetscInt      nloc = n + dom_.n_ghost;
   std::vector<double> u, buf(n);
   BondBits            broken;
   PetscCall(LocalDisplacement(&u));
