@@ -175,11 +175,7 @@ PetscErrorCode H5Checked::WriteNatural(const Domain &d, const char *path, const 
 {
   NaturalScatter ns;
   PetscFunctionBeginUser;
-  PetscCall(ns.Build(d, ncomp));
-  PetscScalar *a;
-  PetscCall(VecGetArray(ns.from, &a));
-  for (PetscInt i = 0; i < ncomp * d.n_owned; ++i) a[i] = owned[i];
-  PetscCall(VecRestoreArray(ns.from, &a));
+  PetscCall(ns.Build(d, ncomp, owned)); // a view of owned, no copy
   PetscCall(VecScatterBegin(ns.sc, ns.from, ns.to, INSERT_VALUES, SCATTER_FORWARD));
   PetscCall(VecScatterEnd(ns.sc, ns.from, ns.to, INSERT_VALUES, SCATTER_FORWARD));
   H5Quiet       q;
@@ -203,7 +199,7 @@ PetscErrorCode H5Checked::ReadNatural(const Domain &d, const char *path, PetscIn
 {
   NaturalScatter ns;
   PetscFunctionBeginUser;
-  PetscCall(ns.Build(d, ncomp));
+  PetscCall(ns.Build(d, ncomp, owned)); // the reverse scatter lands in owned itself, after the checks
   H5Quiet q;
   {
     const htri_t e = H5Lexists(file_, path, H5P_DEFAULT);
@@ -232,10 +228,6 @@ PetscErrorCode H5Checked::ReadNatural(const Domain &d, const char *path, PetscIn
   PetscCall(CheckAll(comm_, finite, PETSC_ERR_USER_INPUT, "checkpoint %s: dataset %s holds a NaN or an infinity", path_.c_str(), path));
   PetscCall(VecScatterBegin(ns.sc, ns.to, ns.from, INSERT_VALUES, SCATTER_REVERSE));
   PetscCall(VecScatterEnd(ns.sc, ns.to, ns.from, INSERT_VALUES, SCATTER_REVERSE));
-  const PetscScalar *a;
-  PetscCall(VecGetArrayRead(ns.from, &a));
-  for (PetscInt i = 0; i < ncomp * d.n_owned; ++i) owned[i] = PetscRealPart(a[i]);
-  PetscCall(VecRestoreArrayRead(ns.from, &a));
   PetscFunctionReturn(0);
 }
 

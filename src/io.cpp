@@ -179,13 +179,14 @@ NaturalScatter::~NaturalScatter()
   VecDestroy(&to);
 }
 
-PetscErrorCode NaturalScatter::Build(const Domain &d, PetscInt nc)
+PetscErrorCode NaturalScatter::Build(const Domain &d, PetscInt nc, const double *owned)
 {
   PetscFunctionBeginUser;
   PetscCheck(!sc, PETSC_COMM_SELF, PETSC_ERR_ORDER, "NaturalScatter built twice");
   PetscInt n = PETSC_DECIDE, N = d.n_global, flo, fhi;
   PetscCall(PetscSplitOwnership(d.comm, &n, &N)); // whole points per rank: split the point count
-  PetscCall(VecCreateMPI(d.comm, nc * d.n_owned, PETSC_DETERMINE, &from));
+  if (owned) PetscCall(VecCreateMPIWithArray(d.comm, 1, nc * d.n_owned, PETSC_DETERMINE, owned, &from));
+  else PetscCall(VecCreateMPI(d.comm, nc * d.n_owned, PETSC_DETERMINE, &from));
   PetscCall(VecCreateMPI(d.comm, nc * n, nc * N, &to));
   PetscCall(VecGetOwnershipRange(to, &lo, &hi));
   lo /= nc, hi /= nc;
@@ -217,14 +218,14 @@ struct GridScatter {
     VecDestroy(&from);
     VecDestroy(&to);
   }
-  PetscErrorCode Build(const Domain &d, PetscInt nc, bool specimen_only)
+  PetscErrorCode Build(const Domain &d, PetscInt nc, bool specimen_only, const double *owned)
   {
     PetscFunctionBeginUser;
     const Lattice &lat   = d.lattice;
     const PetscInt plane = (PetscInt)lat.NI() * lat.NJ();
     PetscInt       nkl = PETSC_DECIDE, NK = lat.NK(), flo, fhi;
     PetscCall(PetscSplitOwnership(d.comm, &nkl, &NK));
-    PetscCall(VecCreateMPI(d.comm, nc * d.n_owned, PETSC_DETERMINE, &from));
+    PetscCall(VecCreateMPIWithArray(d.comm, 1, nc * d.n_owned, PETSC_DETERMINE, owned, &from)); // a view of the caller's values
     PetscCall(VecCreateMPI(d.comm, nc * nkl * plane, nc * NK * plane, &to));
     PetscCall(VecGetOwnershipRange(from, &flo, &fhi));
     std::vector<PetscInt> ifrom, ito;
@@ -245,16 +246,6 @@ struct GridScatter {
   }
 };
 
-/// Copy owned values into a scatter's source vector.
-PetscErrorCode FillFrom(Vec from, const double *owned, PetscInt n)
-{
-  PetscScalar *a;
-  PetscFunctionBeginUser;
-  PetscCall(VecGetArray(from, &a));
-  for (PetscInt i = 0; i < n; ++i) a[i] = owned[i];
-  PetscCall(VecRestoreArray(from, &a));
-  PetscFunctionReturn(0);
-}
 } // namespace
 
 PetscErrorCode Output::Attach(const Domain &dom)
@@ -444,8 +435,7 @@ PetscErrorCode Output::WriteNatural(hid_t file, const std::string &path, const d
   PetscCheck(ncomp >= 1 && ncomp <= 3, PETSC_COMM_SELF, PETSC_ERR_ARG_OUTOFRANGE, "fields have 1 to 3 components");
   PetscCall(PetscLogEventBegin(g_log.output_write, 0, 0, 0, 0));
   NaturalScatter ns;
-  PetscCall(ns.Build(*dom_, ncomp));
-  PetscCall(FillFrom(ns.from, owned, ncomp * dom_->n_owned));
+  PetscCall(ns.Build(*dom_, ncomp, owned));
   PetscCall(VecScatterBegin(ns.sc, ns.from, ns.to, INSERT_VALUES, SCATTER_FORWARD));
   PetscCall(VecScatterEnd(ns.sc, ns.from, ns.to, INSERT_VALUES, SCATTER_FORWARD));
   const PetscInt lo = ns.lo * ncomp, hi = ns.hi * ncomp; // value range of this rank
@@ -479,8 +469,7 @@ PetscErrorCode Output::WriteGrid(const std::string &path, const double *owned, P
   PetscFunctionBeginUser;
   PetscCall(PetscLogEventBegin(g_log.output_write, 0, 0, 0, 0));
   GridScatter gs;
-  PetscCall(gs.Build(*dom_, ncomp, specimen_only));
-  PetscCall(FillFrom(gs.from, owned, ncomp * dom_->n_owned));
+  PetscCall(gs.Build(*dom_, ncomp, specimen_only, owned));
   PetscInt     lo, hi;
   PetscScalar *a;
   PetscCall(VecGetOwnershipRange(gs.to, &lo, &hi));
@@ -517,7 +506,7 @@ PetscErrorCode Output::ReadNatural(hid_t file, const std::string &path, PetscInt
   PetscFunctionBeginUser;
   PetscCheck(ncomp >= 1 && ncomp <= 3, PETSC_COMM_SELF, PETSC_ERR_ARG_OUTOFRANGE, "fields have 1 to 3 components");
   NaturalScatter ns;
-  PetscCall(ns.Build(*dom_, ncomp));
+  PetscCall(ns.Build(*dom_, ncomp, owned)); // the reverse scatter lands in owned itself
   const PetscInt lo = ns.lo * ncomp, hi = ns.hi * ncomp; // value range of this rank
   hid_t ds = H5Dopen2(file, path.c_str(), H5P_DEFAULT);
   int   ok = ds >= 0, all = 0;
@@ -546,10 +535,6 @@ PetscErrorCode Output::ReadNatural(hid_t file, const std::string &path, PetscInt
   PetscCheck(st >= 0, PETSC_COMM_SELF, PETSC_ERR_FILE_READ, "H5Dread failed for %s", path.c_str());
   PetscCall(VecScatterBegin(ns.sc, ns.to, ns.from, INSERT_VALUES, SCATTER_REVERSE));
   PetscCall(VecScatterEnd(ns.sc, ns.to, ns.from, INSERT_VALUES, SCATTER_REVERSE));
-  const PetscScalar *a;
-  PetscCall(VecGetArrayRead(ns.from, &a));
-  for (PetscInt i = 0; i < ncomp * dom_->n_owned; ++i) owned[i] = a[i];
-  PetscCall(VecRestoreArrayRead(ns.from, &a));
   PetscFunctionReturn(0);
 }
 

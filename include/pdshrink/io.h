@@ -50,7 +50,9 @@ const char *ProgramCommit();
 PetscErrorCode OutputProcessOptions(MPI_Comm comm, OutputOptions *opt);
 
 /// Owned values (Domain order, nc per point) <-> a natural-order Vec split into whole points
-/// (natural rows lo .. hi-1 on this rank). Built for one read or write and freed with it. Collective.
+/// (natural rows lo .. hi-1 on this rank). Built for one read or write and freed with it. With
+/// `owned` (nc values per owned point, alive while the scatter is), `from` is a view of that
+/// array, not a copy. Collective.
 struct NaturalScatter {
   Vec        from = nullptr, to = nullptr;
   VecScatter sc = nullptr;
@@ -59,7 +61,7 @@ struct NaturalScatter {
   NaturalScatter(const NaturalScatter &) = delete;
   NaturalScatter &operator=(const NaturalScatter &) = delete;
   ~NaturalScatter();
-  PetscErrorCode Build(const Domain &d, PetscInt nc);
+  PetscErrorCode Build(const Domain &d, PetscInt nc, const double *owned = nullptr);
 };
 
 class Output {
