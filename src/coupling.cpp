@@ -245,7 +245,6 @@ PetscErrorCode Simulation::UpdateCrackFlow()
   mech_.LocalHalfFreeStretch(h.data());
   CubicLawFactors(dom_, broken, u.data(), h.data(), mat_.paste.k, &f);
   PetscCall(flow_.SetBondPermeabilityFactor(f.data()));
-  PetscCall(MemoryPhase(comm_, "crack flow factors"));
   PetscFunctionReturn(0);
 }
 
@@ -355,7 +354,7 @@ PetscErrorCode Simulation::WriteOutput(double t)
   PetscCall(PetscLogStagePush(g_log.stage_output));
   const PetscInt      n    = dom_.n_owned;
   const PetscInt      nloc = n + dom_.n_ghost;
-  std::vector<double> u, buf(n);
+  std::vector<double> u;
   BondBits            broken;
   PetscCall(LocalDisplacement(&u));
   PetscCall(BrokenDomainBonds(&broken));
@@ -384,15 +383,12 @@ PetscErrorCode Simulation::WriteOutput(double t)
       PetscCall(out_.WriteStepField("u", u.data(), 3, false));
       PetscCall(mech_.ComputeDamage());
       PetscCall(mech_.ComputeDilatation());
-      const PetscScalar *a;
-      PetscCall(VecGetArrayRead(mech_.Damage(), &a));
-      for (PetscInt l = 0; l < n; ++l) buf[l] = a[l];
-      PetscCall(VecRestoreArrayRead(mech_.Damage(), &a));
-      PetscCall(out_.WriteStepField("damage", buf.data(), 1, false));
-      PetscCall(VecGetArrayRead(mech_.Dilatation(), &a));
-      for (PetscInt l = 0; l < n; ++l) buf[l] = a[l];
-      PetscCall(VecRestoreArrayRead(mech_.Dilatation(), &a));
-      PetscCall(out_.WriteStepField("theta", buf.data(), 1, false));
+      for (auto [name, v] : {std::pair<const char *, Vec>{"damage", mech_.Damage()}, {"theta", mech_.Dilatation()}}) { // written from the Vecs' own arrays
+        const PetscScalar *a;
+        PetscCall(VecGetArrayRead(v, &a));
+        PetscCall(out_.WriteStepField(name, a, 1, false));
+        PetscCall(VecRestoreArrayRead(v, &a));
+      }
     }
     PetscCall(out_.EndStep());
     PetscCall(MemoryPhase(comm_, "output write"));

@@ -172,76 +172,69 @@ PetscErrorCode Output::Collective(int ok, const char *what, const std::string &p
   PetscFunctionReturn(0);
 }
 
-NaturalScatter::~NaturalScatter()
+OwnedScatter::~OwnedScatter()
 {
   VecScatterDestroy(&sc);
   VecDestroy(&from);
   VecDestroy(&to);
 }
 
-PetscErrorCode NaturalScatter::Build(const Domain &d, PetscInt nc, const double *owned)
+PetscErrorCode OwnedScatter::Create(const Domain &d, PetscInt nc, const double *owned, Vec target, const std::vector<PetscInt> &points, const std::vector<PetscInt> &targets)
 {
   PetscFunctionBeginUser;
-  PetscCheck(!sc, PETSC_COMM_SELF, PETSC_ERR_ORDER, "NaturalScatter built twice");
-  PetscInt n = PETSC_DECIDE, N = d.n_global, flo, fhi;
-  PetscCall(PetscSplitOwnership(d.comm, &n, &N)); // whole points per rank: split the point count
-  if (owned) PetscCall(VecCreateMPIWithArray(d.comm, 1, nc * d.n_owned, PETSC_DETERMINE, owned, &from));
-  else PetscCall(VecCreateMPI(d.comm, nc * d.n_owned, PETSC_DETERMINE, &from));
-  PetscCall(VecCreateMPI(d.comm, nc * n, nc * N, &to));
-  PetscCall(VecGetOwnershipRange(to, &lo, &hi));
-  lo /= nc, hi /= nc;
+  PetscCheck(!sc, PETSC_COMM_SELF, PETSC_ERR_ORDER, "a scatter built twice");
+  to = target;
+  PetscCall(VecCreateMPIWithArray(d.comm, 1, nc * d.n_owned, PETSC_DETERMINE, owned, &from)); // a view of the caller's values
+  PetscInt flo, fhi;
   PetscCall(VecGetOwnershipRange(from, &flo, &fhi));
-  // Block index sets (a point's nc values move as one unit): one scatter entry per point.
-  std::vector<PetscInt> ifrom(d.n_owned), ito(d.n_owned);
-  for (PetscInt l = 0; l < d.n_owned; ++l) ifrom[l] = flo / nc + l, ito[l] = (PetscInt)d.natural[l];
+  std::vector<PetscInt> ifrom(points.size());
+  for (size_t k = 0; k < points.size(); ++k) ifrom[k] = flo / nc + points[k];
   IS ix, iy;
-  PetscCall(ISCreateBlock(PETSC_COMM_SELF, nc, d.n_owned, ifrom.data(), PETSC_COPY_VALUES, &ix));
-  PetscCall(ISCreateBlock(PETSC_COMM_SELF, nc, d.n_owned, ito.data(), PETSC_COPY_VALUES, &iy));
+  PetscCall(ISCreateBlock(PETSC_COMM_SELF, nc, (PetscInt)ifrom.size(), ifrom.data(), PETSC_COPY_VALUES, &ix));
+  PetscCall(ISCreateBlock(PETSC_COMM_SELF, nc, (PetscInt)targets.size(), targets.data(), PETSC_COPY_VALUES, &iy));
   PetscCall(VecScatterCreate(from, ix, to, iy, &sc));
   PetscCall(ISDestroy(&ix));
   PetscCall(ISDestroy(&iy));
   PetscFunctionReturn(0);
 }
 
+PetscErrorCode NaturalScatter::Build(const Domain &d, PetscInt nc, const double *owned)
+{
+  PetscFunctionBeginUser;
+  PetscInt n = PETSC_DECIDE, N = d.n_global;
+  Vec      target;
+  PetscCall(PetscSplitOwnership(d.comm, &n, &N)); // whole points per rank: split the point count
+  PetscCall(VecCreateMPI(d.comm, nc * n, nc * N, &target));
+  PetscCall(VecGetOwnershipRange(target, &lo, &hi));
+  lo /= nc, hi /= nc;
+  std::vector<PetscInt> points(d.n_owned), natural(d.n_owned);
+  for (PetscInt l = 0; l < d.n_owned; ++l) points[l] = l, natural[l] = (PetscInt)d.natural[l];
+  PetscCall(Create(d, nc, owned, target, points, natural));
+  PetscFunctionReturn(0);
+}
+
 namespace {
 /// Owned values -> the structured box (whole k planes per rank); specimen_only leaves the shell's
-/// cells at the fill value. Built for one write and freed with it. Collective.
-struct GridScatter {
-  Vec        from = nullptr, to = nullptr;
-  VecScatter sc = nullptr;
-  GridScatter() = default;
-  GridScatter(const GridScatter &) = delete;
-  GridScatter &operator=(const GridScatter &) = delete;
-  ~GridScatter()
-  {
-    VecScatterDestroy(&sc);
-    VecDestroy(&from);
-    VecDestroy(&to);
-  }
+/// cells at the fill value. Collective.
+struct GridScatter : OwnedScatter {
   PetscErrorCode Build(const Domain &d, PetscInt nc, bool specimen_only, const double *owned)
   {
     PetscFunctionBeginUser;
     const Lattice &lat   = d.lattice;
     const PetscInt plane = (PetscInt)lat.NI() * lat.NJ();
-    PetscInt       nkl = PETSC_DECIDE, NK = lat.NK(), flo, fhi;
+    PetscInt       nkl = PETSC_DECIDE, NK = lat.NK();
+    Vec            target;
     PetscCall(PetscSplitOwnership(d.comm, &nkl, &NK));
-    PetscCall(VecCreateMPIWithArray(d.comm, 1, nc * d.n_owned, PETSC_DETERMINE, owned, &from)); // a view of the caller's values
-    PetscCall(VecCreateMPI(d.comm, nc * nkl * plane, nc * NK * plane, &to));
-    PetscCall(VecGetOwnershipRange(from, &flo, &fhi));
-    std::vector<PetscInt> ifrom, ito;
+    PetscCall(VecCreateMPI(d.comm, nc * nkl * plane, nc * NK * plane, &target));
+    std::vector<PetscInt> points, cells;
     for (PetscInt l = 0; l < d.n_owned; ++l) {
       if (specimen_only && d.phase[l] == PHASE_SHELL) continue;
       int i, j, k;
       lat.CellOf(&d.x[3 * l], &i, &j, &k);
-      ifrom.push_back(flo / nc + l);
-      ito.push_back(((PetscInt)(k - lat.K0()) * lat.NJ() + (j - lat.J0())) * lat.NI() + (i - lat.I0()));
+      points.push_back(l);
+      cells.push_back(((PetscInt)(k - lat.K0()) * lat.NJ() + (j - lat.J0())) * lat.NI() + (i - lat.I0()));
     }
-    IS ix, iy;
-    PetscCall(ISCreateBlock(PETSC_COMM_SELF, nc, (PetscInt)ifrom.size(), ifrom.data(), PETSC_COPY_VALUES, &ix));
-    PetscCall(ISCreateBlock(PETSC_COMM_SELF, nc, (PetscInt)ito.size(), ito.data(), PETSC_COPY_VALUES, &iy));
-    PetscCall(VecScatterCreate(from, ix, to, iy, &sc));
-    PetscCall(ISDestroy(&ix));
-    PetscCall(ISDestroy(&iy));
+    PetscCall(Create(d, nc, owned, target, points, cells));
     PetscFunctionReturn(0);
   }
 };

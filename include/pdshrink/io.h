@@ -49,19 +49,28 @@ const char *ProgramCommit();
 /// Read -out_* options; create the folder and check that it is writable. Collective.
 PetscErrorCode OutputProcessOptions(MPI_Comm comm, OutputOptions *opt);
 
-/// Owned values (Domain order, nc per point) <-> a natural-order Vec split into whole points
-/// (natural rows lo .. hi-1 on this rank). Built for one read or write and freed with it. With
-/// `owned` (nc values per owned point, alive while the scatter is), `from` is a view of that
-/// array, not a copy. Collective.
-struct NaturalScatter {
+/// A scatter from the owned values to another layout, with its two vectors: `from` is a view of the
+/// caller's array (nc values per owned point, alive while the scatter is), `to` the target. Built
+/// for one read or write and freed with it.
+struct OwnedScatter {
   Vec        from = nullptr, to = nullptr;
   VecScatter sc = nullptr;
-  PetscInt   lo = 0, hi = 0;
-  NaturalScatter() = default;
-  NaturalScatter(const NaturalScatter &) = delete;
-  NaturalScatter &operator=(const NaturalScatter &) = delete;
-  ~NaturalScatter();
-  PetscErrorCode Build(const Domain &d, PetscInt nc, const double *owned = nullptr);
+  OwnedScatter() = default;
+  OwnedScatter(const OwnedScatter &) = delete;
+  OwnedScatter &operator=(const OwnedScatter &) = delete;
+  ~OwnedScatter();
+
+protected:
+  /// `from` over owned, `to` as given; then the scatter of the block index sets (a point's nc
+  /// values move as one unit: one entry per point). Collective.
+  PetscErrorCode Create(const Domain &d, PetscInt nc, const double *owned, Vec target, const std::vector<PetscInt> &points, const std::vector<PetscInt> &targets);
+};
+
+/// Owned values (Domain order) <-> a natural-order Vec split into whole points (natural rows lo ..
+/// hi-1 on this rank). Collective.
+struct NaturalScatter : OwnedScatter {
+  PetscInt       lo = 0, hi = 0;
+  PetscErrorCode Build(const Domain &d, PetscInt nc, const double *owned);
 };
 
 class Output {
