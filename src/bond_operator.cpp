@@ -64,7 +64,7 @@ PetscErrorCode BondOperator::Setup(const Domain &dom, const Materials &mat, cons
   int32_t max_row = 0;
   for (PetscInt i = 0; i < n_; ++i) {
     for (int32_t b = dom.bond_start[i]; b < dom.bond_start[i + 1]; ++b)
-      if (IsMechBond(i, b)) stencil_.push_back((uint8_t)dom.bond_stencil[b]);
+      if (IsMechBond(i, b)) stencil_.push_back((uint8_t)dom.StencilOf(i, b));
     start_[i + 1] = (int32_t)stencil_.size();
     max_row       = std::max(max_row, start_[i + 1] - start_[i]);
     active_[i]    = dom.phase[i] != PHASE_SHELL && start_[i + 1] > start_[i];
@@ -98,14 +98,14 @@ PetscErrorCode BondOperator::Setup(const Domain &dom, const Materials &mat, cons
     partner_.resize(nb), cls_.resize(nb), k_.resize(nb);
     for (PetscInt i = 0; i < n_; ++i)
       ForEachBond(i, [&](int32_t b, int32_t db) {
-        partner_[b] = dom.bond_partner[db];
-        cls_[b]     = dom.bond_flags[db] & BOND_CLASS_MASK;
+        partner_[b] = dom.Partner(i, db);
+        cls_[b]     = dom.Flags(i, db) & BOND_CLASS_MASK;
         k_[b]       = MechCoefficient(i, db, gkept);
       });
   }
   if (kernel_ == MECH_KERNEL_PAIR_ONCE) RebuildHalf();
   PetscInt64 zero_k = 0; // intact bonds with k = 0 (would read as broken)
-  for (PetscInt i = 0; i < n_; ++i) ForEachBond(i, [&](int32_t b, int32_t db) { zero_k += !(dom.bond_flags[db] & BOND_BROKEN) && !(K(i, b) > 0.0f); });
+  for (PetscInt i = 0; i < n_; ++i) ForEachBond(i, [&](int32_t b, int32_t) { zero_k += !(K(i, b) > 0.0f); });
   PetscCall(MemoryPhase(comm_, compact_ ? "mechanical bonds (point groups)" : "mechanical bonds (CSR)"));
 
   u4_.assign(4 * (size_t)n_local_, 0.0);
@@ -126,9 +126,9 @@ PetscErrorCode BondOperator::Setup(const Domain &dom, const Materials &mat, cons
 
 float BondOperator::MechCoefficient(PetscInt i, int32_t db, const std::vector<double> &gkept) const
 {
-  const uint8_t fl = dom_->bond_flags[db];
+  const uint8_t fl = dom_->Flags(i, db);
   const double  g  = gkept.empty() ? (double)dom_->MechCorrection(i, db) : gkept[db];
-  return BondCoefficient(bc_.c[fl & BOND_CLASS_MASK], g, dom_->volume, dom_->stencil.entries[dom_->bond_stencil[db]].beta, !(fl & BOND_BROKEN));
+  return BondCoefficient(bc_.c[fl & BOND_CLASS_MASK], g, dom_->volume, dom_->stencil.entries[dom_->StencilOf(i, db)].beta, true);
 }
 
 PetscErrorCode BondOperator::KeptSurfaceCorrection(std::vector<double> *g) const
@@ -149,7 +149,7 @@ PetscErrorCode BondOperator::KeptSurfaceCorrection(std::vector<double> *g) const
     double sm[3] = {0, 0, 0};
     for (int32_t b = d.bond_start[i]; b < d.bond_start[i + 1]; ++b) {
       if (!IsMechBond(i, b)) continue;
-      const auto &e = st[d.bond_stencil[b]];
+      const auto &e = st[d.StencilOf(i, b)];
       for (int a = 0; a < 3; ++a) sm[a] += e.beta * d.volume * std::pow(e.d[a] * d.dx, 4) / std::pow(e.length, 3);
     }
     for (int a = 0; a < 3; ++a) ga[3 * i + a] = sm[a] > 0 ? bulk[a] / sm[a] : 1.0;
@@ -160,11 +160,11 @@ PetscErrorCode BondOperator::KeptSurfaceCorrection(std::vector<double> *g) const
   PetscCall(VecGhostGetLocalForm(gv, &lv));
   const PetscScalar *la;
   PetscCall(VecGetArrayRead(lv, &la));
-  g->assign(d.bond_partner.size(), 1.0);
+  g->assign(d.NumBonds(), 1.0);
   for (PetscInt i = 0; i < n_; ++i)
     for (int32_t b = d.bond_start[i]; b < d.bond_start[i + 1]; ++b) {
-      const int32_t q = d.bond_partner[b];
-      const auto   &e = st[d.bond_stencil[b]];
+      const int32_t q = d.Partner(i, b);
+      const auto   &e = st[d.StencilOf(i, b)];
       double        s = 0;
       for (int a = 0; a < 3; ++a) {
         const double n = e.d[a] * d.dx / e.length, gb = 0.5 * (la[3 * i + a] + la[3 * q + a]);
@@ -309,11 +309,11 @@ void BondOperator::BuildPointGroups(const std::vector<double> &gkept)
       for (int l = 0; l < kMechLanes; ++l) {
         const int32_t r = grp_rows_[kMechLanes * g + l];
         int32_t       db = -1;
-        if (r >= 0 && cursor[l] < dom_->bond_start[r + 1] && dom_->bond_stencil[cursor[l]] == q) db = cursor[l], cursor[l] = next_mech(r, cursor[l] + 1);
-        if (db >= 0 && lex_pos_[dom_->bond_partner[db]] != base + l) ok = false;
+        if (r >= 0 && cursor[l] < dom_->bond_start[r + 1] && dom_->StencilOf(r, cursor[l]) == q) db = cursor[l], cursor[l] = next_mech(r, cursor[l] + 1);
+        if (db >= 0 && lex_pos_[dom_->Partner(r, db)] != base + l) ok = false;
         const size_t slot = (g * ns + q) * kMechLanes + l;
         grp_k_[slot]      = db >= 0 ? MechCoefficient(r, db, gkept) : 0.0f;
-        grp_cls_[slot]    = db >= 0 ? dom_->bond_flags[db] & BOND_CLASS_MASK : 0;
+        grp_cls_[slot]    = db >= 0 ? dom_->Flags(r, db) & BOND_CLASS_MASK : 0;
         grp_bonds_ += db >= 0;
       }
     }

@@ -306,7 +306,7 @@ PetscErrorCode Simulation::IterateFixedStress(double t, const FlowHistory &h_eq,
 PetscErrorCode Simulation::BrokenDomainBonds(BondBits *broken) const
 {
   PetscFunctionBeginUser;
-  broken->Assign(dom_.bond_partner.size());
+  broken->Assign(dom_.NumBonds());
   if (topt_.coupling != COUPLING_FLOW_ONLY) mech_.BrokenDomainBonds(broken);
   PetscFunctionReturn(0);
 }
@@ -324,7 +324,7 @@ PetscErrorCode Simulation::BrokenPairs(std::vector<int64_t> *pairs, const BondBi
     for (PetscInt l = 0; l < dom_.n_owned; ++l)
       for (int32_t b = dom_.bond_start[l]; b < dom_.bond_start[l + 1]; ++b) {
         if (!br[b]) continue;
-        const int64_t a = dom_.natural[l], c = dom_.natural[dom_.bond_partner[b]];
+        const int64_t a = dom_.natural[l], c = dom_.natural[dom_.Partner(l, b)];
         if (a < c) {
           if (pass) (*pairs)[n] = a, (*pairs)[n + 1] = c;
           n += 2;

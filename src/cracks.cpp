@@ -72,11 +72,12 @@ PetscErrorCode MeasureCracks(const Domain &d, const BondBits *broken, const doub
   int64_t nb[3] = {0, 0, 0}, damaged = 0;
   for (PetscInt l = 0; l < d.n_owned; ++l) {
     double vb_all = 0, vb_intact = 0;
-    for (int32_t b = d.bond_start[l]; b < d.bond_start[l + 1]; ++b) {
-      if (!(d.bond_flags[b] & BOND_MECH)) continue;
-      const auto   &e   = d.stencil.entries[d.bond_stencil[b]];
-      const bool    brk = broken ? (*broken)[b] : (d.bond_flags[b] & BOND_BROKEN) != 0;
-      const int32_t q   = d.bond_partner[b];
+    const Domain::BondRow row = d.Row(l);
+    for (int32_t b = row.b0; b < row.b0 + row.n; ++b) {
+      const int32_t q = row.Partner(b - row.b0);
+      if (!(d.FlagsOf(l, q) & BOND_MECH)) continue;
+      const auto &e   = d.stencil.entries[row.Stencil(b - row.b0)];
+      const bool  brk = broken && (*broken)[b];
       vb_all += d.volume * e.beta;
       if (!brk) {
         vb_intact += d.volume * e.beta;

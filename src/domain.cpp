@@ -133,12 +133,13 @@ PetscErrorCode Domain::BuildBonds(const PhaseFunction *phases)
   std::vector<int32_t>  ghost_particle;
   int64_t               missing = 0;
   bond_start.assign(n_owned + 1, 0);
+  // Every row explicit first; full rows drop theirs at the end.
+  std::vector<int32_t> &bond_partner = x_partner_;
+  std::vector<uint8_t> &bond_stencil = x_stencil_;
   bond_partner.clear();
   bond_stencil.clear();
-  bond_flags.clear();
   bond_partner.reserve((size_t)n_owned * ns);
   bond_stencil.reserve((size_t)n_owned * ns);
-  bond_flags.reserve((size_t)n_owned * ns);
   for (PetscInt l = 0; l < n_owned; ++l) {
     const Cell   &c  = cells[l];
     const uint8_t pi = phase[l];
@@ -161,17 +162,9 @@ PetscErrorCode Domain::BuildBonds(const PhaseFunction *phases)
       }
       const uint8_t pq   = slot >= 0 ? phase[slot] : ghost_phase[-3 - slot];
       const int32_t qpid = slot >= 0 ? particle[slot] : ghost_particle[-3 - slot];
-      uint8_t       flag = 0;
-      if (pi != PHASE_SHELL && pq != PHASE_SHELL) flag |= BOND_MECH;
-      if (pi != PHASE_AGGREGATE && pq != PHASE_AGGREGATE && (pi == PHASE_PASTE || pq == PHASE_PASTE)) flag |= BOND_FLOW;
-      if (!flag) continue;
-      uint8_t cls = BOND_PASTE;
-      if (pi == PHASE_AGGREGATE && pq == PHASE_AGGREGATE && particle[l] == qpid) cls = BOND_AGGREGATE;
-      else if (pi == PHASE_AGGREGATE || pq == PHASE_AGGREGATE) cls = BOND_ITZ;
-      flag |= cls;
+      if (!BondFlags(pi, pq, particle[l], qpid)) continue;
       bond_partner.push_back(slot >= 0 ? slot : -1 - (-3 - slot));
       bond_stencil.push_back((uint8_t)s);
-      bond_flags.push_back(flag);
     }
     bond_start[l + 1] = (int32_t)bond_partner.size();
   }
@@ -236,26 +229,67 @@ PetscErrorCode Domain::BuildBonds(const PhaseFunction *phases)
   }
 
   // Global counts.
-  int64_t loc[6] = {0, 0, 0, 0, 0, 0}; // specimen, shell, shell without bond, mech directed, flow directed, cut directed
+  int64_t loc[7] = {0, 0, 0, 0, 0, 0, 0}; // specimen, shell, shell without bond, mech directed, flow directed, cut directed, full rows
   for (PetscInt l = 0; l < n_owned; ++l) {
     if (phase[l] == PHASE_SHELL) {
       ++loc[1];
       if (bond_start[l + 1] == bond_start[l]) ++loc[2];
     } else ++loc[0];
     for (int32_t b = bond_start[l]; b < bond_start[l + 1]; ++b) {
-      if (bond_flags[b] & BOND_MECH) ++loc[3];
-      if (bond_flags[b] & BOND_FLOW) ++loc[4];
+      const uint8_t f = FlagsOf(l, bond_partner[b]);
+      if (f & BOND_MECH) ++loc[3];
+      if (f & BOND_FLOW) ++loc[4];
       if (bond_partner[b] >= n_owned) ++loc[5];
     }
+    loc[6] += bond_start[l + 1] - bond_start[l] == ns;
   }
-  int64_t glob[6];
-  PetscCallMPI(MPI_Allreduce(loc, glob, 6, MPI_INT64_T, MPI_SUM, comm));
+  int64_t glob[7];
+  PetscCallMPI(MPI_Allreduce(loc, glob, 7, MPI_INT64_T, MPI_SUM, comm));
   n_specimen_points    = glob[0];
   n_shell_points       = glob[1];
   n_shell_without_bond = glob[2];
   n_bonds_mech         = glob[3] / 2;
   n_bonds_flow         = glob[4] / 2;
   cut_pairs            = glob[5] / 2;
+  n_full_rows          = glob[6];
+
+  // Full rows keep nothing per bond: their partners come from the cell grid, which now holds
+  // every local point's final index (ghosts are within the reach of an owned point, so inside it).
+  for (auto &v : grid) v = -1;
+  cell_.resize(n_owned);
+  for (PetscInt l = 0; l < n_owned; ++l) {
+    int32_t &g = at(cells[l].i, cells[l].j, cells[l].k);
+    g          = (int32_t)l;
+    cell_[l]   = (int32_t)(&g - grid.data());
+  }
+  for (PetscInt r = 0; r < n_ghost; ++r) {
+    const Cell &c = ghost_cells[order[r]];
+    at(c.i, c.j, c.k) = (int32_t)(n_owned + r);
+  }
+  grid_off_.resize(ns), iota32_.resize(ns), iota8_.resize(ns);
+  for (int s = 0; s < ns; ++s) {
+    iota32_[s] = s, iota8_[s] = (uint8_t)s;
+    const int *d = stencil.entries[s].d;
+    grid_off_[s] = (int32_t)(((int64_t)d[2] * gj + d[1]) * gi + d[0]);
+  }
+  row_x_.resize(n_owned);
+  size_t w = 0;
+  for (PetscInt l = 0; l < n_owned; ++l) {
+    const int32_t b0 = bond_start[l], n = bond_start[l + 1] - b0;
+    if (n == ns) { // checked once here, so the accessors need no check
+      for (int q = 0; q < ns; ++q)
+        PetscCheck(grid[(size_t)cell_[l] + grid_off_[q]] == bond_partner[b0 + q] && bond_stencil[b0 + q] == q, PETSC_COMM_SELF, PETSC_ERR_PLIB, "full row %" PetscInt_FMT ": the cell grid disagrees at entry %d", l, q);
+      row_x_[l] = -1;
+      continue;
+    }
+    row_x_[l] = (int32_t)w;
+    if (w != (size_t)b0) std::copy(bond_partner.begin() + b0, bond_partner.begin() + b0 + n, bond_partner.begin() + w);
+    if (w != (size_t)b0) std::copy(bond_stencil.begin() + b0, bond_stencil.begin() + b0 + n, bond_stencil.begin() + w);
+    w += n;
+  }
+  std::vector<int32_t>(bond_partner.begin(), bond_partner.begin() + w).swap(x_partner_);
+  std::vector<uint8_t>(bond_stencil.begin(), bond_stencil.begin() + w).swap(x_stencil_);
+  grid_.swap(grid);
   PetscCall(PetscLogEventEnd(g_log.bond_build, 0, 0, 0, 0));
   PetscFunctionReturn(0);
 }
@@ -306,8 +340,9 @@ PetscErrorCode Domain::SurfaceCorrection()
     for (PetscInt l = 0; l < n_owned; ++l) {
       double sm[3] = {0, 0, 0}, sf[3] = {0, 0, 0};
       for (int32_t b = bond_start[l]; b < bond_start[l + 1]; ++b) {
-        const int    s  = bond_stencil[b];
-        const double fm = (bond_flags[b] & BOND_MECH) ? 1.0 : 0.0, ff = (bond_flags[b] & BOND_FLOW) ? 1.0 : 0.0;
+        const int     s  = StencilOf(l, b);
+        const uint8_t f  = Flags(l, b);
+        const double  fm = (f & BOND_MECH) ? 1.0 : 0.0, ff = (f & BOND_FLOW) ? 1.0 : 0.0;
         for (int a = 0; a < 3; ++a) {
           sm[a] += fm * wm[3 * s + a];
           sf[a] += ff * wf[3 * s + a];
@@ -360,7 +395,7 @@ float Domain::CorrectionOf(const double *fi, const double *fj, const double *n)
 PetscErrorCode Domain::PrintSummary() const
 {
   PetscFunctionBeginUser;
-  PetscInt64 owned = n_owned, gh = n_ghost, bonds = (PetscInt64)bond_partner.size();
+  PetscInt64 owned = n_owned, gh = n_ghost, bonds = (PetscInt64)NumBonds();
   PetscInt64 mx[3], mn[3], sm[3];
   PetscInt64 v[3] = {owned, gh, bonds};
   PetscCallMPI(MPI_Allreduce(v, mx, 3, MPIU_INT64, MPI_MAX, comm));
@@ -370,7 +405,8 @@ PetscErrorCode Domain::PrintSummary() const
                         (int)stencil.entries.size(), PartialVolumes[geom.volume], calibration, stencil.bulk_sum_xi / std::pow(dx, 4)));
   PetscCall(PetscPrintf(comm, "Points: %" PetscInt64_FMT " specimen + %" PetscInt64_FMT " shell (%" PetscInt_FMT " layers) = %" PetscInt_FMT " total; %" PetscInt64_FMT " shell points carry no bond\n",
                         (PetscInt64)n_specimen_points, (PetscInt64)n_shell_points, geom.shell_layers, n_global, (PetscInt64)n_shell_without_bond));
-  PetscCall(PetscPrintf(comm, "Bonds: %" PetscInt64_FMT " mechanical, %" PetscInt64_FMT " flow (pairs)\n", (PetscInt64)n_bonds_mech, (PetscInt64)n_bonds_flow));
+  PetscCall(PetscPrintf(comm, "Bonds: %" PetscInt64_FMT " mechanical, %" PetscInt64_FMT " flow (pairs); %.1f %% of the points' rows full (no per-bond storage)\n", (PetscInt64)n_bonds_mech,
+                        (PetscInt64)n_bonds_flow, 100.0 * (double)n_full_rows / (double)std::max<int64_t>(1, n_global)));
   const double mean_owned = (double)sm[0] / size, mean_bonds = (double)sm[2] / size;
   PetscCall(PetscPrintf(comm,
                         "Partition: %d ranks, load imbalance %.3f (points) %.3f (bonds), edge cut %" PetscInt64_FMT " bond pairs (%.2f %%), ghosts per rank %" PetscInt64_FMT "..%" PetscInt64_FMT "\n",

@@ -97,7 +97,7 @@ PetscErrorCode Flow::Setup(const Domain &d, const Materials &mat, const FlowOpti
   // Exact sizes first: no vector grows past its need.
   size_t nfb = 0;
   for (PetscInt r = 0; r < n_; ++r)
-    for (int32_t b = d.bond_start[paste_[r]]; b < d.bond_start[paste_[r] + 1]; ++b) nfb += (d.bond_flags[b] & BOND_FLOW) != 0;
+    for (int32_t b = d.bond_start[paste_[r]]; b < d.bond_start[paste_[r] + 1]; ++b) nfb += d.FlowFromPaste(d.Partner(paste_[r], b));
   row_start_.assign(n_ + 1, 0);
   fb_slot_.clear(), fb_eff_.clear(), fb_coef_.clear();
   fb_slot_.reserve(nfb), fb_eff_.reserve(nfb);
@@ -106,9 +106,9 @@ PetscErrorCode Flow::Setup(const Domain &d, const Materials &mat, const FlowOpti
     const int32_t l   = paste_[r];
     double        sum = 0;
     for (int32_t b = d.bond_start[l]; b < d.bond_start[l + 1]; ++b) {
-      if (!(d.bond_flags[b] & BOND_FLOW)) continue;
-      const int32_t       q   = d.bond_partner[b];
-      const StencilEntry &e   = d.stencil.entries[d.bond_stencil[b]];
+      const int32_t q = d.Partner(l, b);
+      if (!d.FlowFromPaste(q)) continue;
+      const StencilEntry &e = d.stencil.entries[d.StencilOf(l, b)];
       const double        a   = kappa * (double)d.FlowCorrection(l, b) * e.beta * V * V / e.length;
       PetscInt            col = -1;
       if (d.phase[q] == PHASE_PASTE) {
@@ -239,8 +239,6 @@ void Flow::EvaluateStates(const std::vector<double> &P)
 
 PetscErrorCode Flow::Residual(const std::vector<double> &P, double dt, double *norm1, double *floor, double *q_dt)
 {
-  const int32_t *bs = d_->bond_start.data(), *bp = d_->bond_partner.data(); // flow bonds: the Domain's BOND_FLOW bonds of the row
-  const uint8_t *bf = d_->bond_flags.data();
   const double   V  = d_->volume;
   PetscScalar   *ra;
   double         n1 = 0, fl = 0;
@@ -254,9 +252,12 @@ PetscErrorCode Flow::Residual(const std::vector<double> &P, double dt, double *n
     W_try_[r]         = Wi;
     const double dW   = (Wi - W_old_[r]) * V;
     double       flux = 0, q = 0, fabs_sum = 0, kK = -1; // kK: Kirchhoff k_r of the shell bonds, once per row
-    for (int32_t e = bs[l], k = row_start_[r]; e < bs[l + 1]; ++e) {
-      if (!(bf[e] & BOND_FLOW)) continue;
-      const int32_t b = k++, j = bp[e];
+    // Flow bonds: the Domain's bonds of the row whose partner is not aggregate, in order.
+    const Domain::BondRow row = d_->Row(l);
+    for (int32_t e = 0, k = row_start_[r]; e < row.n; ++e) {
+      const int32_t j = row.Partner(e);
+      if (!d_->FlowFromPaste(j)) continue;
+      const int32_t b = k++;
       const bool    sh = fb_slot_[b] == kShellSlot;
       const double  Pj = P[j];
       const double  kb = sh && surface_kirchhoff_ ? (kK < 0 ? (kK = SurfaceMean(Pi, kri)) : kK) : BondRelativePermeability(opt_.kr_average, kri, sh ? kr_env_ : kr_[j], Pi, Pj);
@@ -292,8 +293,6 @@ PetscErrorCode Flow::Residual(const std::vector<double> &P, double dt, double *n
 
 PetscErrorCode Flow::AssembleJacobian(const std::vector<double> &P, double dt)
 {
-  const int32_t *bs = d_->bond_start.data(), *bp = d_->bond_partner.data(); // flow bonds: the Domain's BOND_FLOW bonds of the row
-  const uint8_t *bf     = d_->bond_flags.data();
   const double   V      = d_->volume;
   const bool     newton = opt_.nonlinear == FLOW_NEWTON;
   PetscFunctionBeginUser;
@@ -306,9 +305,12 @@ PetscErrorCode Flow::AssembleJacobian(const std::vector<double> &P, double dt)
     const double  Pi = P[l], kri = kr_[l];
     PetscScalar  *ar = aa + a_start_[r], *br = ba ? ba + b_start_[r] : nullptr;
     double        diag = Cl_[l] * V / dt + (newton ? alpha_ * dSl_[l] * theta_dot_[r] * V : 0.0), kK = -1;
-    for (int32_t e = bs[l], k = row_start_[r]; e < bs[l + 1]; ++e) {
-      if (!(bf[e] & BOND_FLOW)) continue;
-      const int32_t b = k++, j = bp[e];
+    // Flow bonds: the Domain's bonds of the row whose partner is not aggregate, in order.
+    const Domain::BondRow row = d_->Row(l);
+    for (int32_t e = 0, k = row_start_[r]; e < row.n; ++e) {
+      const int32_t j = row.Partner(e);
+      if (!d_->FlowFromPaste(j)) continue;
+      const int32_t b = k++;
       const bool    sh = fb_slot_[b] == kShellSlot;
       const double  Pj = P[j], krj = sh ? kr_env_ : kr_[j];
       const double  a = fb_eff_[b];
@@ -395,8 +397,6 @@ PetscErrorCode Flow::TryImplicit(double dt, PetscBool *ok, PetscInt *nits, Petsc
 
 PetscErrorCode Flow::TryExplicit(double dt, PetscInt *nits)
 {
-  const int32_t *bs = d_->bond_start.data(), *bp = d_->bond_partner.data(); // flow bonds: the Domain's BOND_FLOW bonds of the row
-  const uint8_t *bf    = d_->bond_flags.data();
   const double   V     = d_->volume;
   PetscInt       maxit = 0;
   PetscFunctionBeginUser;
@@ -407,9 +407,12 @@ PetscErrorCode Flow::TryExplicit(double dt, PetscInt *nits)
     const int32_t l  = paste_[r];
     const double  Pi = P_[l], kri = kr_[l];
     double        flux = 0, q = 0, kK = -1;
-    for (int32_t e = bs[l], k = row_start_[r]; e < bs[l + 1]; ++e) {
-      if (!(bf[e] & BOND_FLOW)) continue;
-      const int32_t b = k++, j = bp[e];
+    // Flow bonds: the Domain's bonds of the row whose partner is not aggregate, in order.
+    const Domain::BondRow row = d_->Row(l);
+    for (int32_t e = 0, k = row_start_[r]; e < row.n; ++e) {
+      const int32_t j = row.Partner(e);
+      if (!d_->FlowFromPaste(j)) continue;
+      const int32_t b = k++;
       const bool    sh = fb_slot_[b] == kShellSlot;
       const double  Pj = P_[j];
       const double  kb = sh && surface_kirchhoff_ ? (kK < 0 ? (kK = SurfaceMean(Pi, kri)) : kK) : BondRelativePermeability(opt_.kr_average, kri, sh ? kr_env_ : kr_[j], Pi, Pj);

@@ -22,8 +22,9 @@ PetscErrorCode Flow::CreateMatrix()
   for (PetscInt r = 0; r < n_; ++r) {
     dnnz[r] = 1, onnz[r] = 0;
     for (int32_t e = d.bond_start[paste_[r]], k = row_start_[r]; e < d.bond_start[paste_[r] + 1]; ++e) {
-      if (!(d.bond_flags[e] & BOND_FLOW)) continue;
-      if (fb_slot_[k++] != kShellSlot) ++(d.bond_partner[e] < d.n_owned ? dnnz[r] : onnz[r]);
+      const int32_t q = d.Partner(paste_[r], e);
+      if (!d.FlowFromPaste(q)) continue;
+      if (fb_slot_[k++] != kShellSlot) ++(q < d.n_owned ? dnnz[r] : onnz[r]);
     }
     PetscCheck(dnnz[r] < kShellSlot && onnz[r] < kShellSlot, PETSC_COMM_SELF, PETSC_ERR_SUP, "a flow row of %" PetscInt_FMT " entries: the flow stores a two-byte matrix slot per bond",
                dnnz[r] + onnz[r]);
@@ -52,8 +53,9 @@ PetscErrorCode Flow::CreateMatrix()
       size_t nb = 0;
       for (int pass = 0; pass < 2; ++pass) { // owned partners (diagonal block), then ghosts
         for (int32_t e = d.bond_start[paste_[r]], k = row_start_[r]; e < d.bond_start[paste_[r] + 1]; ++e) {
-          if (!(d.bond_flags[e] & BOND_FLOW)) continue;
-          const int32_t b = k++, q = d.bond_partner[e];
+          const int32_t q = d.Partner(paste_[r], e);
+          if (!d.FlowFromPaste(q)) continue;
+          const int32_t b = k++;
           if (fb_slot_[b] != kShellSlot && (q < d.n_owned) == (pass == 0)) ent[na + nb++] = {(PetscInt)std::llround(PetscRealPart(fi[q])), b};
         }
         if (pass == 0) na += nb, nb = 0;

@@ -34,7 +34,7 @@ PetscErrorCode Flow::SetBondPermeabilityFactor(const double *factor)
   size_t        k = 0;
   for (PetscInt r = 0; r < n_; ++r)
     for (int32_t b = d.bond_start[paste_[r]]; b < d.bond_start[paste_[r] + 1]; ++b) {
-      if (!(d.bond_flags[b] & BOND_FLOW)) continue;
+      if (!d.FlowFromPaste(d.Partner(paste_[r], b))) continue;
       const double f = factor ? factor[b] : 1.0;
       PetscCheck(std::isfinite(f) && f >= 0, PETSC_COMM_SELF, PETSC_ERR_ARG_OUTOFRANGE, "bond permeability factor %g is not a finite number >= 0", f);
       fb_eff_[k] = fb_coef_[k] * f;
@@ -53,15 +53,15 @@ PetscErrorCode Flow::PlaneFlux(int axis, double position, double *q) const
     if (d_->phase[l] == PHASE_SHELL) return kr_env_;
     return EvaluateFlowPoint(opt_.retention, sp_, P_[l], cap).kr;
   };
-  const int32_t *bs = d_->bond_start.data(), *bp = d_->bond_partner.data();
-  const uint8_t *bf   = d_->bond_flags.data();
-  double         s[2] = {0, 0};
+  double s[2] = {0, 0};
   for (PetscInt r = 0; r < n_; ++r) {
     const int32_t l  = paste_[r];
     const double  xi = d_->x[3 * l + axis];
-    for (int32_t e = bs[l], k = row_start_[r]; e < bs[l + 1]; ++e) {
-      if (!(bf[e] & BOND_FLOW)) continue;
-      const int32_t b = k++, j = bp[e];
+    const Domain::BondRow row = d_->Row(l);
+    for (int32_t e = 0, k = row_start_[r]; e < row.n; ++e) {
+      const int32_t j = row.Partner(e);
+      if (!d_->FlowFromPaste(j)) continue;
+      const int32_t b = k++;
       const double  xj = d_->x[3 * j + axis];
       const bool    sh = fb_slot_[b] == kShellSlot;
       // Each crossing pair once: from its lower end, or from the paste end when the lower end is shell.
@@ -79,12 +79,13 @@ PetscErrorCode Flow::PlaneFlux(int axis, double position, double *q) const
 
 void CubicLawFactors(const Domain &d, const BondBits &broken, const double *u, const double *h, double k, std::vector<double> *f)
 {
-  f->assign(d.bond_partner.size(), 1.0);
+  f->assign(d.NumBonds(), 1.0);
   for (PetscInt l = 0; l < d.n_owned; ++l)
     for (int32_t b = d.bond_start[l]; b < d.bond_start[l + 1]; ++b) {
-      if (!broken[b] || !(d.bond_flags[b] & BOND_FLOW)) continue;
-      const int32_t       q     = d.bond_partner[b];
-      const StencilEntry &e     = d.stencil.entries[d.bond_stencil[b]];
+      if (!broken[b]) continue;
+      const int32_t q = d.Partner(l, b);
+      if (!(d.Flags(l, b) & BOND_FLOW)) continue;
+      const StencilEntry &e     = d.stencil.entries[d.StencilOf(l, b)];
       const double        xi[3] = {e.d[0] * d.dx, e.d[1] * d.dx, e.d[2] * d.dx};
       const double        w     = BondOpening(xi, &u[3 * l], &u[3 * q], h[l] + h[q], e.length);
       (*f)[b]                   = CubicLawFactor(w, d.dx, k);

@@ -206,10 +206,10 @@ static PetscErrorCode Run()
         H5Dclose(ds);
       }
     }
-    BondBits             broken(dom.bond_partner.size());
+    BondBits             broken(dom.NumBonds());
     for (PetscInt l = 0; l < n; ++l)
       for (int32_t b = dom.bond_start[l]; b < dom.bond_start[l + 1]; ++b) {
-        int64_t p = dom.natural[l], q = dom.natural[dom.bond_partner[b]];
+        int64_t p = dom.natural[l], q = dom.natural[dom.Partner(l, b)];
         if (p > q) std::swap(p, q);
         if (pairs.count(p * dom.n_global + q)) broken.Set(b);
       }

@@ -98,7 +98,7 @@ public:
   const BondConstants &Constants() const { return bc_; }
   MPI_Comm             Comm() const { return comm_; }
   PetscInt64           NumPairs() const { return n_pairs_; }
-  /// Pairs broken in the Domain (BOND_BROKEN) when the bonds were set up.
+  /// Pairs broken when the bonds were set up (0: the Domain's bonds are all intact).
   PetscInt64 NumPairsBrokenAtSetup() const { return n_broken_setup_; }
 
   // --- Sweep layout (benchmarks).
@@ -112,7 +112,11 @@ public:
   PetscInt64  LocalGroupSlots() const { return (PetscInt64)grp_k_.size(); }
 
 private:
-  bool           IsMechBond(PetscInt i, int32_t db) const { return (dom_->bond_flags[db] & BOND_MECH) && (kept_.empty() || (kept_[i] && kept_[dom_->bond_partner[db]])); }
+  bool           IsMechBond(PetscInt i, int32_t db) const
+  {
+    const int32_t q = dom_->Partner(i, db);
+    return (dom_->FlagsOf(i, q) & BOND_MECH) && (kept_.empty() || (kept_[i] && kept_[q]));
+  }
   PetscErrorCode KeptSurfaceCorrection(std::vector<double> *g) const;
   /// The coefficient c g V beta of Domain bond db of row i (0 if broken); g from gkept when given.
   float MechCoefficient(PetscInt i, int32_t db, const std::vector<double> &gkept) const;

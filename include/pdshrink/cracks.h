@@ -33,7 +33,7 @@ struct CrackReport {
 /// The normalising constants beta_A, beta_V [mm^4] of the Domain's stencil. Not collective.
 void CrackConstants(const Domain &d, double *beta_A, double *beta_V);
 
-/// Measure the cracks. broken: a bit per CSR bond, set when broken (null: the Domain's BOND_BROKEN
+/// Measure the cracks. broken: a bit per CSR bond, set when broken (null: none broken
 /// flags). u_local: displacements of owned and ghost points (xyz, ghosts up to date).
 /// h_local: half free stretch h_i per local point, s*_ij = h_i + h_j (Mechanics::LocalHalfFreeStretch;
 /// null: s* = 0). The opening of a bond is BondOpening (kernels_bond.h). Collective.

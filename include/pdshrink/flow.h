@@ -128,7 +128,7 @@ public:
   /// ignored). Stays in force until set again. Not collective.
   PetscErrorCode SetDilatationRate(const double *theta_dot_owned);
 
-  /// Conductance factor per Domain CSR bond (bond_partner.size() values, e.g. CubicLawFactors), or
+  /// Conductance factor per Domain CSR bond (Domain::NumBonds() values, e.g. CubicLawFactors), or
   /// nullptr for 1 everywhere: a_ij becomes f_ij a_ij in the residual and the Jacobian. Stays in
   /// force until set again. Implicit scheme only (the forward-Euler limit assumes f = 1). Not collective.
   PetscErrorCode SetBondPermeabilityFactor(const double *factor);

@@ -37,10 +37,10 @@ struct Synthetic {
   /// Break every mechanical bond that `cuts` and set u from `disp` at every local point.
   void Impose(const std::function<bool(const double *, const double *)> &cuts, const std::function<void(const double *, double *)> &disp)
   {
-    broken.Assign(d.bond_partner.size());
+    broken.Assign(d.NumBonds());
     for (PetscInt l = 0; l < d.n_owned; ++l)
       for (int32_t b = d.bond_start[l]; b < d.bond_start[l + 1]; ++b)
-        if ((d.bond_flags[b] & BOND_MECH) && cuts(&d.x[3 * l], &d.x[3 * d.bond_partner[b]])) broken.Set(b);
+        if ((d.Flags(l, b) & BOND_MECH) && cuts(&d.x[3 * l], &d.x[3 * d.Partner(l, b)])) broken.Set(b);
     const PetscInt nloc = d.n_owned + d.n_ghost;
     u.assign(3 * nloc, 0.0);
     for (PetscInt l = 0; l < nloc; ++l) disp(&d.x[3 * l], &u[3 * l]);

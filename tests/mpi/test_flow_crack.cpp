@@ -100,10 +100,10 @@ TEST(CrackFlow, CubicLawPlaneConductance)
 
   // The crack: every flow bond across z0 broken, u_z = w above, uniform free stretch s*.
   const double         w = 1e-4, sstar = -2e-4; // [mm], [-] (shrinkage, as in drying)
-  BondBits             broken(d.bond_partner.size());
+  BondBits             broken(d.NumBonds());
   for (PetscInt l = 0; l < d.n_owned; ++l)
     for (int32_t k = d.bond_start[l]; k < d.bond_start[l + 1]; ++k) {
-      const double zi = d.x[3 * l + 2], zj = d.x[3 * d.bond_partner[k] + 2];
+      const double zi = d.x[3 * l + 2], zj = d.x[3 * d.Partner(l, k) + 2];
       if ((zi - b.z0) * (zj - b.z0) < 0) broken.Set(k);
     }
   std::vector<double> u4(4 * nloc, 0.0);
@@ -153,7 +153,7 @@ TEST(CrackFlow, FactorsAreSymmetricAndOneOnIntactBonds)
   b.Build();
   const Domain        &d    = b.d;
   const PetscInt       nloc = d.n_owned + d.n_ghost;
-  BondBits             broken(d.bond_partner.size(), true); // all broken
+  BondBits             broken(d.NumBonds(), true); // all broken
   std::vector<double>  u4(4 * nloc);
   for (PetscInt l = 0; l < nloc; ++l) // a smooth expansion with a random-looking part
     for (int a = 0; a < 3; ++a) u4[4 * l + a] = 1e-3 * d.x[3 * l + a] + 1e-4 * std::sin(7.0 * d.x[3 * l] + 3.0 * d.x[3 * l + 1] + a * d.x[3 * l + 2]);
@@ -164,18 +164,18 @@ TEST(CrackFlow, FactorsAreSymmetricAndOneOnIntactBonds)
   PetscInt pairs = 0, above = 0;
   for (PetscInt l = 0; l < d.n_owned; ++l)
     for (int32_t k = d.bond_start[l]; k < d.bond_start[l + 1]; ++k) {
-      const int32_t q = d.bond_partner[k];
+      const int32_t q = d.Partner(l, k);
       if (fac[k] > 1) ++above;
       if (q >= d.n_owned) continue;
       for (int32_t m = d.bond_start[q]; m < d.bond_start[q + 1]; ++m)
-        if (d.bond_partner[m] == l) {
+        if (d.Partner(q, m) == l) {
           EXPECT_EQ(fac[k], fac[m]);
           ++pairs;
         }
     }
   EXPECT_GT(pairs, 0);
   EXPECT_GT(above, 0);
-  BondBits none(d.bond_partner.size());
+  BondBits none(d.NumBonds());
   CubicLawFactorsPacked(d, none, u4, b.mat.paste.k, &fac);
   for (double x : fac) EXPECT_EQ(x, 1.0);
   EXPECT_DOUBLE_EQ(CubicLawFactor(0.0, 0.2, 1e-14), 1.0);

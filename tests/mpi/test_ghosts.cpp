@@ -17,7 +17,7 @@ void Reference(const Domain &d, PetscInt l, double sx[3], double *sid)
   d.lattice.Cell(d.natural[l], &i, &j, &k);
   sx[0] = sx[1] = sx[2] = *sid = 0;
   for (int32_t b = d.bond_start[l]; b < d.bond_start[l + 1]; ++b) {
-    const int *o = d.stencil.entries[d.bond_stencil[b]].d;
+    const int *o = d.stencil.entries[d.StencilOf(l, b)].d;
     double     x[3];
     d.lattice.Coordinates(i + o[0], j + o[1], k + o[2], x);
     for (int a = 0; a < 3; ++a) sx[a] += x[a];
@@ -62,7 +62,7 @@ TEST(Ghosts, PartnerSumsMatchSerial)
   for (PetscInt l = 0; l < d.n_owned; ++l) {
     double sx[3] = {0, 0, 0}, sid = 0, rx[3], rid;
     for (int32_t b = d.bond_start[l]; b < d.bond_start[l + 1]; ++b) {
-      const int32_t q = d.bond_partner[b];
+      const int32_t q = d.Partner(l, b);
       for (int a = 0; a < 3; ++a) sx[a] += a3[3 * q + a];
       sid += a1[q];
     }
@@ -72,7 +72,7 @@ TEST(Ghosts, PartnerSumsMatchSerial)
     if (sid != rid) ++bad;
     // Ghost coordinates held by the Domain equal the exchanged ones.
     for (int32_t b = d.bond_start[l]; b < d.bond_start[l + 1]; ++b) {
-      const int32_t q = d.bond_partner[b];
+      const int32_t q = d.Partner(l, b);
       for (int a = 0; a < 3; ++a)
         if (a3[3 * q + a] != d.x[3 * q + a]) ++bad;
     }
@@ -88,14 +88,29 @@ TEST(Ghosts, PartnerSumsMatchSerial)
   EXPECT_EQ(bad_all, 0);
   // Ghosts are exactly the off-rank partners: every ghost is referenced by some bond.
   std::vector<char> used(d.n_ghost, 0);
-  for (int32_t q : d.bond_partner)
-    if (q >= d.n_owned) used[q - d.n_owned] = 1;
+  for (PetscInt l = 0; l < d.n_owned; ++l)
+    for (int32_t b = d.bond_start[l]; b < d.bond_start[l + 1]; ++b)
+      if (d.Partner(l, b) >= d.n_owned) used[d.Partner(l, b) - d.n_owned] = 1;
   int unused = 0;
   for (char u : used) unused += !u;
   EXPECT_EQ(unused, 0);
   // Global counts do not depend on the partition.
   EXPECT_EQ(d.n_global, 32691);
   EXPECT_EQ(d.n_specimen_points, 18045);
+  // Rows stored implicitly (every stencil entry a bond): from the lattice alone, a specimen point
+  // of homogeneous paste whose every stencil cell is an active point (a shell point has no bond to
+  // another shell point, so its row is never full).
+  int64_t full = 0;
+  for (int64_t id = 0; id < d.lattice.NumPoints(); ++id) {
+    int i, j, k;
+    d.lattice.Cell(id, &i, &j, &k);
+    if (!d.lattice.IsSpecimen(i, j, k)) continue;
+    bool all = true;
+    for (const auto &e : d.stencil.entries) all = all && d.lattice.NaturalId(i + e.d[0], j + e.d[1], k + e.d[2]) >= 0;
+    full += all;
+  }
+  EXPECT_GT(full, 0);
+  EXPECT_EQ(d.n_full_rows, full);
 }
 
 // The partition balances the force sweep: every owned specimen point costs the sweep a full padded

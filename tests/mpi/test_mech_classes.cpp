@@ -65,10 +65,10 @@ TEST(MechClasses, StiffnessStrengthDamageDilatation)
   int64_t npairs[4] = {0, 0, 0, 0}; // classes, then aggregate-aggregate pairs of two particles
   for (PetscInt l = 0; l < d.n_owned; ++l)
     for (int32_t b = d.bond_start[l]; b < d.bond_start[l + 1]; ++b) {
-      if (!(d.bond_flags[b] & BOND_MECH)) continue;
-      const int32_t q   = d.bond_partner[b];
+      if (!(d.Flags(l, b) & BOND_MECH)) continue;
+      const int32_t q   = d.Partner(l, b);
       const int     cls = HandClass(ph.ParticleAt(&d.x[3 * l]), ph.ParticleAt(&d.x[3 * q]));
-      const auto   &e   = d.stencil.entries[d.bond_stencil[b]];
+      const auto   &e   = d.stencil.entries[d.StencilOf(l, b)];
       S[cls] += 0.5 * e.length * d.volume * d.volume * e.beta;
       ++npairs[cls];
       const int pl = ph.ParticleAt(&d.x[3 * l]), pq = ph.ParticleAt(&d.x[3 * q]);
@@ -124,9 +124,9 @@ TEST(MechClasses, StiffnessStrengthDamageDilatation)
       double    bi = 0, ball = 0, mi = 0, mall = 0;
       const int pl = ph.ParticleAt(&d.x[3 * l]);
       for (int32_t b = d.bond_start[l]; b < d.bond_start[l + 1]; ++b) {
-        if (!(d.bond_flags[b] & BOND_MECH)) continue;
-        const auto &e      = d.stencil.entries[d.bond_stencil[b]];
-        const bool  intact = HandClass(pl, ph.ParticleAt(&d.x[3 * d.bond_partner[b]])) != BOND_ITZ;
+        if (!(d.Flags(l, b) & BOND_MECH)) continue;
+        const auto &e      = d.stencil.entries[d.StencilOf(l, b)];
+        const bool  intact = HandClass(pl, ph.ParticleAt(&d.x[3 * d.Partner(l, b)])) != BOND_ITZ;
         ball += e.beta, mall += e.length * e.length * e.beta;
         if (intact) bi += e.beta, mi += e.length * e.length * e.beta;
       }

@@ -100,8 +100,8 @@ PetscErrorCode PullNotched(double w, MechBreakMode mode, bool run, NotchedResult
   Mechanics mech;
   PetscCall(mech.Setup(d, mat, opt));
   // Energy of all bonds crossing the plane x = x0, with and without g (directed sums / 2).
-  auto bond_energy = [&](int32_t b) {
-    const auto &e = d.stencil.entries[d.bond_stencil[b]];
+  auto bond_energy = [&](PetscInt i, int32_t b) {
+    const auto &e = d.stencil.entries[d.StencilOf(i, b)];
     return 0.5 * bc.c[BOND_PASTE] * bc.s0[BOND_PASTE] * bc.s0[BOND_PASTE] * e.length * d.volume * d.volume * e.beta;
   };
   // The crack's zone: bonds with an end within delta of the plane.
@@ -111,9 +111,9 @@ PetscErrorCode PullNotched(double w, MechBreakMode mode, bool run, NotchedResult
   double loc[5] = {0, 0, 0, 0, 0}, sum[5];
   for (PetscInt i = 0; i < d.n_owned; ++i)
     for (int32_t b = d.bond_start[i]; b < d.bond_start[i + 1]; ++b) {
-      const int32_t j = d.bond_partner[b];
-      if (!(d.bond_flags[b] & BOND_MECH)) continue;
-      const double wb = bond_energy(b);
+      const int32_t j = d.Partner(i, b);
+      if (!(d.Flags(i, b) & BOND_MECH)) continue;
+      const double wb = bond_energy(i, b);
       if ((d.x[3 * i] - x0) * (d.x[3 * j] - x0) < 0) loc[0] += 0.5 * wb * d.MechCorrection(i, b), loc[1] += 0.5 * wb;
       if (notch(&d.x[3 * i], &d.x[3 * j]) || notch(&d.x[3 * j], &d.x[3 * i])) loc[2] += 0.5 * wb * d.MechCorrection(i, b), loc[3] += 0.5 * wb;
       if (near_plane(d.x[3 * i], d.x[3 * j])) loc[4] += 0.5 * wb * d.MechCorrection(i, b);
@@ -150,15 +150,15 @@ PetscErrorCode PullNotched(double w, MechBreakMode mode, bool run, NotchedResult
   // Broken bonds by where they lie: an end within delta of the plane (the crack), else an end
   // within delta of a grip's inner face (the clamped corners, where g reaches 4, break a few),
   // else anywhere in the gauge length (a second crack or a branch).
-  BondBits broken(d.bond_partner.size());
+  BondBits broken(d.NumBonds());
   mech.BrokenDomainBonds(&broken);
   double bl[3] = {0, 0, 0}, bg[3]; // energy near the plane (with g), next to the grips, count elsewhere
   for (PetscInt i = 0; i < d.n_owned; ++i)
     for (int32_t b = d.bond_start[i]; b < d.bond_start[i + 1]; ++b) {
       if (!broken[b]) continue;
-      const double xi = d.x[3 * i], xj = d.x[3 * d.bond_partner[b]];
-      if (near_plane(xi, xj)) bl[0] += 0.5 * bond_energy(b) * d.MechCorrection(i, b);
-      else if (std::min(xi, xj) < 2 * d.delta || std::max(xi, xj) > L - 2 * d.delta) bl[1] += 0.5 * bond_energy(b) * d.MechCorrection(i, b);
+      const double xi = d.x[3 * i], xj = d.x[3 * d.Partner(i, b)];
+      if (near_plane(xi, xj)) bl[0] += 0.5 * bond_energy(i, b) * d.MechCorrection(i, b);
+      else if (std::min(xi, xj) < 2 * d.delta || std::max(xi, xj) > L - 2 * d.delta) bl[1] += 0.5 * bond_energy(i, b) * d.MechCorrection(i, b);
       else bl[2] += 1;
     }
   PetscCallMPI(MPI_Allreduce(bl, bg, 3, MPI_DOUBLE, MPI_SUM, d.comm));

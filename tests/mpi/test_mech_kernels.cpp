@@ -53,15 +53,15 @@ void ReferenceForce(const Domain &d, const Materials &mat, std::vector<double> *
     double ui[3];
     Displacement(&d.x[3 * i], ui);
     for (int32_t b = d.bond_start[i]; b < d.bond_start[i + 1]; ++b) {
-      if (!(d.bond_flags[b] & BOND_MECH)) continue;
-      const PetscInt      j = d.bond_partner[b];
-      const StencilEntry &e = d.stencil.entries[d.bond_stencil[b]];
+      if (!(d.Flags(i, b) & BOND_MECH)) continue;
+      const PetscInt      j = d.Partner(i, b);
+      const StencilEntry &e = d.stencil.entries[d.StencilOf(i, b)];
       double              uj[3], y[3];
       Displacement(&d.x[3 * j], uj);
       for (int a = 0; a < 3; ++a) y[a] = (d.x[3 * j + a] - d.x[3 * i + a]) + (uj[a] - ui[a]);
       const double r  = std::sqrt(y[0] * y[0] + y[1] * y[1] + y[2] * y[2]);
       const double s  = (r - e.length) / e.length;
-      const double fm = c[d.bond_flags[b] & BOND_CLASS_MASK] * (double)d.MechCorrection(i, b) * (s - 0.5 * (sstar(i) + sstar(j))) * d.volume * e.beta;
+      const double fm = c[d.Flags(i, b) & BOND_CLASS_MASK] * (double)d.MechCorrection(i, b) * (s - 0.5 * (sstar(i) + sstar(j))) * d.volume * e.beta;
       for (int a = 0; a < 3; ++a) (*f)[3 * i + a] += fm * y[a] / r;
       (*fabs_sum)[i] += std::fabs(fm);
     }

@@ -90,11 +90,11 @@ TEST(Domain, BondsShellAndSurfaceCorrection)
     ASSERT_EQ(d.bond_start[l + 1] - d.bond_start[l], 122);
     double sum = 0;
     for (int32_t b = d.bond_start[l]; b < d.bond_start[l + 1]; ++b) {
-      ASSERT_TRUE(d.bond_flags[b] & BOND_MECH);
-      ASSERT_TRUE(d.bond_flags[b] & BOND_FLOW);
+      ASSERT_TRUE(d.Flags(l, b) & BOND_MECH);
+      ASSERT_TRUE(d.Flags(l, b) & BOND_FLOW);
       EXPECT_NEAR(d.MechCorrection(l, b), 1.0, 1e-6);
       EXPECT_NEAR(d.FlowCorrection(l, b), 1.0, 1e-6);
-      const auto &e = d.stencil.entries[d.bond_stencil[b]];
+      const auto &e = d.stencil.entries[d.StencilOf(l, b)];
       sum += e.beta * e.length * d.volume;
     }
     EXPECT_NEAR(sum / std::pow(d.dx, 4), 230.93, 0.005);
@@ -104,8 +104,8 @@ TEST(Domain, BondsShellAndSurfaceCorrection)
   double gm_max = 0, gf_dev = 0;
   for (PetscInt l = 0; l < d.n_owned; ++l)
     for (int32_t b = d.bond_start[l]; b < d.bond_start[l + 1]; ++b) {
-      if (d.bond_flags[b] & BOND_MECH) gm_max = std::max(gm_max, (double)d.MechCorrection(l, b));
-      if (d.bond_flags[b] & BOND_FLOW) gf_dev = std::max(gf_dev, std::fabs(d.FlowCorrection(l, b) - 1.0));
+      if (d.Flags(l, b) & BOND_MECH) gm_max = std::max(gm_max, (double)d.MechCorrection(l, b));
+      if (d.Flags(l, b) & BOND_FLOW) gf_dev = std::max(gf_dev, std::fabs(d.FlowCorrection(l, b) - 1.0));
     }
   EXPECT_LT(gf_dev, 1e-6);
   EXPECT_GT(gm_max, 1.5);

@@ -102,18 +102,18 @@ inline double ObservedOrder(double h1, double h2, double h3, double F1, double F
 inline PetscErrorCode MaxStretchRatio(const pdshrink::Domain &d, const pdshrink::Mechanics &mech, const pdshrink::BondConstants &bc, pdshrink::BondBits *brk, double *ratio)
 {
   PetscFunctionBeginUser;
-  brk->Assign(d.bond_partner.size());
+  brk->Assign(d.NumBonds());
   mech.BrokenDomainBonds(brk);
   const double *u4 = mech.State();
   double        r  = 0;
   for (PetscInt i = 0; i < d.n_owned; ++i)
     for (int32_t b = d.bond_start[i]; b < d.bond_start[i + 1]; ++b) {
-      if (!(d.bond_flags[b] & pdshrink::BOND_MECH) || (*brk)[b]) continue;
-      const auto  &e      = d.stencil.entries[d.bond_stencil[b]];
+      if (!(d.Flags(i, b) & pdshrink::BOND_MECH) || (*brk)[b]) continue;
+      const auto  &e      = d.stencil.entries[d.StencilOf(i, b)];
       const double tab[4] = {e.d[0] * d.dx, e.d[1] * d.dx, e.d[2] * d.dx, 1.0 / e.length};
       double       len;
-      const double s = pdshrink::BondMechanicalStretch(tab, &u4[4 * i], &u4[4 * (size_t)d.bond_partner[b]], &len);
-      r              = std::max(r, s / bc.s0[d.bond_flags[b] & pdshrink::BOND_CLASS_MASK]);
+      const double s = pdshrink::BondMechanicalStretch(tab, &u4[4 * i], &u4[4 * (size_t)d.Partner(i, b)], &len);
+      r              = std::max(r, s / bc.s0[d.Flags(i, b) & pdshrink::BOND_CLASS_MASK]);
     }
   PetscCallMPI(MPI_Allreduce(&r, ratio, 1, MPI_DOUBLE, MPI_MAX, d.comm));
   PetscFunctionReturn(0);
