@@ -7,7 +7,6 @@
 #include <cstdarg>
 #include <cstdio>
 #include <cstring>
-#include <unordered_set>
 
 #include "pdshrink/coupling.h"
 #include "pdshrink/h5id.h"
@@ -231,31 +230,17 @@ PetscErrorCode H5Checked::ReadNatural(const Domain &d, const char *path, PetscIn
   PetscFunctionReturn(0);
 }
 
-PetscErrorCode H5Checked::WritePairs(const char *path, const std::vector<int64_t> &pairs)
+PetscErrorCode H5Checked::WritePairs(const char *path, PairRows &rows, size_t chunk)
 {
-  PetscMPIInt rank;
+  H5Quiet q;
+  int     ok;
   PetscFunctionBeginUser;
-  PetscCallMPI(MPI_Comm_rank(comm_, &rank));
-  int64_t nloc = (int64_t)pairs.size() / 2, off = 0, ntot = 0;
-  PetscCallMPI(MPI_Exscan(&nloc, &off, 1, MPI_INT64_T, MPI_SUM, comm_));
-  if (!rank) off = 0;
-  PetscCallMPI(MPI_Allreduce(&nloc, &ntot, 1, MPI_INT64_T, MPI_SUM, comm_));
-  H5Quiet       q;
-  const hsize_t dims[2] = {(hsize_t)ntot, 2}, start[2] = {(hsize_t)off, 0}, count[2] = {(hsize_t)nloc, 2};
-  H5Id          fs(H5Screate_simple(2, dims, nullptr), H5Sclose);
-  H5Id          ds(fs.id >= 0 ? H5Dcreate2(file_, path, H5T_NATIVE_INT64, fs.id, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT) : -1, H5Dclose);
-  PetscCall(Check(ds.id >= 0, "creating dataset", path));
-  if (ntot == 0) PetscFunctionReturn(0);
-  H5Id ms(H5Screate_simple(2, count, nullptr), H5Sclose), xfer(Collective(), H5Pclose);
-  if (nloc == 0) H5Sselect_none(fs.id), H5Sselect_none(ms.id);
-  else H5Sselect_hyperslab(fs.id, H5S_SELECT_SET, start, nullptr, count, nullptr);
-  int64_t      dummy[2] = {0, 0};
-  const herr_t st       = H5Dwrite(ds.id, H5T_NATIVE_INT64, ms.id, fs.id, xfer.id, nloc ? pairs.data() : dummy);
-  PetscCall(Check(st >= 0, "writing dataset", path));
+  PetscCall(WritePairRows(comm_, file_, path, rows, &ok, chunk));
+  PetscCall(Check(ok, "writing dataset", path));
   PetscFunctionReturn(0);
 }
 
-PetscErrorCode H5Checked::ReadPairs(const char *path, int64_t N, std::vector<int64_t> *pairs)
+PetscErrorCode H5Checked::ReadPairKeys(const char *path, int64_t N, std::vector<int64_t> *keys, size_t chunk)
 {
   H5Quiet q;
   PetscFunctionBeginUser;
@@ -269,16 +254,28 @@ PetscErrorCode H5Checked::ReadPairs(const char *path, int64_t N, std::vector<int
   hsize_t    dims[2] = {0, 0};
   const bool shaped  = fs.id >= 0 && H5Sget_simple_extent_ndims(fs.id) == 2 && H5Sget_simple_extent_dims(fs.id, dims, nullptr) >= 0 && dims[1] == 2;
   PetscCall(CheckAll(comm_, shaped && type.id >= 0 && H5Tget_class(type.id) == H5T_INTEGER, PETSC_ERR_USER_INPUT, "checkpoint %s: dataset %s is not n x 2 integers", path_.c_str(), path));
-  pairs->assign(2 * dims[0], 0);
-  herr_t st = 0;
-  if (dims[0]) {
-    H5Id xfer(Collective(), H5Pclose);
-    st = H5Dread(ds.id, H5T_NATIVE_INT64, H5S_ALL, H5S_ALL, xfer.id, pairs->data());
+  // Every rank reads every row, chunk rows at a time (the same collective reads on every
+  // rank), into one key a N + b per row: 8 B a pair, where the rows and a hash set were 72.
+  std::vector<int64_t>().swap(*keys);
+  keys->reserve(dims[0]);
+  PetscCheck(chunk > 0, PETSC_COMM_SELF, PETSC_ERR_ARG_OUTOFRANGE, "ReadPairKeys: chunk must be > 0");
+  std::vector<int64_t> buf(2 * std::min<hsize_t>(chunk, std::max<hsize_t>(dims[0], 1)));
+  H5Id                 xfer(Collective(), H5Pclose);
+  bool                 read = xfer.id >= 0, valid = true;
+  for (hsize_t first = 0; first < dims[0]; first += chunk) {
+    const hsize_t start[2] = {first, 0}, count[2] = {std::min<hsize_t>(chunk, dims[0] - first), 2};
+    H5Id          ms(H5Screate_simple(2, count, nullptr), H5Sclose);
+    read = read && ms.id >= 0 && H5Sselect_hyperslab(fs.id, H5S_SELECT_SET, start, nullptr, count, nullptr) >= 0 && H5Dread(ds.id, H5T_NATIVE_INT64, ms.id, fs.id, xfer.id, buf.data()) >= 0;
+    for (hsize_t p = 0; p < count[0] && read; ++p) {
+      const int64_t a = buf[2 * p], b = buf[2 * p + 1];
+      valid = valid && a >= 0 && a < b && b < N;
+      keys->push_back(a * N + b);
+    }
   }
-  PetscCall(Check(st >= 0, "reading dataset", path));
-  bool valid = true;
-  for (hsize_t p = 0; p < dims[0] && valid; ++p) valid = (*pairs)[2 * p] >= 0 && (*pairs)[2 * p] < (*pairs)[2 * p + 1] && (*pairs)[2 * p + 1] < N;
+  PetscCall(Check(read, "reading dataset", path));
   PetscCall(CheckAll(comm_, valid, PETSC_ERR_USER_INPUT, "checkpoint %s: dataset %s holds a pair outside 0 <= a < b < %lld", path_.c_str(), path, (long long)N));
+  std::sort(keys->begin(), keys->end());
+  PetscCall(CheckAll(comm_, std::adjacent_find(keys->begin(), keys->end()) == keys->end(), PETSC_ERR_USER_INPUT, "checkpoint %s: dataset %s holds a pair twice", path_.c_str(), path));
   PetscFunctionReturn(0);
 }
 
@@ -417,8 +414,9 @@ PetscErrorCode Simulation::WriteCheckpointTo(H5Checked &f, const std::string &pa
   PetscCall(flow_.GetHistory(&hist));
   std::vector<double> u;
   PetscCall(LocalDisplacement(&u));
-  std::vector<int64_t> pairs;
-  PetscCall(BrokenPairs(&pairs));
+  BondBits broken;
+  PetscCall(BrokenDomainBonds(&broken));
+  BrokenPairRows pairs(dom_, broken);
   PetscCall(f.Create(comm_, path));
   PetscCall(WriteProblem(f, problem_));
   PetscCall(f.CreateGroup("/state"));
@@ -537,12 +535,10 @@ PetscErrorCode Simulation::ReadCheckpoint(const char *path)
     u_prev_eq_.resize(3 * n);
     PetscCall(f.ReadNatural(dom_, "/state/u_last_equilibrium", 3, u_prev_eq_.data()));
   }
-  std::vector<int64_t> pairs;
-  PetscCall(f.ReadPairs("/state/broken_pairs", dom_.n_global, &pairs));
+  std::vector<int64_t> broken; // a N + b per pair, sorted
+  PetscCall(f.ReadPairKeys("/state/broken_pairs", dom_.n_global, &broken));
   PetscCall(f.Close());
-  std::unordered_set<int64_t> broken;
-  const int64_t               N = dom_.n_global;
-  for (size_t p = 0; 2 * p < pairs.size(); ++p) broken.insert(pairs[2 * p] * N + pairs[2 * p + 1]);
+  const int64_t N = dom_.n_global;
 
   // Outputs are taken by time: those at or before the last one written are done, as are those
   // before the checkpoint; an output at the checkpoint time is still due when its equilibrium
@@ -563,7 +559,7 @@ PetscErrorCode Simulation::ReadCheckpoint(const char *path)
         lat.CellOf(xj, &b[0], &b[1], &b[2]);
         int64_t p = lat.NaturalId(a[0], a[1], a[2]), q = lat.NaturalId(b[0], b[1], b[2]);
         if (p > q) std::swap(p, q);
-        return broken.count(p * N + q) > 0;
+        return std::binary_search(broken.begin(), broken.end(), p * N + q);
       },
       &nb));
     PetscCall(CheckAll(comm_, (size_t)nb == broken.size(), PETSC_ERR_USER_INPUT, "checkpoint %s: %zu broken pairs stored, %lld of them are bonds of this lattice", path, broken.size(), (long long)nb));

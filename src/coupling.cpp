@@ -311,31 +311,23 @@ PetscErrorCode Simulation::BrokenDomainBonds(BondBits *broken) const
   PetscFunctionReturn(0);
 }
 
-PetscErrorCode Simulation::BrokenPairs(std::vector<int64_t> *pairs, const BondBits *broken) const
+BrokenPairRows::BrokenPairRows(const Domain &d, const BondBits &broken) : d_(d), br_(broken)
 {
-  BondBits own;
-  PetscFunctionBeginUser;
-  if (!broken) PetscCall(BrokenDomainBonds(&own));
-  const BondBits &br = broken ? *broken : own;
-  // Two passes: the pairs at their exact size (late in a paper run 1.5 M pairs, 24 MB; a grown
-  // vector would hold up to twice that at the output's peak).
-  for (int pass = 0; pass < 2; ++pass) {
-    size_t n = 0;
-    for (PetscInt l = 0; l < dom_.n_owned; ++l)
-      for (int32_t b = dom_.bond_start[l]; b < dom_.bond_start[l + 1]; ++b) {
-        if (!br[b]) continue;
-        const int64_t a = dom_.natural[l], c = dom_.natural[dom_.Partner(l, b)];
-        if (a < c) {
-          if (pass) (*pairs)[n] = a, (*pairs)[n + 1] = c;
-          n += 2;
-        }
-      }
-    if (!pass) {
-      std::vector<int64_t>().swap(*pairs);
-      pairs->resize(n);
+  for (PetscInt l = 0; l < d.n_owned; ++l)
+    for (int32_t b = d.bond_start[l]; b < d.bond_start[l + 1]; ++b) n_ += br_[b] && d.natural[l] < d.natural[d.Partner(l, b)];
+}
+
+size_t BrokenPairRows::Next(int64_t *rows, size_t max)
+{
+  size_t k = 0;
+  for (; l_ < d_.n_owned; ++l_, b_ = d_.bond_start[l_]) // b_ = bond_start[n_owned] at the end: harmless
+    for (; b_ < d_.bond_start[l_ + 1]; ++b_) {
+      if (k == max) return k;
+      if (!br_[b_]) continue;
+      const int64_t a = d_.natural[l_], c = d_.natural[d_.Partner(l_, b_)];
+      if (a < c) rows[2 * k] = a, rows[2 * k + 1] = c, ++k;
     }
-  }
-  PetscFunctionReturn(0);
+  return k;
 }
 
 PetscErrorCode Simulation::LocalDisplacement(std::vector<double> *u) const
@@ -372,10 +364,9 @@ PetscErrorCode Simulation::WriteOutput(double t)
   if (oopt_.enable) {
     PetscCall(out_.BeginStep(t));
     if (topt_.coupling != COUPLING_FLOW_ONLY) { // the pairs first: then the broken bits and the pairs are freed before the fields' scatters
-      std::vector<int64_t> pairs;
-      PetscCall(BrokenPairs(&pairs, &broken));
-      broken.Release();
+      BrokenPairRows pairs(dom_, broken);
       PetscCall(out_.WriteStepPairs("broken_pairs", pairs));
+      broken.Release();
     }
     PetscCall(out_.WriteStepField("P", flow_.Pressure(), 1, false));
     PetscCall(out_.WriteStepField("S", flow_.Saturation(), 1, false));

@@ -587,34 +587,55 @@ PetscErrorCode Output::WriteStepField(const char *name, const double *owned, Pet
   PetscFunctionReturn(0);
 }
 
-PetscErrorCode Output::WriteStepPairs(const char *name, const std::vector<int64_t> &pairs)
+PetscErrorCode Output::WriteStepPairs(const char *name, PairRows &rows)
 {
   PetscFunctionBeginUser;
   PetscCheck(!steps_.empty(), PETSC_COMM_SELF, PETSC_ERR_ORDER, "WriteStepPairs before BeginStep");
   const std::string path = steps_.back().group + "/" + name;
-  PetscCall(WritePairs(file_, path, pairs));
+  PetscCall(WritePairs(file_, path, rows));
   PetscCall(Collective(DescribeDataset(file_, path) >= 0, "describing", path));
   PetscFunctionReturn(0);
 }
 
-PetscErrorCode Output::WritePairs(hid_t file, const std::string &path, const std::vector<int64_t> &pairs)
+PetscErrorCode WritePairRows(MPI_Comm comm, hid_t file, const char *path, PairRows &rows, int *ok, size_t chunk)
 {
+  PetscMPIInt rank;
   PetscFunctionBeginUser;
-  int64_t nloc = (int64_t)pairs.size() / 2, off = 0, ntot = 0;
-  PetscCallMPI(MPI_Exscan(&nloc, &off, 1, MPI_INT64_T, MPI_SUM, dom_->comm));
-  if (!dom_->rank) off = 0;
-  PetscCallMPI(MPI_Allreduce(&nloc, &ntot, 1, MPI_INT64_T, MPI_SUM, dom_->comm));
-  const hsize_t dims[2] = {(hsize_t)ntot, 2}, start[2] = {(hsize_t)off, 0}, count[2] = {(hsize_t)nloc, 2};
+  PetscCallMPI(MPI_Comm_rank(comm, &rank));
+  const int64_t nloc = rows.Count();
+  int64_t       off = 0, ntot = 0, nmax = 0;
+  PetscCallMPI(MPI_Exscan(&nloc, &off, 1, MPI_INT64_T, MPI_SUM, comm));
+  if (!rank) off = 0;
+  PetscCallMPI(MPI_Allreduce(&nloc, &ntot, 1, MPI_INT64_T, MPI_SUM, comm));
+  PetscCallMPI(MPI_Allreduce(&nloc, &nmax, 1, MPI_INT64_T, MPI_MAX, comm));
+  const hsize_t dims[2] = {(hsize_t)ntot, 2};
   H5Id          fs(H5Screate_simple(2, dims, nullptr), H5Sclose);
-  H5Id          ds(fs.ok() ? H5Dcreate2(file, path.c_str(), H5T_NATIVE_INT64, fs, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT) : -1, H5Dclose);
-  PetscCall(Collective(ds.ok(), "creating dataset", path));
-  if (ntot == 0) PetscFunctionReturn(0); // an empty dataset: nothing to write
-  H5Id ms(SelectRows(fs, 2, start, count), H5Sclose);
-  H5Id xfer(CollectiveTransfer(), H5Pclose);
-  PetscCall(Collective(ms.ok() && xfer.ok(), "selecting the rows of", path));
-  int64_t      dummy[2] = {0, 0};
-  const herr_t st       = H5Dwrite(ds, H5T_NATIVE_INT64, ms, fs, xfer, nloc ? pairs.data() : dummy);
-  PetscCall(Collective(st >= 0, "writing", path));
+  H5Id          ds(fs.ok() ? H5Dcreate2(file, path, H5T_NATIVE_INT64, fs, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT) : -1, H5Dclose);
+  H5Id          xfer(CollectiveTransfer(), H5Pclose);
+  int           created = ds.ok() && xfer.ok();
+  PetscCallMPI(MPI_Allreduce(&created, ok, 1, MPI_INT, MPI_MIN, comm));
+  if (!*ok) PetscFunctionReturn(0);
+  // The same number of collective writes on every rank: the largest count's chunks.
+  PetscCheck(chunk > 0, PETSC_COMM_SELF, PETSC_ERR_ARG_OUTOFRANGE, "WritePairRows: chunk must be > 0");
+  std::vector<int64_t> buf(2 * std::min<size_t>(chunk, (size_t)std::max<int64_t>(nloc, 1)));
+  int                  wrote = 1;
+  for (int64_t done = 0, first = 0; first < nmax; first += (int64_t)chunk) {
+    const size_t  m        = done < nloc ? rows.Next(buf.data(), std::min<size_t>(chunk, (size_t)(nloc - done))) : 0;
+    const hsize_t start[2] = {(hsize_t)(off + done), 0}, count[2] = {(hsize_t)m, 2};
+    H5Id          ms(SelectRows(fs, 2, start, count), H5Sclose);
+    wrote = wrote && ms.ok() && H5Dwrite(ds, H5T_NATIVE_INT64, ms, fs, xfer, buf.data()) >= 0;
+    done += (int64_t)m;
+  }
+  *ok = wrote;
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Output::WritePairs(hid_t file, const std::string &path, PairRows &rows)
+{
+  int ok;
+  PetscFunctionBeginUser;
+  PetscCall(WritePairRows(dom_->comm, file, path.c_str(), rows, &ok));
+  PetscCall(Collective(ok, "writing", path));
   PetscFunctionReturn(0);
 }
 

@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "pdshrink/domain.h"
+#include "pdshrink/io.h"
 
 namespace pdshrink {
 
@@ -71,9 +72,10 @@ public:
   /// Read such a field after checking presence, shape (N x ncomp), type (float) and finiteness.
   PetscErrorCode ReadNatural(const Domain &d, const char *path, PetscInt ncomp, double *owned);
   /// Rows of int64 pairs from every rank, in rank order. Collective.
-  PetscErrorCode WritePairs(const char *path, const std::vector<int64_t> &pairs);
-  /// All rows of a pair dataset on every rank, checked: present, (n x 2), integer, 0 <= a < b < N.
-  PetscErrorCode ReadPairs(const char *path, int64_t N, std::vector<int64_t> *pairs);
+  PetscErrorCode WritePairs(const char *path, PairRows &rows, size_t chunk = kPairChunk);
+  /// All rows (a, b) of a pair dataset on every rank as sorted keys a N + b, checked: present,
+  /// (n x 2), integer, 0 <= a < b < N, no pair twice. Collective.
+  PetscErrorCode ReadPairKeys(const char *path, int64_t N, std::vector<int64_t> *keys, size_t chunk = kPairChunk);
   /// The string attribute "options" of the file (the options database). Collective.
   PetscErrorCode WriteOptions();
   /// A string attribute of a group. Read: checked present and a string. Collective.

@@ -89,6 +89,22 @@ PetscErrorCode TimeProcessOptions(MPI_Comm comm, TimeOptions *opt);
 /// Install SIGTERM/SIGINT handlers that request a checkpoint and a clean stop. Not collective.
 void InstallStopHandlers();
 
+/// The broken bonds of this rank as rows of natural ids (lower id first), each pair once: from
+/// the row of its lower id. Counted at construction, produced in chunks (PairRows). Not collective.
+class BrokenPairRows : public PairRows {
+public:
+  BrokenPairRows(const Domain &d, const BondBits &broken);
+  int64_t Count() const override { return n_; }
+  size_t  Next(int64_t *rows, size_t max) override;
+
+private:
+  const Domain   &d_;
+  const BondBits &br_;
+  int64_t         n_ = 0;
+  PetscInt        l_ = 0;
+  int32_t         b_ = 0;
+};
+
 class Simulation {
 public:
   /// Everything the run needs, set up from the options database. Collective.
@@ -127,8 +143,6 @@ private:
   PetscErrorCode PrintRunSummary() const;
   PetscErrorCode BrokenDomainBonds(BondBits *broken) const;
   PetscErrorCode LocalDisplacement(std::vector<double> *u) const;
-  /// broken: BrokenDomainBonds() when the caller has it (else made here); pairs sized exactly.
-  PetscErrorCode BrokenPairs(std::vector<int64_t> *pairs, const BondBits *broken = nullptr) const;
 
   MPI_Comm      comm_ = MPI_COMM_NULL;
   Materials     mat_;

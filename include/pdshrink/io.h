@@ -73,6 +73,25 @@ struct NaturalScatter : OwnedScatter {
   PetscErrorCode Build(const Domain &d, PetscInt nc, const double *owned);
 };
 
+/// This rank's rows of an (n x 2) int64 dataset, given chunk by chunk, so that no array of all of
+/// them is held (late in a paper run the broken pairs are 1.5 M rows, 24 MB, at the output's and
+/// the checkpoint's peak).
+class PairRows {
+public:
+  virtual ~PairRows() = default;
+  /// Rows of this rank. Not collective.
+  virtual int64_t Count() const = 0;
+  /// The next at most max rows (2 values each) into rows, in order; returns how many. Not collective.
+  virtual size_t Next(int64_t *rows, size_t max) = 0;
+};
+
+/// Create the (n_total x 2) int64 dataset path of file and write every rank's rows, concatenated
+/// in rank order, chunk rows at a time. *ok: 1 on every rank when the create succeeded on every
+/// rank and the writes on this one (a failed create stops every rank before the writes; after a
+/// failed write every rank still makes the same collective writes). Collective.
+constexpr size_t kPairChunk = 1 << 16;
+PetscErrorCode   WritePairRows(MPI_Comm comm, hid_t file, const char *path, PairRows &rows, int *ok, size_t chunk = kPairChunk);
+
 class Output {
 public:
   ~Output();
@@ -90,7 +109,7 @@ public:
   /// Write a per-point field to any open parallel HDF5 file, in natural order. Collective.
   PetscErrorCode WriteNatural(hid_t file, const std::string &path, const double *owned, PetscInt ncomp, bool as_int);
   /// Write rows of int64 pairs from every rank, concatenated in rank order. Collective.
-  PetscErrorCode WritePairs(hid_t file, const std::string &path, const std::vector<int64_t> &pairs);
+  PetscErrorCode WritePairs(hid_t file, const std::string &path, PairRows &rows);
   /// Store the options given (the string attribute "options" of the file) and every resolved
   /// option (group /options, from the registry of pdshrink/option_registry.h). Collective.
   PetscErrorCode WriteOptionsAttribute(hid_t file);
@@ -104,7 +123,7 @@ public:
   PetscErrorCode WriteStepField(const char *name, const double *owned, PetscInt ncomp, bool as_int);
   /// Write per-rank rows of int64 pairs (e.g. broken bonds as natural ids) into the current step,
   /// concatenated in rank order. Collective.
-  PetscErrorCode WriteStepPairs(const char *name, const std::vector<int64_t> &pairs);
+  PetscErrorCode WriteStepPairs(const char *name, PairRows &rows);
   /// Flush the file and rewrite the XDMF index. Collective.
   PetscErrorCode EndStep();
   /// Write the XDMF index and close the file. Collective.
