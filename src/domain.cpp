@@ -273,12 +273,12 @@ PetscErrorCode Domain::BuildBonds(const PhaseFunction *phases)
     grid_off_[s] = (int32_t)(((int64_t)d[2] * gj + d[1]) * gi + d[0]);
   }
   row_x_.resize(n_owned);
-  size_t w = 0;
+  size_t  w        = 0;
+  int64_t disagree = 0; // full-row bonds whose grid partner is not the stored one (checked once here, so the accessors need no check)
   for (PetscInt l = 0; l < n_owned; ++l) {
     const int32_t b0 = bond_start[l], n = bond_start[l + 1] - b0;
-    if (n == ns) { // checked once here, so the accessors need no check
-      for (int q = 0; q < ns; ++q)
-        PetscCheck(grid[(size_t)cell_[l] + grid_off_[q]] == bond_partner[b0 + q] && bond_stencil[b0 + q] == q, PETSC_COMM_SELF, PETSC_ERR_PLIB, "full row %" PetscInt_FMT ": the cell grid disagrees at entry %d", l, q);
+    if (n == ns) {
+      for (int q = 0; q < ns; ++q) disagree += grid[(size_t)cell_[l] + grid_off_[q]] != bond_partner[b0 + q] || bond_stencil[b0 + q] != q;
       row_x_[l] = -1;
       continue;
     }
@@ -290,6 +290,8 @@ PetscErrorCode Domain::BuildBonds(const PhaseFunction *phases)
   std::vector<int32_t>(bond_partner.begin(), bond_partner.begin() + w).swap(x_partner_);
   std::vector<uint8_t>(bond_stencil.begin(), bond_stencil.begin() + w).swap(x_stencil_);
   grid_.swap(grid);
+  PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, &disagree, 1, MPI_INT64_T, MPI_SUM, comm));
+  PetscCheck(disagree == 0, comm, PETSC_ERR_PLIB, "%" PetscInt64_FMT " bonds of full rows disagree with the cell grid", (PetscInt64)disagree);
   PetscCall(PetscLogEventEnd(g_log.bond_build, 0, 0, 0, 0));
   PetscFunctionReturn(0);
 }

@@ -86,8 +86,8 @@ public:
   std::vector<PetscInt> ghosts;   // global index of ghost l - n_owned
 
   // CSR bonds of owned points: bond b of point l, bond_start[l] <= b < bond_start[l + 1], in
-  // stencil order. A full row (every stencil entry a stored bond: the bulk, about 2/3 of the
-  // points at paper scale) stores nothing per bond: its partner is the local cell grid at the
+  // stencil order. A full row (every stencil entry a stored bond: the bulk, 71 % of the points
+  // of the paper lattice) stores nothing per bond: its partner is the local cell grid at the
   // entry's offset and its entry is b - bond_start[l]. The other rows store partner and entry.
   // The flags come from the two points' phases and particles. A bond's index b (for BondBits and
   // per-bond factors) is the same either way.
