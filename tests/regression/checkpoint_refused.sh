@@ -2,7 +2,8 @@
 # A checkpoint is refused, with one line naming the reason and a non-zero exit (no hang), when it
 # belongs to another problem or is damaged:
 #  - foreign: another meso seed, horizon (-geom_m), paste E, ambient RH; a box with its x and y sides swapped;
-#  - crafted: interval 0, next_output -1, time NaN, /state/broken_pairs or /state/u missing,
+#  - crafted: interval 0, next_output -1, time NaN, /state/broken_pairs or /state/u missing, a
+#    broken pair stored twice or out of order,
 #    /state/P of the wrong length, /problem missing (an older file), not an HDF5 file at all.
 # Every case at 2 ranks, some at 1 rank; each within 120 s (a hang fails).
 #   checkpoint_refused.sh PDSHRINK MPIEXEC PYTHON SRC WORK
@@ -26,6 +27,12 @@ craft("next_output", lambda f: f["state"].attrs.modify("next_output", -1.0))
 craft("time_nan", lambda f: f["state"].attrs.modify("time", float("nan")))
 def nopairs(f): del f["state/broken_pairs"]
 craft("no_pairs", nopairs)
+def setpairs(rows):
+    def fn(f):
+        del f["state/broken_pairs"]; f["state/broken_pairs"] = np.array(rows, dtype=np.int64).reshape(-1, 2)
+    return fn
+craft("pair_twice", setpairs([[0, 1], [2, 3], [0, 1]]))
+craft("pair_reversed", setpairs([[5, 3]]))
 def nou(f): del f["state/u"]
 craft("no_u", nou)
 def shortP(f):
@@ -59,6 +66,9 @@ for np in 1 2; do
   check $np S "$WORK/next_output.h5" "next_output"
   check $np S "$WORK/no_pairs.h5" "/state/broken_pairs is missing"
 done
+check 2 S "$WORK/pair_twice.h5" "holds a pair twice"
+check 3 S "$WORK/pair_twice.h5" "holds a pair twice"
+check 2 S "$WORK/pair_reversed.h5" "holds a pair outside 0 <= a < b"
 check 2 S "$WORK/time_nan.h5" "time"
 check 2 S "$WORK/no_u.h5" "/state/u is missing"
 check 2 S "$WORK/short_P.h5" "/state/P"
