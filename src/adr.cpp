@@ -172,7 +172,7 @@ PetscErrorCode AdrSolver::Equilibrate(BondOperator &op, const MechLoad &load, Bo
   const size_t   nd    = 3 * (size_t)n;
   for (size_t k = 0; k < nd; ++k) {
     const size_t i = k / 3, a = k % 3;
-    if (load.fixed[k]) u4[4 * i + a] = load.u_bc[k];
+    if (load.fixed[k]) u4[4 * i + a] = load.Prescribed(k);
     u_save_[k] = u4[4 * i + a];
   }
   fmask_.resize(3 * ((size_t)n / kAdrLanes + 1)), amask_.resize((size_t)n / kAdrLanes + 1);
@@ -193,7 +193,7 @@ PetscErrorCode AdrSolver::Equilibrate(BondOperator &op, const MechLoad &load, Bo
   if (zero || stats_.load == 0) {
     // No load: the equilibrium is u_ref, for any bond set (no bond is stretched there).
     PetscCall(SetReferenceState(op, load));
-    PetscCall(op.Evaluate(load.body.data()));
+    PetscCall(op.Evaluate(load.Body()));
     stats_.residual = 0;
     stats_.reason   = MECH_CONVERGED_ZERO_LOAD;
   } else PetscCall(Iterate(op, load, breaking, rigid, &broken_here));
@@ -216,7 +216,7 @@ PetscErrorCode AdrSolver::Iterate(BondOperator &op, const MechLoad &load, BondBr
   PetscFunctionBeginUser;
   const MPI_Comm comm = op.Comm();
   const PetscInt n    = op.NumOwned();
-  const double  *body = load.body.data();
+  const double  *body = load.Body();
   double        *u4   = op.State();
   auto          &f    = op.Force();
   PetscCall(op.Evaluate(body));

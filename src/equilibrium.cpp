@@ -8,8 +8,8 @@ namespace pdshrink {
 void MechLoad::Reset(const BondOperator &op)
 {
   const PetscInt n = op.NumOwned();
-  body.assign(3 * (size_t)n, 0.0);
-  u_bc.assign(3 * (size_t)n, 0.0);
+  std::vector<double>().swap(body);
+  std::vector<double>().swap(u_bc);
   fixed.assign(3 * (size_t)n, 0);
   for (PetscInt i = 0; i < n; ++i)
     if (!op.Active()[i]) fixed[3 * i] = fixed[3 * i + 1] = fixed[3 * i + 2] = 1;
@@ -22,7 +22,8 @@ PetscErrorCode MechLoad::IsZero(const BondOperator &op, bool *zero) const
   const double *u4  = op.State();
   int           any = 0;
   for (PetscInt i = 0; i < op.NumOwned() && !any; ++i) any = u4[4 * i + 3] != 0.0;
-  for (size_t k = 0; k < body.size() && !any; ++k) any = body[k] != 0.0 || (fixed[k] == 2 && u_bc[k] != 0.0);
+  for (size_t k = 0; k < body.size() && !any; ++k) any = body[k] != 0.0;
+  for (size_t k = 0; k < u_bc.size() && !any; ++k) any = fixed[k] == 2 && u_bc[k] != 0.0;
   PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, &any, 1, MPI_INT, MPI_MAX, op.Comm()));
   *zero = !any;
   PetscFunctionReturn(0);
@@ -33,7 +34,7 @@ PetscErrorCode SetReferenceState(BondOperator &op, const MechLoad &load)
   PetscFunctionBeginUser;
   double *u4 = op.State();
   for (PetscInt i = 0; i < op.NumOwned(); ++i)
-    for (int a = 0; a < 3; ++a) u4[4 * i + a] = load.fixed[3 * i + a] ? load.u_bc[3 * i + a] : 0.0;
+    for (int a = 0; a < 3; ++a) u4[4 * i + a] = load.fixed[3 * i + a] ? load.Prescribed(3 * i + a) : 0.0;
   PetscCall(op.GhostUpdate());
   PetscFunctionReturn(0);
 }
@@ -67,7 +68,7 @@ PetscErrorCode ReferenceLoadNorm(BondOperator &op, const MechLoad &load, const s
   PetscFunctionBeginUser;
   // The load at u_ref: prescribed values on constrained dofs, zero elsewhere.
   PetscCall(SetReferenceState(op, load));
-  PetscCall(op.Evaluate(load.body.data()));
+  PetscCall(op.Evaluate(load.Body()));
   bool   bad;
   double m = FreeMaxNorm(op.Force(), load.fixed, &bad);
   if (bad) m = INFINITY;

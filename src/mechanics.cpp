@@ -195,6 +195,7 @@ PetscErrorCode Mechanics::SetFreeStretch(double s_star, const std::function<bool
 PetscErrorCode Mechanics::AddDisplacementBC(const MechRegion &region, unsigned components, const double value[3])
 {
   PetscFunctionBeginUser;
+  if (load_.u_bc.empty()) load_.u_bc.assign(load_.fixed.size(), 0.0);
   for (PetscInt i = 0; i < n_; ++i) {
     if (!op_.Active()[i] || !region.Contains(&dom_->x[3 * i])) continue;
     for (int a = 0; a < 3; ++a)
@@ -210,6 +211,7 @@ PetscErrorCode Mechanics::AddDisplacementBC(const MechRegion &region, unsigned c
 PetscErrorCode Mechanics::AddBodyForce(const MechRegion &region, const double b[3])
 {
   PetscFunctionBeginUser;
+  if (load_.body.empty()) load_.body.assign(load_.fixed.size(), 0.0);
   for (PetscInt i = 0; i < n_; ++i)
     if (op_.Active()[i] && region.Contains(&dom_->x[3 * i]))
       for (int a = 0; a < 3; ++a) load_.body[3 * i + a] += b[a];
@@ -242,13 +244,13 @@ PetscErrorCode Mechanics::SetDisplacement(const double *u3)
   PetscFunctionReturn(0);
 }
 
-PetscErrorCode Mechanics::EvaluateForce() { return op_.Evaluate(load_.body.data()); }
+PetscErrorCode Mechanics::EvaluateForce() { return op_.Evaluate(load_.Body()); }
 
 PetscErrorCode Mechanics::EvaluateForceAndBreak(PetscInt64 *n_broken)
 {
   PetscFunctionBeginUser;
   PetscInt64 n_dir = 0;
-  PetscCall(brk_.EvaluateBreaking(op_, load_.body.data(), &n_dir));
+  PetscCall(brk_.EvaluateBreaking(op_, load_.Body(), &n_dir));
   PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, &n_dir, 1, MPIU_INT64, MPI_SUM, comm_));
   PetscCheck(n_dir % 2 == 0, comm_, PETSC_ERR_PLIB, "Fused breaking broke %" PetscInt64_FMT " directed bonds: the two ends of a bond disagreed", n_dir);
   *n_broken = n_dir / 2;

@@ -302,7 +302,7 @@ PetscErrorCode NewtonSolver::Solve(BondOperator &op, const MechLoad &load, bool 
   // the step's start and the solve ends with MECH_DIVERGED_STEP.
   double r_prev = INFINITY;
   for (PetscInt step = 0;; ++step) {
-    PetscCall(op.Evaluate(load.body.data()));
+    PetscCall(op.Evaluate(load.Body()));
     bool   bad;
     double red[2] = {FreeMaxNorm(op.Force(), load.fixed, &bad), (interrupt_ && interrupt_()) ? 1.0 : 0.0};
     if (bad) red[0] = INFINITY;
@@ -314,7 +314,7 @@ PetscErrorCode NewtonSolver::Solve(BondOperator &op, const MechLoad &load, bool 
       for (PetscInt i = 0; i < n; ++i)
         for (int a = 0; a < 3; ++a) u4[4 * i + a] = u_step_[3 * i + a];
       PetscCall(op.GhostUpdate());
-      PetscCall(op.Evaluate(load.body.data()));
+      PetscCall(op.Evaluate(load.Body()));
       stats_.residual = r_prev;
       stats_.reason   = MECH_DIVERGED_STEP;
       break;
@@ -412,7 +412,7 @@ PetscErrorCode NewtonSolver::Equilibrate(BondOperator &op, const MechLoad &load,
   double             *u4    = op.State();
   std::vector<double> u_save(3 * (size_t)n);
   for (size_t k = 0; k < u_save.size(); ++k) {
-    if (load.fixed[k]) u4[4 * (k / 3) + k % 3] = load.u_bc[k];
+    if (load.fixed[k]) u4[4 * (k / 3) + k % 3] = load.Prescribed(k);
     u_save[k] = u4[4 * (k / 3) + k % 3];
   }
   bool zero = false;
@@ -427,7 +427,7 @@ PetscErrorCode NewtonSolver::Equilibrate(BondOperator &op, const MechLoad &load,
   }
   if (zero || stats_.load == 0) {
     PetscCall(SetReferenceState(op, load));
-    PetscCall(op.Evaluate(load.body.data()));
+    PetscCall(op.Evaluate(load.Body()));
     stats_.reason = MECH_CONVERGED_ZERO_LOAD;
   } else {
     PetscCall(op.GhostUpdate());

@@ -17,13 +17,18 @@ class BondBreaking;
 
 /// The load besides the free stretch: body forces and prescribed displacements, per owned dof.
 struct MechLoad {
-  std::vector<double>  body;  // body-force density [N/mm^3], 3 per owned point
-  std::vector<double>  u_bc;  // prescribed displacement [mm] where fixed == 2
+  std::vector<double>  body;  // body-force density [N/mm^3], 3 per owned point; empty: none (a drying scene)
+  std::vector<double>  u_bc;  // prescribed displacement [mm] where fixed == 2; empty: no prescribed dof
   std::vector<uint8_t> fixed; // per owned dof: 0 free, 1 not a mechanical dof, 2 prescribed
   bool                 has_bc = false;
 
-  /// Size for the operator's owned points: no body force, no prescribed dof. Not collective.
+  /// Size for the operator's owned points: no body force, no prescribed dof (body and u_bc hold
+  /// nothing until a load needs them). Not collective.
   void Reset(const BondOperator &op);
+  /// The body force for BondOperator::Evaluate (null when there is none). Not collective.
+  const double *Body() const { return body.empty() ? nullptr : body.data(); }
+  /// The value of a fixed dof k: its prescribed displacement, 0 on a dof that is not mechanical. Not collective.
+  double Prescribed(size_t k) const { return u_bc.empty() ? 0.0 : u_bc[k]; }
   /// True on every rank when the load is exactly zero: h = 0 at every owned point, no body force,
   /// every prescribed displacement 0. Then u = 0 is the equilibrium of any bond set. Collective.
   PetscErrorCode IsZero(const BondOperator &op, bool *zero) const;
