@@ -114,12 +114,11 @@ PetscErrorCode BondOperator::Setup(const Domain &dom, const Materials &mat, cons
   PetscCall(VecDestroy(&state_));
   PetscCall(VecCreateGhostBlockWithArray(comm_, 4, 4 * n_, PETSC_DECIDE, dom.n_ghost, dom.ghosts.data(), u4_.data(), &state_));
 
-  PetscInt64 loc[3] = {LocalDirectedBonds(), LocalBrokenBonds() - zero_k, zero_k}, glob[3];
-  PetscCallMPI(MPI_Allreduce(loc, glob, 3, MPIU_INT64, MPI_SUM, comm_));
-  PetscCheck(glob[2] == 0, comm_, PETSC_ERR_SUP, "%" PetscInt64_FMT " intact mechanical bonds have a zero coefficient c g V beta (a broken bond is one with k = 0)", glob[2]);
-  n_pairs_        = glob[0] / 2;
-  n_broken_setup_ = glob[1] / 2;
-  sweeps_         = 0;
+  PetscInt64 loc[2] = {LocalDirectedBonds(), zero_k}, glob[2];
+  PetscCallMPI(MPI_Allreduce(loc, glob, 2, MPIU_INT64, MPI_SUM, comm_));
+  PetscCheck(glob[1] == 0, comm_, PETSC_ERR_SUP, "%" PetscInt64_FMT " intact mechanical bonds have a zero coefficient c g V beta (a broken bond is one with k = 0)", glob[1]);
+  n_pairs_ = glob[0] / 2;
+  sweeps_  = 0;
   PetscCall(GhostUpdate());
   PetscFunctionReturn(0);
 }

@@ -15,7 +15,7 @@ void BondBreaking::Setup(const BondOperator &op, const MechOptions &opt)
   max_              = opt.break_max;
   pair_once_        = opt.kernel == MECH_KERNEL_PAIR_ONCE;
   fused_            = opt.break_mode == MECH_BREAK_DURING && opt.break_fused && opt.break_fraction >= 1 && opt.break_max == 0 && !pair_once_;
-  n_broken_total_   = op.NumPairsBrokenAtSetup();
+  n_broken_total_   = 0; // the set-up makes every bond intact (BondOperator::Setup checks k > 0)
   broken_energy_[0] = broken_energy_[1] = 0;
 }
 

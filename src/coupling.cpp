@@ -314,7 +314,7 @@ PetscErrorCode Simulation::BrokenDomainBonds(BondBits *broken) const
 BrokenPairRows::BrokenPairRows(const Domain &d, const BondBits &broken) : d_(d), br_(broken)
 {
   for (PetscInt l = 0; l < d.n_owned; ++l)
-    for (int32_t b = d.bond_start[l]; b < d.bond_start[l + 1]; ++b) n_ += br_[b] && d.natural[l] < d.natural[d.Partner(l, b)];
+    for (int32_t b = d.bond_start[l]; b < d.bond_start[l + 1]; ++b) n_ += IsRow(l, b);
 }
 
 size_t BrokenPairRows::Next(int64_t *rows, size_t max)
@@ -323,9 +323,7 @@ size_t BrokenPairRows::Next(int64_t *rows, size_t max)
   for (; l_ < d_.n_owned; ++l_, b_ = d_.bond_start[l_]) // b_ = bond_start[n_owned] at the end: harmless
     for (; b_ < d_.bond_start[l_ + 1]; ++b_) {
       if (k == max) return k;
-      if (!br_[b_]) continue;
-      const int64_t a = d_.natural[l_], c = d_.natural[d_.Partner(l_, b_)];
-      if (a < c) rows[2 * k] = a, rows[2 * k + 1] = c, ++k;
+      if (IsRow(l_, b_)) rows[2 * k] = d_.natural[l_], rows[2 * k + 1] = d_.natural[d_.Partner(l_, b_)], ++k;
     }
   return k;
 }

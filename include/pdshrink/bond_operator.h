@@ -98,8 +98,6 @@ public:
   const BondConstants &Constants() const { return bc_; }
   MPI_Comm             Comm() const { return comm_; }
   PetscInt64           NumPairs() const { return n_pairs_; }
-  /// Pairs broken when the bonds were set up (0: the Domain's bonds are all intact).
-  PetscInt64 NumPairsBrokenAtSetup() const { return n_broken_setup_; }
 
   // --- Sweep layout (benchmarks).
   PetscInt64 LocalDirectedBonds() const { return start_.empty() ? 0 : (PetscInt64)start_[n_]; }
@@ -167,7 +165,7 @@ private:
   bool                 compact_ = false; // the groups hold partner, k and class (9 B per directed bond less in the CSR)
   size_t               soa_n_     = 0;
   PetscInt64           grp_bonds_ = 0; // directed bonds held by the groups
-  PetscInt64           n_pairs_ = 0, n_broken_setup_ = 0, sweeps_ = 0;
+  PetscInt64           n_pairs_ = 0, sweeps_ = 0;
   Vec                  state_ = nullptr;
 };
 

@@ -98,6 +98,8 @@ public:
   size_t  Next(int64_t *rows, size_t max) override;
 
 private:
+  /// Bond b of row l is a row: broken, and l the pair's lower natural id.
+  bool IsRow(PetscInt l, int32_t b) const { return br_[b] && d_.natural[l] < d_.natural[d_.Partner(l, b)]; }
   const Domain   &d_;
   const BondBits &br_;
   int64_t         n_ = 0;
