@@ -87,7 +87,6 @@ PetscErrorCode AdrSolver::Setup(const BondOperator &op, const MechOptions &opt)
     }
   }
   PetscCallMPI(MPI_Allreduce(&raised, &n_raised_, 1, MPI_INT64_T, MPI_SUM, op.Comm()));
-  f_step_.assign(beta > 0 ? 3 * (size_t)n : 0, 0.0);
   f_prev_.assign(3 * (size_t)n, 0.0);
   v_.assign(3 * (size_t)n, 0.0);
   u_save_.assign(3 * (size_t)n, 0.0);
@@ -351,11 +350,13 @@ PetscErrorCode AdrSolver::Iterate(BondOperator &op, const MechLoad &load, BondBr
     const double  a = first ? 0.0 : (2 - c) / (2 + c), b = first ? 0.0 : 2 / (2 + c);
     double        acc[12] = {0};
     const double *f_drive = f.data();
-    if (!f_step_.empty() && !first && same_bonds) {
-      // Stiffness-proportional damping: -beta K v^{n-1/2} = beta (F^n - F^{n-1}) (Dt = 1).
+    if (opt_.adr_stiffness_damping > 0 && !first && same_bonds) {
+      // Stiffness-proportional damping: -beta K v^{n-1/2} = beta (F^n - F^{n-1}) (Dt = 1). The
+      // step's force F^n + beta (F^n - F^{n-1}) overwrites F^{n-1}, which has been used (u K u):
+      // after the swap below that array is the sweep's output, and f_prev_ holds F^n.
       const double beta = opt_.adr_stiffness_damping;
-      for (size_t k = 0; k < nd3; ++k) f_step_[k] = f[k] + beta * (f[k] - f_prev_[k]);
-      f_drive = f_step_.data();
+      for (size_t k = 0; k < nd3; ++k) f_prev_[k] = f[k] + beta * (f[k] - f_prev_[k]);
+      f_drive = f_prev_.data();
     }
     {
       AdrLaneSums<6> S; // 0-2 sum v, 3-5 sum r x v

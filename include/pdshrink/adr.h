@@ -42,7 +42,7 @@ private:
 
   MechOptions          opt_;
   NewtonSolver        *tail_ = nullptr;
-  std::vector<double>  lambda_, v_, f_prev_, u_save_, f_step_; // f_step_: F + beta (F - F_prev)
+  std::vector<double>  lambda_, v_, f_prev_, u_save_;
   std::vector<uint8_t> fmask_, amask_;                         // lane masks of free dofs and active points (AdrLaneMasks)
   double               xbar_[3] = {0, 0, 0}, jinv_[9] = {0};
   PetscInt64           n_active_ = 0;
