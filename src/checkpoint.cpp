@@ -479,6 +479,7 @@ PetscErrorCode Simulation::WriteCheckpoint(double t)
   PetscCall(CheckAll(comm_, ok, PETSC_ERR_FILE_OPEN, "cannot rename checkpoint %s to %s", tmp.c_str(), path.c_str()));
   // No solver state is reset here: the checkpoint holds what the next step needs (the flow's step
   // history and preconditioner), so the results do not depend on when checkpoints are written.
+  PetscCall(MemoryPhase(comm_, "checkpoint write"));
   PetscCall(PetscLogEventEnd(g_log.checkpoint, 0, 0, 0, 0));
   PetscFunctionReturn(0);
 }
