@@ -410,13 +410,10 @@ PetscErrorCode CheckProblem(H5Checked &f, const ProblemRecord &rec)
 PetscErrorCode Simulation::WriteCheckpointTo(H5Checked &f, const std::string &path, double t)
 {
   PetscFunctionBeginUser;
+  // Each transient (the broken bits, the flow's history, u) lives only for its own writes: the
+  // checkpoint follows an output and is the run's memory peak at paper scale.
   FlowHistory hist;
   PetscCall(flow_.GetHistory(&hist));
-  std::vector<double> u;
-  PetscCall(LocalDisplacement(&u));
-  BondBits broken;
-  PetscCall(BrokenDomainBonds(&broken));
-  BrokenPairRows pairs(dom_, broken);
   PetscCall(f.Create(comm_, path));
   PetscCall(WriteProblem(f, problem_));
   PetscCall(f.CreateGroup("/state"));
@@ -440,17 +437,27 @@ PetscErrorCode Simulation::WriteCheckpointTo(H5Checked &f, const std::string &pa
                {"pending_equilibrium", pending_eq_ ? 1.0 : 0.0}};
   for (const auto &a : attrs) PetscCall(f.WriteAttr("/state", a.name, a.v));
   PetscCall(f.WriteString("/state", "csv_rows", csv_rows_));
+  {
+    // Broken bonds as pairs of natural ids (each pair once), so any rank count can read them.
+    BondBits broken;
+    PetscCall(BrokenDomainBonds(&broken));
+    BrokenPairRows pairs(dom_, broken);
+    PetscCall(f.WritePairs("/state/broken_pairs", pairs));
+  }
   PetscCall(f.WriteNatural(dom_, "/state/P", hist.P.data(), 1));
   PetscCall(f.WriteNatural(dom_, "/state/P_prev", hist.P_prev.data(), 1));
   PetscCall(f.WriteNatural(dom_, "/state/pc_diag", hist.pc_diag.data(), 1));
+  hist = FlowHistory{};
   PetscCall(f.WriteNatural(dom_, "/state/sp_eq", sp_eq_.data(), 1));
   PetscCall(f.WriteNatural(dom_, "/state/sp_check", sp_check_.data(), 1));
   PetscCall(f.WriteNatural(dom_, "/state/theta_dot", theta_dot_.data(), 1));
   PetscCall(f.WriteNatural(dom_, "/state/theta_owed", theta_owed_.data(), 1));
-  PetscCall(f.WriteNatural(dom_, "/state/u", u.data(), 3));
+  {
+    std::vector<double> u;
+    PetscCall(LocalDisplacement(&u));
+    PetscCall(f.WriteNatural(dom_, "/state/u", u.data(), 3));
+  }
   if (pending_eq_) PetscCall(f.WriteNatural(dom_, "/state/u_last_equilibrium", u_prev_eq_.data(), 3));
-  // Broken bonds as pairs of natural ids (each pair once), so any rank count can read them.
-  PetscCall(f.WritePairs("/state/broken_pairs", pairs));
   if (have_meso_) PetscCall(MesoWriteHDF5(f.Id(), meso_));
   PetscCall(f.WriteOptions());
   PetscCall(f.Close());

@@ -118,6 +118,7 @@ PetscErrorCode Simulation::OwnedDilatation(std::vector<double> *theta)
   PetscCall(VecGetArrayRead(mech_.Dilatation(), &a));
   for (PetscInt l = 0; l < dom_.n_owned; ++l) (*theta)[l] = PetscRealPart(a[l]);
   PetscCall(VecRestoreArrayRead(mech_.Dilatation(), &a));
+  PetscCall(mech_.ReleaseFields());
   PetscFunctionReturn(0);
 }
 
@@ -370,6 +371,7 @@ PetscErrorCode Simulation::WriteOutput(double t)
     PetscCall(out_.WriteStepField("S", flow_.Saturation(), 1, false));
     if (topt_.coupling != COUPLING_FLOW_ONLY) {
       PetscCall(out_.WriteStepField("u", u.data(), 3, false));
+      u = std::vector<double>(); // u is written; damage and theta live only for their writes
       PetscCall(mech_.ComputeDamage());
       PetscCall(mech_.ComputeDilatation());
       for (auto [name, v] : {std::pair<const char *, Vec>{"damage", mech_.Damage()}, {"theta", mech_.Dilatation()}}) { // written from the Vecs' own arrays
@@ -378,6 +380,7 @@ PetscErrorCode Simulation::WriteOutput(double t)
         PetscCall(out_.WriteStepField(name, a, 1, false));
         PetscCall(VecRestoreArrayRead(v, &a));
       }
+      PetscCall(mech_.ReleaseFields());
     }
     PetscCall(out_.EndStep());
     PetscCall(MemoryPhase(comm_, "output write"));

@@ -143,12 +143,24 @@ PetscErrorCode Mechanics::Setup(const Domain &dom, const Materials &mat, const M
   PetscCall(MemoryPhase(comm_, "mechanics set-up"));
   if (opt.solver == MECH_SOLVER_NEWTON) solver_ = &newton_;
   adr_.SetTailSolver(opt.adr_krylov_tail > 0 ? &newton_ : nullptr);
+  PetscCall(ReleaseFields());
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Mechanics::ReleaseFields()
+{
+  PetscFunctionBeginUser;
   PetscCall(VecDestroy(&damage_));
   PetscCall(VecDestroy(&theta_));
-  PetscCall(VecCreateMPI(comm_, n_, PETSC_DETERMINE, &damage_));
-  PetscCall(VecDuplicate(damage_, &theta_));
-  PetscCall(PetscObjectSetName((PetscObject)damage_, "damage"));
-  PetscCall(PetscObjectSetName((PetscObject)theta_, "dilatation"));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Mechanics::FieldVec(Vec *v, const char *name)
+{
+  PetscFunctionBeginUser;
+  if (*v) PetscFunctionReturn(0);
+  PetscCall(VecCreateMPI(comm_, n_, PETSC_DETERMINE, v));
+  PetscCall(PetscObjectSetName((PetscObject)*v, name));
   PetscFunctionReturn(0);
 }
 
@@ -343,6 +355,7 @@ PetscErrorCode Mechanics::ComputeDamage()
   const int32_t *start   = op_.Start();
   const uint8_t *stencil = op_.StencilIndex();
   PetscScalar   *d;
+  PetscCall(FieldVec(&damage_, "damage"));
   PetscCall(VecGetArray(damage_, &d));
   for (PetscInt i = 0; i < n_; ++i) {
     double intact = 0, total = 0;
@@ -365,6 +378,7 @@ PetscErrorCode Mechanics::ComputeDilatation()
   const double  *u4      = op_.State();
   PetscScalar   *t;
   const double   V = dom_->volume;
+  PetscCall(FieldVec(&theta_, "dilatation"));
   PetscCall(VecGetArray(theta_, &t));
   for (PetscInt i = 0; i < n_; ++i) {
     double num = 0, wsum = 0;

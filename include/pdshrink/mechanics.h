@@ -108,9 +108,12 @@ public:
   PetscErrorCode EvaluateForceAndBreak(PetscInt64 *n_broken);
   /// Largest bond force density magnitude c g psi |s - s*| V beta over all bonds [N/mm^3]. Collective.
   PetscErrorCode MaxBondForce(double *fmax) const;
-  /// Damage D_i (paper Eq 16) and dilatation theta_i of owned points into Damage()/Dilatation(). Collective.
+  /// Damage D_i (paper Eq 16) and dilatation theta_i of owned points into Damage()/Dilatation(),
+  /// created by the first call (null before it). Collective.
   PetscErrorCode ComputeDamage();
   PetscErrorCode ComputeDilatation();
+  /// Frees Damage() and Dilatation() (outputs only need them while they are written). Collective.
+  PetscErrorCode ReleaseFields();
   /// Total strain energy sum_pairs 1/2 c g psi (s - s*)^2 |xi| V V beta [N mm]. Collective.
   PetscErrorCode StrainEnergy(double *W) const;
   /// Sum over broken pairs of the critical bond energy 1/2 c g s0^2 |xi| V V beta [N mm] (with g)
@@ -183,6 +186,7 @@ public:
 
 private:
   PetscErrorCode GhostUpdate() { return op_.GhostUpdate(); }
+  PetscErrorCode FieldVec(Vec *v, const char *name); // creates *v (owned points) if null
 
   const Domain      *dom_ = nullptr;
   const Materials   *mat_ = nullptr;
@@ -195,7 +199,7 @@ private:
   AdrSolver          adr_;
   NewtonSolver       newton_;
   EquilibriumSolver *solver_ = &adr_;
-  Vec                damage_ = nullptr, theta_ = nullptr;
+  Vec                damage_ = nullptr, theta_ = nullptr; // null until computed, and after ReleaseFields()
 };
 
 } // namespace pdshrink
