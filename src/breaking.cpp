@@ -9,7 +9,7 @@
 
 namespace pdshrink {
 
-void BondBreaking::Setup(const BondOperator &op, const MechOptions &opt)
+void BondBreaking::Setup(const MechOptions &opt)
 {
   fraction_         = opt.break_fraction;
   max_              = opt.break_max;

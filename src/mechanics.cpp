@@ -137,7 +137,7 @@ PetscErrorCode Mechanics::Setup(const Domain &dom, const Materials &mat, const M
   n_    = dom.n_owned;
   PetscCall(op_.Setup(dom, mat, opt, keep));
   load_.Reset(op_);
-  brk_.Setup(op_, opt);
+  brk_.Setup(opt);
   PetscCall(adr_.Setup(op_, opt));
   if (opt.solver == MECH_SOLVER_NEWTON || opt.adr_krylov_tail > 0) PetscCall(newton_.Setup(op_, opt));
   PetscCall(MemoryPhase(comm_, "mechanics set-up"));

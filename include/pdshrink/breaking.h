@@ -12,9 +12,9 @@ namespace pdshrink {
 
 class BondBreaking {
 public:
-  /// Take the options (break_fraction, break_max, break_mode, break_fused, kernel) and the broken
-  /// pairs already in the operator. Not collective.
-  void Setup(const BondOperator &op, const MechOptions &opt);
+  /// Take the options (break_fraction, break_max, break_mode, break_fused, kernel); no bond is
+  /// broken yet (the operator's set-up makes every bond intact). Not collective.
+  void Setup(const MechOptions &opt);
 
   /// Break the bonds with s - s* >= s0 of their class at the current state (all, or the most
   /// over-stretched break_fraction / break_max of them). n_broken: pairs broken now. Collective.
