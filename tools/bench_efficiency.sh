@@ -35,7 +35,7 @@ if [[ -n "${KEEP:-}" ]]; then
   for f in "$tmp"/np*.log; do
     b="$(basename "$f" .log)"
     cp "$f" "$KEEP/$b.log"
-    [[ -f "$tmp/$b/pdshrink_cracks.csv" ]] && cp "$tmp/$b/pdshrink_cracks.csv" "$KEEP/${b}_cracks.csv"
+    if [[ -f "$tmp/$b/pdshrink_cracks.csv" ]]; then cp "$tmp/$b/pdshrink_cracks.csv" "$KEEP/${b}_cracks.csv"; fi
   done
 fi
 PY="${PYTHON:-python3}"
