@@ -111,14 +111,9 @@ PetscErrorCode Simulation::HygralInput(std::vector<double> *sp) const
 
 PetscErrorCode Simulation::OwnedDilatation(std::vector<double> *theta)
 {
-  const PetscScalar *a;
   PetscFunctionBeginUser;
-  PetscCall(mech_.ComputeDilatation());
   theta->resize(dom_.n_owned);
-  PetscCall(VecGetArrayRead(mech_.Dilatation(), &a));
-  for (PetscInt l = 0; l < dom_.n_owned; ++l) (*theta)[l] = PetscRealPart(a[l]);
-  PetscCall(VecRestoreArrayRead(mech_.Dilatation(), &a));
-  PetscCall(mech_.ReleaseFields());
+  mech_.DilatationInto(theta->data());
   PetscFunctionReturn(0);
 }
 
@@ -371,16 +366,11 @@ PetscErrorCode Simulation::WriteOutput(double t)
     PetscCall(out_.WriteStepField("S", flow_.Saturation(), 1, false));
     if (topt_.coupling != COUPLING_FLOW_ONLY) {
       PetscCall(out_.WriteStepField("u", u.data(), 3, false));
-      u = std::vector<double>(); // u is written; damage and theta live only for their writes
-      PetscCall(mech_.ComputeDamage());
-      PetscCall(mech_.ComputeDilatation());
-      for (auto [name, v] : {std::pair<const char *, Vec>{"damage", mech_.Damage()}, {"theta", mech_.Dilatation()}}) { // written from the Vecs' own arrays
-        const PetscScalar *a;
-        PetscCall(VecGetArrayRead(v, &a));
-        PetscCall(out_.WriteStepField(name, a, 1, false));
-        PetscCall(VecRestoreArrayRead(v, &a));
-      }
-      PetscCall(mech_.ReleaseFields());
+      u = std::vector<double>(n); // u is written: its array now holds damage, then theta
+      mech_.DamageInto(u.data());
+      PetscCall(out_.WriteStepField("damage", u.data(), 1, false));
+      mech_.DilatationInto(u.data());
+      PetscCall(out_.WriteStepField("theta", u.data(), 1, false));
     }
     PetscCall(out_.EndStep());
     PetscCall(MemoryPhase(comm_, "output write"));

@@ -143,13 +143,6 @@ PetscErrorCode Mechanics::Setup(const Domain &dom, const Materials &mat, const M
   PetscCall(MemoryPhase(comm_, "mechanics set-up"));
   if (opt.solver == MECH_SOLVER_NEWTON) solver_ = &newton_;
   adr_.SetTailSolver(opt.adr_krylov_tail > 0 ? &newton_ : nullptr);
-  PetscCall(ReleaseFields());
-  PetscFunctionReturn(0);
-}
-
-PetscErrorCode Mechanics::ReleaseFields()
-{
-  PetscFunctionBeginUser;
   PetscCall(VecDestroy(&damage_));
   PetscCall(VecDestroy(&theta_));
   PetscFunctionReturn(0);
@@ -349,14 +342,10 @@ PetscErrorCode Mechanics::MaxBondForce(double *fmax) const
   PetscFunctionReturn(0);
 }
 
-PetscErrorCode Mechanics::ComputeDamage()
+void Mechanics::DamageInto(double *d) const
 {
-  PetscFunctionBeginUser;
   const int32_t *start   = op_.Start();
   const uint8_t *stencil = op_.StencilIndex();
-  PetscScalar   *d;
-  PetscCall(FieldVec(&damage_, "damage"));
-  PetscCall(VecGetArray(damage_, &d));
   for (PetscInt i = 0; i < n_; ++i) {
     double intact = 0, total = 0;
     for (int32_t b = start[i]; b < start[i + 1]; ++b) {
@@ -366,20 +355,14 @@ PetscErrorCode Mechanics::ComputeDamage()
     }
     d[i] = pdshrink::Damage(intact, total);
   }
-  PetscCall(VecRestoreArray(damage_, &d));
-  PetscFunctionReturn(0);
 }
 
-PetscErrorCode Mechanics::ComputeDilatation()
+void Mechanics::DilatationInto(double *t) const
 {
-  PetscFunctionBeginUser;
   const int32_t *start   = op_.Start();
   const uint8_t *stencil = op_.StencilIndex();
   const double  *u4      = op_.State();
-  PetscScalar   *t;
-  const double   V = dom_->volume;
-  PetscCall(FieldVec(&theta_, "dilatation"));
-  PetscCall(VecGetArray(theta_, &t));
+  const double   V       = dom_->volume;
   for (PetscInt i = 0; i < n_; ++i) {
     double num = 0, wsum = 0;
     for (int32_t b = start[i]; b < start[i + 1]; ++b) {
@@ -392,6 +375,26 @@ PetscErrorCode Mechanics::ComputeDilatation()
     }
     t[i] = wsum > 0 ? 3 * num / wsum : 0.0;
   }
+}
+
+PetscErrorCode Mechanics::ComputeDamage()
+{
+  PetscScalar *d;
+  PetscFunctionBeginUser;
+  PetscCall(FieldVec(&damage_, "damage"));
+  PetscCall(VecGetArray(damage_, &d));
+  DamageInto(d);
+  PetscCall(VecRestoreArray(damage_, &d));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Mechanics::ComputeDilatation()
+{
+  PetscScalar *t;
+  PetscFunctionBeginUser;
+  PetscCall(FieldVec(&theta_, "dilatation"));
+  PetscCall(VecGetArray(theta_, &t));
+  DilatationInto(t);
   PetscCall(VecRestoreArray(theta_, &t));
   PetscFunctionReturn(0);
 }

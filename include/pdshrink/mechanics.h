@@ -108,12 +108,13 @@ public:
   PetscErrorCode EvaluateForceAndBreak(PetscInt64 *n_broken);
   /// Largest bond force density magnitude c g psi |s - s*| V beta over all bonds [N/mm^3]. Collective.
   PetscErrorCode MaxBondForce(double *fmax) const;
-  /// Damage D_i (paper Eq 16) and dilatation theta_i of owned points into Damage()/Dilatation(),
-  /// created by the first call (null before it). Collective.
+  /// Damage D_i (paper Eq 16) and dilatation theta_i of the owned points into d[0..n_owned) and
+  /// t[0..n_owned) (ghosts of u current). Not collective.
+  void DamageInto(double *d) const;
+  void DilatationInto(double *t) const;
+  /// The same into Damage()/Dilatation(), Vecs created by the first call (null before it). Collective.
   PetscErrorCode ComputeDamage();
   PetscErrorCode ComputeDilatation();
-  /// Frees Damage() and Dilatation() (outputs only need them while they are written). Collective.
-  PetscErrorCode ReleaseFields();
   /// Total strain energy sum_pairs 1/2 c g psi (s - s*)^2 |xi| V V beta [N mm]. Collective.
   PetscErrorCode StrainEnergy(double *W) const;
   /// Sum over broken pairs of the critical bond energy 1/2 c g s0^2 |xi| V V beta [N mm] (with g)
@@ -199,7 +200,7 @@ private:
   AdrSolver          adr_;
   NewtonSolver       newton_;
   EquilibriumSolver *solver_ = &adr_;
-  Vec                damage_ = nullptr, theta_ = nullptr; // null until computed, and after ReleaseFields()
+  Vec                damage_ = nullptr, theta_ = nullptr; // null until ComputeDamage/ComputeDilatation
 };
 
 } // namespace pdshrink
