@@ -148,12 +148,17 @@ PetscErrorCode Mechanics::Setup(const Domain &dom, const Materials &mat, const M
   PetscFunctionReturn(0);
 }
 
-PetscErrorCode Mechanics::FieldVec(Vec *v, const char *name)
+PetscErrorCode Mechanics::FieldInto(Vec *v, const char *name, void (Mechanics::*into)(double *) const)
 {
+  PetscScalar *a;
   PetscFunctionBeginUser;
-  if (*v) PetscFunctionReturn(0);
-  PetscCall(VecCreateMPI(comm_, n_, PETSC_DETERMINE, v));
-  PetscCall(PetscObjectSetName((PetscObject)*v, name));
+  if (!*v) {
+    PetscCall(VecCreateMPI(comm_, n_, PETSC_DETERMINE, v));
+    PetscCall(PetscObjectSetName((PetscObject)*v, name));
+  }
+  PetscCall(VecGetArray(*v, &a));
+  (this->*into)(a);
+  PetscCall(VecRestoreArray(*v, &a));
   PetscFunctionReturn(0);
 }
 
@@ -377,27 +382,9 @@ void Mechanics::DilatationInto(double *t) const
   }
 }
 
-PetscErrorCode Mechanics::ComputeDamage()
-{
-  PetscScalar *d;
-  PetscFunctionBeginUser;
-  PetscCall(FieldVec(&damage_, "damage"));
-  PetscCall(VecGetArray(damage_, &d));
-  DamageInto(d);
-  PetscCall(VecRestoreArray(damage_, &d));
-  PetscFunctionReturn(0);
-}
+PetscErrorCode Mechanics::ComputeDamage() { return FieldInto(&damage_, "damage", &Mechanics::DamageInto); }
 
-PetscErrorCode Mechanics::ComputeDilatation()
-{
-  PetscScalar *t;
-  PetscFunctionBeginUser;
-  PetscCall(FieldVec(&theta_, "dilatation"));
-  PetscCall(VecGetArray(theta_, &t));
-  DilatationInto(t);
-  PetscCall(VecRestoreArray(theta_, &t));
-  PetscFunctionReturn(0);
-}
+PetscErrorCode Mechanics::ComputeDilatation() { return FieldInto(&theta_, "dilatation", &Mechanics::DilatationInto); }
 
 PetscErrorCode Mechanics::StrainEnergy(double *W) const
 {

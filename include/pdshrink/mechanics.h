@@ -187,7 +187,7 @@ public:
 
 private:
   PetscErrorCode GhostUpdate() { return op_.GhostUpdate(); }
-  PetscErrorCode FieldVec(Vec *v, const char *name); // creates *v (owned points) if null
+  PetscErrorCode FieldInto(Vec *v, const char *name, void (Mechanics::*into)(double *) const); // *v (created if null) = into
 
   const Domain      *dom_ = nullptr;
   const Materials   *mat_ = nullptr;
