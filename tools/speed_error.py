@@ -10,7 +10,10 @@ over the times, and the plot the largest against the applications (log x).
 
     /usr/bin/python3 tools/speed_error.py --ref DIR [--label DIR=TEXT ...] [-o speed_error] RUN_DIR...
 
-Writes OUT.md (table) and OUT.png (needs matplotlib). Exit 1 on a missing file or no common time.
+Writes OUT.md (table), OUT.csv (the same numbers, deviations as fractions) and OUT.png (needs
+matplotlib). A run is on the Pareto front ("front" column, filled in the plot) when no other run,
+the reference (error 0) included, has at most its applications and at most its error, one of them
+smaller. Exit 1 on a missing file or no common time.
 """
 import argparse
 import csv
@@ -64,29 +67,41 @@ def main(argv=None):
     name = lambda d: labels.get(os.path.normpath(d), os.path.basename(os.path.normpath(d)))
     ref, ref_sw, ref_wall = read_run(a.ref)
     lines = ["Reference: %s (%d operator applications, %.1f s wall)." % (name(a.ref), ref_sw, ref_wall), "",
-             "| run | applications | / reference | wall [s] | " + " | ".join("%s at %g s" % (m[1], t) for t in sorted(ref) for m in MEASURES) + " | largest |",
-             "|---|---|---|---|" + "---|" * (3 * len(ref)) + "---|"]
-    pts = []
+             "| run | applications | / reference | wall [s] | " + " | ".join("%s at %g s" % (m[1], t) for t in sorted(ref) for m in MEASURES) + " | largest | front |",
+             "|---|---|---|---|" + "---|" * (3 * len(ref)) + "---|---|"]
+    pts, rows_out = [], []
     for d in a.runs:
         rows, sw, wall = read_run(d)
         times = [t for t in sorted(ref) if t in rows]
         if not times:
             fail("'%s' has no output time in common with the reference" % d)
-        cells, worst = [], 0.0
+        cells, devs, worst = [], [], 0.0
         for t in sorted(ref):
             for c, _ in MEASURES:
                 if t not in rows:
                     cells.append("-")
+                    devs.append("")
                     continue
                 r = float(ref[t][c])
                 e = (float(rows[t][c]) - r) / r if r else 0.0
                 worst = max(worst, abs(e))
                 cells.append("%+.2f %%" % (100 * e))
-        lines.append("| %s | %d | %.3f | %.1f | %s | %.2f %% |" % (name(d), sw, sw / ref_sw, wall, " | ".join(cells), 100 * worst))
+                devs.append("%.6g" % e)
+        rows_out.append((name(d), sw, wall, cells, devs, worst))
         pts.append((name(d), sw, wall, worst))
+    # Pareto front in (applications, largest deviation); the reference is the point (ref_sw, 0).
+    cand = [(sw, w) for _, sw, _, w in pts] + [(ref_sw, 0.0)]
+    front = [not any(q[0] <= sw and q[1] <= w and (q[0] < sw or q[1] < w) for q in cand) for _, sw, _, w in pts]
+    for (lab, sw, wall, cells, devs, worst), on in zip(rows_out, front):
+        lines.append("| %s | %d | %.3f | %.1f | %s | %.2f %% | %s |" % (lab, sw, sw / ref_sw, wall, " | ".join(cells), 100 * worst, "yes" if on else ""))
     text = "\n".join(lines) + "\n"
     with open(a.o + ".md", "w") as f:
         f.write(text)
+    with open(a.o + ".csv", "w", newline="") as f:
+        w = csv.writer(f, lineterminator="\n")
+        w.writerow(["run", "applications", "ratio_to_reference", "wall_s"] + ["%s_dev_%g" % (m[1], t) for t in sorted(ref) for m in MEASURES] + ["largest_dev", "pareto_front"])
+        for (lab, sw, wall, cells, devs, worst), on in zip(rows_out, front):
+            w.writerow([lab, sw, "%.6g" % (sw / ref_sw), "%.6g" % wall] + devs + ["%.6g" % worst, int(on)])
     sys.stdout.write(text)
     try:
         import matplotlib
@@ -96,9 +111,12 @@ def main(argv=None):
         sys.stderr.write("speed_error: matplotlib missing: no plot\n")
         return 0
     fig, ax = plt.subplots(figsize=(6.4, 4.4))
-    for lab, sw, wall, worst in pts:
-        ax.plot(sw, 100 * worst, "o", color="C0")
+    for (lab, sw, wall, worst), on in zip(pts, front):
+        ax.plot(sw, 100 * worst, "o", color="C3" if on else "C0", mfc="C3" if on else "none")
         ax.annotate(lab, (sw, 100 * worst), textcoords="offset points", xytext=(4, 4), fontsize=7)
+    fr = sorted([(sw, 100 * w) for (_, sw, _, w), on in zip(pts, front) if on] + [(ref_sw, 0.0)])
+    ax.step([p[0] for p in fr], [p[1] for p in fr], where="post", color="C3", lw=0.8, label="Pareto front (filled)")
+    ax.legend(fontsize=7, loc="upper right")
     ax.axvline(ref_sw, color="grey", lw=0.8, ls="--")
     ax.annotate("reference: " + name(a.ref), (ref_sw, 0), textcoords="offset points", xytext=(3, 3), fontsize=7, color="grey")
     ax.set_xscale("log")
