@@ -3,7 +3,8 @@
 # Runs one scene with each setting of the grid below, one run after the other on NP ranks, into
 # OUT/<label>/ (crack CSV) and OUT/<label>.log, and then tools/speed_error.py against the reference
 # run (the spec's ADR at -time_mech_dsp 2, the reference): OUT/speed_error.{md,csv,png}
-# with the Pareto front. A run whose log ends with its "Run:" line is kept (the grid resumes).
+# with the Pareto front. A run whose log ends with its "Run:" line is kept (the grid resumes). Each
+# run's fields and checkpoint are deleted after it (the grid keeps its crack CSV and log).
 #   tools/speed_error_grid.sh [-o OUT] [build-dir]
 #   env: SCENE (inputs/paper_sphere.opts), EXTRA ("-geom_dx 0.3"), NP (2), PYTHON (/usr/bin/python3),
 #        FINE=1 adds the spec's ADR at dsp 2 and -mech_rtol 1e-7 (the reference's own tolerance error)
@@ -47,6 +48,7 @@ for entry in "${GRID[@]}"; do
     echo "speed_error_grid: $label: mpirun -n $NP pdshrink -options_file $SCENE ${EXTRA_OPTS[*]} $opts"
     mpirun -n "$NP" "$BIN" -options_file "$SCENE" "${EXTRA_OPTS[@]}" "${o[@]}" -time_checkpoint_interval 0 -time_progress_interval 0 \
       -out_dir "$dir" > "$OUT/$name.log" 2>&1 || { echo "speed_error_grid: error: the run '$label' failed:" >&2; tail -3 "$OUT/$name.log" >&2; exit 1; }
+    rm -f "$dir"/*.h5 "$dir"/*.xmf # the grid keeps the crack CSV and the log (60 MB of fields a run otherwise)
   fi
   [[ "$label" == reference ]] && continue
   dirs+=("$dir") labels+=(--label "$dir=$label")
