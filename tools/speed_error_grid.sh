@@ -34,6 +34,9 @@ GRID=(
   "file, beta 0.25|-mech_adr_stiffness_damping 0.25"
   "file, dS_max 0.05|-flow_dS_max 0.05"
   "file, extrapolate|-time_mech_extrapolate linear"
+  "file, beta 0.25, extrapolate|-mech_adr_stiffness_damping 0.25 -time_mech_extrapolate linear"
+  "file, between 1e-2, extrapolate|-time_mech_rtol_between 1e-2 -time_mech_extrapolate linear"
+  "file, beta 0.25, between 1e-2, extrapolate|-mech_adr_stiffness_damping 0.25 -time_mech_rtol_between 1e-2 -time_mech_extrapolate linear"
 )
 [[ "${FINE:-0}" == 1 ]] && GRID+=("spec ADR, dsp 2, rtol 1e-7|${SPEC[*]} -time_mech_dsp 2 -mech_rtol 1e-7")
 dirs=() labels=()
