@@ -30,6 +30,8 @@ die() { echo "bench_paper.sh: error: $*" >&2; exit 1; }
 usage() { sed -n '2,/^set -euo/p' "$0" | sed '$d' | sed 's/^# \{0,1\}//'; }
 # shellcheck source=tools/add_wall.sh
 source "$ROOT/tools/add_wall.sh"
+# shellcheck source=tools/bench_common.sh
+source "$ROOT/tools/bench_common.sh"
 
 OUT=results/bench_paper SHAPES=sphere,icosahedron,dodecahedron,octahedron,cube NP=2 REF="" REFERENCE=0
 BIN="$ROOT/build/pdshrink" MPIEXEC="mpirun" DO_RUNS=1 EXTRA=()
@@ -61,13 +63,13 @@ run_one() { # shape
   local s=$1 dir="$OUT/$1"
   local log="$dir/pdshrink.log"
   # Finished: the last attempt closed with its "Run:" line and was not stopped by a signal.
-  if [[ -f "$log" ]] && [[ $(awk '/^Scene: /{f=0; s=0} /stopped by a signal/{s=1} /^Run: /{f=1} END{print (f && !s) ? 1 : 0}' "$log") == 1 ]]; then
+  if run_finished "$log"; then
     echo "bench_paper: $s finished, not redone"
     return 0
   fi
   mkdir -p "$dir"
   local opts=(-options_file "$ROOT/inputs/paper_$s.opts" -out_dir "$dir" -time_checkpoint_interval 600)
-  [[ $REFERENCE == 1 ]] && opts+=(-time_mech_dsp 2 -mech_adr_stiffness_damping 0 -time_mech_rtol_between 0)
+  [[ $REFERENCE == 1 ]] && opts+=(-time_mech_dsp 2 "${SPEC_ADR_OPTS[@]}")
   opts+=("${EXTRA[@]}")
   if [[ -f "$dir/pdshrink_checkpoint.h5" ]]; then
     echo "bench_paper: $s continues from its checkpoint"

@@ -69,7 +69,7 @@ def main(argv=None):
     lines = ["Reference: %s (%d operator applications, %.1f s wall)." % (name(a.ref), ref_sw, ref_wall), "",
              "| run | applications | / reference | wall [s] | " + " | ".join("%s at %g s" % (m[1], t) for t in sorted(ref) for m in MEASURES) + " | largest | front |",
              "|---|---|---|---|" + "---|" * (3 * len(ref)) + "---|---|"]
-    pts, rows_out = [], []
+    rows_out = []
     for d in a.runs:
         rows, sw, wall = read_run(d)
         times = [t for t in sorted(ref) if t in rows]
@@ -88,10 +88,9 @@ def main(argv=None):
                 cells.append("%+.2f %%" % (100 * e))
                 devs.append("%.6g" % e)
         rows_out.append((name(d), sw, wall, cells, devs, worst))
-        pts.append((name(d), sw, wall, worst))
     # Pareto front in (applications, largest deviation); the reference is the point (ref_sw, 0).
-    cand = [(sw, w) for _, sw, _, w in pts] + [(ref_sw, 0.0)]
-    front = [not any(q[0] <= sw and q[1] <= w and (q[0] < sw or q[1] < w) for q in cand) for _, sw, _, w in pts]
+    cand = [(r[1], r[5]) for r in rows_out] + [(ref_sw, 0.0)]
+    front = [not any(q[0] <= sw and q[1] <= w and (q[0] < sw or q[1] < w) for q in cand) for sw, w in cand[:-1]]
     for (lab, sw, wall, cells, devs, worst), on in zip(rows_out, front):
         lines.append("| %s | %d | %.3f | %.1f | %s | %.2f %% | %s |" % (lab, sw, sw / ref_sw, wall, " | ".join(cells), 100 * worst, "yes" if on else ""))
     text = "\n".join(lines) + "\n"
@@ -111,10 +110,10 @@ def main(argv=None):
         sys.stderr.write("speed_error: matplotlib missing: no plot\n")
         return 0
     fig, ax = plt.subplots(figsize=(6.4, 4.4))
-    for (lab, sw, wall, worst), on in zip(pts, front):
+    for (lab, sw, wall, cells, devs, worst), on in zip(rows_out, front):
         ax.plot(sw, 100 * worst, "o", color="C3" if on else "C0", mfc="C3" if on else "none")
         ax.annotate(lab, (sw, 100 * worst), textcoords="offset points", xytext=(4, 4), fontsize=7)
-    fr = sorted([(sw, 100 * w) for (_, sw, _, w), on in zip(pts, front) if on] + [(ref_sw, 0.0)])
+    fr = sorted([(sw, 100 * w) for (sw, w), on in zip(cand, front) if on] + [(ref_sw, 0.0)])
     ax.step([p[0] for p in fr], [p[1] for p in fr], where="post", color="C3", lw=0.8, label="Pareto front (filled)")
     ax.legend(fontsize=7, loc="upper right")
     ax.axvline(ref_sw, color="grey", lw=0.8, ls="--")

@@ -3,7 +3,7 @@
 # Runs one scene with each setting of the grid below, one run after the other on NP ranks, into
 # OUT/<label>/ (crack CSV) and OUT/<label>.log, and then tools/speed_error.py against the reference
 # run (the spec's ADR at -time_mech_dsp 2, the issue's reference): OUT/speed_error.{md,csv,png}
-# with the Pareto front. A run whose log ends with its "Run:" line is kept (the grid resumes). Each
+# with the Pareto front. A finished run (run_finished, tools/bench_common.sh) is kept (the grid resumes). Each
 # run's fields and checkpoint are deleted after it (the grid keeps its crack CSV and log).
 #   tools/speed_error_grid.sh [-o OUT] [build-dir]
 #   env: SCENE (inputs/paper_sphere.opts), EXTRA ("-geom_dx 0.3"), NP (2), PYTHON (/usr/bin/python3),
@@ -20,11 +20,13 @@ PY="${PYTHON:-/usr/bin/python3}"
 [[ -x "$BIN" ]] || { echo "speed_error_grid: error: no pdshrink at $BIN (build first)" >&2; exit 1; }
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_btl_vader_single_copy_mechanism=none
 mkdir -p "$OUT"
-SPEC=(-mech_adr_stiffness_damping 0 -time_mech_rtol_between 0) # the spec's ADR (the paper files set both)
+# shellcheck source=tools/bench_common.sh
+source "$ROOT/tools/bench_common.sh"
+SPEC="${SPEC_ADR_OPTS[*]}"
 # label | options over the scene file (the file's own settings when empty)
 GRID=(
-  "reference|${SPEC[*]} -time_mech_dsp 2"
-  "spec ADR, dsp 4|${SPEC[*]}"
+  "reference|$SPEC -time_mech_dsp 2"
+  "spec ADR, dsp 4|$SPEC"
   "file (dsp 4, beta 0.1, between 1e-3)|"
   "file, dsp 2|-time_mech_dsp 2"
   "file, dsp 8|-time_mech_dsp 8"
@@ -38,13 +40,13 @@ GRID=(
   "file, between 1e-2, extrapolate|-time_mech_rtol_between 1e-2 -time_mech_extrapolate linear"
   "file, beta 0.25, between 1e-2, extrapolate|-mech_adr_stiffness_damping 0.25 -time_mech_rtol_between 1e-2 -time_mech_extrapolate linear"
 )
-[[ "${FINE:-0}" == 1 ]] && GRID+=("spec ADR, dsp 2, rtol 1e-7|${SPEC[*]} -time_mech_dsp 2 -mech_rtol 1e-7")
+[[ "${FINE:-0}" == 1 ]] && GRID+=("spec ADR, dsp 2, rtol 1e-7|$SPEC -time_mech_dsp 2 -mech_rtol 1e-7")
 dirs=() labels=()
 for entry in "${GRID[@]}"; do
   label="${entry%%|*}" opts="${entry#*|}"
   name="$(echo "$label" | tr -c 'A-Za-z0-9.\n' '_' | sed 's/__*/_/g; s/_$//')"
   dir="$OUT/$name"
-  if [[ -f "$OUT/$name.log" ]] && grep -q '^Run: ' "$OUT/$name.log" && [[ -f "$dir/pdshrink_cracks.csv" ]]; then
+  if run_finished "$OUT/$name.log" && [[ -f "$dir/pdshrink_cracks.csv" ]]; then
     echo "speed_error_grid: $label: kept ($OUT/$name.log)"
   else
     read -r -a o <<<"$opts"
