@@ -3,7 +3,7 @@
 // -geom_diameter (9 mm) drying through its lateral face with sealed ends, so the answer does not
 // depend on z and a short cylinder (-bench_layers lattice layers, H = layers dx) is the same 1D
 // radial problem as the 9 x 18 mm specimen with sealed ends. Reference: the independent
-// axisymmetric finite-volume solution (include/pdshrink/reference/fd_reference.h, -bench_fd_cells graded cells,
+// axisymmetric finite-volume solution (include/pdshrink/reference/radial_drying.h, fd_reference.h, -bench_fd_cells graded cells,
 // dt_rel = dS_max = -bench_fd_dt; with -bench_richardson also at half of that, extrapolated).
 // Loss per unit volume: PD water loss / (paste points dx^3), FD W0 - mean W.
 //
@@ -15,8 +15,7 @@
 #include <cstdio>
 #include <vector>
 
-#include "pdshrink/reference/fd_reference.h"
-#include "pdshrink/flow.h"
+#include "pdshrink/reference/radial_drying.h"
 #include "pdshrink/log.h"
 
 using namespace pdshrink;
@@ -25,71 +24,9 @@ static const char help[] = "Drying-boundary treatments of the flow: water-loss e
                            "Options: -geom_diameter [mm], -flow_* (flow), -bench_dx_list a,b,c [mm], -bench_times t1,t2 [s], -bench_layers n,\n"
                            "  -bench_boundaries shell,surface,surface_mean, -bench_fd_cells N, -bench_fd_dt f, -bench_richardson\n";
 
-namespace {
-
-struct Run {
-  std::vector<double> loss; // per unit paste volume [-]
-  double              wall = 0, volume = 0;
-  PetscInt            steps = 0, nits = 0, lits = 0, points = 0;
-  double              closure = 0, dt_stable = 0;
-};
-
-PetscErrorCode RunPd(double diameter, double dx, PetscInt layers, FlowBoundary bnd, const FlowOptions &fo0, const std::vector<double> &times, Run *res)
-{
-  PetscFunctionBeginUser;
-  GeomOptions g;
-  g.specimen.type         = SPECIMEN_CYLINDER;
-  g.specimen.diameter     = diameter;
-  g.specimen.height       = layers * dx;
-  g.specimen.drying_faces = FACE_LATERAL;
-  g.dx                    = dx;
-  PartitionOptions p;
-  Materials        mat;
-  Domain           d;
-  PetscCall(d.Build(PETSC_COMM_WORLD, g, p, nullptr));
-  FlowOptions fo = fo0;
-  fo.boundary    = bnd;
-  Flow f;
-  PetscCall(f.Setup(d, mat, fo));
-  res->points = f.NumPasteGlobal();
-  res->volume = (double)res->points * d.volume;
-  PetscCallMPI(MPI_Barrier(d.comm));
-  const double t0 = MPI_Wtime();
-  for (double t : times) {
-    PetscCall(f.Advance(t));
-    res->loss.push_back(f.WaterLoss() / res->volume);
-  }
-  PetscCallMPI(MPI_Barrier(d.comm));
-  res->wall      = MPI_Wtime() - t0;
-  res->steps     = f.Totals().steps;
-  res->nits      = f.Totals().nonlinear_its;
-  res->lits      = f.Totals().linear_its;
-  res->closure   = f.Totals().max_closure_rel;
-  res->dt_stable = f.ExplicitStableDt();
-  PetscFunctionReturn(0);
-}
-
-std::vector<double> FdLoss(double R, const FlowOptions &fo, int cells, double dt_rel, const std::vector<double> &times, bool *ok)
-{
-  fdref::FdOptions o;
-  o.geometry   = fdref::FD_CYLINDER;
-  o.length     = R;
-  o.cells      = cells;
-  o.dt_rel     = dt_rel;
-  o.dS_max     = dt_rel;
-  o.P_env      = KelvinPressure(fo.rh, fo.temperature);
-  o.retention  = fo.retention;
-  o.kr_average = fo.kr_average;
-  fdref::FdReference  fd(o);
-  std::vector<double> loss;
-  for (double t : times) {
-    if (!fd.AdvanceTo(t)) *ok = false;
-    loss.push_back(fd.MassLoss());
-  }
-  return loss;
-}
-
-} // namespace
+using reference::radial::FdReferenceLoss;
+using reference::radial::Run;
+using reference::radial::RunPd;
 
 int main(int argc, char **argv)
 {
@@ -122,11 +59,7 @@ int main(int argc, char **argv)
 
   // Reference (serial arithmetic, the same on every rank).
   bool                ok  = true;
-  std::vector<double> ref = FdLoss(0.5 * diameter, fo, (int)fd_cells, fd_dt, times, &ok);
-  if (richardson) {
-    const std::vector<double> half = FdLoss(0.5 * diameter, fo, (int)fd_cells, 0.5 * fd_dt, times, &ok);
-    for (size_t k = 0; k < ref.size(); ++k) ref[k] = 2 * half[k] - ref[k];
-  }
+  const std::vector<double> ref = FdReferenceLoss(0.5 * diameter, fo, (int)fd_cells, fd_dt, richardson, times, &ok);
   PetscCheck(ok, PETSC_COMM_WORLD, PETSC_ERR_CONV_FAILED, "the FD reference did not converge");
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "Cylinder D %g mm, lateral drying, sealed ends, RH %g, -flow_dS_max %g; FD %d cells, dt_rel %g%s\n", (double)diameter, fo.rh, fo.dS_max, (int)fd_cells,
                         (double)fd_dt, richardson ? " (Richardson)" : ""));
@@ -140,7 +73,7 @@ int main(int argc, char **argv)
   for (PetscInt b = 0; b < n_b; ++b)
     for (PetscInt i = 0; i < n_dx; ++i) {
       Run r;
-      PetscCall(RunPd(diameter, dx_list[i], layers, (FlowBoundary)bnd[b], fo, times, &r));
+      PetscCall(RunPd(PETSC_COMM_WORLD, diameter, dx_list[i], layers, (FlowBoundary)bnd[b], fo, times, &r));
       PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%-13s %6.3f %8" PetscInt_FMT " %6" PetscInt_FMT " %7" PetscInt_FMT " %7" PetscInt_FMT " %9.1e %9.1f", FlowBoundaries[bnd[b]], (double)dx_list[i],
                             r.points, r.steps, r.nits, r.lits, r.closure, r.wall));
       for (size_t k = 0; k < times.size(); ++k) {

@@ -22,6 +22,9 @@ import os
 import re
 import sys
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from pareto import on_front  # noqa: E402
+
 MEASURES = (("length_mm", "length"), ("volume_mm3", "volume"), ("width_mm", "width"))
 
 
@@ -89,8 +92,8 @@ def main(argv=None):
                 devs.append("%.6g" % e)
         rows_out.append((name(d), sw, wall, cells, devs, worst))
     # Pareto front in (applications, largest deviation); the reference is the point (ref_sw, 0).
-    cand = [(r[1], r[5]) for r in rows_out] + [(ref_sw, 0.0)]
-    front = [not any(q[0] <= sw and q[1] <= w and (q[0] < sw or q[1] < w) for q in cand) for sw, w in cand[:-1]]
+    pts = [(r[1], r[5]) for r in rows_out]
+    front = on_front(pts, [(ref_sw, 0.0)])
     for (lab, sw, wall, cells, devs, worst), on in zip(rows_out, front):
         lines.append("| %s | %d | %.3f | %.1f | %s | %.2f %% | %s |" % (lab, sw, sw / ref_sw, wall, " | ".join(cells), 100 * worst, "yes" if on else ""))
     text = "\n".join(lines) + "\n"
@@ -113,7 +116,7 @@ def main(argv=None):
     for (lab, sw, wall, cells, devs, worst), on in zip(rows_out, front):
         ax.plot(sw, 100 * worst, "o", color="C3" if on else "C0", mfc="C3" if on else "none")
         ax.annotate(lab, (sw, 100 * worst), textcoords="offset points", xytext=(4, 4), fontsize=7)
-    fr = sorted([(sw, 100 * w) for (sw, w), on in zip(cand, front) if on] + [(ref_sw, 0.0)])
+    fr = sorted([(sw, 100 * w) for (sw, w), on in zip(pts, front) if on] + [(ref_sw, 0.0)])
     ax.step([p[0] for p in fr], [p[1] for p in fr], where="post", color="C3", lw=0.8, label="Pareto front (filled)")
     ax.legend(fontsize=7, loc="upper right")
     ax.axvline(ref_sw, color="grey", lw=0.8, ls="--")
