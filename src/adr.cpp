@@ -65,7 +65,10 @@ PetscErrorCode AdrSolver::Setup(const BondOperator &op, const MechOptions &opt)
   // x^T K x = sum_bonds s (e.(x_i - x_j))^2 <= 2 sum_i x_i^T D_i x_i, D_i = sum_j s_ij e e^T, so
   // lambda_i >= (1 + 2 beta) SF/2 lambda_max(D_i) bounds rho by 4/((1 + 2 beta) SF). The spec's
   // lambda meets it in the bulk for beta <= 0.25 (lambda_max(D) = sum s/3 on the full stencil).
-  const double beta = opt_.adr_stiffness_damping;
+  // -mech_adr_mass bound takes that bound at every point, also where it is below the spec's (the
+  // bulk: 2/3 of it at beta 0), so the slow modes, whose frequency goes as 1/sqrt(lambda), are faster.
+  const double beta  = opt_.adr_stiffness_damping;
+  const bool   bound = opt_.adr_mass == MECH_ADR_MASS_BOUND;
   lambda_.assign(n, 0.0);
   PetscInt64 raised = 0;
   for (PetscInt i = 0; i < n; ++i) {
@@ -75,15 +78,16 @@ PetscErrorCode AdrSolver::Setup(const BondOperator &op, const MechOptions &opt)
       const auto  &e = st[op.StencilIndex()[b]];
       const double s = FictitiousMassTerm(bc.c[op.ClassOf(i, b)], (double)op.SurfaceFactor(i, b, db), dom.volume, e.beta, e.length);
       lam += s;
-      if (beta > 0) {
+      if (beta > 0 || bound) {
         const Eigen::Vector3d dir = Eigen::Vector3d(e.d[0], e.d[1], e.d[2]).normalized();
         D += s * dir * dir.transpose();
       }
     });
     lambda_[i] = 0.25 * opt_.sf * lam;
-    if (beta > 0) {
+    if (beta > 0 || bound) {
       const double need = (1 + 2 * beta) * 0.5 * opt_.sf * Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(D, Eigen::EigenvaluesOnly).eigenvalues().maxCoeff();
-      if (need > lambda_[i]) lambda_[i] = need, ++raised;
+      if (need > lambda_[i]) ++raised;
+      if (need > lambda_[i] || bound) lambda_[i] = need;
     }
   }
   PetscCallMPI(MPI_Allreduce(&raised, &n_raised_, 1, MPI_INT64_T, MPI_SUM, op.Comm()));

@@ -13,6 +13,7 @@ namespace pdshrink {
 
 const char *const MechBreakModes[]  = {"passes", "during", "MechBreakMode", "MECH_BREAK_", nullptr};
 const char *const MechSolverTypes[] = {"adr", "newton", "MechSolverType", "MECH_SOLVER_", nullptr};
+const char *const MechAdrMasses[]   = {"spec", "bound", "MechAdrMass", "MECH_ADR_MASS_", nullptr};
 const char *const MechPmats[]       = {"none", "near", "full", "MechPmat", "MECH_PMAT_", nullptr};
 const char *const MechKernels[]     = {"both_ends", "pair_once", "both_ends_portable", "MechKernel", "MECH_KERNEL_", nullptr};
 
@@ -83,6 +84,10 @@ PetscErrorCode MechProcessOptions(MPI_Comm comm, MechOptions *o)
   PetscCall(PetscOptionsReal("-newton_rebuild",
                              "newton: rebuild the preconditioner after breaking once a Krylov solve takes this many times the iterations of the first solve after the last build [-], >= 1", "",
                              o->newton_rebuild, &o->newton_rebuild, nullptr));
+  PetscCall(PetscOptionsEnum("-adr_mass",
+                             "ADR fictitious mass: the spec's SF/4 sum_j s_ij (spec), or (1 + 2 beta) SF/2 lambda_max(sum_j s_ij e_ij e_ij^T) at every point (bound: provably stable for every "
+                             "bond set, 2/3 of the spec's in the bulk at beta 0)",
+                             "", MechAdrMasses, (PetscEnum)o->adr_mass, (PetscEnum *)&o->adr_mass, nullptr));
   PetscCall(PetscOptionsReal("-adr_stiffness_damping",
                              "ADR: stiffness-proportional damping beta: the velocity step takes F^n + beta (F^n - F^{n-1}) (= F - beta K v), which damps the fast modes that breaking excites "
                              "while the slow ones keep the adaptive damping; the fictitious mass is raised where needed to keep the step stable (0: the ADR of record) [-], [0, 1]",

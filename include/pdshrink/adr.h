@@ -10,6 +10,7 @@
 /// (stiffness-proportional damping, -beta K v^{n-1/2}; not after a change of the bond set), and
 /// lambda_i is raised to (1 + 2 beta) SF/2 lambda_max(sum_j s_ij e_ij e_ij^T) where that is larger,
 /// so that rho(Lambda^-1 K) <= 4/((1 + 2 beta) SF): the step stays stable (docs/model.md §3.6).
+/// With -mech_adr_mass bound every lambda_i is that bound, also where it is below the spec's.
 /// Converged when max_k |F_k| (free dofs) <= rtol max_k |F_k(u_ref)| at two successive iterates
 /// (or at the start), u_ref = the prescribed displacements and zero elsewhere. A load that is
 /// exactly zero (MechLoad::IsZero) converges at once to u = u_ref (MECH_CONVERGED_ZERO_LOAD).
@@ -32,7 +33,8 @@ public:
   PetscErrorCode Equilibrate(BondOperator &op, const MechLoad &load, BondBreaking *breaking, PetscInt64 *n_broken) override;
   /// The Krylov solver of the tails (-mech_adr_krylov_tail); nullptr: none. Not collective.
   void SetTailSolver(NewtonSolver *tail) { tail_ = tail; }
-  /// Points whose fictitious mass -mech_adr_stiffness_damping raised above the spec's (all ranks).
+  /// Points whose fictitious mass (1 + 2 beta) SF/2 lambda_max(D_i) is above the spec's (all ranks;
+  /// 0 unless -mech_adr_stiffness_damping > 0 or -mech_adr_mass bound).
   PetscInt64 NumRaisedMass() const { return n_raised_; }
 
 private:

@@ -26,6 +26,11 @@ extern const char *const MechSolverTypes[];
 /// neighbours only (near) or of every bond (full).
 enum MechPmat { MECH_PMAT_NONE, MECH_PMAT_NEAR, MECH_PMAT_FULL };
 extern const char *const MechPmats[];
+/// ADR fictitious mass: the spec's lambda_i = SF/4 sum_j s_ij (spec), or the bound that makes the
+/// step provably stable for every bond set, lambda_i = (1 + 2 beta) SF/2 lambda_max(D_i) with
+/// D_i = sum_j s_ij e_ij e_ij^T (bound: 2/3 of the spec's on the full stencil at beta 0; docs/model.md §3.6).
+enum MechAdrMass { MECH_ADR_MASS_SPEC, MECH_ADR_MASS_BOUND };
+extern const char *const MechAdrMasses[];
 
 enum MechConvergedReason {
   MECH_CONVERGED_ITERATING = 0,
@@ -59,6 +64,7 @@ struct MechOptions {
   MechKernel     kernel                 = MECH_KERNEL_BOTH_ENDS;
   MechSolverType solver                 = MECH_SOLVER_ADR;
   MechPmat       newton_pmat            = MECH_PMAT_NONE;
+  MechAdrMass    adr_mass               = MECH_ADR_MASS_SPEC;
   double         adr_stiffness_damping  = 0;     // ADR: stiffness-proportional damping beta, F + beta (F^n - F^{n-1}) drives the step (0: the spec's ADR) [-], [0, 1]
   double         adr_krylov_tail        = 0;     // ADR: Krylov-solve the tail once no bond broke for this many iterations x 100 below break_rtol (0: never) [-]
   double         newton_eta             = 1e-3;  // smallest Krylov relative tolerance per Newton step [-], (0, 0.1]

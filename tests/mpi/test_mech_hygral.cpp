@@ -86,7 +86,7 @@ struct AdrResult {
   std::vector<double> u_natural;      // on rank 0 of the communicator
 };
 
-PetscErrorCode SolveFromZero(MPI_Comm comm, const Case &c, double rtol, AdrResult *res, double beta = 0)
+PetscErrorCode SolveFromZero(MPI_Comm comm, const Case &c, double rtol, AdrResult *res, double beta = 0, MechAdrMass mass = MECH_ADR_MASS_SPEC)
 {
   PetscFunctionBeginUser;
   SpherePhase sph = Sphere();
@@ -96,6 +96,7 @@ PetscErrorCode SolveFromZero(MPI_Comm comm, const Case &c, double rtol, AdrResul
   MechOptions opt;
   opt.rtol                  = rtol;
   opt.adr_stiffness_damping = beta;
+  opt.adr_mass              = mass;
   Mechanics mech;
   PetscCall(mech.Setup(d, mat, opt));
   PetscCall(mech.SetFreeStretch(kStar));
@@ -162,6 +163,28 @@ TEST(MechHygral, StiffnessDampedAdrReachesExactField)
     EXPECT_LE(r10.err, 20 * rtol);
     EXPECT_EQ(r0.raised, 0);
     EXPECT_LT(r1.raised, r10.raised);
+  }
+}
+
+// The mass of the stability bound (-mech_adr_mass bound) has the same fixed point: the exact field
+// within 10 rtol at beta 0 and 0.1 (the bound keeps rho(Lambda^-1 K) <= 4/((1 + 2 beta) SF), so the
+// same argument as for the spec's mass holds). The iteration counts are printed, not asserted: on
+// these small boxes the cut stencils of the surface, where the bound's mass exceeds the spec's,
+// weigh as much as the bulk, where it is 2/3 of it (measured: 88 against 92, 98 against 82, 72
+// against 64 iterations); the speed is measured by tools/bench_verify_grid.cpp and the paper scene.
+TEST(MechHygral, BoundMassAdrReachesExactField)
+{
+  const double rtol = 1e-8;
+  for (const Case &c : kCases) {
+    SCOPED_TRACE(c.name);
+    for (double beta : {0.0, 0.1}) {
+      AdrResult spec, bound;
+      ASSERT_EQ(SolveFromZero(PETSC_COMM_WORLD, c, rtol, &spec, beta), 0);
+      ASSERT_EQ(SolveFromZero(PETSC_COMM_WORLD, c, rtol, &bound, beta, MECH_ADR_MASS_BOUND), 0);
+      PetscPrintf(PETSC_COMM_WORLD, "  [%s] beta %.1f: ADR iterations %d (spec's mass) / %d (bound), error %.3e / %.3e\n", c.name, beta, (int)spec.iterations, (int)bound.iterations, spec.err,
+                  bound.err);
+      EXPECT_LE(bound.err, 10 * rtol);
+    }
   }
 }
 

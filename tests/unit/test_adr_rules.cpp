@@ -189,7 +189,7 @@ TEST(AdrRules, ChainReachesExactEquilibriumBeforeAndAfterABreak)
   EXPECT_LE(e2, 1e3 * ch.rtol);
 }
 
-// The stability bound behind -mech_adr_stiffness_damping (docs/model.md §3.6) on the bulk stencil
+// The stability bound behind -mech_adr_stiffness_damping and -mech_adr_mass bound (docs/model.md §3.6) on the bulk stencil
 // (m = 3.015, linear partial volumes; the bond stiffness s = c g beta V/|xi| with c g V = 1, which
 // cancels in every ratio): the spectral radius of Lambda^-1 K is the maximum over wave vectors q of
 // the largest eigenvalue of K(q) = sum_xi s (1 - cos q.xi) e e^T, divided by lambda = SF/4 sum s.
@@ -239,6 +239,14 @@ TEST(AdrRules, StiffnessDampingBoundOnTheBulkStencil)
   printf("  bulk stencil: rho(Lambda^-1 K) = %.4f at SF %.1f, bound 2 lambda_max(D)/lambda = %.4f\n", rho, sf, 2 * lmaxD / lambda);
   EXPECT_LE(rho, 2 * lmaxD / lambda);
   EXPECT_NEAR(rho, 1.86, 0.01); // independent: the symbol evaluated in numpy gave 1.8616; 0.01 = the quoted digits
+  // -mech_adr_mass bound at beta 0: lambda = SF/2 lambda_max(D) = 2/3 of the spec's in the bulk, so
+  // the radius is 3/2 of the spec's (2.79), inside the bound 4/SF = 3.64 and the stability limit 4.
+  const double lambda_bound = 0.5 * sf * lmaxD;
+  EXPECT_NEAR(lambda_bound / lambda, 2.0 / 3.0, 1e-12);
+  const double rho_bound = rho * lambda / lambda_bound;
+  printf("  bulk stencil, -mech_adr_mass bound: rho(Lambda^-1 K) = %.4f, bound 4/SF = %.4f\n", rho_bound, 4 / sf);
+  EXPECT_LE(rho_bound, 4 / sf);
+  EXPECT_NEAR(rho_bound, 1.5 * 1.8616, 0.015); // 3/2 of the numpy value; 0.015 = 3/2 of the tolerance above
   for (double beta : {0.1, 0.25, 0.57, 1.0}) {
     const double w2c = 4 / (1 + 2 * beta);
     for (double w2 : {0.999 * w2c, 1.001 * w2c}) {
