@@ -101,9 +101,13 @@ def main(argv=None):
     except ImportError:
         sys.stderr.write("speed_error_verify: matplotlib missing: no plot\n")
         return 0
-    fig, axes = plt.subplots(1, len(problems), figsize=(5.0 * len(problems), 4.6), squeeze=False)
+    ncol = min(2, len(problems))
+    nrow = (len(problems) + ncol - 1) // ncol
+    fig, axes = plt.subplots(nrow, ncol, figsize=(6.0 * ncol, 4.8 * nrow), squeeze=False)
+    for ax in axes.flat[len(problems):]:
+        ax.axis("off")
     markers = "os^Dv<>p*h"
-    for ax, p in zip(axes[0], problems):
+    for ax, p in zip(axes.flat, problems):
         rs = [r for r in rows if r["problem"] == p]
         settings = []
         for r in rs:
