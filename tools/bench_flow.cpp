@@ -12,8 +12,8 @@
 #include <cstdio>
 #include <vector>
 
-#include "pdshrink/flow.h"
 #include "pdshrink/log.h"
+#include "pdshrink/reference/radial_drying.h"
 
 using namespace pdshrink;
 
@@ -22,31 +22,14 @@ static const char help[] = "Flow benchmark: implicit adaptive vs explicit 0.1 s,
 
 namespace {
 
-struct Result {
-  std::vector<double> loss; // water lost [mm^3] at the output times
-  double              wall  = 0;
-  PetscInt            steps = 0, nits = 0, lits = 0;
-  double              closure = 0, dt_stable = 0;
-};
+using Result = reference::FlowRun; // loss: water lost [mm^3] at the output times
 
 PetscErrorCode RunOne(const Domain &d, const Materials &mat, const FlowOptions &fo, const std::vector<double> &times, Result *res)
 {
   PetscFunctionBeginUser;
   Flow f;
   PetscCall(f.Setup(d, mat, fo));
-  PetscCallMPI(MPI_Barrier(d.comm));
-  const double t0 = MPI_Wtime();
-  for (double t : times) {
-    PetscCall(f.Advance(t));
-    res->loss.push_back(f.WaterLoss());
-  }
-  PetscCallMPI(MPI_Barrier(d.comm));
-  res->wall      = MPI_Wtime() - t0;
-  res->steps     = f.Totals().steps;
-  res->nits      = f.Totals().nonlinear_its;
-  res->lits      = f.Totals().linear_its;
-  res->closure   = f.Totals().max_closure_rel;
-  res->dt_stable = f.ExplicitStableDt();
+  PetscCall(reference::TimedAdvance(f, times, 1.0, d.comm, res));
   PetscFunctionReturn(0);
 }
 

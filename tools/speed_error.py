@@ -23,7 +23,7 @@ import re
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from pareto import on_front  # noqa: E402
+from speed_error_common import on_front, pyplot_or_none  # noqa: E402
 
 MEASURES = (("length_mm", "length"), ("volume_mm3", "volume"), ("width_mm", "width"))
 
@@ -105,12 +105,8 @@ def main(argv=None):
         for (lab, sw, wall, cells, devs, worst), on in zip(rows_out, front):
             w.writerow([lab, sw, "%.6g" % (sw / ref_sw), "%.6g" % wall] + devs + ["%.6g" % worst, int(on)])
     sys.stdout.write(text)
-    try:
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
-        sys.stderr.write("speed_error: matplotlib missing: no plot\n")
+    plt = pyplot_or_none("speed_error")
+    if plt is None:
         return 0
     fig, ax = plt.subplots(figsize=(6.4, 4.4))
     for (lab, sw, wall, cells, devs, worst), on in zip(rows_out, front):

@@ -16,7 +16,7 @@ import os
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from pareto import on_front  # noqa: E402
+from speed_error_common import on_front, pyplot_or_none  # noqa: E402
 
 COLUMNS = ("problem", "setting", "dx_mm", "points", "applications", "iterations", "wall_s", "error", "error2", "reference")
 WHAT = {
@@ -94,12 +94,8 @@ def main(argv=None):
     with open(out + ".md", "w") as f:
         f.write(text)
     sys.stdout.write(text)
-    try:
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
-        sys.stderr.write("speed_error_verify: matplotlib missing: no plot\n")
+    plt = pyplot_or_none("speed_error_verify")
+    if plt is None:
         return 0
     ncol = min(2, len(problems))
     nrow = (len(problems) + ncol - 1) // ncol

@@ -15,14 +15,42 @@
 #include "pdshrink/materials.h"
 #include "pdshrink/reference/fd_reference.h"
 
-namespace pdshrink::reference::radial {
+namespace pdshrink::reference {
 
-struct Run {
-  std::vector<double> loss; // per unit paste volume at each time [-]
+/// A timed flow run: the water loss at each time and the solver's totals.
+struct FlowRun {
+  std::vector<double> loss; // water lost at each time / the volume given to TimedAdvance
   double              wall = 0, volume = 0;
   PetscInt            steps = 0, nits = 0, lits = 0, points = 0;
   double              closure = 0, dt_stable = 0;
 };
+
+/// Advances f to each of times, recording WaterLoss()/volume and the wall time of the advance
+/// alone (set-up excluded), then the totals. Collective.
+inline PetscErrorCode TimedAdvance(Flow &f, const std::vector<double> &times, double volume, MPI_Comm comm, FlowRun *res)
+{
+  PetscFunctionBeginUser;
+  PetscCallMPI(MPI_Barrier(comm));
+  const double t0 = MPI_Wtime();
+  for (double t : times) {
+    PetscCall(f.Advance(t));
+    res->loss.push_back(f.WaterLoss() / volume);
+  }
+  PetscCallMPI(MPI_Barrier(comm));
+  res->wall      = MPI_Wtime() - t0;
+  res->steps     = f.Totals().steps;
+  res->nits      = f.Totals().nonlinear_its;
+  res->lits      = f.Totals().linear_its;
+  res->closure   = f.Totals().max_closure_rel;
+  res->dt_stable = f.ExplicitStableDt();
+  PetscFunctionReturn(0);
+}
+
+} // namespace pdshrink::reference
+
+namespace pdshrink::reference::radial {
+
+using Run = FlowRun; // loss per unit paste volume [-]
 
 /// PD flow of the radial problem at spacing dx with the flow options fo (boundary bnd), advanced
 /// to each of times; wall time of the advance alone. Collective.
@@ -45,19 +73,7 @@ inline PetscErrorCode RunPd(MPI_Comm comm, double diameter, double dx, PetscInt 
   PetscCall(f.Setup(d, mat, fo));
   res->points = f.NumPasteGlobal();
   res->volume = (double)res->points * d.volume;
-  PetscCallMPI(MPI_Barrier(d.comm));
-  const double t0 = MPI_Wtime();
-  for (double t : times) {
-    PetscCall(f.Advance(t));
-    res->loss.push_back(f.WaterLoss() / res->volume);
-  }
-  PetscCallMPI(MPI_Barrier(d.comm));
-  res->wall      = MPI_Wtime() - t0;
-  res->steps     = f.Totals().steps;
-  res->nits      = f.Totals().nonlinear_its;
-  res->lits      = f.Totals().linear_its;
-  res->closure   = f.Totals().max_closure_rel;
-  res->dt_stable = f.ExplicitStableDt();
+  PetscCall(TimedAdvance(f, times, res->volume, d.comm, res));
   PetscFunctionReturn(0);
 }
 
