@@ -13,16 +13,19 @@
 //           the same signed;
 //   notched the single-edge-notched bar under fixed grips (notched_study.h): error the peak load
 //           against the same lattice's breaking in passes at rtol 1e-8; error2 against LEFM (Tada, signed),
-//           which the PD approaches only as dx -> 0 (tools/bench_notched.cpp).
+//           which the PD approaches only as dx -> 0 (tools/bench_notched.cpp);
+//   consolidation  the free paste bar drained at both ends, coupled two-way (consolidation_bar.h):
+//           error the water loss at T_v = 0.1 against Terzaghi's series; error2 against the flow
+//           alone with C_eff, the coupling's own error (signed).
 // Mechanics settings: the spec's ADR at rtol 1e-3 ... 1e-8, the stiffness-damped ADR (beta 0.1, the
 // paper files', and 0.25), the fictitious mass of the stability bound (-mech_adr_mass bound), the Newton-Krylov path (CG + GAMG on the near-neighbour matrix). Flow
 // settings: implicit adaptive at -flow_dS_max 0.05 ... 0.005, the shell boundary, explicit Euler at
-// 0.1 s. Breaking settings (notched): passes or during, the gate -mech_break_rtol, rtol. Each run's wall time is its solve alone (set-up excluded); applications are force sweeps +
+// 0.1 s. Coupling settings (consolidation): -time_mech_dsp. Breaking settings (notched): passes or during, the gate -mech_break_rtol, rtol. Each run's wall time is its solve alone (set-up excluded); applications are force sweeps +
 // Krylov products with a bond operator (mechanics), Newton + Krylov iterations (implicit flow) or
 // steps (explicit flow). tools/speed_error_verify.py turns the CSV into a table, the Pareto front
 // per problem (wall time against error) and a plot.
 //
-//   mpirun -n 2 build/bench_verify_grid [-bench_problems shrink,lame,flow,notched] [-bench_csv FILE]
+//   mpirun -n 2 build/bench_verify_grid [-bench_problems shrink,lame,flow,notched,consolidation] [-bench_csv FILE]
 //      [-bench_lame_dx 0.25,0.1875,0.15,0.125] [-bench_shrink_dx 0.1] [-bench_flow_dx 0.4,0.3,0.2] [-bench_flow_time 1800]
 //      [-bench_flow_explicit_dx 0.4] [-bench_notched_dx 0.3,0.15]
 #include <cmath>
@@ -34,6 +37,7 @@
 #include <petscsys.h>
 
 #include "pdshrink/log.h"
+#include "pdshrink/reference/consolidation_bar.h"
 #include "pdshrink/reference/lame.h"
 #include "pdshrink/reference/notched_study.h"
 #include "pdshrink/reference/radial_drying.h"
@@ -41,9 +45,9 @@
 using namespace pdshrink;
 
 static const char help[] =
-  "Speed against error of the solver settings on the verification problems (free shrinkage, Lame, radial drying, notched bar).\n"
+  "Speed against error of the solver settings on the verification problems (free shrinkage, Lame, radial drying, notched bar, coupled consolidation).\n"
   "Run:  mpirun -n 2 ./bench_verify_grid [options]\n"
-  "  -bench_problems shrink,lame,flow,notched   problems to run (default all four)\n"
+  "  -bench_problems shrink,lame,flow,notched,consolidation   problems to run (default all five)\n"
   "  -bench_csv FILE                    CSV of the runs, rewritten after each run (default verify_grid.csv)\n"
   "  -bench_shrink_dx a,b               lattice spacings of the shrinking box [mm] (default 0.1)\n"
   "  -bench_lame_dx a,b,c               lattice spacings of the Lame problem [mm] (default 0.25,0.1875,0.15,0.125: a/dx 6 to 12)\n"
@@ -54,8 +58,8 @@ static const char help[] =
 
 namespace {
 
-enum Problem { PROB_SHRINK, PROB_LAME, PROB_FLOW, PROB_NOTCHED };
-const char *const Problems[] = {"shrink", "lame", "flow", "notched", "Problem", "PROB_", nullptr};
+enum Problem { PROB_SHRINK, PROB_LAME, PROB_FLOW, PROB_NOTCHED, PROB_CONSOLIDATION };
+const char *const Problems[] = {"shrink", "lame", "flow", "notched", "consolidation", "Problem", "PROB_", nullptr};
 
 struct Row {
   std::string problem, setting, reference = "analytic"; // what error is against: "analytic" (or an independent solution) or "lattice" (a tight run on the same lattice)
@@ -184,6 +188,29 @@ PetscErrorCode RunNotched(MPI_Comm comm, double dx, const MechOptions &opt, notc
   PetscFunctionReturn(0);
 }
 
+/// The coupled consolidation bar (consolidation_bar.h) to T_v = 0.1 (70 % consolidated): the flow
+/// alone with C_eff (the uncoupled equivalent), then the two-way coupling at -time_mech_dsp f |Pb|.
+struct CouplingSetting {
+  const char                        *label;
+  double                             dsp_over_Pb; // 0: the flow-only equivalent
+  std::function<void(MechOptions *)> apply;
+};
+
+const std::vector<CouplingSetting> &CouplingSettings()
+{
+  static const std::vector<CouplingSetting> s = {
+    {"flow alone with C_eff (the uncoupled equivalent)", 0, [](MechOptions *) {}},
+    {"two-way, dsp 0.08 |Pb|", 0.08, [](MechOptions *) {}},
+    {"two-way, dsp 0.04 |Pb|", 0.04, [](MechOptions *) {}},
+    {"two-way, dsp 0.02 |Pb|", 0.02, [](MechOptions *) {}},
+    {"two-way, dsp 0.01 |Pb|", 0.01, [](MechOptions *) {}},
+    {"two-way, dsp 0.02 |Pb|, rtol 1e-4", 0.02, [](MechOptions *o) { o->rtol = 1e-4; }},
+    {"two-way, dsp 0.02 |Pb|, beta 0.1", 0.02, [](MechOptions *o) { o->adr_stiffness_damping = 0.1; }},
+    {"two-way, dsp 0.02 |Pb|, mass bound", 0.02, [](MechOptions *o) { o->adr_mass = MECH_ADR_MASS_BOUND; }},
+  };
+  return s;
+}
+
 PetscErrorCode WriteCsv(MPI_Comm comm, const char *path, const std::vector<Row> &rows)
 {
   PetscFunctionBeginUser;
@@ -221,8 +248,8 @@ int main(int argc, char **argv)
   PetscCall(PetscInitialize(&argc, &argv, nullptr, help));
   PetscCall(LogRegister());
   MPI_Comm  comm = PETSC_COMM_WORLD;
-  PetscEnum probs[4] = {(PetscEnum)PROB_SHRINK, (PetscEnum)PROB_LAME, (PetscEnum)PROB_FLOW, (PetscEnum)PROB_NOTCHED};
-  PetscInt  nprob    = 4;
+  PetscEnum probs[5] = {(PetscEnum)PROB_SHRINK, (PetscEnum)PROB_LAME, (PetscEnum)PROB_FLOW, (PetscEnum)PROB_NOTCHED, (PetscEnum)PROB_CONSOLIDATION};
+  PetscInt  nprob    = 5;
   PetscReal shrink_dx[8] = {0.1}, lame_dx[8] = {0.25, 0.1875, 0.15, 0.125}, flow_dx[8] = {0.4, 0.3, 0.2}, t_flow = 1800;
   PetscReal expl_dx[8] = {0.4}, notched_dx[8] = {0.3, 0.15};
   PetscInt  n_sdx = 8, n_ldx = 8, n_fdx = 8, n_edx = 8, n_ndx = 8;
@@ -238,7 +265,7 @@ int main(int argc, char **argv)
   PetscCall(PetscOptionsRealArray("-bench_notched_dx", "Lattice spacings of the notched bar [mm]: L/dx even, w/dx and a/dx whole", "", notched_dx, &n_ndx, &set_n));
   PetscCall(PetscOptionsReal("-bench_flow_time", "Time of the water-loss comparison [s], > 0", "", t_flow, &t_flow, nullptr));
   PetscOptionsEnd();
-  if (!set_p) nprob = 4;
+  if (!set_p) nprob = 5;
   if (!set_s) n_sdx = 1;
   if (!set_l) n_ldx = 4;
   if (!set_f) n_fdx = 3;
@@ -268,6 +295,30 @@ int main(int argc, char **argv)
           rows.push_back(r);
           PetscCall(WriteCsv(comm, csv, rows));
         }
+    } else if (p == PROB_CONSOLIDATION) {
+      // error: the water loss against Terzaghi's series; error2: against the flow alone with C_eff
+      // (signed), which carries the same PD flow error (+2.1 % at dx 0.2), so error2 is the coupling's own.
+      namespace cb = reference::consolidation_bar;
+      Materials    mat;
+      const double t    = 0.1 * cb::kL * cb::kL / cb::Diffusivity(mat);
+      double       loss_flow = 0, loss_ref = 0, centre_ref = 0;
+      for (const CouplingSetting &s : CouplingSettings()) {
+        MechOptions mo;
+        s.apply(&mo);
+        cb::BarRun run;
+        const double Pb = KelvinPressure(cb::kRh, FlowOptions().temperature);
+        if (s.dsp_over_Pb == 0) PetscCall(cb::RunBar(comm, 1.0, COUPLING_FLOW_ONLY, cb::StorageEff(mat), t, mo, &run));
+        else PetscCall(cb::RunBar(comm, s.dsp_over_Pb * std::fabs(Pb), COUPLING_TWO_WAY, 0, t, mo, &run));
+        if (s.dsp_over_Pb == 0) loss_flow = run.loss, cb::Terzaghi(mat, run.Pb, t, &loss_ref, &centre_ref);
+        Row r;
+        r.problem = "consolidation", r.setting = s.label, r.dx = cb::kDx;
+        r.wall = run.wall, r.points = (PetscInt64)std::llround(cb::kW * cb::kW * cb::kL / std::pow(cb::kDx, 3)), r.applications = run.applications, r.iterations = run.applications;
+        r.error  = std::fabs(run.loss / loss_ref - 1);
+        r.error2 = run.loss / loss_flow - 1;
+        PetscCall(Report(comm, r));
+        rows.push_back(r);
+        PetscCall(WriteCsv(comm, csv, rows));
+      }
     } else if (p == PROB_NOTCHED) {
       // error: the peak against the same lattice's passes at rtol 1e-8 (the first setting); error2:
       // against LEFM (Tada's SENT factor, plane strain), which the PD approaches only as dx -> 0.

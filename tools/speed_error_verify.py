@@ -23,6 +23,7 @@ WHAT = {
     "shrink": ("free shrinkage, box 3 x 2 x 2 mm with a stiff sphere", "max |u - u_exact| / max |u_exact|", None),
     "lame": ("Lame problem (stiff sphere in a shrinking paste sphere)", "interface pressure, larger |deviation| of the two fits", "pointwise rms of u_r (matrix)"),
     "flow": ("radial drying of the 9 mm cylinder, RH 50 %", "|water loss / FD reference - 1|", "water loss / FD reference - 1 (signed)"),
+    "consolidation": ("coupled consolidation bar, water loss at T_v = 0.1", "|water loss / Terzaghi - 1|", "water loss / flow alone with C_eff - 1 (the coupling's own, signed)"),
     "notched": ("single-edge-notched bar, peak load", "|peak / peak of passes at rtol 1e-8 - 1|", "peak / LEFM (Tada) - 1"),
 }
 

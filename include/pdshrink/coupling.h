@@ -119,6 +119,8 @@ public:
   const std::vector<CrackReport> &Reports() const { return reports_; }
   const Flow                     &GetFlow() const { return flow_; }
   const FixedStressStats         &FixedStress() const { return fs_; }
+  /// Force sweeps plus Krylov products with a bond operator so far. Not collective.
+  PetscInt64 OperatorApplications() const { return mech_.OperatorApplications(); }
 
 private:
   /// u_eq: displacement (3 per owned point) of the last equilibrium, null = the current state.

@@ -1,5 +1,5 @@
 // The lagged theta-dot coupling (docs/model.md §5.2) of the production Simulation against a
-// poroelastic consolidation solution.
+// poroelastic consolidation solution (the bar's run: include/pdshrink/reference/consolidation_bar.h).
 //
 // Problem the code can pose: it has no external mechanical load (the load is the pore pressure
 // itself), so Terzaghi's column under a surcharge is posed in its drained form. A free paste bar
@@ -32,85 +32,19 @@
 #include <cmath>
 #include <vector>
 
-#include "pdshrink/coupling.h"
-#include "pdshrink/log.h"
-#include "pdshrink/reference/consolidation.h"
+#include "pdshrink/reference/consolidation_bar.h"
 
 using namespace pdshrink;
 
 namespace {
 
-struct BarRun {
-  double loss        = 0; // water loss [mm^3]
-  double centre      = 0; // mean P over the layer at the bar's mid-length (Terzaghi's sealed end) [MPa]
-  double Pb          = 0; // ambient pressure [MPa]
-  double theta_ratio = 0; // flow only: sum theta P / sum 3 alpha gamma P^2 of the relaxed state
-};
-
-constexpr double kW = 1.0, kL = 8.0, kDx = 0.2, kRh = 0.999;
+using reference::consolidation_bar::BarRun;
+using reference::consolidation_bar::kL;
+using reference::consolidation_bar::kW;
 
 PetscErrorCode RunBar(double dsp, CouplingKind kind, double storage, double t_end, BarRun *r)
 {
-  PetscFunctionBeginUser;
-  PetscCall(LogRegister());
-  GeomOptions g;
-  g.specimen.type         = SPECIMEN_BOX;
-  g.specimen.lx           = kW;
-  g.specimen.ly           = kW;
-  g.specimen.lz           = kL;
-  g.specimen.drying_faces = FACE_ZMIN | FACE_ZMAX;
-  g.dx                    = kDx;
-  PartitionOptions part;
-  Materials        mat;
-  FlowOptions      fo;
-  fo.linear   = PETSC_TRUE;
-  fo.rh       = kRh; // Pb = -0.135 MPa: a linear problem; small enough that no bond breaks
-  fo.boundary = FLOW_BOUNDARY_SURFACE;
-  fo.storage  = storage;
-  fo.dS_max   = 0.005; // backward-Euler error of the loss about 0.02 % (0.07 % at 0.02, measured)
-  MechOptions mo;
-  TimeOptions to;
-  to.outputs           = {t_end};
-  to.mech_dsp          = dsp;
-  to.interval_initial  = 1.0; // the default
-  to.coupling          = kind;
-  to.checkpoint_wall   = 0;
-  to.progress_interval = 1e9;
-  OutputOptions oo;
-  oo.enable = PETSC_FALSE;
-  Simulation sim;
-  PetscCall(sim.Setup(PETSC_COMM_WORLD, g, part, mat, nullptr, fo, mo, to, oo));
-  PetscCall(sim.Run());
-  const Domain &d      = sim.GetDomain();
-  const Flow   &f      = sim.GetFlow();
-  double        loc[2] = {0, 0}, glob[2];
-  for (PetscInt i = 0; i < d.n_owned; ++i)
-    if (d.phase[i] == PHASE_PASTE && std::fabs(d.x[3 * i + 2] - 0.5 * kL) < 0.51 * kDx) loc[0] += f.Pressure()[i], loc[1] += 1;
-  PetscCallMPI(MPI_Allreduce(loc, glob, 2, MPI_DOUBLE, MPI_SUM, d.comm));
-  r->Pb     = f.EnvironmentPressure();
-  r->centre = glob[0] / glob[1];
-  r->loss   = f.WaterLoss();
-  if (kind == COUPLING_FLOW_ONLY) {
-    // The equivalence's premise: the relaxed free bar under the final pressure has theta = 3 alpha gamma P.
-    Mechanics m;
-    mo.rtol = 1e-9;
-    PetscCall(m.Setup(d, mat, mo));
-    std::vector<double> sp(d.n_owned);
-    for (PetscInt i = 0; i < d.n_owned; ++i) sp[i] = d.phase[i] == PHASE_PASTE ? f.Pressure()[i] : 0;
-    PetscCall(m.SetHygralInput(sp.data()));
-    PetscCall(m.Relax());
-    PetscCall(m.ComputeDilatation());
-    const PetscScalar *th;
-    double             s[2] = {0, 0}, gs[2];
-    const double       ag   = 3 * mat.paste.alpha * mat.paste.Gamma();
-    PetscCall(VecGetArrayRead(m.Dilatation(), &th));
-    for (PetscInt i = 0; i < d.n_owned; ++i)
-      if (d.phase[i] == PHASE_PASTE) s[0] += PetscRealPart(th[i]) * sp[i], s[1] += ag * sp[i] * sp[i];
-    PetscCall(VecRestoreArrayRead(m.Dilatation(), &th));
-    PetscCallMPI(MPI_Allreduce(s, gs, 2, MPI_DOUBLE, MPI_SUM, d.comm));
-    r->theta_ratio = gs[0] / gs[1];
-  }
-  PetscFunctionReturn(0);
+  return reference::consolidation_bar::RunBar(PETSC_COMM_WORLD, dsp, kind, storage, t_end, MechOptions(), r);
 }
 
 } // namespace
