@@ -214,6 +214,68 @@ PetscErrorCode AdrSolver::Equilibrate(BondOperator &op, const MechLoad &load, Bo
   PetscFunctionReturn(0);
 }
 
+PetscErrorCode AdrSolver::LocalSolves(BondOperator &op, const MechLoad &load, double tol, PetscInt64 *moved)
+{
+  PetscFunctionBeginUser;
+  const PetscInt n    = op.NumOwned();
+  const double  *body = load.Body();
+  double        *u4   = op.State();
+  const auto    &f    = op.Force();
+  // The points with a free force component above the tolerance: at most -mech_adr_local of them.
+  std::vector<PetscInt> pts;
+  for (PetscInt i = 0; i < n; ++i)
+    for (int a = 0; a < 3; ++a)
+      if (!load.fixed[3 * i + a] && std::fabs(f[3 * i + a]) > tol) {
+        pts.push_back(i);
+        break;
+      }
+  PetscInt64 cnt = (PetscInt64)pts.size();
+  PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, &cnt, 1, MPI_INT64_T, MPI_SUM, op.Comm()));
+  *moved = 0;
+  if (cnt == 0 || cnt > opt_.adr_local) PetscFunctionReturn(0);
+  // Newton on u_i alone: F_i(u_i + d) = F_i - A d, A = sum_j k [(1/|xi| - hh/r) I + hh y y^T/r^3]
+  // with y = xi + u_j - u_i, hh = 1 + h_i + h_j; A's directions below 1e-10 of its largest
+  // eigenvalue are left alone (a point on one bond moves only along it). Every step uses the
+  // neighbours' state before any point moved, so the result does not depend on the partition.
+  std::vector<double> step(3 * pts.size(), 0.0);
+  for (size_t q = 0; q < pts.size(); ++q) {
+    const PetscInt i     = pts[q];
+    double         ui[3] = {u4[4 * i], u4[4 * i + 1], u4[4 * i + 2]};
+    for (int newton = 0; newton < 8; ++newton) {
+      Eigen::Vector3d Fi = Eigen::Vector3d::Zero();
+      if (body)
+        for (int a = 0; a < 3; ++a) Fi[a] = body[3 * i + a];
+      Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+      op.ForEachBond(i, [&](int32_t b, int32_t) {
+        const double k = (double)op.K(i, b);
+        if (k == 0) return;
+        const int32_t   j  = op.PartnerOf(i, b);
+        const double   *t  = op.Table(op.StencilIndex()[b]);
+        const Eigen::Vector3d y(t[0] + u4[4 * j] - ui[0], t[1] + u4[4 * j + 1] - ui[1], t[2] + u4[4 * j + 2] - ui[2]);
+        const double    r  = y.norm(), hh = 1 + u4[4 * i + 3] + u4[4 * j + 3], cf = k * (t[3] - hh / r);
+        Fi += cf * y;
+        A += cf * Eigen::Matrix3d::Identity() + (k * hh / (r * r * r)) * y * y.transpose();
+      });
+      for (int a = 0; a < 3; ++a)
+        if (load.fixed[3 * i + a]) Fi[a] = 0;
+      if (Fi.lpNorm<Eigen::Infinity>() <= 0.01 * tol) break;
+      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(A);
+      const Eigen::Vector3d ev = es.eigenvalues(), g = es.eigenvectors().transpose() * Fi;
+      Eigen::Vector3d       d  = Eigen::Vector3d::Zero();
+      for (int a = 0; a < 3; ++a)
+        if (ev[a] > 1e-10 * ev.cwiseAbs().maxCoeff()) d += (g[a] / ev[a]) * es.eigenvectors().col(a);
+      for (int a = 0; a < 3; ++a)
+        if (!load.fixed[3 * i + a]) ui[a] += d[a];
+    }
+    for (int a = 0; a < 3; ++a) step[3 * q + a] = ui[a] - u4[4 * i + a];
+  }
+  for (size_t q = 0; q < pts.size(); ++q)
+    for (int a = 0; a < 3; ++a) u4[4 * pts[q] + a] += step[3 * q + a], v_[3 * pts[q] + a] = 0;
+  *moved = cnt;
+  local_points_ += cnt;
+  PetscFunctionReturn(0);
+}
+
 PetscErrorCode AdrSolver::Iterate(BondOperator &op, const MechLoad &load, BondBreaking *breaking, bool rigid, PetscInt64 *n_broken)
 {
   PetscFunctionBeginUser;
@@ -231,6 +293,7 @@ PetscErrorCode AdrSolver::Iterate(BondOperator &op, const MechLoad &load, BondBr
   bool          first      = true;  // no velocity step taken yet
   int           below      = 0;     // successive iterates with r <= tol
   PetscInt      last_break = 0;     // iteration of the last breaking (or tail solve)
+  PetscInt      last_local = 0;     // iteration of the last check for -mech_adr_local
   const bool    use_tail   = tail_ && breaking && opt_.adr_krylov_tail > 0;
   bool          tail_off   = false; // a tail solve failed: the ADR alone finishes this equilibrium
   // Fused breaking: a check iteration's force sweep itself breaks the over-stretched bonds, so
@@ -292,6 +355,26 @@ PetscErrorCode AdrSolver::Iterate(BondOperator &op, const MechLoad &load, BondBr
       PetscCall(PetscPrintf(comm,
                             "  %" PetscInt_FMT " ADR residual norm %14.12e, damping %g, pairs broken %" PetscInt64_FMT ", points above rtol %" PetscInt64_FMT ", above 100 rtol %" PetscInt64_FMT "\n",
                             it, r, c, *n_broken, cnt[0], cnt[1]));
+    }
+    if (opt_.adr_local > 0 && !first && r > tol && r <= 100 * tol && it - last_local >= 100) {
+      // A few points left above the tolerance while the rest has converged (a point left with a
+      // nearly singular restoring stiffness relaxes far slower than the global damping sees):
+      // each solves its own equilibrium with its neighbours held, then the relaxation goes on.
+      last_local = it;
+      PetscInt64 moved = 0;
+      PetscCall(LocalSolves(op, load, tol, &moved));
+      if (moved) {
+        PetscCall(op.GhostUpdate());
+        if (fused) {
+          PetscCall(breaking->EvaluateBreaking(op, body, &n_dir));
+          checked = true;
+        } else {
+          PetscCall(op.Evaluate(body));
+          checked = false;
+        }
+        just_broke = true; // f_prev_ is not the force before this f: keep c for one iteration
+        continue;
+      }
     }
     if (use_tail && !tail_off && r > tol && r <= btol && it - last_break >= (PetscInt)opt_.adr_krylov_tail) {
       // The cascade has stopped: solve the rest with the Krylov solver of the current bonds, then

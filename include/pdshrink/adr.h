@@ -36,9 +36,14 @@ public:
   /// Points whose fictitious mass (1 + 2 beta) SF/2 lambda_max(D_i) is above the spec's (all ranks;
   /// 0 unless -mech_adr_stiffness_damping > 0 or -mech_adr_mass bound).
   PetscInt64 NumRaisedMass() const { return n_raised_; }
+  /// Point solves of -mech_adr_local so far (all ranks).
+  PetscInt64 NumLocalSolves() const { return local_points_; }
 
 private:
   PetscErrorCode Iterate(BondOperator &op, const MechLoad &load, BondBreaking *breaking, bool rigid, PetscInt64 *n_broken);
+  /// -mech_adr_local: the local Newton solves of the points above tol when there are at most
+  /// adr_local of them (all ranks); *moved = their count (0: none solved). Collective.
+  PetscErrorCode LocalSolves(BondOperator &op, const MechLoad &load, double tol, PetscInt64 *moved);
   PetscErrorCode ProjectRigid(const BondOperator &op, double *v) const;
   PetscErrorCode Allreduce(MPI_Comm comm, double *red) const;
 
@@ -48,7 +53,8 @@ private:
   std::vector<uint8_t> fmask_, amask_;                         // lane masks of free dofs and active points (AdrLaneMasks)
   double               xbar_[3] = {0, 0, 0}, jinv_[9] = {0};
   PetscInt64           n_active_ = 0;
-  PetscInt64           n_raised_ = 0; // points whose lambda the stiffness damping raised (all ranks)
+  PetscInt64           n_raised_ = 0;
+  PetscInt64           local_points_ = 0; // point solves of -mech_adr_local so far (all ranks) // points whose lambda the stiffness damping raised (all ranks)
 };
 
 } // namespace pdshrink

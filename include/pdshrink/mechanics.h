@@ -79,6 +79,8 @@ public:
   }
   /// Points whose ADR fictitious mass -mech_adr_stiffness_damping raised (all ranks). Not collective.
   PetscInt64 NumRaisedMass() const { return adr_.NumRaisedMass(); }
+  /// Point solves of the ADR's -mech_adr_local so far (all ranks). Not collective.
+  PetscInt64 NumLocalSolves() const { return adr_.NumLocalSolves(); }
   /// The solver of Relax and RelaxAndBreak (nullptr: adaptive dynamic relaxation, the default).
   /// It must outlive its use here; its interrupt test is set by SetInterrupt. Not collective.
   void SetEquilibriumSolver(EquilibriumSolver *solver) { solver_ = solver ? solver : &adr_; }
