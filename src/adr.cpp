@@ -43,6 +43,15 @@ bool Invert3(const double a[9], double inv[9])
   return true;
 }
 
+/// Largest free force component of point i (dofs with fixed == 0).
+double FreePointForce(const std::vector<double> &f, const std::vector<uint8_t> &fixed, PetscInt i)
+{
+  double m = 0;
+  for (int a = 0; a < 3; ++a)
+    if (!fixed[3 * i + a]) m = std::max(m, std::fabs(f[3 * i + a]));
+  return m;
+}
+
 } // namespace
 
 PetscErrorCode AdrSolver::Setup(const BondOperator &op, const MechOptions &opt)
@@ -224,11 +233,7 @@ PetscErrorCode AdrSolver::LocalSolves(BondOperator &op, const MechLoad &load, do
   // The points with a free force component above the tolerance: at most -mech_adr_local of them.
   std::vector<PetscInt> pts;
   for (PetscInt i = 0; i < n; ++i)
-    for (int a = 0; a < 3; ++a)
-      if (!load.fixed[3 * i + a] && std::fabs(f[3 * i + a]) > tol) {
-        pts.push_back(i);
-        break;
-      }
+    if (FreePointForce(f, load.fixed, i) > tol) pts.push_back(i);
   PetscInt64 cnt = (PetscInt64)pts.size();
   PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, &cnt, 1, MPI_INT64_T, MPI_SUM, op.Comm()));
   *moved = 0;
@@ -346,9 +351,7 @@ PetscErrorCode AdrSolver::Iterate(BondOperator &op, const MechLoad &load, BondBr
       // 100 rtol x load (how local the remaining relaxation is).
       PetscInt64 cnt[2] = {0, 0};
       for (PetscInt i = 0; i < n; ++i) {
-        double m = 0;
-        for (int a = 0; a < 3; ++a)
-          if (!load.fixed[3 * i + a]) m = std::max(m, std::fabs(f[3 * i + a]));
+        const double m = FreePointForce(f, load.fixed, i);
         cnt[0] += m > tol, cnt[1] += m > 100 * tol;
       }
       PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, cnt, 2, MPI_INT64_T, MPI_SUM, comm));

@@ -38,6 +38,7 @@
 
 #include "pdshrink/log.h"
 #include "pdshrink/reference/consolidation_bar.h"
+#include "pdshrink/reference/free_shrinkage.h"
 #include "pdshrink/reference/lame.h"
 #include "pdshrink/reference/notched_study.h"
 #include "pdshrink/reference/radial_drying.h"
@@ -67,10 +68,13 @@ struct Row {
   PetscInt64  points = 0, applications = 0, iterations = 0;
 };
 
-struct MechSetting {
-  const char                        *label;
-  std::function<void(MechOptions *)> apply;
+/// A labelled change of the options O (MechOptions, FlowOptions) from their defaults.
+template <class O> struct Setting {
+  const char                *label;
+  std::function<void(O *)>   apply;
 };
+using MechSetting = Setting<MechOptions>;
+using FlowSetting = Setting<FlowOptions>;
 
 const std::vector<MechSetting> &MechSettings()
 {
@@ -108,22 +112,8 @@ PetscErrorCode RunShrink(MPI_Comm comm, double dx, const MechOptions &opt, Row *
   PetscCall(mech.Relax());
   PetscCallMPI(MPI_Barrier(comm));
   row->wall = MPI_Wtime() - t0;
-  double loc[4] = {0, 0, 0, 0}, glob[4];
-  for (PetscInt i = 0; i < d.n_owned; ++i) {
-    for (int a = 0; a < 3; ++a) loc[a] += d.x[3 * i + a];
-    loc[3] += 1;
-  }
-  PetscCallMPI(MPI_Allreduce(loc, glob, 4, MPI_DOUBLE, MPI_SUM, comm));
-  double em[2] = {0, 0}, gm[2];
-  for (PetscInt i = 0; i < d.n_owned; ++i)
-    for (int a = 0; a < 3; ++a) {
-      const double ue = s_star * (d.x[3 * i + a] - glob[a] / glob[3]);
-      em[0]           = std::max(em[0], std::fabs(mech.State()[4 * i + a] - ue));
-      em[1]           = std::max(em[1], std::fabs(ue));
-    }
-  PetscCallMPI(MPI_Allreduce(em, gm, 2, MPI_DOUBLE, MPI_MAX, comm));
-  row->error        = gm[0] / gm[1];
-  row->points       = (PetscInt64)glob[3];
+  PetscCall(reference::ContractionError(d, mech, s_star, &row->error));
+  row->points       = (PetscInt64)d.n_specimen_points;
   row->applications = mech.OperatorApplications();
   row->iterations   = mech.Iterations();
   PetscFunctionReturn(0);
@@ -142,11 +132,6 @@ PetscErrorCode RunLame(MPI_Comm comm, double dx, const MechOptions &opt, Row *ro
   row->iterations   = f.its;
   PetscFunctionReturn(0);
 }
-
-struct FlowSetting {
-  const char                        *label;
-  std::function<void(FlowOptions *)> apply;
-};
 
 const std::vector<FlowSetting> &FlowSettings()
 {
@@ -190,10 +175,9 @@ PetscErrorCode RunNotched(MPI_Comm comm, double dx, const MechOptions &opt, notc
 
 /// The coupled consolidation bar (consolidation_bar.h) to T_v = 0.1 (70 % consolidated): the flow
 /// alone with C_eff (the uncoupled equivalent), then the two-way coupling at -time_mech_dsp f |Pb|.
-struct CouplingSetting {
-  const char                        *label;
-  double                             dsp_over_Pb; // 0: the flow-only equivalent
-  std::function<void(MechOptions *)> apply;
+struct CouplingSetting : MechSetting {
+  double dsp_over_Pb; // 0: the flow-only equivalent
+  CouplingSetting(const char *l, double f, std::function<void(MechOptions *)> a) : MechSetting{l, std::move(a)}, dsp_over_Pb(f) {}
 };
 
 const std::vector<CouplingSetting> &CouplingSettings()
@@ -279,6 +263,13 @@ int main(int argc, char **argv)
   PetscCheck(good, comm, PETSC_ERR_USER_INPUT, "bench_verify_grid: lattice spacings must be > 0 and -bench_flow_time > 0");
 
   std::vector<Row> rows;
+  auto             emit = [&](const Row &r) -> PetscErrorCode { // print the run, then rewrite the CSV with it
+    PetscFunctionBeginUser;
+    PetscCall(Report(comm, r));
+    rows.push_back(r);
+    PetscCall(WriteCsv(comm, csv, rows));
+    PetscFunctionReturn(0);
+  };
   for (PetscInt q = 0; q < nprob; ++q) {
     const Problem p = (Problem)probs[q];
     if (p == PROB_SHRINK || p == PROB_LAME) {
@@ -291,9 +282,7 @@ int main(int argc, char **argv)
           Row r;
           r.problem = Problems[p], r.setting = s.label, r.dx = dxs[k];
           PetscCall(p == PROB_SHRINK ? RunShrink(comm, dxs[k], opt, &r) : RunLame(comm, dxs[k], opt, &r));
-          PetscCall(Report(comm, r));
-          rows.push_back(r);
-          PetscCall(WriteCsv(comm, csv, rows));
+          PetscCall(emit(r));
         }
     } else if (p == PROB_CONSOLIDATION) {
       // error: the water loss against Terzaghi's series; error2: against the flow alone with C_eff
@@ -301,27 +290,31 @@ int main(int argc, char **argv)
       namespace cb = reference::consolidation_bar;
       Materials    mat;
       const double t    = 0.1 * cb::kL * cb::kL / cb::Diffusivity(mat);
+      const double Pb   = KelvinPressure(cb::kRh, FlowOptions().temperature);
       double       loss_flow = 0, loss_ref = 0, centre_ref = 0;
       for (const CouplingSetting &s : CouplingSettings()) {
         MechOptions mo;
         s.apply(&mo);
         cb::BarRun run;
-        const double Pb = KelvinPressure(cb::kRh, FlowOptions().temperature);
-        if (s.dsp_over_Pb == 0) PetscCall(cb::RunBar(comm, 1.0, COUPLING_FLOW_ONLY, cb::StorageEff(mat), t, mo, &run));
-        else PetscCall(cb::RunBar(comm, s.dsp_over_Pb * std::fabs(Pb), COUPLING_TWO_WAY, 0, t, mo, &run));
-        if (s.dsp_over_Pb == 0) loss_flow = run.loss, cb::Terzaghi(mat, run.Pb, t, &loss_ref, &centre_ref);
+        if (s.dsp_over_Pb == 0) { // the first setting: the references of the others
+          PetscCall(cb::RunBar(comm, 1.0, COUPLING_FLOW_ONLY, cb::StorageEff(mat), t, mo, &run));
+          loss_flow = run.loss;
+          cb::Terzaghi(mat, run.Pb, t, &loss_ref, &centre_ref);
+        } else PetscCall(cb::RunBar(comm, s.dsp_over_Pb * std::fabs(Pb), COUPLING_TWO_WAY, 0, t, mo, &run));
         Row r;
         r.problem = "consolidation", r.setting = s.label, r.dx = cb::kDx;
         r.wall = run.wall, r.points = (PetscInt64)std::llround(cb::kW * cb::kW * cb::kL / std::pow(cb::kDx, 3)), r.applications = run.applications, r.iterations = run.applications;
         r.error  = std::fabs(run.loss / loss_ref - 1);
         r.error2 = run.loss / loss_flow - 1;
-        PetscCall(Report(comm, r));
-        rows.push_back(r);
-        PetscCall(WriteCsv(comm, csv, rows));
+        PetscCall(emit(r));
       }
     } else if (p == PROB_NOTCHED) {
       // error: the peak against the same lattice's passes at rtol 1e-8 (the first setting); error2:
       // against LEFM (Tada's SENT factor, plane strain), which the PD approaches only as dx -> 0.
+      notched::Study     st0;
+      const PasteParams &pp   = st0.mat.paste;
+      const double       sig  = std::sqrt(pp.E / (1 - pp.nu * pp.nu) * pp.G0) / (std::sqrt(M_PI * st0.a) * notched::TadaSENT(st0.a / st0.w));
+      const double       P_lefm = sig * st0.w * st0.w; // LEFM breaking load of the bar (Tada, plane strain) [N]
       for (PetscInt k = 0; k < n_ndx; ++k) {
         double peak_ref = 0;
         for (const MechSetting &s : NotchedSettings()) {
@@ -330,17 +323,12 @@ int main(int argc, char **argv)
           notched::Result res;
           PetscCall(RunNotched(comm, notched_dx[k], opt, &res));
           if (peak_ref == 0) peak_ref = res.peak;
-          notched::Study     st;
-          const PasteParams &pp  = st.mat.paste;
-          const double       sig = std::sqrt(pp.E / (1 - pp.nu * pp.nu) * pp.G0) / (std::sqrt(M_PI * st.a) * notched::TadaSENT(st.a / st.w));
-          Row                r;
+          Row r;
           r.problem = "notched", r.setting = s.label, r.dx = notched_dx[k], r.reference = "lattice";
           r.wall = res.seconds_peak, r.points = res.points, r.applications = res.sweeps, r.iterations = res.steps;
           r.error  = std::fabs(res.peak / peak_ref - 1);
-          r.error2 = res.peak / (sig * st.w * st.w) - 1; // signed
-          PetscCall(Report(comm, r));
-          rows.push_back(r);
-          PetscCall(WriteCsv(comm, csv, rows));
+          r.error2 = res.peak / P_lefm - 1; // signed
+          PetscCall(emit(r));
         }
       }
     } else {
@@ -368,9 +356,7 @@ int main(int argc, char **argv)
           r.applications = fo.scheme == FLOW_EXPLICIT ? run.steps : run.nits + run.lits;
           r.error2       = run.loss[0] / ref[0] - 1; // signed: the time and the space errors can cancel
           r.error        = std::fabs(r.error2);
-          PetscCall(Report(comm, r));
-          rows.push_back(r);
-          PetscCall(WriteCsv(comm, csv, rows));
+          PetscCall(emit(r));
         }
     }
   }

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include "mech_test_util.h"
+#include "pdshrink/reference/free_shrinkage.h"
 #include "pdshrink/materials.h"
 
 using namespace pdshrink;
@@ -105,22 +106,7 @@ PetscErrorCode SolveFromZero(MPI_Comm comm, const Case &c, double rtol, AdrResul
   res->iterations = mech.Iterations();
   res->raised     = mech.NumRaisedMass();
   // Exact field about the centroid of the mechanical points (rigid modes removed).
-  double loc[4] = {0, 0, 0, 0}, glob[4];
-  for (PetscInt i = 0; i < d.n_owned; ++i)
-    if (d.phase[i] != PHASE_SHELL) {
-      for (int a = 0; a < 3; ++a) loc[a] += d.x[3 * i + a];
-      loc[3] += 1;
-    }
-  PetscCallMPI(MPI_Allreduce(loc, glob, 4, MPI_DOUBLE, MPI_SUM, comm));
-  double e = 0, m = 0;
-  for (PetscInt i = 0; i < d.n_owned; ++i)
-    if (d.phase[i] != PHASE_SHELL)
-      for (int a = 0; a < 3; ++a) {
-        const double ue = kStar * (d.x[3 * i + a] - glob[a] / glob[3]);
-        e               = std::max(e, std::fabs(mech.State()[4 * i + a] - ue));
-        m               = std::max(m, std::fabs(ue));
-      }
-  res->err                    = mechtest::GlobalMax(comm, e) / mechtest::GlobalMax(comm, m);
+  PetscCall(reference::ContractionError(d, mech, kStar, &res->err));
   const std::vector<double> u = mechtest::OwnedDisplacement(d, mech);
   PetscCall(mechtest::GatherNatural(d, u.data(), 3, &res->u_natural));
   PetscFunctionReturn(0);

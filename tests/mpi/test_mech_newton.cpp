@@ -12,6 +12,7 @@
 #include <gtest/gtest.h>
 
 #include "mech_test_util.h"
+#include "pdshrink/reference/free_shrinkage.h"
 #include "pdshrink/materials.h"
 
 using namespace pdshrink;
@@ -125,21 +126,8 @@ TEST(MechNewton, FreeShrinkageReachesExactField)
       ASSERT_EQ(mech.SetFreeStretch(kStar), 0);
       ASSERT_EQ(mech.Relax(), 0);
       EXPECT_EQ(mech.Reason(), MECH_CONVERGED_RTOL);
-      double loc[4] = {0, 0, 0, 0}, glob[4];
-      for (PetscInt i = 0; i < d.n_owned; ++i)
-        if (d.phase[i] != PHASE_SHELL) {
-          for (int a = 0; a < 3; ++a) loc[a] += d.x[3 * i + a];
-          loc[3] += 1;
-        }
-      MPI_Allreduce(loc, glob, 4, MPI_DOUBLE, MPI_SUM, d.comm);
-      double e = 0, m = 0;
-      for (PetscInt i = 0; i < d.n_owned; ++i)
-        if (d.phase[i] != PHASE_SHELL)
-          for (int a = 0; a < 3; ++a) {
-            const double ue = kStar * (d.x[3 * i + a] - glob[a] / glob[3]);
-            e = std::max(e, std::fabs(mech.State()[4 * i + a] - ue)), m = std::max(m, std::fabs(ue));
-          }
-      const double err = mechtest::GlobalMax(d.comm, e) / mechtest::GlobalMax(d.comm, m);
+      double err;
+      ASSERT_EQ(reference::ContractionError(d, mech, kStar, &err), 0);
       PetscPrintf(PETSC_COMM_WORLD, "  [%s, %s] Krylov iterations %d, products %lld, max |u - u_exact|/max |u_exact| = %.3e\n", pm == MECH_PMAT_NONE ? "jacobi" : "gamg",
                   two_phase ? "paste + aggregate" : "paste + shell", (int)mech.Iterations(), (long long)mech.Newton().MatVecs(), err);
       // The residual test is a max norm of the force at rtol x load; the displacement error of
