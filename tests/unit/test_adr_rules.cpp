@@ -242,7 +242,7 @@ TEST(AdrRules, StiffnessDampingBoundOnTheBulkStencil)
   // -mech_adr_mass bound at beta 0: lambda = SF/2 lambda_max(D) = 2/3 of the spec's in the bulk, so
   // the radius is 3/2 of the spec's (2.79), inside the bound 4/SF = 3.64 and the stability limit 4.
   const double lambda_bound = 0.5 * sf * lmaxD;
-  EXPECT_NEAR(lambda_bound / lambda, 2.0 / 3.0, 1e-12);
+  EXPECT_NEAR(lambda_bound / lambda, 2.0 / 3.0, 1e-12); // exact in exact arithmetic (lambda_max(D) = sum/3); 1e-12: the round-off of the stencil sums
   const double rho_bound = rho * lambda / lambda_bound;
   printf("  bulk stencil, -mech_adr_mass bound: rho(Lambda^-1 K) = %.4f, bound 4/SF = %.4f\n", rho_bound, 4 / sf);
   EXPECT_LE(rho_bound, 4 / sf);
