@@ -251,6 +251,8 @@ PetscErrorCode AdrSolver::LocalSolves(BondOperator &op, const MechLoad &load, do
       if (body)
         for (int a = 0; a < 3; ++a) Fi[a] = body[3 * i + a];
       Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+      // The bond force as BondForceFactor (kernels_bond.h) but with hh summed as 1 + h_i + h_j:
+      // the runs of results/bench_paper_local were made with this rounding.
       op.ForEachBond(i, [&](int32_t b, int32_t) {
         const double k = (double)op.K(i, b);
         if (k == 0) return;
@@ -266,9 +268,10 @@ PetscErrorCode AdrSolver::LocalSolves(BondOperator &op, const MechLoad &load, do
       if (Fi.lpNorm<Eigen::Infinity>() <= 0.01 * tol) break;
       const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(A);
       const Eigen::Vector3d ev = es.eigenvalues(), g = es.eigenvectors().transpose() * Fi;
+      const double          floor = 1e-10 * ev.cwiseAbs().maxCoeff();
       Eigen::Vector3d       d  = Eigen::Vector3d::Zero();
       for (int a = 0; a < 3; ++a)
-        if (ev[a] > 1e-10 * ev.cwiseAbs().maxCoeff()) d += (g[a] / ev[a]) * es.eigenvectors().col(a);
+        if (ev[a] > floor) d += (g[a] / ev[a]) * es.eigenvectors().col(a);
       for (int a = 0; a < 3; ++a)
         if (!load.fixed[3 * i + a]) ui[a] += d[a];
     }

@@ -53,8 +53,8 @@ private:
   std::vector<uint8_t> fmask_, amask_;                         // lane masks of free dofs and active points (AdrLaneMasks)
   double               xbar_[3] = {0, 0, 0}, jinv_[9] = {0};
   PetscInt64           n_active_ = 0;
-  PetscInt64           n_raised_ = 0;
-  PetscInt64           local_points_ = 0; // point solves of -mech_adr_local so far (all ranks) // points whose lambda the stiffness damping raised (all ranks)
+  PetscInt64           n_raised_     = 0; // points whose lambda the stiffness damping or the bound raised (all ranks)
+  PetscInt64           local_points_ = 0; // point solves of -mech_adr_local so far (all ranks)
 };
 
 } // namespace pdshrink

@@ -30,7 +30,6 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <vector>
 
 #include "pdshrink/reference/consolidation_bar.h"
 
