@@ -7,10 +7,12 @@ tools/speed_error.py reads them), and optionally wall_s (the summed wall time of
 the log's "Run:" line). Memory from the log's closing "Memory: peak X MB summed over N ranks ...,
 B bytes per lattice point" line (the largest over the attempts of a continued run).
 
-    /usr/bin/python3 tools/bench_paper_table.py [--ref REF_DIR] [-o bench_paper.md] RUN_DIR...
+    /usr/bin/python3 tools/bench_paper_table.py [--ref REF_DIR] [--label RUN_DIR=TEXT]... [-o bench_paper.md] RUN_DIR...
 
-With --ref, REF_DIR/<shape> is the reference of RUN_DIR <shape>. Exit 1 on a run without a crack
-CSV or log; a run still going is listed with what it has.
+With --ref, REF_DIR/<shape> is the reference of RUN_DIR <shape>, and the last column is the largest
+absolute deviation over the measures and times both runs have. --label names a row (default: its
+shape; the reference is still found by the folder's name). Exit 1 on a run without a crack CSV or
+log; a run still going is listed with what it has.
 """
 import argparse
 import os
@@ -43,9 +45,16 @@ def minutes(s):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--ref", help="folder of the reference runs, one per shape")
+    ap.add_argument("--label", action="append", default=[], metavar="RUN_DIR=TEXT", help="the row's name for a run folder (default its shape)")
     ap.add_argument("-o", default="bench_paper.md", help="output file (default bench_paper.md)")
     ap.add_argument("runs", nargs="+", help="run folders, named by their shape")
     a = ap.parse_args(argv)
+    labels = {}
+    for item in a.label:
+        d, sep, text = item.partition("=")
+        if not sep or not text:
+            ap.error("--label needs RUN_DIR=TEXT, got '%s'" % item)
+        labels[os.path.normpath(d)] = text
     times = None
     rows = []
     for d in a.runs:
@@ -56,11 +65,13 @@ def main(argv=None):
             rd = os.path.join(a.ref, shape)
             ref = read_run(rd) if os.path.isdir(rd) else None
         times = sorted(set(times or []) | set(cr))
-        rows.append((shape, cr, sweeps, wall(d, log_wall), memory(d), ref))
-    head = "| shape | wall | applications | peak memory in all | B per point | " + " | ".join("length / volume / width at %g s" % t for t in times) + " |"
-    out = ["Runs: " + ", ".join(a.runs) + (" against the references in %s" % a.ref if a.ref else ""), "", head, "|" + "---|" * (5 + len(times))]
+        rows.append((labels.get(os.path.normpath(d), shape), cr, sweeps, wall(d, log_wall), memory(d), ref))
+    any_ref = any(r[5] for r in rows)
+    head = "| shape | wall | applications | peak memory in all | B per point | " + " | ".join("length / volume / width at %g s" % t for t in times) + (" | largest |" if any_ref else " |")
+    out = ["Runs: " + ", ".join(a.runs) + (" against the references in %s" % a.ref if a.ref else ""), "", head, "|" + "---|" * (5 + len(times) + any_ref)]
     for shape, cr, sweeps, w, mem, ref in rows:
         cells = [shape, minutes(w), "%d" % sweeps]
+        largest = None
         cells += ["%.1f MB (%d ranks)" % (mem[0], mem[1]), "%d" % mem[2]] if mem else ["–", "–"]
         if ref:
             cells[2] += " (%.3f of the reference's %d)" % (sweeps / ref[1], ref[1])
@@ -73,8 +84,12 @@ def main(argv=None):
             text = "%.0f mm / %.3f mm³ / %.2f μm" % (vals[0], vals[1], 1e3 * vals[2])
             rr = ref[0].get(t) if ref else None
             if rr:
-                text += " (" + " / ".join("%+.1f %%" % (100 * (v / float(rr[m]) - 1)) for v, (m, _) in zip(vals, MEASURES)) + ")"
+                dev = [100 * (v / float(rr[m]) - 1) for v, (m, _) in zip(vals, MEASURES)]
+                text += " (" + " / ".join("%+.1f %%" % x for x in dev) + ")"
+                largest = max([abs(x) for x in dev] + ([largest] if largest is not None else []))
             cells.append(text)
+        if any_ref:
+            cells.append("–" if largest is None else "%.1f %%" % largest)
         out.append("| " + " | ".join(cells) + " |")
     with open(a.o, "w") as f:
         f.write("\n".join(out) + "\n")

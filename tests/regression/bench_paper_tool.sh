@@ -22,8 +22,15 @@ printf 't 18000 s (100.0 %%)  force sweeps 50000  wall 9.0 s\nRun: 3000.0 s wall
 echo 754.5 > "$WORK/run/cube/wall_s"
 "$PY" "$SRC/tools/bench_paper_table.py" --ref "$WORK/ref" -o "$WORK/t.md" "$WORK/run/cube" > "$WORK/out.txt"
 row=$(grep '^| cube |' "$WORK/t.md")
-expect='| cube | 12 min 35 s | 20000 (0.400 of the reference'"'"'s 50000) | 1000.0 MB (2 ranks) | 5320 | 2060 mm / 1.960 mm³ / 4.00 μm (+3.0 % / -2.0 % / +0.0 %) | 5150 mm / 3.920 mm³ / 4.00 μm (+3.0 % / -2.0 % / +0.0 %) |'
+# The last column: the largest |deviation|, the length's 3.0 %.
+expect='| cube | 12 min 35 s | 20000 (0.400 of the reference'"'"'s 50000) | 1000.0 MB (2 ranks) | 5320 | 2060 mm / 1.960 mm³ / 4.00 μm (+3.0 % / -2.0 % / +0.0 %) | 5150 mm / 3.920 mm³ / 4.00 μm (+3.0 % / -2.0 % / +0.0 %) | 3.0 % |'
 [[ "$row" == "$expect" ]] || { echo "FAIL: got '$row'"; echo "expected    '$expect'"; exit 1; }
+# --label names the row; the reference is still the folder's shape.
+"$PY" "$SRC/tools/bench_paper_table.py" --ref "$WORK/ref" --label "$WORK/run/cube=cube, variant" -o "$WORK/t2.md" "$WORK/run/cube" > "$WORK/out.txt"
+row2=$(grep '^| cube, variant |' "$WORK/t2.md")
+[[ "$row2" == "${expect/| cube |/| cube, variant |}" ]] || { echo "FAIL: labelled row '$row2'"; exit 1; }
+if "$PY" "$SRC/tools/bench_paper_table.py" --label nolabel -o "$WORK/t3.md" "$WORK/run/cube" > "$WORK/err.txt" 2>&1; then echo "FAIL: --label without = accepted"; exit 1; fi
+grep -q "needs RUN_DIR=TEXT" "$WORK/err.txt" || { echo "FAIL: --label error:"; cat "$WORK/err.txt"; exit 1; }
 one_error() { # expected text, command...
   local want=$1; shift
   if "$@" > "$WORK/err.txt" 2>&1; then echo "FAIL: accepted: $*"; exit 1; fi
