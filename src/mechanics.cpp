@@ -42,7 +42,7 @@ PetscErrorCode MechProcessOptions(MPI_Comm comm, MechOptions *o)
   PetscCall(PetscOptionsInt("-max_it", "ADR iterations per relaxation [-], >= 1", "", o->max_it, &o->max_it, nullptr));
   // Default 1.1 (docs/model.md §3.6): the Gershgorin bound of a bulk point is 1.02.
   PetscCall(PetscOptionsReal("-sf", "Fictitious-mass safety factor SF in lambda = SF/4 sum c g beta V/|xi| [-], [1.02, 100]", "", o->sf, &o->sf, nullptr));
-  PetscCall(PetscOptionsBool("-monitor", "Print the ADR residual norm (max norm) [N/mm^3] and damping [-]", "", o->monitor, &o->monitor, nullptr));
+  PetscCall(PetscOptionsBool("-monitor", "Print the ADR residual norm (max norm) [N/mm^3] and damping [-], the points above the tolerance, and where the two largest forces are once at most 8 points are above it", "", o->monitor, &o->monitor, nullptr));
   PetscCall(PetscOptionsInt("-monitor_interval", "Print every n-th ADR iteration [-], >= 1", "", o->monitor_every, &o->monitor_every, nullptr));
   PetscCall(PetscOptionsBool("-converged_reason", "Print why each relaxation stopped", "", o->converged_reason, &o->converged_reason, nullptr));
   PetscCall(PetscOptionsBool("-error_if_not_converged", "Stop with an error when max_it is reached", "", o->error_if_not_converged, &o->error_if_not_converged, nullptr));
