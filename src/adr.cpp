@@ -223,9 +223,10 @@ PetscErrorCode AdrSolver::Equilibrate(BondOperator &op, const MechLoad &load, Bo
   PetscFunctionReturn(0);
 }
 
-PetscErrorCode AdrSolver::MonitorWorstPoints(BondOperator &op, const MechLoad &load, MPI_Comm comm) const
+PetscErrorCode AdrSolver::MonitorWorstPoints(const BondOperator &op, const MechLoad &load) const
 {
   PetscFunctionBeginUser;
+  const MPI_Comm comm = op.Comm();
   // The two points of largest free force on each rank: {force, x, y, z, intact bonds, bonds}.
   const PetscInt n = op.NumOwned();
   const auto    &f = op.Force();
@@ -235,7 +236,7 @@ PetscErrorCode AdrSolver::MonitorWorstPoints(BondOperator &op, const MechLoad &l
     const double m = FreePointForce(f, load.fixed, i);
     if (m <= top[1][0]) continue;
     double row[6] = {m, X[3 * i], X[3 * i + 1], X[3 * i + 2], 0, 0};
-    op.ForEachBond(i, [&](int32_t b, int32_t) { row[4] += op.K(i, b) != 0, row[5] += 1; });
+    op.ForEachBond(i, [&](int32_t b, int32_t) { row[4] += !op.Broken(i, b), row[5] += 1; });
     if (m > top[0][0]) std::copy(top[0], top[0] + 6, top[1]), std::copy(row, row + 6, top[0]);
     else std::copy(row, row + 6, top[1]);
   }
@@ -250,10 +251,8 @@ PetscErrorCode AdrSolver::MonitorWorstPoints(BondOperator &op, const MechLoad &l
   for (size_t q = 0; q < rows.size() && q < 2; ++q)
     PetscCall(PetscPrintf(comm, "    worst point %zu: force %g N/mm^3 at (%.4f, %.4f, %.4f) mm, %.0f of %.0f bonds intact\n", q + 1, rows[q][0], rows[q][1], rows[q][2], rows[q][3], rows[q][4],
                           rows[q][5]));
-  if (rows.size() >= 2) {
-    const double d = std::sqrt((rows[0][1] - rows[1][1]) * (rows[0][1] - rows[1][1]) + (rows[0][2] - rows[1][2]) * (rows[0][2] - rows[1][2]) + (rows[0][3] - rows[1][3]) * (rows[0][3] - rows[1][3]));
-    PetscCall(PetscPrintf(comm, "    their distance %.4f mm\n", d));
-  }
+  if (rows.size() >= 2)
+    PetscCall(PetscPrintf(comm, "    their distance %.4f mm\n", (Eigen::Map<const Eigen::Vector3d>(rows[0] + 1) - Eigen::Map<const Eigen::Vector3d>(rows[1] + 1)).norm()));
   PetscFunctionReturn(0);
 }
 
@@ -395,7 +394,7 @@ PetscErrorCode AdrSolver::Iterate(BondOperator &op, const MechLoad &load, BondBr
       PetscCall(PetscPrintf(comm,
                             "  %" PetscInt_FMT " ADR residual norm %14.12e, damping %g, pairs broken %" PetscInt64_FMT ", points above rtol %" PetscInt64_FMT ", above 100 rtol %" PetscInt64_FMT "\n",
                             it, r, c, *n_broken, cnt[0], cnt[1]));
-      if (cnt[0] > 0 && cnt[0] <= 8) PetscCall(MonitorWorstPoints(op, load, comm));
+      if (cnt[0] > 0 && cnt[0] <= 8) PetscCall(MonitorWorstPoints(op, load));
     }
     if (opt_.adr_local > 0 && !first && r > tol && r <= 100 * tol && it - last_local >= 100) {
       // A few points left above the tolerance while the rest has converged (a point left with a

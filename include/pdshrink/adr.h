@@ -43,7 +43,7 @@ private:
   PetscErrorCode Iterate(BondOperator &op, const MechLoad &load, BondBreaking *breaking, bool rigid, PetscInt64 *n_broken);
   /// -mech_monitor, when at most 8 points are above the tolerance: where the two largest free
   /// forces are (position, intact bonds of the row). Collective.
-  PetscErrorCode MonitorWorstPoints(BondOperator &op, const MechLoad &load, MPI_Comm comm) const;
+  PetscErrorCode MonitorWorstPoints(const BondOperator &op, const MechLoad &load) const;
   /// -mech_adr_local: the local Newton solves of the points above tol when there are at most
   /// adr_local of them (all ranks); *moved = their count (0: none solved). Collective.
   PetscErrorCode LocalSolves(BondOperator &op, const MechLoad &load, double tol, PetscInt64 *moved);
