@@ -33,6 +33,7 @@ Flow::~Flow()
   (void)VecDestroy(&x_);
   (void)VecDestroy(&r_);
   (void)MatDestroy(&J_);
+  (void)MatDestroy(&Js_);
   (void)KSPDestroy(&ksp_);
 }
 
@@ -146,6 +147,7 @@ PetscErrorCode Flow::Setup(const Domain &d, const Materials &mat, const FlowOpti
   const bool symmetric = opt.nonlinear == FLOW_PICARD && opt.kr_average != KR_UPWIND;
   if (symmetric) PetscCall(MatSetOption(J_, MAT_SPD, PETSC_TRUE));
   PetscCall(MatCreateVecs(J_, &x_, &r_));
+  if (opt.reproducible && opt.scheme == FLOW_IMPLICIT) PetscCall(SetupReproducible());
   PetscCall(KSPCreate(d.comm, &ksp_));
   PetscCall(KSPSetOptionsPrefix(ksp_, "flow_"));
   PetscCall(KSPSetType(ksp_, symmetric ? KSPCG : KSPGMRES));
@@ -241,7 +243,7 @@ PetscErrorCode Flow::Residual(const std::vector<double> &P, double dt, double *n
 {
   const double   V  = d_->volume;
   PetscScalar   *ra;
-  double         n1 = 0, fl = 0;
+  double         n1[2] = {0, 0}, fl[2] = {0, 0}; // double-double (ddsum.h): the same bits on any rank count
   PetscFunctionBeginUser;
   std::fill(acc_, acc_ + 8, 0.0);
   PetscCall(VecGetArray(r_, &ra));
@@ -269,24 +271,23 @@ PetscErrorCode Flow::Residual(const std::vector<double> &P, double dt, double *n
     const double cpl = alpha_ * Sl_[l] * theta_dot_[r] * V;
     double       Ri  = dW / dt - flux + cpl;
     // Rounding floor of dt R_i: the W difference and the bond sum.
-    fl += kEps * ((std::fabs(Wi) + std::fabs(W_old_[r])) * V + dt * (fabs_sum + std::fabs(cpl)));
+    Add(fl, kEps * ((std::fabs(Wi) + std::fabs(W_old_[r])) * V + dt * (fabs_sum + std::fabs(cpl))));
     if (stab_ref_) { // fixed-stress term; kept apart so the split-free path rounds as before
       const double stab = stab_beta_ * Sl_[l] * Sl_[l] * V * (Pi - (*stab_ref_)[r]) / dt;
       Ri += stab;
-      fl += kEps * dt * std::fabs(stab);
+      Add(fl, kEps * dt * std::fabs(stab));
       Add(acc_ + 6, stab * dt);
     }
     ra[r] = Ri;
-    n1 += std::fabs(Ri);
+    Add(n1, std::fabs(Ri));
     Add(acc_, dW);
     Add(acc_ + 2, cpl * dt);
     Add(acc_ + 4, q * dt);
   }
   PetscCall(VecRestoreArray(r_, &ra));
-  double loc[3] = {n1, fl, 0}, glob[3];
-  double qs[2]  = {acc_[4], acc_[5]};
-  PetscCallMPI(MPI_Allreduce(loc, glob, 2, MPI_DOUBLE, MPI_SUM, d_->comm));
-  PetscCall(ReduceCompensated(d_->comm, qs, 1, &glob[2]));
+  const double loc[6] = {n1[0], n1[1], fl[0], fl[1], acc_[4], acc_[5]};
+  double       glob[3];
+  PetscCall(ReduceCompensated(d_->comm, loc, 3, glob));
   *norm1 = glob[0], *floor = 8 * glob[1], *q_dt = glob[2];
   PetscFunctionReturn(0);
 }
@@ -376,7 +377,7 @@ PetscErrorCode Flow::TryImplicit(double dt, PetscBool *ok, PetscInt *nits, Petsc
       pc_diag_ = diag_; // for a checkpoint
     }
     PetscCall(KSPSetReusePreconditioner(ksp_, rebuild ? PETSC_FALSE : PETSC_TRUE));
-    PetscCall(KSPSetOperators(ksp_, J_, J_));
+    PetscCall(KSPSetOperators(ksp_, Amat(), J_));
     PetscCall(KSPSolve(ksp_, r_, x_));
     if (totals_.steps == 0 && it == 0) PetscCall(MemoryPhase(d_->comm, "first flow solve"));
     PetscCall(PetscLogEventEnd(g_log.flow_solve, 0, 0, 0, 0));

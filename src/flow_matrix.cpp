@@ -34,7 +34,10 @@ PetscErrorCode Flow::CreateMatrix()
   }
   PetscCall(MatCreate(d.comm, &J_));
   PetscCall(MatSetSizes(J_, n_, n_, N_, N_));
+  // -flow_reproducible: the matrix's vectors are VECMPI on one rank too, whose duplicates inherit the
+  // reproducible operations (a VECSEQ duplicate does not).
   PetscCall(MatSetType(J_, MATAIJ));
+  if (opt_.reproducible && opt_.scheme == FLOW_IMPLICIT) PetscCall(MatSetVecType(J_, VECMPI));
   PetscCall(MatSeqAIJSetPreallocation(J_, 0, dnnz.data()));
   PetscCall(MatMPIAIJSetPreallocation(J_, 0, dnnz.data(), 0, onnz.data()));
   PetscCall(MatSetOption(J_, MAT_NEW_NONZERO_ALLOCATION_ERR, PETSC_TRUE));

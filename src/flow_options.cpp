@@ -42,6 +42,10 @@ PetscErrorCode FlowProcessOptions(MPI_Comm comm, FlowOptions *o)
   PetscCall(PetscOptionsBool("-extrapolate", "Initial guess of a step by linear extrapolation of the last two states", "", o->extrapolate, &o->extrapolate, nullptr));
   PetscCall(PetscOptionsInt("-lag_preconditioner", "Rebuild the preconditioner every this many steps, or when dt changed > 2x since [-], [1, 10000]", "", o->pc_lag, &o->pc_lag, nullptr));
   PetscCall(PetscOptionsBool("-monitor", "Print time, dt, iterations and closure of every step", "", o->monitor, &o->monitor, nullptr));
+  PetscCall(PetscOptionsBool("-reproducible",
+                             "Implicit scheme: the Krylov solve in partition-independent bits (matrix-free product summed in each row's bond order, dot products and norms as double-double "
+                             "sums; with a pointwise -flow_pc_type such as the default jacobi), so a run gives the same bits on any rank count",
+                             "", o->reproducible, &o->reproducible, nullptr));
   // van Genuchten retention, paper Eq 19.
   PetscCall(PetscOptionsReal("-vg_eps", "van Genuchten scale eps [1/MPa], > 0", "", o->retention.eps, &o->retention.eps, nullptr));
   PetscCall(PetscOptionsReal("-vg_n", "van Genuchten exponent n [-], (1, 10]", "", o->retention.n, &o->retention.n, nullptr));

@@ -176,7 +176,7 @@ PetscErrorCode Flow::RestorePreconditioner(const FlowHistory &h)
     PetscCall(RestoreMatrixArrays(&aa, &ba));
   }
   PetscCall(KSPSetReusePreconditioner(ksp_, PETSC_FALSE));
-  PetscCall(KSPSetOperators(ksp_, J_, J_));
+  PetscCall(KSPSetOperators(ksp_, Amat(), J_));
   PetscCall(KSPSetUp(ksp_));
   // PCJACOBI takes the diagonal at its first application, not in PCSetUp: apply it once now
   // (r_ and x_ are overwritten before they are used), else it would take the next matrix's.

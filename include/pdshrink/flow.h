@@ -58,6 +58,7 @@ struct FlowOptions {
   PetscBool       extrapolate  = PETSC_TRUE; // initial guess by linear extrapolation in time
   PetscInt        pc_lag       = 20;         // -flow_lag_preconditioner: rebuild the PC every pc_lag steps, or when dt moved > 2x
   PetscBool       monitor      = PETSC_FALSE;
+  PetscBool       reproducible = PETSC_TRUE; // the Krylov solve in partition-independent bits (flow_reproducible.cpp)
   RetentionParams retention; // van Genuchten eps [1/MPa], n, m
 };
 
@@ -188,6 +189,9 @@ public:
   const FlowTotals    &Totals() const { return totals_; }
   PetscInt             NumPasteGlobal() const { return N_; }
 
+  /// y = J x with each row summed in the Domain's bond order (-flow_reproducible). Collective.
+  PetscErrorCode FixedOrderMult(Vec x, Vec y);
+
 private:
   PetscErrorCode UpdateGhosts(std::vector<double> &P);
   void           EvaluateStates(const std::vector<double> &P);
@@ -195,6 +199,7 @@ private:
   PetscErrorCode AssembleJacobian(const std::vector<double> &P, double dt);
   /// Matrix set-up: the AIJ pattern (preallocated exactly, filled with zeros) and the slots. Collective.
   PetscErrorCode CreateMatrix();
+  PetscErrorCode SetupReproducible();
   /// The value arrays of the diagonal and off-diagonal AIJ blocks (off-diagonal null on one rank),
   /// and their release, which marks the matrix changed (collective on more than one rank).
   PetscErrorCode GetMatrixArrays(PetscScalar **a, PetscScalar **b);
@@ -258,7 +263,10 @@ private:
   Vec Pg_ = nullptr;              // ghosted Domain vector for the P exchange
   Vec x_ = nullptr, r_ = nullptr; // flow vectors: update, residual
   Mat J_   = nullptr;
+  Mat Js_  = nullptr; // -flow_reproducible: the fixed-order product of J_ (flow_reproducible.cpp), the Krylov operator
   KSP ksp_ = nullptr;
+  std::vector<double> xl_; // -flow_reproducible: the product's argument per Domain local point
+  Mat                 Amat() const { return Js_ ? Js_ : J_; }
 
   FlowStepStats last_;
   FlowTotals    totals_;
