@@ -1,0 +1,38 @@
+#!/usr/bin/env bash
+# The same run on 1, 2 and 3 ranks gives the same bits (-flow_reproducible, the default): a small
+# two-way coupled scene with cracking (the scene of restart_ranks.sh, breaking on the ADR iterate
+# as by default) to 60 s. The fields P, S, u, damage and theta of the last output are bitwise
+# equal, so are the broken-pair sets and the crack CSV, and the runs report the same force sweeps.
+# Before, the flow's Krylov sums differed at 1e-16 between rank counts and the ADR grew that into
+# another crack path.
+#   ranks_bitwise.sh PDSHRINK MPIEXEC PYTHON SRC WORK
+set -euo pipefail
+PDSHRINK=$1 MPIEXEC=$2 PYTHON=$3 SRC=$4 WORK=$5
+rm -rf "$WORK" && mkdir -p "$WORK"
+S=(-geom_diameter 3 -geom_height 3 -geom_dx 0.3 -meso_diameter 1 -meso_fraction 0.2 -meso_max_time 10
+   -paste_gamma_factor 3 -time_progress_interval 0 -time_checkpoint_interval 0 -time_outputs 10,60)
+for np in 1 2 3; do
+  "$MPIEXEC" --oversubscribe -n $np "$PDSHRINK" "${S[@]}" -out_dir "$WORK/np$np" > "$WORK/np$np.log" 2>&1
+done
+bad=0
+for np in 2 3; do
+  "$PYTHON" "$SRC/tests/regression/compare_final.py" "$WORK/np1/pdshrink.h5" "$WORK/np$np/pdshrink.h5" --bitwise || bad=1
+  if cmp -s "$WORK/np1/pdshrink_cracks.csv" "$WORK/np$np/pdshrink_cracks.csv"; then echo "crack CSV on $np ranks: the same bytes as on 1 rank"
+  else echo "crack CSV on $np ranks DIFFERS from 1 rank's"; diff "$WORK/np1/pdshrink_cracks.csv" "$WORK/np$np/pdshrink_cracks.csv" || true; bad=1; fi
+done
+sweeps() { grep -o "force sweeps [0-9]*" "$1" | tail -1; }
+s1=$(sweeps "$WORK/np1.log")
+for np in 2 3; do
+  sn=$(sweeps "$WORK/np$np.log")
+  echo "$np ranks: $sn (1 rank: $s1)"
+  [[ -n "$s1" && "$sn" == "$s1" ]] || bad=1
+done
+# The breaking must have happened, or the check says little.
+"$PYTHON" - "$WORK/np1/pdshrink_cracks.csv" <<'PY' || bad=1
+import csv, sys
+rows = list(csv.DictReader(open(sys.argv[1])))
+L = float(rows[-1]["length_mm"])
+print("crack length at %s s: %.6g mm" % (rows[-1]["time_s"], L))
+sys.exit(0 if L > 0 else 1)
+PY
+exit $bad
