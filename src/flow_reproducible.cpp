@@ -129,6 +129,19 @@ PetscErrorCode ReproMult(Mat A, Vec x, Vec y)
   PetscFunctionReturn(0);
 }
 
+/// The shell's vectors are duplicates of the flow's x_ (right) and r_ (left), so that every Krylov
+/// work vector carries the operations above: KSPSetUp outside a solve (a restart restoring the
+/// preconditioner) takes its work vectors from here, a solve from x_.
+PetscErrorCode ReproCreateVecs(Mat A, Vec *right, Vec *left)
+{
+  Flow *flow;
+  PetscFunctionBeginUser;
+  PetscCall(MatShellGetContext(A, &flow));
+  if (right) PetscCall(VecDuplicate(flow->SolutionVec(), right));
+  if (left) PetscCall(VecDuplicate(flow->ResidualVec(), left));
+  PetscFunctionReturn(0);
+}
+
 } // namespace
 
 PetscErrorCode Flow::SetupReproducible()
@@ -136,7 +149,9 @@ PetscErrorCode Flow::SetupReproducible()
   PetscFunctionBeginUser;
   PetscCall(MatCreateShell(d_->comm, n_, n_, N_, N_, this, &Js_));
   PetscCall(MatShellSetOperation(Js_, MATOP_MULT, (void (*)(void))ReproMult));
-  // The Krylov work vectors are duplicates of x_ (the solution) and inherit its operations.
+  PetscCall(MatShellSetOperation(Js_, MATOP_CREATE_VECS, (void (*)(void))ReproCreateVecs));
+  // The Krylov work vectors are duplicates of x_ (VECMPI, also on one rank: MatSetVecType in
+  // CreateMatrix) and inherit its operations.
   for (Vec v : {x_, r_}) {
     v->ops->dot   = ReproDot;
     v->ops->tdot  = ReproDot;

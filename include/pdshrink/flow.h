@@ -191,6 +191,8 @@ public:
 
   /// y = J x with each row summed in the Domain's bond order (-flow_reproducible). Collective.
   PetscErrorCode FixedOrderMult(Vec x, Vec y);
+  Vec            SolutionVec() const { return x_; }
+  Vec            ResidualVec() const { return r_; }
 
 private:
   PetscErrorCode UpdateGhosts(std::vector<double> &P);

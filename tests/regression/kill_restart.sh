@@ -1,13 +1,10 @@
 #!/usr/bin/env bash
 # Kill-and-restart: a run killed with SIGKILL mid-way and restarted from its last checkpoint gives
-# bitwise the same final fields as an uninterrupted run on the same rank count (the default
-# -mech_break_mode during). On another rank count the flow differs by round-off, and breaking on
-# the unconverged ADR iterate lets such differences pick other bonds (a different realisation of
-# the crack path, not a tolerance), so the cross-rank check restarts the same checkpoint on 2 and
-# 3 ranks with relax/break passes (breaking at equilibrium): the same to solver tolerance (ADR
-# -mech_rtol 1e-6 on forces; bound 1e-4 on fields, the same broken pairs). Checkpoints every 10 s
-# of simulated time. The restart into the killed run's own folder (appending to its .h5, as a
-# study resumes) is bitwise the uninterrupted run too.
+# bitwise the same final fields as the uninterrupted run (the default -mech_break_mode during),
+# restarted on the same rank count (2) and on another (3): a run is the same bits on any rank count
+# (-flow_reproducible, regression.ranks_bitwise). Checkpoints every 10 s of simulated time. The
+# restart into the killed run's own folder (appending to its .h5, as a study resumes) is bitwise
+# the uninterrupted run too.
 #   kill_restart.sh PDSHRINK MPIEXEC PYTHON SRC WORK
 set -euo pipefail
 PDSHRINK=$1 MPIEXEC=$2 PYTHON=$3 SRC=$4 WORK=$5
@@ -31,10 +28,9 @@ test -f "$WORK/killed/pdshrink_checkpoint.h5" || { echo "no checkpoint before th
 cp "$WORK/killed/pdshrink_checkpoint.h5" "$WORK/ckpt.h5"
 "$PYTHON" -c "import h5py,sys; f=h5py.File(sys.argv[1]); print('killed at t =', f['state'].attrs['time'])" "$WORK/ckpt.h5"
 "$MPIEXEC" -n 2 "$PDSHRINK" "${SCENE[@]}" -out_dir "$WORK/restart2" -time_restart "$WORK/ckpt.h5" > "$WORK/restart2.log" 2>&1
-"$MPIEXEC" -n 2 "$PDSHRINK" "${SCENE[@]}" -mech_break_mode passes -out_dir "$WORK/passes2" -time_restart "$WORK/ckpt.h5" > "$WORK/passes2.log" 2>&1
-"$MPIEXEC" --oversubscribe -n 3 "$PDSHRINK" "${SCENE[@]}" -mech_break_mode passes -out_dir "$WORK/passes3" -time_restart "$WORK/ckpt.h5" > "$WORK/passes3.log" 2>&1
+"$MPIEXEC" --oversubscribe -n 3 "$PDSHRINK" "${SCENE[@]}" -out_dir "$WORK/restart3" -time_restart "$WORK/ckpt.h5" > "$WORK/restart3.log" 2>&1
 "$PYTHON" "$SRC/tests/regression/compare_final.py" "$WORK/full/pdshrink.h5" "$WORK/restart2/pdshrink.h5" --bitwise
+"$PYTHON" "$SRC/tests/regression/compare_final.py" "$WORK/full/pdshrink.h5" "$WORK/restart3/pdshrink.h5" --bitwise
 # In place, as a study resumes: the killed run's own folder, appending to its own .h5.
 "$MPIEXEC" -n 2 "$PDSHRINK" "${SCENE[@]}" -out_dir "$WORK/killed" -time_restart "$WORK/ckpt.h5" > "$WORK/inplace.log" 2>&1 || { echo "restart into the killed run's folder failed"; tail -5 "$WORK/inplace.log"; exit 1; }
 "$PYTHON" "$SRC/tests/regression/compare_final.py" "$WORK/full/pdshrink.h5" "$WORK/killed/pdshrink.h5" --bitwise
-"$PYTHON" "$SRC/tests/regression/compare_final.py" "$WORK/passes2/pdshrink.h5" "$WORK/passes3/pdshrink.h5" --rtol 1e-4
