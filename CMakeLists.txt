@@ -39,6 +39,9 @@ message(STATUS "pdshrink: PDSHRINK_NATIVE=${PDSHRINK_NATIVE} (core and tools com
 file(GLOB PDSHRINK_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/*.cpp)
 # The convex-geometry code (GJK, SAT, densification) measured about 2x faster at -O2 than -O3.
 set_source_files_properties(${CMAKE_SOURCE_DIR}/src/shapes.cpp ${CMAKE_SOURCE_DIR}/src/mesostructure.cpp PROPERTIES COMPILE_OPTIONS "-O2")
+# The reproducible flow sums: no FMA contraction, so a vectorised loop body and its scalar tail
+# (whose split depends on the local length, hence on the partition) round every term alike.
+set_source_files_properties(${CMAKE_SOURCE_DIR}/src/flow_reproducible.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")
 add_library(pdshrink_core ${PDSHRINK_SOURCES})
 # Version and git commit for the output files' attributes, refreshed at every build.
 add_custom_target(pdshrink_version_header

@@ -34,6 +34,8 @@ Flow::~Flow()
   (void)VecDestroy(&r_);
   (void)MatDestroy(&J_);
   (void)MatDestroy(&Js_);
+  (void)VecDestroy(&xg_);
+  (void)VecScatterDestroy(&xg_scatter_);
   (void)KSPDestroy(&ksp_);
 }
 

@@ -45,6 +45,14 @@ PetscErrorCode Flow::CreateMatrix()
   std::vector<PetscInt>                     cols(max_row);
   std::vector<PetscScalar>                  zeros(max_row, 0.0);
   std::vector<std::pair<PetscInt, int32_t>> ent(max_row); // (global column, bond or -1 for the diagonal)
+  // -flow_reproducible: per matrix entry its place in the row's bond order (the diagonal first,
+  // then the matrix bonds in the Domain's order), one byte each when every row has at most 256
+  // entries, else two (a row has fewer than kShellSlot entries, above; FixedOrderMult).
+  const bool repro = opt_.reproducible && opt_.scheme == FLOW_IMPLICIT;
+  if (repro && max_row <= 256) place8_.a.assign(a_start_[n_], 0), place8_.b.assign(b_start_[n_], 0);
+  else if (repro) place16_.a.assign(a_start_[n_], 0), place16_.b.assign(b_start_[n_], 0);
+  if (repro) row_terms_.assign(max_row + 3, 0.0);
+  std::vector<uint16_t> place(repro ? row_start_[n_] : 0); // per flow bond: its place in its row
   {
     Vec                lv;
     const PetscScalar *fi;
@@ -53,6 +61,11 @@ PetscErrorCode Flow::CreateMatrix()
     for (PetscInt r = 0; r < n_; ++r) {
       size_t na = 0;
       ent[na++] = {fstart_ + r, -1};
+      if (repro) {
+        int p = 0;
+        for (int32_t b = row_start_[r]; b < row_start_[r + 1]; ++b)
+          if (fb_slot_[b] != kShellSlot) place[b] = (uint16_t)++p;
+      }
       size_t nb = 0;
       for (int pass = 0; pass < 2; ++pass) { // owned partners (diagonal block), then ghosts
         for (int32_t e = d.bond_start[paste_[r]], k = row_start_[r]; e < d.bond_start[paste_[r] + 1]; ++e) {
@@ -70,6 +83,12 @@ PetscErrorCode Flow::CreateMatrix()
         const size_t slot = k < na ? k : k - na;
         if (ent[k].second < 0) diag_slot_[r] = (uint16_t)slot;
         else fb_slot_[ent[k].second] = (uint16_t)slot;
+        if (repro) {
+          const uint16_t pl = ent[k].second < 0 ? 0 : place[ent[k].second];
+          const size_t   at = k < na ? a_start_[r] + slot : b_start_[r] + slot;
+          if (max_row <= 256) (k < na ? place8_.a : place8_.b)[at] = (uint8_t)pl;
+          else (k < na ? place16_.a : place16_.b)[at] = pl;
+        }
         cols[k] = ent[k].first;
       }
       const PetscInt row = fstart_ + r;

@@ -43,8 +43,9 @@ PetscErrorCode FlowProcessOptions(MPI_Comm comm, FlowOptions *o)
   PetscCall(PetscOptionsInt("-lag_preconditioner", "Rebuild the preconditioner every this many steps, or when dt changed > 2x since [-], [1, 10000]", "", o->pc_lag, &o->pc_lag, nullptr));
   PetscCall(PetscOptionsBool("-monitor", "Print time, dt, iterations and closure of every step", "", o->monitor, &o->monitor, nullptr));
   PetscCall(PetscOptionsBool("-reproducible",
-                             "Implicit scheme: the Krylov solve in partition-independent bits (matrix-free product summed in each row's bond order, dot products and norms as double-double "
-                             "sums; with a pointwise -flow_pc_type such as the default jacobi), so a run gives the same bits on any rank count",
+                             "Implicit scheme: the Krylov solve in partition-independent bits (the product summed in each row's bond order, dot products and norms as exact "
+                             "pre-rounded fold sums; with a pointwise -flow_pc_type such as the default jacobi), so a run gives the same bits on any rank count; "
+                             "about 1.6x the wall time of a flow-only run (docs/NOTES_flow.md)",
                              "", o->reproducible, &o->reproducible, nullptr));
   // van Genuchten retention, paper Eq 19.
   PetscCall(PetscOptionsReal("-vg_eps", "van Genuchten scale eps [1/MPa], > 0", "", o->retention.eps, &o->retention.eps, nullptr));

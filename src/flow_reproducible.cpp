@@ -8,7 +8,9 @@
 /// vecimpl.h (VecSetOperation names only duplicate, view and load).
 #include <petsc/private/vecimpl.h>
 
+#include <algorithm>
 #include <cmath>
+#include <utility>
 #include <vector>
 
 #include "pdshrink/flow.h"
@@ -24,50 +26,78 @@ namespace {
 /// are multiples of u_k below sigma_k, so they are exact in any order, across ranks too (MPI_SUM):
 /// the result (S_1 + S_2) + S_3 is the same bits on any partition. A double-double sum is not:
 /// under the cancellation of Gram-Schmidt (dot products 1e-16 of the terms) its rounding depends
-/// on the order. Three folds keep about 3 (52 - w) bits below M.
-constexpr int kFolds = 3;
+/// on the order. K folds keep about K (52 - w) bits below M: two, 66 bits at N = 143,730, so a dot
+/// product 1e-16 of its largest term still comes to 1e-4 (a plain sum's error is about
+/// sqrt(N) eps M, 6e-14 M). Three folds cost 1.25x in VecMDot (paper sphere at dx 0.3, 1 rank).
+constexpr int kFolds = 2;
 
-struct FoldSum {
-  double unit_sigma[kFolds];
-  double s[kFolds] = {0, 0, 0};
-  FoldSum(double M, double N)
-  {
-    int e;
-    std::frexp(M, &e); // M < 2^e
-    const int w = (int)std::ceil(std::log2(N + 1)) + 1;
-    // 1.5 x a power of two: sigma + t stays in sigma's binade for |t| <= 2^-w sigma, so q is a
-    // multiple of its ulp.
-    for (int k = 0; k < kFolds; ++k) unit_sigma[k] = std::ldexp(1.5, e + w - k * (52 - w));
-  }
-  void Add(double t)
-  {
-    for (int k = 0; k < kFolds; ++k) {
-      const double q = (unit_sigma[k] + t) - unit_sigma[k];
-      s[k] += q;
-      t -= q;
-    }
-  }
-};
+/// The fold units: sigma_k = 1.5 x a power of two, so sigma + t stays in sigma's binade for
+/// |t| <= 2^-w sigma and q is a multiple of its ulp.
+void FoldSigmas(double M, double N, double sigma[kFolds])
+{
+  int e;
+  std::frexp(M, &e); // M < 2^e
+  const int w = (int)std::ceil(std::log2(N + 1)) + 1;
+  for (int k = 0; k < kFolds; ++k) sigma[k] = std::ldexp(1.5, e + w - k * (52 - w));
+}
 
-/// term(i): the i-th local term. Two passes (max, folds) and two reductions. Collective.
+/// term(k, i): the i-th local term of sum k. Two passes (max, folds) in 8 independent lanes (the
+/// fold sums are exact in any order, so lanes change nothing) and two reductions. Collective.
 template <class Term> PetscErrorCode ReproSums(MPI_Comm comm, PetscInt n, PetscInt N, int nv, const Term &term, double *out)
 {
+  constexpr int L = 8;
   PetscFunctionBeginUser;
-  std::vector<double> mx(nv, 0.0), fs(kFolds * nv, 0.0);
-  for (int k = 0; k < nv; ++k)
-    for (PetscInt i = 0; i < n; ++i) {
-      const double a = std::fabs(term(k, i));
-      if (!(a <= mx[k])) mx[k] = a; // NaN propagates
-    }
-  PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, mx.data(), nv, MPI_DOUBLE, MPI_MAX, comm));
+  std::vector<double> mx(2 * nv, 0.0), fs(kFolds * nv, 0.0);
   for (int k = 0; k < nv; ++k) {
-    if (!(mx[k] > 0) || !std::isfinite(mx[k])) continue; // 0, or inf/NaN (below)
-    FoldSum f(mx[k], (double)N);
-    for (PetscInt i = 0; i < n; ++i) f.Add(term(k, i));
-    for (int j = 0; j < kFolds; ++j) fs[kFolds * k + j] = f.s[j];
+    double m[L] = {0}, p[L] = {0}; // max |t| and a plain sum (it carries inf and NaN)
+    PetscInt i = 0;
+    for (; i + L <= n; i += L)
+      for (int l = 0; l < L; ++l) {
+        const double t = term(k, i + l), a = std::fabs(t);
+        m[l]           = a > m[l] ? a : m[l];
+        p[l] += t;
+      }
+    for (int l = 0; i < n; ++i, ++l) {
+      const double t = term(k, i), a = std::fabs(t);
+      m[l]           = a > m[l] ? a : m[l];
+      p[l] += t;
+    }
+    double mm = 0, pp = 0;
+    for (int l = 0; l < L; ++l) mm = std::max(mm, m[l]), pp += p[l];
+    mx[2 * k] = mm, mx[2 * k + 1] = std::isfinite(pp) ? 0.0 : INFINITY; // a non-finite term: the sum is NaN (the Krylov solver stops, diverged)
+  }
+  PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, mx.data(), 2 * nv, MPI_DOUBLE, MPI_MAX, comm));
+  for (int k = 0; k < nv; ++k) {
+    if (!(mx[2 * k] > 0) || mx[2 * k + 1] != 0) continue; // all terms 0, or a non-finite one
+    double sg[kFolds], acc[kFolds][L] = {{0}};
+    FoldSigmas(mx[2 * k], (double)N, sg);
+    PetscInt i = 0;
+    for (; i + L <= n; i += L)
+      for (int l = 0; l < L; ++l) {
+        double t = term(k, i + l);
+        for (int f = 0; f < kFolds; ++f) {
+          const double q = (sg[f] + t) - sg[f];
+          acc[f][l] += q;
+          t -= q;
+        }
+      }
+    for (int l = 0; i < n; ++i, ++l) {
+      double t = term(k, i);
+      for (int f = 0; f < kFolds; ++f) {
+        const double q = (sg[f] + t) - sg[f];
+        acc[f][l] += q;
+        t -= q;
+      }
+    }
+    for (int f = 0; f < kFolds; ++f)
+      for (int l = 0; l < L; ++l) fs[kFolds * k + f] += acc[f][l]; // exact
   }
   PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, fs.data(), kFolds * nv, MPI_DOUBLE, MPI_SUM, comm)); // exact
-  for (int k = 0; k < nv; ++k) out[k] = std::isfinite(mx[k]) ? (fs[kFolds * k] + fs[kFolds * k + 1]) + fs[kFolds * k + 2] : mx[k];
+  for (int k = 0; k < nv; ++k) {
+    double r = fs[kFolds * k];
+    for (int f = 1; f < kFolds; ++f) r += fs[kFolds * k + f]; // in fold order: the same bits on every rank
+    out[k] = mx[2 * k + 1] != 0 ? NAN : r;
+  }
   PetscFunctionReturn(0);
 }
 
@@ -142,6 +172,35 @@ PetscErrorCode ReproCreateVecs(Mat A, Vec *right, Vec *left)
   PetscFunctionReturn(0);
 }
 
+/// The AIJ arrays of the two blocks and their arguments (FixedOrderMult).
+struct RowArrays {
+  const PetscInt    *ia, *ja;
+  const PetscScalar *aa, *xa;
+  const PetscInt    *ib, *jb; // null on one rank
+  const PetscScalar *ba, *xb;
+};
+
+/// y_r = the row's products summed in its bond order: each entry's product goes to its place, then
+/// four interleaved partial sums (place p into p mod 4), a fixed order of the row's own entries
+/// whatever the partition, without one add's latency per entry. t: at least the longest row + 3.
+template <class Place> void FixedOrderRows(PetscInt n, const RowArrays &m, const Place *pa, const Place *pb, double *t, PetscScalar *y)
+{
+  for (PetscInt r = 0; r < n; ++r) {
+    const PetscInt a0 = m.ia[r], a1 = m.ia[r + 1];
+    for (PetscInt k = a0; k < a1; ++k) t[pa[k]] = PetscRealPart(m.aa[k]) * PetscRealPart(m.xa[m.ja[k]]);
+    PetscInt len = a1 - a0;
+    if (m.ib) {
+      const PetscInt b0 = m.ib[r], b1 = m.ib[r + 1];
+      for (PetscInt k = b0; k < b1; ++k) t[pb[k]] = PetscRealPart(m.ba[k]) * PetscRealPart(m.xb[m.jb[k]]);
+      len += b1 - b0;
+    }
+    for (PetscInt p = len; p < ((len + 3) & ~(PetscInt)3); ++p) t[p] = 0.0;
+    double s0 = 0, s1 = 0, s2 = 0, s3 = 0;
+    for (PetscInt p = 0; p < len; p += 4) s0 += t[p], s1 += t[p + 1], s2 += t[p + 2], s3 += t[p + 3];
+    y[r] = (s0 + s1) + (s2 + s3);
+  }
+}
+
 } // namespace
 
 PetscErrorCode Flow::SetupReproducible()
@@ -159,48 +218,62 @@ PetscErrorCode Flow::SetupReproducible()
     v->ops->mtdot = ReproMDot;
     v->ops->norm  = ReproNorm;
   }
-  xl_.assign(d_->n_owned + d_->n_ghost, 0.0);
+  // The off-diagonal block's compressed columns (garray: global flow indices) gathered from the
+  // Krylov vector into a sequential vector, as PETSc's own MPIAIJ product does.
+  Mat             B = nullptr;
+  const PetscInt *garray = nullptr;
+  PetscBool       mpi;
+  PetscCall(PetscObjectTypeCompare((PetscObject)J_, MATMPIAIJ, &mpi));
+  if (mpi) {
+    PetscInt ncol;
+    IS       is;
+    PetscCall(MatMPIAIJGetSeqAIJ(J_, nullptr, &B, &garray));
+    PetscCall(MatGetSize(B, nullptr, &ncol));
+    PetscCall(ISCreateGeneral(PETSC_COMM_SELF, ncol, garray, PETSC_COPY_VALUES, &is));
+    PetscCall(VecCreateSeq(PETSC_COMM_SELF, ncol, &xg_));
+    PetscCall(VecScatterCreate(x_, is, xg_, nullptr, &xg_scatter_));
+    PetscCall(ISDestroy(&is));
+  }
   PetscFunctionReturn(0);
 }
 
 PetscErrorCode Flow::FixedOrderMult(Vec x, Vec y)
 {
-  const PetscInt no = d_->n_owned;
   PetscFunctionBeginUser;
-  {
-    const PetscScalar *xa;
-    PetscCall(VecGetArrayRead(x, &xa));
-    for (PetscInt r = 0; r < n_; ++r) xl_[paste_[r]] = PetscRealPart(xa[r]);
-    PetscCall(VecRestoreArrayRead(x, &xa));
+  Mat               A = J_, B = nullptr;
+  PetscBool         mpi, done;
+  const PetscScalar *xa, *aa, *ba = nullptr;
+  const PetscInt    *ia, *ja, *ib = nullptr, *jb = nullptr;
+  PetscInt           nr;
+  PetscCall(PetscObjectTypeCompare((PetscObject)J_, MATMPIAIJ, &mpi)); // the same on every rank
+  if (mpi) { // collective: every rank takes part, with or without off-diagonal columns
+    PetscCall(VecScatterBegin(xg_scatter_, x, xg_, INSERT_VALUES, SCATTER_FORWARD));
+    PetscCall(VecScatterEnd(xg_scatter_, x, xg_, INSERT_VALUES, SCATTER_FORWARD));
   }
-  PetscCall(UpdateGhosts(xl_));
-  Mat             A = J_, B = nullptr;
-  PetscBool       mpi;
-  const PetscScalar *aa, *ba = nullptr;
-  PetscCall(PetscObjectTypeCompare((PetscObject)J_, MATMPIAIJ, &mpi));
+  PetscCall(VecGetArrayRead(x, &xa));
+  const PetscScalar *xga = nullptr;
+  if (mpi) PetscCall(VecGetArrayRead(xg_, &xga));
   if (mpi) PetscCall(MatMPIAIJGetSeqAIJ(J_, &A, &B, nullptr));
   PetscCall(MatSeqAIJGetArrayRead(A, &aa));
-  if (B) PetscCall(MatSeqAIJGetArrayRead(B, &ba));
+  PetscCall(MatGetRowIJ(A, 0, PETSC_FALSE, PETSC_FALSE, &nr, &ia, &ja, &done));
+  if (B) {
+    PetscCall(MatSeqAIJGetArrayRead(B, &ba));
+    PetscCall(MatGetRowIJ(B, 0, PETSC_FALSE, PETSC_FALSE, &nr, &ib, &jb, &done));
+  }
   PetscScalar *ya;
   PetscCall(VecGetArrayWrite(y, &ya));
-  for (PetscInt r = 0; r < n_; ++r) {
-    const int32_t      l  = paste_[r];
-    const PetscScalar *ar = aa + a_start_[r], *br = ba ? ba + b_start_[r] : nullptr;
-    double             s  = PetscRealPart(ar[diag_slot_[r]]) * xl_[l];
-    // The row's flow bonds in the Domain's order (AssembleJacobian's loop).
-    const Domain::BondRow row = d_->Row(l);
-    for (int32_t e = 0, k = row_start_[r]; e < row.n; ++e) {
-      const int32_t j = row.Partner(e);
-      if (!d_->FlowFromPaste(j)) continue;
-      const int32_t b = k++;
-      if (fb_slot_[b] == kShellSlot) continue;
-      s += PetscRealPart((j < no ? ar : br)[fb_slot_[b]]) * xl_[j];
-    }
-    ya[r] = s;
-  }
+  const RowArrays arr{ia, ja, aa, xa, ib, jb, ba, xga};
+  if (place16_.a.empty() && place16_.b.empty()) FixedOrderRows(n_, arr, place8_.a.data(), place8_.b.data(), row_terms_.data(), ya);
+  else FixedOrderRows(n_, arr, place16_.a.data(), place16_.b.data(), row_terms_.data(), ya);
   PetscCall(VecRestoreArrayWrite(y, &ya));
-  if (B) PetscCall(MatSeqAIJRestoreArrayRead(B, &ba));
+  if (B) {
+    PetscCall(MatRestoreRowIJ(B, 0, PETSC_FALSE, PETSC_FALSE, &nr, &ib, &jb, &done));
+    PetscCall(MatSeqAIJRestoreArrayRead(B, &ba));
+  }
+  PetscCall(MatRestoreRowIJ(A, 0, PETSC_FALSE, PETSC_FALSE, &nr, &ia, &ja, &done));
   PetscCall(MatSeqAIJRestoreArrayRead(A, &aa));
+  if (mpi) PetscCall(VecRestoreArrayRead(xg_, &xga));
+  PetscCall(VecRestoreArrayRead(x, &xa));
   PetscFunctionReturn(0);
 }
 

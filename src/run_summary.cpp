@@ -34,6 +34,8 @@ PetscErrorCode Simulation::PrintRunSummary() const
     PetscCall(PetscPrintf(comm_, "Memory: peak %.1f MB summed over %d ranks (max %.1f MB per rank), %.0f bytes per lattice point (%" PetscInt_FMT " points)\n", all[0], dom_.size, all[1], bytes,
                           dom_.n_global));
   }
+  if (mech_.Options().adr_local > 0)
+    PetscCall(PetscPrintf(comm_, "ADR local solves (-mech_adr_local %" PetscInt_FMT "): %" PetscInt64_FMT " point solves in this run\n", mech_.Options().adr_local, mech_.NumLocalSolves()));
   if (oopt_.enable) {
     // Every file of this run that exists now (rank 0 looks; the paths are the same on all ranks).
     const std::string base    = std::string(oopt_.dir) + "/" + oopt_.prefix;

@@ -267,7 +267,18 @@ private:
   Mat J_   = nullptr;
   Mat Js_  = nullptr; // -flow_reproducible: the fixed-order product of J_ (flow_reproducible.cpp), the Krylov operator
   KSP ksp_ = nullptr;
-  std::vector<double> xl_; // -flow_reproducible: the product's argument per Domain local point
+  // -flow_reproducible (FixedOrderMult): per AIJ entry (diagonal block a, off-diagonal block b)
+  // its place in the row's bond order, in one byte when the rank's rows have at most 256
+  // entries, else two; a row's terms; the off-diagonal block's columns gathered from the Krylov
+  // vector (more than one rank).
+  template <class T> struct Places {
+    std::vector<T> a, b;
+  };
+  Places<uint8_t>      place8_;
+  Places<uint16_t>     place16_;
+  std::vector<double>  row_terms_;
+  Vec                  xg_         = nullptr;
+  VecScatter           xg_scatter_ = nullptr;
   Mat                 Amat() const { return Js_ ? Js_ : J_; }
 
   FlowStepStats last_;
