@@ -39,7 +39,7 @@ PetscErrorCode GeomProcessOptions(MPI_Comm comm, GeomOptions *opt)
   PetscCall(PetscOptionsReal("-lz", "Box edge along z [mm], > 2 horizons", "", s.lz, &s.lz, nullptr));
   PetscCall(PetscOptionsEnumArray("-dry_faces", "Drying faces, comma list of all|none|bottom|top|lateral (box also xmin..ymax)", "", DryFaces, faces, &nfaces, &set_faces));
   PetscCall(PetscOptionsReal("-dx", "Lattice spacing [mm], (0, inf)", "", opt->dx, &opt->dx, nullptr));
-  PetscCall(PetscOptionsReal("-m", "Horizon over spacing delta/dx [-], [1, 10]", "", opt->m, &opt->m, nullptr));
+  PetscCall(PetscOptionsReal("-m", "Horizon over spacing delta/dx [-], [1, 10], and at most 256 bonds per point: m < 4.123 (3.623 with -geom_volume linear_extended)", "", opt->m, &opt->m, nullptr));
   PetscCall(PetscOptionsInt("-shell_layers", "Drying-shell layers outside drying faces [-], [0, 20]", "", opt->shell_layers, &opt->shell_layers, nullptr));
   PetscCall(PetscOptionsEnum("-volume", "Partial-volume factor of boundary bonds", "", PartialVolumes, (PetscEnum)opt->volume, (PetscEnum *)&opt->volume, nullptr));
   PetscCall(PetscOptionsBool("-calibrate", "Scale micromoduli by pi delta^4 / discrete bulk sum (lattice calibration)", "", opt->calibrate, &opt->calibrate, nullptr));
@@ -70,6 +70,10 @@ PetscErrorCode GeomProcessOptions(MPI_Comm comm, GeomOptions *opt)
     PetscCheck(s.lx > 2 * delta && s.ly > 2 * delta && s.lz > 2 * delta, comm, PETSC_ERR_USER_INPUT,
                "box %g x %g x %g mm (-geom_lx, -geom_ly, -geom_lz) must exceed twice the horizon %g mm in each direction", (double)s.lx, (double)s.ly, (double)s.lz, delta);
   }
+  // A bond's stencil entry is one byte (the Domain's bond storage, the mechanics' tables).
+  const size_t ns = Stencil::Build(*opt).entries.size();
+  PetscCheck(ns <= 256, comm, PETSC_ERR_USER_INPUT,
+             "-geom_m %g gives %zu bonds per point, above the 256 a bond's one-byte stencil entry holds: use -geom_m below 4.123 (3.623 with -geom_volume linear_extended)", (double)opt->m, ns);
   const double n_est = s.Volume() / (opt->dx * opt->dx * opt->dx);
   PetscCheck(n_est < 2.0e9, comm, PETSC_ERR_USER_INPUT, "-geom_dx %g gives %.3g points: above the 2e9 limit of 32-bit local indices", (double)opt->dx, n_est);
   PetscFunctionReturn(0);

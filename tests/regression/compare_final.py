@@ -1,6 +1,7 @@
 """Compare the last time step of two pdshrink output files (natural order): bitwise, or within a
-relative tolerance of each field's largest magnitude. Broken-bond sets must be equal (bitwise)
-or differ in at most 1 % of the pairs (tolerance mode)."""
+relative tolerance of each field's largest magnitude. A field in neither file is skipped (a
+flow-only run), in one file only fails. Broken-bond sets must be equal (bitwise) or differ in at
+most 1 % of the pairs (tolerance mode)."""
 import argparse
 import sys
 
@@ -27,6 +28,13 @@ def main():
         assert ta == tb, f"final times differ: {ta} vs {tb}"
         bad = 0
         for name in ("P", "S", "u", "damage", "theta"):
+            if name not in sa and name not in sb:  # a flow-only run writes no mechanics
+                print(f"{name:8s} t={ta:g} in neither file")
+                continue
+            if (name in sa) != (name in sb):
+                print(f"{name:8s} t={ta:g} in one file only FAIL")
+                bad += 1
+                continue
             x, y = sa[name][...], sb[name][...]
             if a.bitwise:
                 ok = np.array_equal(x, y)

@@ -27,6 +27,20 @@ for np in 2 3; do
   echo "$np ranks: $sn (1 rank: $s1)"
   [[ -n "$s1" && "$sn" == "$s1" ]] || bad=1
 done
+# Rows of more than 256 entries (the reproducible product's two-byte places): the flow alone at
+# m = 4.1 without aggregates, 256 paste partners per bulk point, so a bulk row has 257 entries;
+# P and S bitwise equal on 1, 2 and 3 ranks (with -flow_reproducible 0: P differs by 1.8e-14 MPa
+# between 1 and 2 ranks).
+W=(-geom_diameter 3 -geom_height 3 -geom_dx 0.3 -geom_m 4.1 -geom_shell_layers 5 -meso_none -time_coupling flow_only
+   -time_progress_interval 0 -time_checkpoint_interval 0 -time_outputs 10,60)
+for np in 1 2 3; do
+  "$MPIEXEC" --oversubscribe -n $np "$PDSHRINK" "${W[@]}" -out_dir "$WORK/wide$np" > "$WORK/wide$np.log" 2>&1
+done
+grep -q "256 bonds per bulk point" "$WORK/wide1.log" || { echo "the wide-row scene has not 256 bonds per bulk point"; bad=1; }
+for np in 2 3; do
+  echo "flow alone, rows of 257 entries, $np ranks against 1:"
+  "$PYTHON" "$SRC/tests/regression/compare_final.py" "$WORK/wide1/pdshrink.h5" "$WORK/wide$np/pdshrink.h5" --bitwise || bad=1
+done
 # The breaking must have happened, or the check says little.
 "$PYTHON" - "$WORK/np1/pdshrink_cracks.csv" <<'PY' || bad=1
 import csv, sys
