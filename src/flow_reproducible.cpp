@@ -47,7 +47,9 @@ template <class Term> PetscErrorCode ReproSums(MPI_Comm comm, PetscInt n, PetscI
 {
   constexpr int L = 8;
   PetscFunctionBeginUser;
-  std::vector<double> mx(2 * nv, 0.0), fs(kFolds * nv, 0.0);
+  // Scratch kept between calls (no allocation per Krylov iteration once the largest nv was seen).
+  static thread_local std::vector<double> mx, fs;
+  mx.assign(2 * nv, 0.0), fs.assign(kFolds * nv, 0.0);
   for (int k = 0; k < nv; ++k) {
     double m[L] = {0}, p[L] = {0}; // max |t| and a plain sum (it carries inf and NaN)
     PetscInt i = 0;
@@ -103,11 +105,12 @@ template <class Term> PetscErrorCode ReproSums(MPI_Comm comm, PetscInt n, PetscI
 
 PetscErrorCode ReproMDot(Vec x, PetscInt nv, const Vec y[], PetscScalar *z)
 {
-  const PetscScalar               *a;
-  PetscInt                         n, N;
-  std::vector<const PetscScalar *> b(nv);
-  std::vector<double>              s(nv);
+  const PetscScalar                                     *a;
+  PetscInt                                               n, N;
+  static thread_local std::vector<const PetscScalar *> b; // scratch kept between calls
+  static thread_local std::vector<double>              s;
   PetscFunctionBeginUser;
+  b.resize(nv), s.resize(nv);
   PetscCall(VecGetLocalSize(x, &n));
   PetscCall(VecGetSize(x, &N));
   PetscCall(VecGetArrayRead(x, &a));
