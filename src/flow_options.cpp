@@ -45,7 +45,7 @@ PetscErrorCode FlowProcessOptions(MPI_Comm comm, FlowOptions *o)
   PetscCall(PetscOptionsBool("-reproducible",
                              "Implicit scheme: the Krylov solve in partition-independent bits (the product summed in each row's bond order, dot products and norms as exact "
                              "pre-rounded fold sums; with a pointwise -flow_pc_type such as the default jacobi), so a run gives the same bits on any rank count; "
-                             "about 1.6x the wall time of a flow-only run (docs/NOTES_flow.md)",
+                             "about 1.3x the wall time of a flow-only run (docs/NOTES_flow.md)",
                              "", o->reproducible, &o->reproducible, nullptr));
   // van Genuchten retention, paper Eq 19.
   PetscCall(PetscOptionsReal("-vg_eps", "van Genuchten scale eps [1/MPa], > 0", "", o->retention.eps, &o->retention.eps, nullptr));
