@@ -143,8 +143,10 @@ PetscErrorCode ReproNorm(Vec x, NormType type, PetscReal *z)
     PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, &mx, 1, MPI_DOUBLE, MPI_MAX, comm));
     *z = mx;
   } else {
-    // k = 0: |a_i| (NORM_1), k = 1: a_i^2 (NORM_2)
-    PetscCall(ReproSums(comm, n, N, 2, [&](int k, PetscInt i) { const double v = PetscRealPart(a[i]); return k ? v * v : std::fabs(v); }, s));
+    // Only the sums the norm needs: s[0] = sum |a_i| (NORM_1), s[1] = sum a_i^2 (NORM_2).
+    const bool one = type == NORM_1 || type == NORM_1_AND_2, two = type != NORM_1;
+    const int  k0 = one ? 0 : 1, nk = (int)one + (int)two;
+    PetscCall(ReproSums(comm, n, N, nk, [&](int k, PetscInt i) { const double v = PetscRealPart(a[i]); return k + k0 ? v * v : std::fabs(v); }, s + k0));
     if (type == NORM_1) *z = s[0];
     else if (type == NORM_1_AND_2) z[0] = s[0], z[1] = std::sqrt(s[1]);
     else *z = std::sqrt(s[1]); // NORM_2, NORM_FROBENIUS
