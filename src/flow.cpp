@@ -96,60 +96,8 @@ PetscErrorCode Flow::Setup(const Domain &d, const Materials &mat, const FlowOpti
     PetscCall(VecGhostRestoreLocalForm(Pg_, &lv));
   }
 
-  // Flow bonds per row with a_ij = kappa g beta V_j V_i / |xi|; the Gershgorin row sum of C^-1 A.
-  // Exact sizes first: no vector grows past its need.
-  size_t nfb = 0;
-  for (PetscInt r = 0; r < n_; ++r)
-    for (int32_t b = d.bond_start[paste_[r]]; b < d.bond_start[paste_[r] + 1]; ++b) nfb += d.FlowFromPaste(d.Partner(paste_[r], b));
-  row_start_.assign(n_ + 1, 0);
-  fb_slot_.clear(), fb_eff_.clear(), fb_coef_.clear();
-  fb_slot_.reserve(nfb), fb_eff_.reserve(nfb);
-  double max_row = 0;
-  for (PetscInt r = 0; r < n_; ++r) {
-    const int32_t l   = paste_[r];
-    double        sum = 0;
-    for (int32_t b = d.bond_start[l]; b < d.bond_start[l + 1]; ++b) {
-      const int32_t q = d.Partner(l, b);
-      if (!d.FlowFromPaste(q)) continue;
-      const StencilEntry &e = d.stencil.entries[d.StencilOf(l, b)];
-      const double        a   = kappa * (double)d.FlowCorrection(l, b) * e.beta * V * V / e.length;
-      PetscInt            col = -1;
-      if (d.phase[q] == PHASE_PASTE) {
-        col = flow_of[q];
-        PetscCheck(col >= 0, PETSC_COMM_SELF, PETSC_ERR_PLIB, "paste partner without a flow index");
-      } else PetscCheck(d.phase[q] == PHASE_SHELL, PETSC_COMM_SELF, PETSC_ERR_PLIB, "flow bond to an aggregate point");
-      // -flow_boundary surface*: P_env at the surface crossing, fraction theta of the bond (flow_boundary.h).
-      const double theta = col < 0 && opt.boundary != FLOW_BOUNDARY_SHELL ? std::max(kSurfaceThetaMin, SurfaceCrossingFraction(d.geom.specimen, &d.x[3 * l], &d.x[3 * q])) : 1.0;
-      fb_slot_.push_back(col < 0 ? kShellSlot : 0); // the matrix slot comes with the pattern
-      fb_eff_.push_back(a / theta);
-      sum += a;
-    }
-    row_start_[r + 1] = (int32_t)fb_eff_.size();
-    max_row           = std::max(max_row, sum);
-  }
-  PetscCall(MemoryPhase(d.comm, "flow bonds"));
-  PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, &max_row, 1, MPI_DOUBLE, MPI_MAX, d.comm));
-
-  // Forward Euler on C dP/dt = -A P + b is stable for dt <= 2/lambda_max(C^-1 A); Gershgorin with
-  // k_r <= 1 and the smallest storage gives lambda_max <= 2 max_i sum_j a_ij / (C_min V).
-  double C_min = C_lin_;
-  if (!opt.linear) {
-    C_min = Storage(opt.retention, sp_, 0.0);
-    for (int s = 1; s <= 2000; ++s) C_min = std::min(C_min, Storage(opt.retention, sp_, P_env_ * s / 2000.0));
-  }
-  dt_stable_ = max_row > 0 ? C_min * V / max_row : INFINITY;
-  if (opt.scheme == FLOW_EXPLICIT)
-    PetscCheck(opt.dt_explicit <= dt_stable_, d.comm, PETSC_ERR_USER_INPUT,
-               "-flow_dt_explicit %g s exceeds the forward-Euler stability limit %g s (Gershgorin bound with the minimum storage %g 1/MPa at dx %g mm); use a smaller step or -flow_scheme implicit",
-               opt.dt_explicit, dt_stable_, C_min, d.dx);
-
-  // Matrix, vectors, KSP.
-  PetscCall(CreateMatrix());
-  PetscCall(MemoryPhase(d.comm, "flow matrix"));
+  // Krylov solver and preconditioner first: the preconditioner decides the Jacobian's storage.
   const bool symmetric = opt.nonlinear == FLOW_PICARD && opt.kr_average != KR_UPWIND;
-  if (symmetric) PetscCall(MatSetOption(J_, MAT_SPD, PETSC_TRUE));
-  PetscCall(MatCreateVecs(J_, &x_, &r_));
-  if (opt.reproducible && opt.scheme == FLOW_IMPLICIT) PetscCall(SetupReproducible());
   PetscCall(KSPCreate(d.comm, &ksp_));
   PetscCall(KSPSetOptionsPrefix(ksp_, "flow_"));
   PetscCall(KSPSetType(ksp_, symmetric ? KSPCG : KSPGMRES));
@@ -174,7 +122,76 @@ PetscErrorCode Flow::Setup(const Domain &d, const Materials &mat, const FlowOpti
     PetscCall(KSPGetTolerances(ksp_, &rtol, &atol, &dtol, &maxit));
     RecordOption("flow_", "ksp_type", kt), RecordOption("flow_", "pc_type", pt), RecordOption("flow_", "ksp_max_it", std::to_string((long long)maxit));
     RecordOption("flow_", "ksp_rtol", OptionText(rtol)), RecordOption("flow_", "ksp_atol", OptionText(atol)), RecordOption("flow_", "ksp_divtol", OptionText(dtol));
+    // The Jacobi (diagonal) and no preconditioner read only the matrix diagonal: with the
+    // reproducible product the Jacobian then needs no AIJ matrix (CreateBondMatrix).
+    PetscBool jacobi, none;
+    PetscCall(PetscObjectTypeCompare((PetscObject)pc, PCJACOBI, &jacobi));
+    PetscCall(PetscObjectTypeCompare((PetscObject)pc, PCNONE, &none));
+    if (jacobi) {
+      PCJacobiType type;
+      PetscCall(PCJacobiGetType(pc, &type));
+      jacobi = type == PC_JACOBI_DIAGONAL ? PETSC_TRUE : PETSC_FALSE;
+    }
+    bond_matrix_ = opt.reproducible && opt.scheme == FLOW_IMPLICIT && !opt.aij && (jacobi || none); // the same options on every rank
   }
+
+  // Flow bonds per row with a_ij = kappa g beta V_j V_i / |xi|; the Gershgorin row sum of C^-1 A.
+  // Exact sizes first: no vector grows past its need.
+  size_t nfb = 0;
+  for (PetscInt r = 0; r < n_; ++r)
+    for (int32_t b = d.bond_start[paste_[r]]; b < d.bond_start[paste_[r] + 1]; ++b) nfb += d.FlowFromPaste(d.Partner(paste_[r], b));
+  row_start_.assign(n_ + 1, 0);
+  fb_slot_.clear(), fb_eff_.clear(), fb_coef_.clear();
+  if (!bond_matrix_) fb_slot_.reserve(nfb);
+  fb_eff_.reserve(nfb);
+  double max_row = 0;
+  for (PetscInt r = 0; r < n_; ++r) {
+    const int32_t l   = paste_[r];
+    double        sum = 0;
+    for (int32_t b = d.bond_start[l]; b < d.bond_start[l + 1]; ++b) {
+      const int32_t q = d.Partner(l, b);
+      if (!d.FlowFromPaste(q)) continue;
+      const StencilEntry &e = d.stencil.entries[d.StencilOf(l, b)];
+      const double        a   = kappa * (double)d.FlowCorrection(l, b) * e.beta * V * V / e.length;
+      PetscInt            col = -1;
+      if (d.phase[q] == PHASE_PASTE) {
+        col = flow_of[q];
+        PetscCheck(col >= 0, PETSC_COMM_SELF, PETSC_ERR_PLIB, "paste partner without a flow index");
+      } else PetscCheck(d.phase[q] == PHASE_SHELL, PETSC_COMM_SELF, PETSC_ERR_PLIB, "flow bond to an aggregate point");
+      // -flow_boundary surface*: P_env at the surface crossing, fraction theta of the bond (flow_boundary.h).
+      const double theta = col < 0 && opt.boundary != FLOW_BOUNDARY_SHELL ? std::max(kSurfaceThetaMin, SurfaceCrossingFraction(d.geom.specimen, &d.x[3 * l], &d.x[3 * q])) : 1.0;
+      if (!bond_matrix_) fb_slot_.push_back(col < 0 ? kShellSlot : 0); // the matrix slot comes with the pattern
+      fb_eff_.push_back(a / theta);
+      sum += a;
+    }
+    row_start_[r + 1] = (int32_t)fb_eff_.size();
+    max_row           = std::max(max_row, sum);
+  }
+  PetscCall(MemoryPhase(d.comm, "flow bonds"));
+  PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, &max_row, 1, MPI_DOUBLE, MPI_MAX, d.comm));
+
+  // Forward Euler on C dP/dt = -A P + b is stable for dt <= 2/lambda_max(C^-1 A); Gershgorin with
+  // k_r <= 1 and the smallest storage gives lambda_max <= 2 max_i sum_j a_ij / (C_min V).
+  double C_min = C_lin_;
+  if (!opt.linear) {
+    C_min = Storage(opt.retention, sp_, 0.0);
+    for (int s = 1; s <= 2000; ++s) C_min = std::min(C_min, Storage(opt.retention, sp_, P_env_ * s / 2000.0));
+  }
+  dt_stable_ = max_row > 0 ? C_min * V / max_row : INFINITY;
+  if (opt.scheme == FLOW_EXPLICIT)
+    PetscCheck(opt.dt_explicit <= dt_stable_, d.comm, PETSC_ERR_USER_INPUT,
+               "-flow_dt_explicit %g s exceeds the forward-Euler stability limit %g s (Gershgorin bound with the minimum storage %g 1/MPa at dx %g mm); use a smaller step or -flow_scheme implicit",
+               opt.dt_explicit, dt_stable_, C_min, d.dx);
+
+  // Matrix and vectors: the bond-order Jacobian has no AIJ matrix, whose vectors it makes itself.
+  PetscCall(CreateMatrix());
+  PetscCall(MemoryPhase(d.comm, "flow matrix"));
+  if (bond_matrix_) {
+    PetscCall(VecCreateMPI(d.comm, n_, N_, &x_));
+    PetscCall(VecDuplicate(x_, &r_));
+  } else PetscCall(MatCreateVecs(J_, &x_, &r_));
+  if (opt.reproducible && opt.scheme == FLOW_IMPLICIT) PetscCall(SetupReproducible());
+  if (symmetric) PetscCall(MatSetOption(Pmat(), MAT_SPD, PETSC_TRUE));
 
   // Saturated initial state.
   P_.assign(nloc, 0.0);
@@ -262,7 +279,7 @@ PetscErrorCode Flow::Residual(const std::vector<double> &P, double dt, double *n
       const int32_t j = row.Partner(e);
       if (!d_->FlowFromPaste(j)) continue;
       const int32_t b = k++;
-      const bool    sh = fb_slot_[b] == kShellSlot;
+      const bool    sh = d_->phase[j] == PHASE_SHELL;
       const double  Pj = P[j];
       const double  kb = sh && surface_kirchhoff_ ? (kK < 0 ? (kK = SurfaceMean(Pi, kri)) : kK) : BondRelativePermeability(opt_.kr_average, kri, sh ? kr_env_ : kr_[j], Pi, Pj);
       const double  f  = fb_eff_[b] * kb * (Pj - Pi);
@@ -301,12 +318,13 @@ PetscErrorCode Flow::AssembleJacobian(const std::vector<double> &P, double dt)
   PetscFunctionBeginUser;
   PetscCall(PetscLogEventBegin(g_log.flow_assemble, 0, 0, 0, 0));
   const PetscInt no = d_->n_owned;
-  PetscScalar   *aa, *ba;
-  PetscCall(GetMatrixArrays(&aa, &ba));
+  PetscScalar   *aa = nullptr, *ba = nullptr;
+  if (!bond_matrix_) PetscCall(GetMatrixArrays(&aa, &ba));
   for (PetscInt r = 0; r < n_; ++r) {
     const int32_t l  = paste_[r];
     const double  Pi = P[l], kri = kr_[l];
-    PetscScalar  *ar = aa + a_start_[r], *br = ba ? ba + b_start_[r] : nullptr;
+    PetscScalar  *ar = aa ? aa + a_start_[r] : nullptr, *br = ba ? ba + b_start_[r] : nullptr;
+    int32_t       m  = bond_matrix_ ? mrow_start_[r] : 0; // the row's next matrix bond (bond-order Jacobian)
     double        diag = Cl_[l] * V / dt + (newton ? alpha_ * dSl_[l] * theta_dot_[r] * V : 0.0), kK = -1;
     // Flow bonds: the Domain's bonds of the row whose partner is not aggregate, in order.
     const Domain::BondRow row = d_->Row(l);
@@ -314,7 +332,7 @@ PetscErrorCode Flow::AssembleJacobian(const std::vector<double> &P, double dt)
       const int32_t j = row.Partner(e);
       if (!d_->FlowFromPaste(j)) continue;
       const int32_t b = k++;
-      const bool    sh = fb_slot_[b] == kShellSlot;
+      const bool    sh = d_->phase[j] == PHASE_SHELL;
       const double  Pj = P[j], krj = sh ? kr_env_ : kr_[j];
       const double  a = fb_eff_[b];
       if (sh && surface_kirchhoff_) { // a [phi(P_i) - phi(P_env)]: derivative a k_r(P_i) exactly
@@ -330,16 +348,21 @@ PetscErrorCode Flow::AssembleJacobian(const std::vector<double> &P, double dt)
         diag -= a * wi * dkr_[l] * (Pj - Pi);
         if (!sh) off -= a * wj * dkr_[j] * (Pj - Pi);
       }
-      if (!sh) (j < no ? ar : br)[fb_slot_[b]] = off;
+      if (sh) continue;
+      if (bond_matrix_) mv_[m++] = off;
+      else (j < no ? ar : br)[fb_slot_[b]] = off;
     }
     // Fixed-stress term beta S^2 V (P - P_ref)/dt; added last so the split-free path rounds as before.
     if (stab_ref_) {
       const double dstab = stab_beta_ * V / dt * Sl_[l] * (Sl_[l] + (newton ? 2 * dSl_[l] * (Pi - (*stab_ref_)[r]) : 0.0));
       diag += dstab;
     }
-    ar[diag_slot_[r]] = diag_[r] = diag;
+    diag_[r] = diag;
+    if (ar) ar[diag_slot_[r]] = diag;
   }
-  PetscCall(RestoreMatrixArrays(&aa, &ba));
+  // The operator changed: the bond-order Jacobian says so itself (the AIJ's release does it).
+  if (bond_matrix_) PetscCall(MarkBondMatrixChanged());
+  else PetscCall(RestoreMatrixArrays(&aa, &ba));
   PetscCall(PetscLogEventEnd(g_log.flow_assemble, 0, 0, 0, 0));
   PetscFunctionReturn(0);
 }
@@ -379,7 +402,7 @@ PetscErrorCode Flow::TryImplicit(double dt, PetscBool *ok, PetscInt *nits, Petsc
       pc_diag_ = diag_; // for a checkpoint
     }
     PetscCall(KSPSetReusePreconditioner(ksp_, rebuild ? PETSC_FALSE : PETSC_TRUE));
-    PetscCall(KSPSetOperators(ksp_, Amat(), J_));
+    PetscCall(KSPSetOperators(ksp_, Amat(), Pmat()));
     PetscCall(KSPSolve(ksp_, r_, x_));
     if (totals_.steps == 0 && it == 0) PetscCall(MemoryPhase(d_->comm, "first flow solve"));
     PetscCall(PetscLogEventEnd(g_log.flow_solve, 0, 0, 0, 0));
@@ -416,7 +439,7 @@ PetscErrorCode Flow::TryExplicit(double dt, PetscInt *nits)
       const int32_t j = row.Partner(e);
       if (!d_->FlowFromPaste(j)) continue;
       const int32_t b = k++;
-      const bool    sh = fb_slot_[b] == kShellSlot;
+      const bool    sh = d_->phase[j] == PHASE_SHELL;
       const double  Pj = P_[j];
       const double  kb = sh && surface_kirchhoff_ ? (kK < 0 ? (kK = SurfaceMean(Pi, kri)) : kK) : BondRelativePermeability(opt_.kr_average, kri, sh ? kr_env_ : kr_[j], Pi, Pj);
       const double  f  = fb_eff_[b] * kb * (Pj - Pi);

@@ -12,6 +12,10 @@ PetscErrorCode Flow::CreateMatrix()
 {
   const Domain &d = *d_;
   PetscFunctionBeginUser;
+  if (bond_matrix_) {
+    PetscCall(CreateBondMatrix());
+    PetscFunctionReturn(0);
+  }
   // Row r of the diagonal block holds the diagonal and the owned paste partners, the off-diagonal
   // block the ghost paste partners; both in increasing global column (AIJ order), which fixes the
   // slot of every bond. The pattern is set once with zeros; later values go straight into the
@@ -118,6 +122,50 @@ PetscErrorCode Flow::CreateMatrix()
     }
     PetscCheck(ok, PETSC_COMM_SELF, PETSC_ERR_PLIB, "the flow matrix rows are not stored as preallocated");
   }
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Flow::CreateBondMatrix()
+{
+  const Domain &d = *d_;
+  PetscFunctionBeginUser;
+  // Row r's terms in its bond order: the diagonal (place 0), then its paste partners in the
+  // Domain's order, each read from the Krylov vector's owned values (the partner's flow row) or
+  // from its gathered ghosts (after them, in the order first met). Shell bonds have no entry.
+  diag_.assign(n_, 0.0), pc_diag_.assign(n_, 0.0);
+  mrow_start_.assign(n_ + 1, 0);
+  for (PetscInt r = 0; r < n_; ++r) {
+    int32_t m = 0;
+    for (int32_t e = d.bond_start[paste_[r]]; e < d.bond_start[paste_[r] + 1]; ++e) m += d.phase[d.Partner(paste_[r], e)] == PHASE_PASTE;
+    mrow_start_[r + 1] = mrow_start_[r] + m;
+  }
+  mv_.assign(mrow_start_[n_], 0.0), mcol_.assign(mrow_start_[n_], -1);
+  std::vector<int32_t> pos(d.n_owned + d.n_ghost, -1); // per Domain local point: its place in xx_
+  for (PetscInt r = 0; r < n_; ++r) pos[paste_[r]] = (int32_t)r;
+  xg_cols_.clear();
+  PetscInt           max_row = 1;
+  Vec                lv;
+  const PetscScalar *fi; // the flow numbering of the local points (Pg_ holds it)
+  PetscCall(VecGhostGetLocalForm(Pg_, &lv));
+  PetscCall(VecGetArrayRead(lv, &fi));
+  for (PetscInt r = 0; r < n_; ++r) {
+    int32_t m = mrow_start_[r];
+    for (int32_t e = d.bond_start[paste_[r]]; e < d.bond_start[paste_[r] + 1]; ++e) {
+      const int32_t q = d.Partner(paste_[r], e);
+      if (d.phase[q] != PHASE_PASTE) continue; // aggregate: no flow bond; shell: no matrix entry
+      if (pos[q] < 0) {
+        PetscCheck(q >= d.n_owned, PETSC_COMM_SELF, PETSC_ERR_PLIB, "an owned paste partner without a flow row");
+        pos[q] = (int32_t)(n_ + (PetscInt)xg_cols_.size());
+        xg_cols_.push_back((PetscInt)std::llround(PetscRealPart(fi[q])));
+      }
+      mcol_[m++] = pos[q];
+    }
+    max_row = std::max(max_row, (PetscInt)(1 + m - mrow_start_[r]));
+  }
+  PetscCall(VecRestoreArrayRead(lv, &fi));
+  PetscCall(VecGhostRestoreLocalForm(Pg_, &lv));
+  xx_.assign(n_ + xg_cols_.size(), 0.0);
+  row_terms_.assign(max_row + 3, 0.0);
   PetscFunctionReturn(0);
 }
 

@@ -45,8 +45,13 @@ PetscErrorCode FlowProcessOptions(MPI_Comm comm, FlowOptions *o)
   PetscCall(PetscOptionsBool("-reproducible",
                              "Implicit scheme: the Krylov solve in partition-independent bits (the product summed in each row's bond order, dot products and norms as exact "
                              "pre-rounded fold sums; with a pointwise -flow_pc_type such as the default jacobi), so a run gives the same bits on any rank count; "
-                             "about 1.3x the wall time of a flow-only run (docs/NOTES_flow.md)",
+                             "about 1.3x the wall time of a flow-only run (docs/NOTES_flow.md); with -flow_pc_type jacobi or none the Jacobian is kept in bond order, "
+                             "without an AIJ matrix (12 B per flow bond, docs/NOTES_memory.md)",
                              "", o->reproducible, &o->reproducible, nullptr));
+  PetscCall(PetscOptionsBool("-aij",
+                             "With -flow_reproducible and -flow_pc_type jacobi or none: keep the Jacobian as an AIJ matrix instead of in bond order "
+                             "(the same bits, 3 B more per flow bond; the bond-order form's check, regression.ranks_bitwise)",
+                             "", o->aij, &o->aij, nullptr));
   // van Genuchten retention, paper Eq 19.
   PetscCall(PetscOptionsReal("-vg_eps", "van Genuchten scale eps [1/MPa], > 0", "", o->retention.eps, &o->retention.eps, nullptr));
   PetscCall(PetscOptionsReal("-vg_n", "van Genuchten exponent n [-], (1, 10]", "", o->retention.n, &o->retention.n, nullptr));

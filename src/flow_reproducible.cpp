@@ -4,7 +4,9 @@
 /// Krylov vectors' dot products and norms as pre-rounded fold sums (ReproSums), exact in any order.
 /// With a pointwise preconditioner (Jacobi, the default) and PETSc's own vector updates
 /// (pointwise), every Krylov iterate is then the same bits on any rank count. The preconditioner
-/// still reads the AIJ matrix (Pmat). The vectors' operations are set through PETSc's private
+/// reads the matrix diagonal only; then the Jacobian is kept in bond order without an AIJ matrix
+/// (CreateBondMatrix, BondOrderRows) and the shell is the preconditioner's matrix too. Any other
+/// preconditioner reads the AIJ matrix (Pmat). The vectors' operations are set through PETSc's private
 /// vecimpl.h (VecSetOperation names only duplicate, view and load).
 #include <petsc/private/vecimpl.h>
 
@@ -185,9 +187,19 @@ struct RowArrays {
   const PetscScalar *ba, *xb;
 };
 
+/// The sum of a row's terms t[0 .. len) in four interleaved partial sums (place p into p mod 4): a
+/// fixed order of the row's own entries whatever the partition, without one add's latency per
+/// entry. t: room for len + 3 (zero padding).
+inline double InterleavedSum(double *t, PetscInt len)
+{
+  for (PetscInt p = len; p < ((len + 3) & ~(PetscInt)3); ++p) t[p] = 0.0;
+  double s0 = 0, s1 = 0, s2 = 0, s3 = 0;
+  for (PetscInt p = 0; p < len; p += 4) s0 += t[p], s1 += t[p + 1], s2 += t[p + 2], s3 += t[p + 3];
+  return (s0 + s1) + (s2 + s3);
+}
+
 /// y_r = the row's products summed in its bond order: each entry's product goes to its place, then
-/// four interleaved partial sums (place p into p mod 4), a fixed order of the row's own entries
-/// whatever the partition, without one add's latency per entry. t: at least the longest row + 3.
+/// the interleaved sum. t: at least the longest row + 3.
 template <class Place> void FixedOrderRows(PetscInt n, const RowArrays &m, const Place *pa, const Place *pb, double *t, PetscScalar *y)
 {
   for (PetscInt r = 0; r < n; ++r) {
@@ -199,11 +211,31 @@ template <class Place> void FixedOrderRows(PetscInt n, const RowArrays &m, const
       for (PetscInt k = b0; k < b1; ++k) t[pb[k]] = PetscRealPart(m.ba[k]) * PetscRealPart(m.xb[m.jb[k]]);
       len += b1 - b0;
     }
-    for (PetscInt p = len; p < ((len + 3) & ~(PetscInt)3); ++p) t[p] = 0.0;
-    double s0 = 0, s1 = 0, s2 = 0, s3 = 0;
-    for (PetscInt p = 0; p < len; p += 4) s0 += t[p], s1 += t[p + 1], s2 += t[p + 2], s3 += t[p + 3];
-    y[r] = (s0 + s1) + (s2 + s3);
+    y[r] = InterleavedSum(t, len);
   }
+}
+
+/// The same product from the bond-order Jacobian: row r's diagonal, then its matrix bonds in the
+/// Domain's order, each against the Krylov vector's value at its partner's place in xx (owned
+/// values, then gathered ghosts). The terms and their places are those of the AIJ form's, so the
+/// bits are too.
+void BondOrderRows(PetscInt n, const int32_t *row_start, const int32_t *col, const double *val, const double *diag, const double *xx, double *t, PetscScalar *y)
+{
+  for (PetscInt r = 0; r < n; ++r) {
+    const int32_t m0 = row_start[r], len = row_start[r + 1] - m0 + 1;
+    t[0]                                 = diag[r] * xx[r];
+    for (int32_t p = 1; p < len; ++p) t[p] = val[m0 + p - 1] * xx[col[m0 + p - 1]];
+    y[r] = InterleavedSum(t, len);
+  }
+}
+
+PetscErrorCode ReproGetDiagonal(Mat A, Vec d)
+{
+  Flow *flow;
+  PetscFunctionBeginUser;
+  PetscCall(MatShellGetContext(A, &flow));
+  PetscCall(flow->CopyDiagonal(d));
+  PetscFunctionReturn(0);
 }
 
 } // namespace
@@ -222,6 +254,22 @@ PetscErrorCode Flow::SetupReproducible()
     v->ops->mdot  = ReproMDot;
     v->ops->mtdot = ReproMDot;
     v->ops->norm  = ReproNorm;
+  }
+  PetscMPIInt size;
+  PetscCallMPI(MPI_Comm_size(d_->comm, &size));
+  if (bond_matrix_) {
+    // The preconditioner's matrix is the shell too (its diagonal); the ghost partners' values are
+    // gathered from the Krylov vector straight behind its owned copy in xx_.
+    PetscCall(MatShellSetOperation(Js_, MATOP_GET_DIAGONAL, (void (*)(void))ReproGetDiagonal));
+    if (size > 1) { // collective: every rank takes part, with or without ghosts
+      IS is;
+      PetscCall(ISCreateGeneral(PETSC_COMM_SELF, (PetscInt)xg_cols_.size(), xg_cols_.data(), PETSC_COPY_VALUES, &is));
+      PetscCall(VecCreateSeqWithArray(PETSC_COMM_SELF, 1, (PetscInt)xg_cols_.size(), xx_.data() + n_, &xg_));
+      PetscCall(VecScatterCreate(x_, is, xg_, nullptr, &xg_scatter_));
+      PetscCall(ISDestroy(&is));
+    }
+    std::vector<PetscInt>().swap(xg_cols_);
+    PetscFunctionReturn(0);
   }
   // The off-diagonal block's compressed columns (garray: global flow indices) gathered from the
   // Krylov vector into a sequential vector, as PETSc's own MPIAIJ product does.
@@ -242,9 +290,36 @@ PetscErrorCode Flow::SetupReproducible()
   PetscFunctionReturn(0);
 }
 
+PetscErrorCode Flow::MarkBondMatrixChanged() { return PetscObjectStateIncrease((PetscObject)Js_); }
+
+PetscErrorCode Flow::CopyDiagonal(Vec d) const
+{
+  PetscScalar *a;
+  PetscFunctionBeginUser;
+  PetscCall(VecGetArrayWrite(d, &a));
+  std::copy(diag_.begin(), diag_.end(), a);
+  PetscCall(VecRestoreArrayWrite(d, &a));
+  PetscFunctionReturn(0);
+}
+
 PetscErrorCode Flow::FixedOrderMult(Vec x, Vec y)
 {
   PetscFunctionBeginUser;
+  if (bond_matrix_) {
+    if (xg_scatter_) { // the same on every rank (more than one)
+      PetscCall(VecScatterBegin(xg_scatter_, x, xg_, INSERT_VALUES, SCATTER_FORWARD));
+      PetscCall(VecScatterEnd(xg_scatter_, x, xg_, INSERT_VALUES, SCATTER_FORWARD));
+    }
+    const PetscScalar *xa;
+    PetscScalar       *ya;
+    PetscCall(VecGetArrayRead(x, &xa));
+    std::copy(xa, xa + n_, xx_.begin());
+    PetscCall(VecRestoreArrayRead(x, &xa));
+    PetscCall(VecGetArrayWrite(y, &ya));
+    BondOrderRows(n_, mrow_start_.data(), mcol_.data(), mv_.data(), diag_.data(), xx_.data(), row_terms_.data(), ya);
+    PetscCall(VecRestoreArrayWrite(y, &ya));
+    PetscFunctionReturn(0);
+  }
   Mat               A = J_, B = nullptr;
   PetscBool         mpi, done;
   const PetscScalar *xa, *aa, *ba = nullptr;

@@ -63,7 +63,7 @@ PetscErrorCode Flow::PlaneFlux(int axis, double position, double *q) const
       if (!d_->FlowFromPaste(j)) continue;
       const int32_t b = k++;
       const double  xj = d_->x[3 * j + axis];
-      const bool    sh = fb_slot_[b] == kShellSlot;
+      const bool    sh = d_->phase[j] == PHASE_SHELL;
       // Each crossing pair once: from its lower end, or from the paste end when the lower end is shell.
       double sign = 0;
       if (xi < position && xj > position) sign = 1;
@@ -167,7 +167,11 @@ PetscErrorCode Flow::RestorePreconditioner(const FlowHistory &h)
   PetscCallMPI(MPI_Allreduce(&ok, &all, 1, MPI_INT, MPI_MIN, d_->comm));
   if (!all) PetscFunctionReturn(0); // another preconditioner: rebuilt at the next step
   // A matrix with the stored diagonal: the Jacobi preconditioner built from it is the stored one.
-  {
+  if (bond_matrix_) {
+    std::fill(mv_.begin(), mv_.end(), 0.0);
+    for (PetscInt r = 0; r < n_; ++r) pc_diag_[r] = diag_[r] = h.pc_diag[paste_[r]];
+    PetscCall(MarkBondMatrixChanged());
+  } else {
     PetscScalar *aa, *ba;
     PetscCall(GetMatrixArrays(&aa, &ba));
     std::fill(aa, aa + a_start_[n_], 0.0);
@@ -176,7 +180,7 @@ PetscErrorCode Flow::RestorePreconditioner(const FlowHistory &h)
     PetscCall(RestoreMatrixArrays(&aa, &ba));
   }
   PetscCall(KSPSetReusePreconditioner(ksp_, PETSC_FALSE));
-  PetscCall(KSPSetOperators(ksp_, Amat(), J_));
+  PetscCall(KSPSetOperators(ksp_, Amat(), Pmat()));
   PetscCall(KSPSetUp(ksp_));
   // PCJACOBI takes the diagonal at its first application, not in PCSetUp: apply it once now
   // (r_ and x_ are overwritten before they are used), else it would take the next matrix's.

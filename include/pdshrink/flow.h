@@ -59,6 +59,7 @@ struct FlowOptions {
   PetscInt        pc_lag       = 20;         // -flow_lag_preconditioner: rebuild the PC every pc_lag steps, or when dt moved > 2x
   PetscBool       monitor      = PETSC_FALSE;
   PetscBool       reproducible = PETSC_TRUE; // the Krylov solve in partition-independent bits (flow_reproducible.cpp)
+  PetscBool       aij          = PETSC_FALSE; // keep the AIJ Jacobian even when the preconditioner reads only its diagonal
   RetentionParams retention; // van Genuchten eps [1/MPa], n, m
 };
 
@@ -191,6 +192,8 @@ public:
 
   /// y = J x with each row summed in the Domain's bond order (-flow_reproducible). Collective.
   PetscErrorCode FixedOrderMult(Vec x, Vec y);
+  /// The Jacobian's diagonal of the last assembly into d (flow layout). Not collective.
+  PetscErrorCode CopyDiagonal(Vec d) const;
   Vec            SolutionVec() const { return x_; }
   Vec            ResidualVec() const { return r_; }
 
@@ -201,7 +204,13 @@ private:
   PetscErrorCode AssembleJacobian(const std::vector<double> &P, double dt);
   /// Matrix set-up: the AIJ pattern (preallocated exactly, filled with zeros) and the slots. Collective.
   PetscErrorCode CreateMatrix();
+  /// The Jacobian in bond order without an AIJ matrix (bond_matrix_): per bond to a paste partner
+  /// its value and its partner's place in the Krylov vector's owned part or its gathered ghosts.
+  PetscErrorCode CreateBondMatrix();
   PetscErrorCode SetupReproducible();
+  /// The bond-order Jacobian's values changed: raise the shell's state, so that a preconditioner
+  /// set up again reads the new diagonal (the AIJ's array release does this for it). Not collective.
+  PetscErrorCode MarkBondMatrixChanged();
   /// The value arrays of the diagonal and off-diagonal AIJ blocks (off-diagonal null on one rank),
   /// and their release, which marks the matrix changed (collective on more than one rank).
   PetscErrorCode GetMatrixArrays(PetscScalar **a, PetscScalar **b);
@@ -234,8 +243,12 @@ private:
   bool               surface_kirchhoff_ = false; // shell bonds in the Kirchhoff form (-flow_boundary surface, nonlinear)
 
   // Storage (docs/NOTES_memory.md): per flow bond 10 bytes (conductance, matrix slot; the partner is the Domain's),
-  // per matrix entry the AIJ's own 12 bytes; the Jacobian values are written in place.
+  // per matrix entry the AIJ's own 12 bytes; the Jacobian values are written in place. With the
+  // bond-order Jacobian (bond_matrix_: -flow_reproducible with the Jacobi or no preconditioner,
+  // which read only the diagonal) no AIJ matrix and no slot: per bond to a paste partner its value
+  // and the position of its partner (12 bytes).
   static constexpr uint16_t kShellSlot = 0xFFFF;         // fb_slot_ of a shell bond (no matrix entry)
+  bool                      bond_matrix_ = false;        // the Jacobian in bond order (mv_, mcol_), J_ null
   PetscInt                  n_ = 0, N_ = 0, fstart_ = 0; // owned paste points, global, first flow index
   std::vector<int32_t>      paste_;                      // Domain local index of flow row r
   std::vector<int32_t>      row_start_;                  // flow bonds per row (CSR): the Domain's BOND_FLOW bonds of the row's point, in order
@@ -245,6 +258,11 @@ private:
   std::vector<int32_t>      a_start_, b_start_;          // per flow row (n_ + 1): first entry in the diagonal / off-diagonal AIJ block
   std::vector<uint16_t>     diag_slot_;                  // per flow row: the diagonal's entry in its diagonal-block row
   std::vector<double>       diag_;                       // per flow row: the matrix diagonal of the last assembly
+  std::vector<int32_t>      mrow_start_;                 // bond_matrix_: per flow row (n_ + 1) its first matrix bond (a flow bond to a paste partner)
+  std::vector<double>       mv_;                         // bond_matrix_: per matrix bond, in the row's bond order, its off-diagonal value
+  std::vector<int32_t>      mcol_;                       // bond_matrix_: per matrix bond its partner's position in xx_
+  std::vector<double>       xx_;                         // bond_matrix_: the Krylov vector's owned values, then its gathered ghosts
+  std::vector<PetscInt>     xg_cols_;                    // bond_matrix_, set-up only: the ghosts' global flow indices
 
   // State per Domain local point (owned then ghosts): P, and k_r, dk_r/dP, S, dS/dP, C.
   std::vector<double>        P_, P_prev_, P_try_;
@@ -280,6 +298,7 @@ private:
   Vec                  xg_         = nullptr;
   VecScatter           xg_scatter_ = nullptr;
   Mat                 Amat() const { return Js_ ? Js_ : J_; }
+  Mat                 Pmat() const { return J_ ? J_ : Js_; }
 
   FlowStepStats last_;
   FlowTotals    totals_;
