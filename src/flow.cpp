@@ -122,17 +122,11 @@ PetscErrorCode Flow::Setup(const Domain &d, const Materials &mat, const FlowOpti
     PetscCall(KSPGetTolerances(ksp_, &rtol, &atol, &dtol, &maxit));
     RecordOption("flow_", "ksp_type", kt), RecordOption("flow_", "pc_type", pt), RecordOption("flow_", "ksp_max_it", std::to_string((long long)maxit));
     RecordOption("flow_", "ksp_rtol", OptionText(rtol)), RecordOption("flow_", "ksp_atol", OptionText(atol)), RecordOption("flow_", "ksp_divtol", OptionText(dtol));
-    // The Jacobi (diagonal) and no preconditioner read only the matrix diagonal: with the
-    // reproducible product the Jacobian then needs no AIJ matrix (CreateBondMatrix).
-    PetscBool jacobi, none;
-    PetscCall(PetscObjectTypeCompare((PetscObject)pc, PCJACOBI, &jacobi));
-    PetscCall(PetscObjectTypeCompare((PetscObject)pc, PCNONE, &none));
-    if (jacobi) {
-      PCJacobiType type;
-      PetscCall(PCJacobiGetType(pc, &type));
-      jacobi = type == PC_JACOBI_DIAGONAL ? PETSC_TRUE : PETSC_FALSE;
-    }
-    bond_matrix_ = opt.reproducible && opt.scheme == FLOW_IMPLICIT && !opt.aij && (jacobi || none); // the same options on every rank
+    // With the reproducible product and a preconditioner that reads only the matrix diagonal the
+    // Jacobian needs no AIJ matrix (CreateBondMatrix).
+    PetscBool diagonal;
+    PetscCall(PreconditionerReadsDiagonal(&diagonal));
+    bond_matrix_ = opt.reproducible && opt.scheme == FLOW_IMPLICIT && !opt.aij && diagonal; // the same options on every rank
   }
 
   // Flow bonds per row with a_ij = kappa g beta V_j V_i / |xi|; the Gershgorin row sum of C^-1 A.
@@ -210,6 +204,23 @@ PetscErrorCode Flow::Setup(const Domain &d, const Materials &mat, const FlowOpti
   t_ = 0, loss_ = 0, dt_next_ = opt.dt_initial, dt_prev_ = 0, have_prev_ = false;
   last_ = FlowStepStats(), totals_ = FlowTotals();
   PetscCall(MemoryPhase(d.comm, "flow set-up"));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode Flow::PreconditionerReadsDiagonal(PetscBool *diagonal) const
+{
+  PC        pc;
+  PetscBool jacobi, none;
+  PetscFunctionBeginUser;
+  PetscCall(KSPGetPC(ksp_, &pc));
+  PetscCall(PetscObjectTypeCompare((PetscObject)pc, PCJACOBI, &jacobi));
+  PetscCall(PetscObjectTypeCompare((PetscObject)pc, PCNONE, &none));
+  if (jacobi) {
+    PCJacobiType type;
+    PetscCall(PCJacobiGetType(pc, &type));
+    jacobi = type == PC_JACOBI_DIAGONAL ? PETSC_TRUE : PETSC_FALSE;
+  }
+  *diagonal = jacobi || none ? PETSC_TRUE : PETSC_FALSE;
   PetscFunctionReturn(0);
 }
 

@@ -154,16 +154,10 @@ PetscErrorCode Flow::RestorePreconditioner(const FlowHistory &h)
   pc_dt_ = 0, pc_age_ = 0;
   if (opt_.scheme != FLOW_IMPLICIT || !(h.pc_dt > 0)) PetscFunctionReturn(0);
   PC        pc;
-  PetscBool jacobi = PETSC_FALSE, none = PETSC_FALSE;
+  PetscBool diagonal;
   PetscCall(KSPGetPC(ksp_, &pc));
-  PetscCall(PetscObjectTypeCompare((PetscObject)pc, PCJACOBI, &jacobi));
-  PetscCall(PetscObjectTypeCompare((PetscObject)pc, PCNONE, &none));
-  if (jacobi) {
-    PCJacobiType type;
-    PetscCall(PCJacobiGetType(pc, &type));
-    jacobi = type == PC_JACOBI_DIAGONAL ? PETSC_TRUE : PETSC_FALSE;
-  }
-  int ok = jacobi || none, all = 0;
+  PetscCall(PreconditionerReadsDiagonal(&diagonal));
+  int ok = diagonal ? 1 : 0, all = 0;
   PetscCallMPI(MPI_Allreduce(&ok, &all, 1, MPI_INT, MPI_MIN, d_->comm));
   if (!all) PetscFunctionReturn(0); // another preconditioner: rebuilt at the next step
   // A matrix with the stored diagonal: the Jacobi preconditioner built from it is the stored one.

@@ -211,6 +211,9 @@ private:
   /// The bond-order Jacobian's values changed: raise the shell's state, so that a preconditioner
   /// set up again reads the new diagonal (the AIJ's array release does this for it). Not collective.
   PetscErrorCode MarkBondMatrixChanged();
+  /// Whether the flow's preconditioner reads only the matrix diagonal (Jacobi of the diagonal, or
+  /// none), so that its state is the diagonal alone. Not collective.
+  PetscErrorCode PreconditionerReadsDiagonal(PetscBool *diagonal) const;
   /// The value arrays of the diagonal and off-diagonal AIJ blocks (off-diagonal null on one rank),
   /// and their release, which marks the matrix changed (collective on more than one rank).
   PetscErrorCode GetMatrixArrays(PetscScalar **a, PetscScalar **b);
