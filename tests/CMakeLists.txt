@@ -14,11 +14,18 @@ file(GLOB UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/test_*.c
 foreach(src ${UNIT_TESTS})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
-  target_compile_options(${name} PRIVATE -Wall -Wextra)
+  # The core's flags: header kernels (kernels_*.h) are tested in the form the binary runs them.
+  target_compile_options(${name} PRIVATE -Wall -Wextra ${PDSHRINK_FAST})
   target_link_libraries(${name} PRIVATE pdshrink_gtest_main)
   add_test(NAME unit.${name} COMMAND ${name})
   set_tests_properties(unit.${name} PROPERTIES ENVIRONMENT "${MPIEXEC_ENV}" LABELS unit)
 endforeach()
+# The ADR's vector passes once more in their portable form (no -march: no AVX-512 branch).
+add_executable(test_adr_rules_portable ${CMAKE_CURRENT_SOURCE_DIR}/unit/test_adr_rules.cpp)
+target_compile_options(test_adr_rules_portable PRIVATE -Wall -Wextra -fno-math-errno -mno-avx512f)
+target_link_libraries(test_adr_rules_portable PRIVATE pdshrink_gtest_main)
+add_test(NAME unit.test_adr_rules_portable COMMAND test_adr_rules_portable)
+set_tests_properties(unit.test_adr_rules_portable PROPERTIES ENVIRONMENT "${MPIEXEC_ENV}" LABELS unit)
 
 file(GLOB MPI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_*.cpp)
 foreach(src ${MPI_TESTS})

@@ -44,20 +44,70 @@ template <int NQ> struct AdrLaneSums {
   }
 };
 
-/// Lane masks of the ADR's 8-point blocks: bit l of fm[3 b + a] is set when dof a of point 8 b + l
-/// is free, bit l of am[b] when that point is active (rigid-body sums); nb = ceil(n/8) blocks.
+/// Lane masks of the ADR's 8-point blocks (24 dofs, 3 registers of 8 in dof order): bit l of
+/// fm[3 b + R] is set when dof 24 b + 8 R + l (point (8 R + l)/3 of the block, component (8 R + l)
+/// mod 3) exists and is free, bit l of am[b] when point 8 b + l is active (rigid-body sums); nb =
+/// ceil(n/8) blocks.
 inline void AdrLaneMasks(int32_t n, const uint8_t *__restrict fixed, const uint8_t *__restrict active, uint8_t *__restrict fm, uint8_t *__restrict am)
 {
   for (int32_t b = 0; 8 * b < n; ++b) {
     unsigned f3[3] = {0, 0, 0}, a = 0;
-    for (int l = 0; l < kAdrLanes && 8 * b + l < n; ++l) {
-      const int32_t i = 8 * b + l;
-      for (int q = 0; q < 3; ++q) f3[q] |= (unsigned)(fixed[3 * i + q] == 0) << l;
-      a |= (unsigned)(active[i] != 0) << l;
-    }
+    for (int l = 0; l < kAdrLanes && 8 * b + l < n; ++l) a |= (unsigned)(active[8 * b + l] != 0) << l;
+    for (int d = 0; d < 3 * kAdrLanes && 24 * (int64_t)b + d < 3 * (int64_t)n; ++d) f3[d / 8] |= (unsigned)(fixed[24 * (int64_t)b + d] == 0) << (d % 8);
     fm[3 * b] = (uint8_t)f3[0], fm[3 * b + 1] = (uint8_t)f3[1], fm[3 * b + 2] = (uint8_t)f3[2], am[b] = (uint8_t)a;
   }
 }
+
+#ifdef __AVX512F__
+/// In-register layouts of one 8-point block for the AVX-512 passes, all from contiguous loads:
+/// "dof" registers D_R (R = 0..2) hold dofs 8 R .. 8 R + 7 of the block as stored (x y z x y z ..),
+/// "planar" registers P_q hold component q of the 8 points, and u4 registers U_r (r = 0..3) hold
+/// points 2 r, 2 r + 1 as stored (x y z h x y z h). The permutes only move values.
+namespace adr_simd {
+inline __mmask8 Lanes(int64_t cnt) { return cnt >= 8 ? (__mmask8)0xFF : cnt <= 0 ? (__mmask8)0 : (__mmask8)((1u << cnt) - 1); }
+/// lambda of the point of each dof of D_R: lam (8 points) permuted.
+inline __m512d PointToDof(const __m512d lam, int R)
+{
+  static const int64_t idx[3][8] = {{0, 0, 0, 1, 1, 1, 2, 2}, {2, 3, 3, 3, 4, 4, 4, 5}, {5, 5, 6, 6, 6, 7, 7, 7}};
+  return _mm512_permutex2var_pd(lam, _mm512_loadu_si512(idx[R]), lam);
+}
+/// The u4 values of the dofs of D_R, from U_R and U_{R+1}.
+inline __m512d U4ToDof(const __m512d *U, int R)
+{
+  static const int64_t idx[3][8] = {{0, 1, 2, 4, 5, 6, 8, 9}, {2, 4, 5, 6, 8, 9, 10, 12}, {5, 6, 8, 9, 10, 12, 13, 14}};
+  return _mm512_permutex2var_pd(U[R], _mm512_loadu_si512(idx[R]), U[R + 1]);
+}
+/// D_0..2 as the x y z lanes of U_r (the h lanes 3 and 7 are 0).
+inline __m512d DofToU4(const __m512d *D, int r)
+{
+  static const int64_t idx[4][8] = {{0, 1, 2, 0, 3, 4, 5, 0}, {6, 7, 8, 0, 9, 10, 11, 0}, {4, 5, 6, 0, 7, 8, 9, 0}, {2, 3, 4, 0, 5, 6, 7, 0}};
+  static const int     lo[4]     = {0, 0, 1, 2};
+  return _mm512_maskz_permutex2var_pd((__mmask8)0x77, D[lo[r]], _mm512_loadu_si512(idx[r]), D[lo[r] + (r < 3 ? 1 : 0)]);
+}
+/// Planar P_0..2 from dof D_0..2.
+inline void DofToPlanar(const __m512d *D, __m512d *P)
+{
+  static const int64_t i1[3][8] = {{0, 3, 6, 9, 12, 15, 0, 0}, {1, 4, 7, 10, 13, 0, 0, 0}, {2, 5, 8, 11, 14, 0, 0, 0}};
+  static const int64_t i2[3][8] = {{0, 0, 0, 0, 0, 0, 10, 13}, {0, 0, 0, 0, 0, 8, 11, 14}, {0, 0, 0, 0, 0, 9, 12, 15}};
+  static const __mmask8 m2[3]   = {0xC0, 0xE0, 0xE0};
+  for (int q = 0; q < 3; ++q) {
+    const __m512d t = _mm512_permutex2var_pd(D[0], _mm512_loadu_si512(i1[q]), D[1]);
+    P[q]            = _mm512_mask_permutex2var_pd(t, m2[q], _mm512_loadu_si512(i2[q]), D[2]);
+  }
+}
+/// Dof D_0..2 from planar P_0..2.
+inline void PlanarToDof(const __m512d *P, __m512d *D)
+{
+  static const int64_t i1[3][8] = {{0, 8, 0, 1, 9, 0, 2, 10}, {0, 3, 11, 0, 4, 12, 0, 5}, {13, 0, 6, 14, 0, 7, 15, 0}};
+  static const int64_t i2[3][8] = {{0, 0, 8, 0, 0, 9, 0, 0}, {10, 0, 0, 11, 0, 0, 12, 0}, {0, 13, 0, 0, 14, 0, 0, 15}};
+  static const __mmask8 m2[3]   = {0x24, 0x49, 0x92};
+  for (int R = 0; R < 3; ++R) {
+    const __m512d t = _mm512_permutex2var_pd(P[0], _mm512_loadu_si512(i1[R]), P[1]);
+    D[R]            = _mm512_mask_permutex2var_pd(t, m2[R], _mm512_loadu_si512(i2[R]), P[2]);
+  }
+}
+} // namespace adr_simd
+#endif
 
 /// ADR pass 1 over owned points [0, n), 8 points per block (a loop GCC vectorises): the max norm r
 /// of the free force components (bad when one is not finite) and, when sums, the double-double sums
@@ -83,28 +133,28 @@ inline void AdrResidualSums(int32_t n, const double *__restrict f, const double 
     S->t[1][l]      = ok ? u * u : 0.0;
   };
 #ifdef __AVX512F__
-  // The same terms, 8 points at a time (one gather per array and component); the last block is
-  // masked, so every point goes through the same arithmetic on any partition.
+  // The same terms, 8 points (24 dofs) at a time from contiguous loads (adr_simd); the last block
+  // is masked, so every dof goes through the same arithmetic on any partition.
+  using namespace adr_simd;
   (void)term, (void)fixed;
-  const __m256i p3 = _mm256_setr_epi32(0, 3, 6, 9, 12, 15, 18, 21), p4 = _mm256_setr_epi32(0, 4, 8, 12, 16, 20, 24, 28);
   const __m512d zero = _mm512_setzero_pd(), inf = _mm512_set1_pd(INFINITY);
   __m512d       rv = zero, hK = zero, lK = zero, hU = zero, lU = zero;
   __mmask8      badm = 0;
   for (int32_t i0 = 0; i0 < n; i0 += kAdrLanes) {
-    const int      L    = n - i0 < kAdrLanes ? n - i0 : kAdrLanes;
-    const __mmask8 live = (__mmask8)((1u << L) - 1);
-    const __m512d  lam  = _mm512_maskz_loadu_pd(live, lambda + i0);
-    for (int a = 0; a < 3; ++a) {
-      const __m256i  j3 = _mm256_add_epi32(p3, _mm256_set1_epi32(3 * i0 + a)), j4 = _mm256_add_epi32(p4, _mm256_set1_epi32(4 * i0 + a));
-      const __mmask8 fr = fmask[3 * (i0 / kAdrLanes) + a];
-      const __m512d  fk = _mm512_mask_i32gather_pd(zero, live, j3, f, 8), fpk = _mm512_mask_i32gather_pd(zero, live, j3, fp, 8);
-      const __m512d  vk = _mm512_mask_i32gather_pd(zero, live, j3, v, 8), u = _mm512_mask_i32gather_pd(zero, live, j4, u4, 8);
+    const int64_t L = n - i0 < kAdrLanes ? n - i0 : kAdrLanes, d0 = 3 * (int64_t)i0;
+    const __m512d lam = _mm512_maskz_loadu_pd(Lanes(L), lambda + i0);
+    __m512d       U[4];
+    for (int r = 0; r < 4; ++r) U[r] = _mm512_maskz_loadu_pd(Lanes(4 * L - 8 * r), u4 + 4 * (int64_t)i0 + 8 * r);
+    for (int R = 0; R < 3; ++R) {
+      const __mmask8 live = Lanes(3 * L - 8 * R), fr = fmask[3 * (i0 / kAdrLanes) + R];
+      const __m512d  fk = _mm512_maskz_loadu_pd(live, f + d0 + 8 * R), fpk = _mm512_maskz_loadu_pd(live, fp + d0 + 8 * R);
+      const __m512d  vk = _mm512_maskz_loadu_pd(live, v + d0 + 8 * R), u = U4ToDof(U, R);
       const __m512d  fa  = _mm512_abs_pd(fk);
       const __mmask8 fin = _mm512_mask_cmp_pd_mask(fr, fa, inf, _CMP_LT_OQ);
       badm               = (__mmask8)(badm | (fr & ~fin));
       rv                 = _mm512_mask_max_pd(rv, fin, rv, fa);
       const __mmask8 ok  = sums ? _mm512_mask_cmp_pd_mask(fr, vk, zero, _CMP_NEQ_UQ) : (__mmask8)0;
-      const __m512d  Kk  = _mm512_maskz_div_pd(ok, _mm512_sub_pd(fpk, fk), _mm512_mul_pd(lam, vk));
+      const __m512d  Kk  = _mm512_maskz_div_pd(ok, _mm512_sub_pd(fpk, fk), _mm512_mul_pd(PointToDof(lam, R), vk));
       DDAdd8(&hK, &lK, _mm512_maskz_mul_pd(ok, _mm512_mul_pd(u, Kk), u));
       DDAdd8(&hU, &lU, _mm512_maskz_mul_pd(ok, u, u));
     }
@@ -157,39 +207,41 @@ inline void AdrVelocityStep(int32_t n, bool first, double a, double b, const dou
       for (int q = 0; q < 3; ++q) u4[4 * i + q] += w[q];
   };
 #ifdef __AVX512F__
-  // The same arithmetic, 8 points at a time; the last block masked (as in AdrResidualSums).
+  // The same arithmetic, 8 points (24 dofs) at a time from contiguous loads (adr_simd); the last
+  // block masked (as in AdrResidualSums).
+  using namespace adr_simd;
   (void)point, (void)fixed, (void)active;
-  const __m256i p3 = _mm256_setr_epi32(0, 3, 6, 9, 12, 15, 18, 21), p4 = _mm256_setr_epi32(0, 4, 8, 12, 16, 20, 24, 28);
   const __m512d va = _mm512_set1_pd(a), vb = _mm512_set1_pd(b), two = _mm512_set1_pd(2.0), zero = _mm512_setzero_pd();
   const __m512d c3[3] = {_mm512_set1_pd(cx), _mm512_set1_pd(cy), _mm512_set1_pd(cz)};
   __m512d       hs[6], ls[6];
   for (int q = 0; q < 6; ++q) hs[q] = ls[q] = zero;
   for (int32_t i0 = 0; i0 < n; i0 += kAdrLanes) {
-    const int      L    = n - i0 < kAdrLanes ? n - i0 : kAdrLanes;
-    const __mmask8 live = (__mmask8)((1u << L) - 1);
-    const __m512d  lam  = _mm512_mask_loadu_pd(_mm512_set1_pd(1.0), live, lambda + i0);
-    __m512d        w[3], x[3];
-    for (int q = 0; q < 3; ++q) {
-      const __m256i  j3 = _mm256_add_epi32(p3, _mm256_set1_epi32(3 * i0 + q));
-      const __mmask8 fm = fmask[3 * (i0 / kAdrLanes) + q];
-      const __m512d  fk = _mm512_mask_i32gather_pd(zero, live, j3, f, 8);
-      const __m512d  nv =
-        first ? _mm512_div_pd(fk, _mm512_mul_pd(two, lam)) : _mm512_add_pd(_mm512_mul_pd(va, _mm512_mask_i32gather_pd(zero, live, j3, v, 8)), _mm512_div_pd(_mm512_mul_pd(vb, fk), lam));
-      w[q] = _mm512_maskz_mov_pd((__mmask8)fm, nv);
-      _mm512_mask_i32scatter_pd(v, live, j3, w[q], 8);
-      if (rigid) x[q] = _mm512_sub_pd(_mm512_mask_i32gather_pd(zero, live, j3, X, 8), c3[q]);
-      else {
-        const __m256i j4 = _mm256_add_epi32(p4, _mm256_set1_epi32(4 * i0 + q));
-        _mm512_mask_i32scatter_pd(u4, live, j4, _mm512_add_pd(_mm512_mask_i32gather_pd(zero, live, j4, u4, 8), w[q]), 8);
-      }
+    const int64_t L = n - i0 < kAdrLanes ? n - i0 : kAdrLanes, d0 = 3 * (int64_t)i0;
+    const __m512d lam = _mm512_mask_loadu_pd(_mm512_set1_pd(1.0), Lanes(L), lambda + i0);
+    __m512d       W[3];
+    for (int R = 0; R < 3; ++R) {
+      const __mmask8 live = Lanes(3 * L - 8 * R), fm = fmask[3 * (i0 / kAdrLanes) + R];
+      const __m512d  fk = _mm512_maskz_loadu_pd(live, f + d0 + 8 * R), lk = PointToDof(lam, R);
+      const __m512d  nv = first ? _mm512_div_pd(fk, _mm512_mul_pd(two, lk)) : _mm512_add_pd(_mm512_mul_pd(va, _mm512_maskz_loadu_pd(live, v + d0 + 8 * R)), _mm512_div_pd(_mm512_mul_pd(vb, fk), lk));
+      W[R] = _mm512_maskz_mov_pd(fm, nv);
+      _mm512_mask_storeu_pd(v + d0 + 8 * R, live, W[R]);
     }
     if (rigid) {
+      __m512d Xd[3], x[3], w[3];
+      for (int R = 0; R < 3; ++R) Xd[R] = _mm512_maskz_loadu_pd(Lanes(3 * L - 8 * R), X + d0 + 8 * R);
+      DofToPlanar(Xd, x), DofToPlanar(W, w);
+      for (int q = 0; q < 3; ++q) x[q] = _mm512_sub_pd(x[q], c3[q]);
       const __mmask8 on = amask[i0 / kAdrLanes];
       for (int q = 0; q < 3; ++q) DDAdd8(&hs[q], &ls[q], _mm512_maskz_mov_pd(on, w[q]));
       DDAdd8(&hs[3], &ls[3], _mm512_maskz_sub_pd(on, _mm512_mul_pd(x[1], w[2]), _mm512_mul_pd(x[2], w[1])));
       DDAdd8(&hs[4], &ls[4], _mm512_maskz_sub_pd(on, _mm512_mul_pd(x[2], w[0]), _mm512_mul_pd(x[0], w[2])));
       DDAdd8(&hs[5], &ls[5], _mm512_maskz_sub_pd(on, _mm512_mul_pd(x[0], w[1]), _mm512_mul_pd(x[1], w[0])));
-    }
+    } else
+      for (int r = 0; r < 4; ++r) {
+        const __mmask8 live = (__mmask8)(Lanes(4 * L - 8 * r) & 0x77);
+        double        *p    = u4 + 4 * (int64_t)i0 + 8 * r;
+        _mm512_mask_storeu_pd(p, live, _mm512_add_pd(_mm512_maskz_loadu_pd(live, p), DofToU4(W, r)));
+      }
   }
   for (int q = 0; q < 6; ++q) _mm512_store_pd(S->hi[q], hs[q]), _mm512_store_pd(S->lo[q], ls[q]);
 #else
@@ -212,6 +264,34 @@ inline void AdrRigidMove(int32_t n, const double t[3], const double om[3], const
                          double *__restrict u4)
 {
   const double cx = xbar[0], cy = xbar[1], cz = xbar[2];
+#ifdef __AVX512F__
+  // The same arithmetic, 8 points at a time in planar registers from contiguous loads (adr_simd).
+  using namespace adr_simd;
+  const __m512d c3[3] = {_mm512_set1_pd(cx), _mm512_set1_pd(cy), _mm512_set1_pd(cz)};
+  const __m512d T[3] = {_mm512_set1_pd(t[0]), _mm512_set1_pd(t[1]), _mm512_set1_pd(t[2])}, O[3] = {_mm512_set1_pd(om[0]), _mm512_set1_pd(om[1]), _mm512_set1_pd(om[2])};
+  for (int32_t i0 = 0; i0 < n; i0 += kAdrLanes) {
+    const int64_t L = n - i0 < kAdrLanes ? n - i0 : kAdrLanes, d0 = 3 * (int64_t)i0;
+    unsigned      on = 0;
+    for (int l = 0; l < L; ++l) on |= (unsigned)(active[i0 + l] != 0) << l;
+    __m512d Vd[3], Xd[3], vq[3], x[3], w[3];
+    for (int R = 0; R < 3; ++R) {
+      const __mmask8 live = Lanes(3 * L - 8 * R);
+      Vd[R] = _mm512_maskz_loadu_pd(live, v + d0 + 8 * R), Xd[R] = _mm512_maskz_loadu_pd(live, X + d0 + 8 * R);
+    }
+    DofToPlanar(Vd, vq), DofToPlanar(Xd, x);
+    for (int q = 0; q < 3; ++q) x[q] = _mm512_sub_pd(x[q], c3[q]);
+    w[0] = _mm512_mask_sub_pd(vq[0], (__mmask8)on, vq[0], _mm512_sub_pd(_mm512_add_pd(T[0], _mm512_mul_pd(O[1], x[2])), _mm512_mul_pd(O[2], x[1])));
+    w[1] = _mm512_mask_sub_pd(vq[1], (__mmask8)on, vq[1], _mm512_sub_pd(_mm512_add_pd(T[1], _mm512_mul_pd(O[2], x[0])), _mm512_mul_pd(O[0], x[2])));
+    w[2] = _mm512_mask_sub_pd(vq[2], (__mmask8)on, vq[2], _mm512_sub_pd(_mm512_add_pd(T[2], _mm512_mul_pd(O[0], x[1])), _mm512_mul_pd(O[1], x[0])));
+    PlanarToDof(w, Vd);
+    for (int R = 0; R < 3; ++R) _mm512_mask_storeu_pd(v + d0 + 8 * R, Lanes(3 * L - 8 * R), Vd[R]);
+    for (int r = 0; r < 4; ++r) {
+      const __mmask8 live = (__mmask8)(Lanes(4 * L - 8 * r) & 0x77);
+      double        *p    = u4 + 4 * (int64_t)i0 + 8 * r;
+      _mm512_mask_storeu_pd(p, live, _mm512_add_pd(_mm512_maskz_loadu_pd(live, p), DofToU4(Vd, r)));
+    }
+  }
+#else
   for (int32_t i = 0; i < n; ++i) {
     const bool   on = active[i];
     const double x0 = X[3 * i] - cx, x1 = X[3 * i + 1] - cy, x2 = X[3 * i + 2] - cz;
@@ -222,6 +302,7 @@ inline void AdrRigidMove(int32_t n, const double t[3], const double om[3], const
     vi[0] = w0, vi[1] = w1, vi[2] = w2;
     ui[0] += w0, ui[1] += w1, ui[2] += w2;
   }
+#endif
 }
 
 } // namespace pdshrink

@@ -112,6 +112,113 @@ TEST(AdrRules, ResidualFlagsNonFiniteFreeForces)
   }
 }
 
+// The vector passes on every block shape (n = 1 .. 21: full blocks, partial blocks, one point),
+// with fixed dofs and inactive points, against per-point scalar formulas: the free-specimen step
+// (v, the sums of v and r x v over the active points), the rigid move (v -= t + om x r on active
+// points, u += v), and the constrained step (u += v). Nothing past the n points and no h entry
+// (u4[4 i + 3]) may change. Tolerances: the kernels evaluate the same expressions, which may differ
+// from these by an FMA contraction (1 ulp of a term, < 1e-15 relative for |values| <= 10); the sums
+// of at most 63 terms are compared at 1e-14 relative to the sum of magnitudes.
+TEST(AdrRules, VectorPassesOnEveryBlockShape)
+{
+  for (int n = 1; n <= 21; ++n) {
+    const int            pad = 9; // sentinels after the last point
+    std::vector<double>  f(3 * n + pad), lam(n + pad, 1.0), X(3 * n + pad), v(3 * n + pad), u4(4 * n + pad);
+    std::vector<uint8_t> fixed(3 * n, 0), active(n, 1), fm(3 * (n / kAdrLanes + 1)), am(n / kAdrLanes + 1);
+    for (int i = 0; i < n; ++i) {
+      lam[i]    = 1.5 + 0.37 * std::sin(3.0 * i);
+      active[i] = (i % 5 != 2);
+      for (int a = 0; a < 3; ++a) {
+        const int k = 3 * i + a;
+        f[k] = std::sin(0.7 * k + 0.3), X[k] = 2.0 + std::cos(1.3 * k), v[k] = 0.1 * std::cos(0.9 * k);
+        fixed[k]      = (k % 7 == 4);
+        u4[4 * i + a] = 0.2 * std::sin(1.1 * k);
+      }
+      u4[4 * i + 3] = 0.05 * i; // the hygral entry h: never written by the passes
+    }
+    for (int q = 0; q < pad; ++q) f[3 * n + q] = X[3 * n + q] = v[3 * n + q] = u4[4 * n + q] = 1e300, lam[n + q] = 0;
+    AdrLaneMasks(n, fixed.data(), active.data(), fm.data(), am.data());
+    const double xbar[3] = {1.9, 2.1, 2.05}, a = 0.6, b = 0.8;
+    // Free specimen: the step and its rigid sums.
+    std::vector<double> v1 = v, u1 = u4;
+    AdrLaneSums<6>      S6;
+    AdrVelocityStep(n, false, a, b, f.data(), lam.data(), fixed.data(), active.data(), fm.data(), am.data(), X.data(), xbar, true, v1.data(), u1.data(), &S6);
+    double want[6] = {0}, mag[6] = {0};
+    for (int i = 0; i < n; ++i) {
+      double w[3], r[3];
+      for (int q = 0; q < 3; ++q) {
+        const int k = 3 * i + q;
+        w[q]        = fixed[k] ? 0.0 : a * v[k] + b * f[k] / lam[i];
+        r[q]        = X[k] - xbar[q];
+        EXPECT_NEAR(v1[k], w[q], 1e-15) << "n " << n << " dof " << k;
+        EXPECT_EQ(u1[4 * i + q], u4[4 * i + q]) << "n " << n << " dof " << k; // a free specimen moves u in the rigid pass
+      }
+      EXPECT_EQ(u1[4 * i + 3], u4[4 * i + 3]);
+      if (!active[i]) continue;
+      const double t[6] = {w[0], w[1], w[2], r[1] * w[2] - r[2] * w[1], r[2] * w[0] - r[0] * w[2], r[0] * w[1] - r[1] * w[0]};
+      for (int q = 0; q < 6; ++q) want[q] += t[q], mag[q] += std::fabs(t[q]);
+    }
+    for (int q = 0; q < 6; ++q) {
+      double h, l;
+      S6.Total(q, &h, &l);
+      EXPECT_NEAR(h, want[q], 1e-14 * (mag[q] + 1e-300)) << "n " << n << " sum " << q;
+    }
+    // The rigid move on that v.
+    const double        t[3] = {0.01, -0.02, 0.03}, om[3] = {-0.004, 0.006, 0.005};
+    std::vector<double> v2 = v1, u2 = u1;
+    AdrRigidMove(n, t, om, active.data(), X.data(), xbar, v2.data(), u2.data());
+    for (int i = 0; i < n; ++i) {
+      const double r[3] = {X[3 * i] - xbar[0], X[3 * i + 1] - xbar[1], X[3 * i + 2] - xbar[2]};
+      const double c[3] = {t[0] + om[1] * r[2] - om[2] * r[1], t[1] + om[2] * r[0] - om[0] * r[2], t[2] + om[0] * r[1] - om[1] * r[0]};
+      for (int q = 0; q < 3; ++q) {
+        const int    k = 3 * i + q;
+        const double w = active[i] ? v1[k] - c[q] : v1[k];
+        EXPECT_NEAR(v2[k], w, 1e-15) << "n " << n << " dof " << k;
+        EXPECT_NEAR(u2[4 * i + q], u1[4 * i + q] + w, 1e-15) << "n " << n << " dof " << k;
+      }
+      EXPECT_EQ(u2[4 * i + 3], u4[4 * i + 3]);
+    }
+    // A constrained specimen: u += v in the step itself; then the first step v = F/(2 lambda).
+    std::vector<double> v3 = v, u3 = u4, v4 = v, u4b = u4;
+    AdrVelocityStep(n, false, a, b, f.data(), lam.data(), fixed.data(), active.data(), fm.data(), am.data(), X.data(), xbar, false, v3.data(), u3.data(), &S6);
+    AdrVelocityStep(n, true, a, b, f.data(), lam.data(), fixed.data(), active.data(), fm.data(), am.data(), X.data(), xbar, false, v4.data(), u4b.data(), &S6);
+    for (int i = 0; i < n; ++i) {
+      for (int q = 0; q < 3; ++q) {
+        const int k = 3 * i + q;
+        EXPECT_NEAR(u3[4 * i + q], u4[4 * i + q] + v1[k], 1e-15) << "n " << n << " dof " << k;
+        EXPECT_EQ(v3[k], v1[k]) << "n " << n << " dof " << k;
+        EXPECT_NEAR(v4[k], fixed[k] ? 0.0 : f[k] / (2 * lam[i]), 1e-15) << "n " << n << " dof " << k;
+      }
+      EXPECT_EQ(u3[4 * i + 3], u4[4 * i + 3]);
+    }
+    // The residual pass on the same arrays: max free |F| and the stiffness sums.
+    std::vector<double> fp(3 * n + pad, 1e300);
+    double              num = 0, den = 0, rmax = 0, nmag = 0;
+    for (int k = 0; k < 3 * n; ++k) {
+      fp[k] = std::cos(0.4 * k);
+      if (fixed[k]) continue;
+      rmax = std::max(rmax, std::fabs(f[k]));
+      if (v[k] == 0) continue;
+      const double u = u4[4 * (k / 3) + k % 3], K = -(f[k] - fp[k]) / (lam[k / 3] * v[k]);
+      num += u * K * u, den += u * u, nmag += std::fabs(u * K * u);
+    }
+    AdrLaneSums<2> S;
+    double         r, h, l;
+    bool           bad;
+    AdrResidualSums(n, f.data(), fp.data(), v.data(), u4.data(), lam.data(), fixed.data(), fm.data(), true, &r, &bad, &S);
+    EXPECT_FALSE(bad) << "n " << n;
+    EXPECT_EQ(r, rmax) << "n " << n;
+    S.Total(0, &h, &l);
+    EXPECT_NEAR(h, num, 1e-14 * nmag) << "n " << n;
+    S.Total(1, &h, &l);
+    EXPECT_NEAR(h, den, 1e-14 * den) << "n " << n;
+    for (int q = 0; q < pad; ++q) {
+      for (const std::vector<double> *w : {&v1, &v2, &v3, &v4}) ASSERT_EQ((*w)[3 * n + q], 1e300) << "n " << n;
+      for (const std::vector<double> *w : {&u1, &u2, &u3, &u4b}) ASSERT_EQ((*w)[4 * n + q], 1e300) << "n " << n;
+    }
+  }
+}
+
 namespace {
 // Chain along x: point i at x = i; link m between m and m+1 of stiffness k_link[m] (two springs).
 struct Chain {
