@@ -328,7 +328,6 @@ PetscErrorCode AdrSolver::Iterate(BondOperator &op, const MechLoad &load, BondBr
   PetscCall(op.Evaluate(body));
   const double  tol = rtol_ * stats_.load, btol = opt_.break_rtol * stats_.load;
   const double *X          = op.Dom().x.data();
-  const size_t  nd3        = 3 * (size_t)n;
   double        c          = 0;
   bool          just_broke = false; // f_prev_ is from the old bond set: keep c for one iteration
   bool          first      = true;  // no velocity step taken yet
@@ -350,15 +349,19 @@ PetscErrorCode AdrSolver::Iterate(BondOperator &op, const MechLoad &load, BondBr
     double r            = 0;
     bool   bad          = false;
     {
+      PetscCall(PetscLogEventBegin(g_log.mech_adr_pass, 0, 0, 0, 0));
       AdrLaneSums<2> S;
       AdrResidualSums((int32_t)n, f.data(), f_prev_.data(), v_.data(), u4, lambda_.data(), load.fixed.data(), fmask_.data(), !first, &r, &bad, &S);
       S.Total(0, &red[0], &red[1]);
       S.Total(1, &red[2], &red[3]);
+      PetscCall(PetscLogEventEnd(g_log.mech_adr_pass, 0, 0, 0, 0));
     }
     red[4]             = checked ? (double)n_dir : 0.0;
     red[6]             = (interrupt_ && interrupt_()) ? 1.0 : 0.0;
     red[2 * kAdrPairs] = bad ? INFINITY : r;
+    PetscCall(PetscLogEventBegin(g_log.mech_adr_reduce, 0, 0, 0, 0));
     PetscCall(Allreduce(comm, red));
+    PetscCall(PetscLogEventEnd(g_log.mech_adr_reduce, 0, 0, 0, 0));
     r                             = red[2 * kAdrPairs];
     stats_.residual               = r;
     stats_.iterations             = it;
@@ -474,15 +477,18 @@ PetscErrorCode AdrSolver::Iterate(BondOperator &op, const MechLoad &load, BondBr
     // Velocity update (Kilic & Madenci 2010, Dt = 1); v^{1/2} = F^0/(2 lambda) at every start.
     // Free specimen: the rigid moments of the new v are summed in the same pass, and removing
     // them is fused with u += v (the same arithmetic as ProjectRigid, so the same bits).
+    PetscCall(PetscLogEventBegin(g_log.mech_adr_pass, 0, 0, 0, 0));
     const double  a = first ? 0.0 : (2 - c) / (2 + c), b = first ? 0.0 : 2 / (2 + c);
     double        acc[12] = {0};
     const double *f_drive = f.data();
     if (opt_.adr_stiffness_damping > 0 && !first && same_bonds) {
       // Stiffness-proportional damping: -beta K v^{n-1/2} = beta (F^n - F^{n-1}) (Dt = 1). The
       // step's force F^n + beta (F^n - F^{n-1}) overwrites F^{n-1}, which has been used (u K u):
-      // after the swap below that array is the sweep's output, and f_prev_ holds F^n.
+      // after the swap below that array is the sweep's output, and f_prev_ holds F^n. (Forming it
+      // inside the velocity step instead was 0.75 of this loop and the step in tools/bench_adr_passes
+      // on one rank, but 0.5 ms per iteration slower in the paper runs: docs/NOTES_mech.md.)
       const double beta = opt_.adr_stiffness_damping;
-      for (size_t k = 0; k < nd3; ++k) f_prev_[k] = f[k] + beta * (f[k] - f_prev_[k]);
+      for (size_t k = 0; k < 3 * (size_t)n; ++k) f_prev_[k] = f[k] + beta * (f[k] - f_prev_[k]);
       f_drive = f_prev_.data();
     }
     {
@@ -490,8 +496,12 @@ PetscErrorCode AdrSolver::Iterate(BondOperator &op, const MechLoad &load, BondBr
       AdrVelocityStep((int32_t)n, first, a, b, f_drive, lambda_.data(), load.fixed.data(), op.Active().data(), fmask_.data(), amask_.data(), X, xbar_, rigid, v_.data(), u4, &S);
       for (int q = 0; q < 6; ++q) S.Total(q, &acc[2 * q], &acc[2 * q + 1]);
     }
+    PetscCall(PetscLogEventEnd(g_log.mech_adr_pass, 0, 0, 0, 0));
     if (rigid) {
+      PetscCall(PetscLogEventBegin(g_log.mech_adr_reduce, 0, 0, 0, 0));
       PetscCall(DDAllreduce(comm, acc, 6));
+      PetscCall(PetscLogEventEnd(g_log.mech_adr_reduce, 0, 0, 0, 0));
+      PetscCall(PetscLogEventBegin(g_log.mech_adr_pass, 0, 0, 0, 0));
       double t[3] = {0, 0, 0}, om[3] = {0, 0, 0};
       if (n_active_) {
         const double M[3] = {acc[6], acc[8], acc[10]};
@@ -501,6 +511,7 @@ PetscErrorCode AdrSolver::Iterate(BondOperator &op, const MechLoad &load, BondBr
         }
       }
       AdrRigidMove((int32_t)n, t, om, op.Active().data(), X, xbar_, v_.data(), u4);
+      PetscCall(PetscLogEventEnd(g_log.mech_adr_pass, 0, 0, 0, 0));
     }
     first = false;
     PetscCall(op.GhostUpdate());

@@ -196,8 +196,10 @@ void BondOperator::RebuildHalf()
 PetscErrorCode BondOperator::GhostUpdate()
 {
   PetscFunctionBeginUser;
+  PetscCall(PetscLogEventBegin(g_log.mech_ghost, 0, 0, 0, 0));
   PetscCall(VecGhostUpdateBegin(state_, INSERT_VALUES, SCATTER_FORWARD));
   PetscCall(VecGhostUpdateEnd(state_, INSERT_VALUES, SCATTER_FORWARD));
+  PetscCall(PetscLogEventEnd(g_log.mech_ghost, 0, 0, 0, 0));
   PetscFunctionReturn(0);
 }
 

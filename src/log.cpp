@@ -24,6 +24,11 @@ PetscErrorCode LogRegister()
   PetscCall(PetscLogEventRegister("FlowStep", c, &g_log.flow_step));
   PetscCall(PetscLogEventRegister("MechForce", c, &g_log.mech_force));
   PetscCall(PetscLogEventRegister("MechRelax", c, &g_log.mech_relax));
+  // Inside MechRelax: the ADR's vector passes over the owned points, its global reductions (the
+  // wait for the slower rank included) and the ghost update of u and h.
+  PetscCall(PetscLogEventRegister("MechAdrPass", c, &g_log.mech_adr_pass));
+  PetscCall(PetscLogEventRegister("MechAdrReduce", c, &g_log.mech_adr_reduce));
+  PetscCall(PetscLogEventRegister("MechGhost", c, &g_log.mech_ghost));
   PetscCall(PetscLogEventRegister("MechBreak", c, &g_log.mech_break));
   PetscCall(PetscLogEventRegister("MechTangent", c, &g_log.mech_tangent));
   PetscCall(PetscLogEventRegister("MechPCBuild", c, &g_log.mech_pc_build));

@@ -6,7 +6,7 @@ namespace pdshrink {
 
 struct LogEvents {
   PetscClassId  classid = 0;
-  PetscLogEvent lattice_build, meso_generate, partition, bond_build, ghost_setup, surface_correction, output_write, flow_assemble, flow_solve, flow_step, mech_force, mech_relax, mech_break,
+  PetscLogEvent lattice_build, meso_generate, partition, bond_build, ghost_setup, surface_correction, output_write, flow_assemble, flow_solve, flow_step, mech_force, mech_relax, mech_adr_pass, mech_adr_reduce, mech_ghost, mech_break,
     mech_tangent, mech_pc_build, crack_measure, checkpoint;
   PetscLogStage stage_setup, stage_flow, stage_mech, stage_output;
 };
