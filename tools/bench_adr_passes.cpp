@@ -11,19 +11,11 @@ static const char help[] = "The ADR's vector passes (include/pdshrink/kernels_ad
 
 #include <petscsys.h>
 
+#include "bench_util.h"
+
 #include "pdshrink/kernels_adr.h"
 
 using namespace pdshrink;
-
-namespace {
-
-double Median(std::vector<double> v)
-{
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
-}
-
-} // namespace
 
 int main(int argc, char **argv)
 {

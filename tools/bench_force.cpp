@@ -11,6 +11,8 @@ static const char help[] = "Force-sweep throughput of the mechanics (directed bo
 
 #include <petscsys.h>
 
+#include "bench_util.h"
+
 #include "pdshrink/domain.h"
 #include "pdshrink/log.h"
 #include "pdshrink/materials.h"
@@ -19,12 +21,6 @@ static const char help[] = "Force-sweep throughput of the mechanics (directed bo
 using namespace pdshrink;
 
 namespace {
-
-double Median(std::vector<double> v)
-{
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
-}
 
 /// STREAM triad a = b + s c on every rank of comm at once; returns the aggregate GB/s (median).
 PetscErrorCode Triad(MPI_Comm comm, size_t n, int reps, double *gbs)

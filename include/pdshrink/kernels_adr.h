@@ -84,27 +84,30 @@ inline __m512d DofToU4(const __m512d *D, int r)
   static const int     lo[4]     = {0, 0, 1, 2};
   return _mm512_maskz_permutex2var_pd((__mmask8)0x77, D[lo[r]], _mm512_loadu_si512(idx[r]), D[lo[r] + (r < 3 ? 1 : 0)]);
 }
+/// Three registers T_j from three S_k, each by two permutes: lanes from (S_0, S_1) by i1[j], then the
+/// lanes of m2[j] from S_2 by i2[j] (indices 8..15).
+inline void Shuffle3(const __m512d *S, __m512d *T, const int64_t (*i1)[8], const int64_t (*i2)[8], const __mmask8 *m2)
+{
+  for (int j = 0; j < 3; ++j) {
+    const __m512d t = _mm512_permutex2var_pd(S[0], _mm512_loadu_si512(i1[j]), S[1]);
+    T[j]            = _mm512_mask_permutex2var_pd(t, m2[j], _mm512_loadu_si512(i2[j]), S[2]);
+  }
+}
 /// Planar P_0..2 from dof D_0..2.
 inline void DofToPlanar(const __m512d *D, __m512d *P)
 {
-  static const int64_t i1[3][8] = {{0, 3, 6, 9, 12, 15, 0, 0}, {1, 4, 7, 10, 13, 0, 0, 0}, {2, 5, 8, 11, 14, 0, 0, 0}};
-  static const int64_t i2[3][8] = {{0, 0, 0, 0, 0, 0, 10, 13}, {0, 0, 0, 0, 0, 8, 11, 14}, {0, 0, 0, 0, 0, 9, 12, 15}};
-  static const __mmask8 m2[3]   = {0xC0, 0xE0, 0xE0};
-  for (int q = 0; q < 3; ++q) {
-    const __m512d t = _mm512_permutex2var_pd(D[0], _mm512_loadu_si512(i1[q]), D[1]);
-    P[q]            = _mm512_mask_permutex2var_pd(t, m2[q], _mm512_loadu_si512(i2[q]), D[2]);
-  }
+  static const int64_t  i1[3][8] = {{0, 3, 6, 9, 12, 15, 0, 0}, {1, 4, 7, 10, 13, 0, 0, 0}, {2, 5, 8, 11, 14, 0, 0, 0}};
+  static const int64_t  i2[3][8] = {{0, 0, 0, 0, 0, 0, 10, 13}, {0, 0, 0, 0, 0, 8, 11, 14}, {0, 0, 0, 0, 0, 9, 12, 15}};
+  static const __mmask8 m2[3]    = {0xC0, 0xE0, 0xE0};
+  Shuffle3(D, P, i1, i2, m2);
 }
 /// Dof D_0..2 from planar P_0..2.
 inline void PlanarToDof(const __m512d *P, __m512d *D)
 {
-  static const int64_t i1[3][8] = {{0, 8, 0, 1, 9, 0, 2, 10}, {0, 3, 11, 0, 4, 12, 0, 5}, {13, 0, 6, 14, 0, 7, 15, 0}};
-  static const int64_t i2[3][8] = {{0, 0, 8, 0, 0, 9, 0, 0}, {10, 0, 0, 11, 0, 0, 12, 0}, {0, 13, 0, 0, 14, 0, 0, 15}};
-  static const __mmask8 m2[3]   = {0x24, 0x49, 0x92};
-  for (int R = 0; R < 3; ++R) {
-    const __m512d t = _mm512_permutex2var_pd(P[0], _mm512_loadu_si512(i1[R]), P[1]);
-    D[R]            = _mm512_mask_permutex2var_pd(t, m2[R], _mm512_loadu_si512(i2[R]), P[2]);
-  }
+  static const int64_t  i1[3][8] = {{0, 8, 0, 1, 9, 0, 2, 10}, {0, 3, 11, 0, 4, 12, 0, 5}, {13, 0, 6, 14, 0, 7, 15, 0}};
+  static const int64_t  i2[3][8] = {{0, 0, 8, 0, 0, 9, 0, 0}, {10, 0, 0, 11, 0, 0, 12, 0}, {0, 13, 0, 0, 14, 0, 0, 15}};
+  static const __mmask8 m2[3]    = {0x24, 0x49, 0x92};
+  Shuffle3(P, D, i1, i2, m2);
 }
 } // namespace adr_simd
 #endif
