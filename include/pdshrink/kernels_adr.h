@@ -65,6 +65,22 @@ inline void AdrLaneMasks(int32_t n, const uint8_t *__restrict fixed, const uint8
 /// points 2 r, 2 r + 1 as stored (x y z h x y z h). The permutes only move values.
 namespace adr_simd {
 inline __mmask8 Lanes(int64_t cnt) { return cnt >= 8 ? (__mmask8)0xFF : cnt <= 0 ? (__mmask8)0 : (__mmask8)((1u << cnt) - 1); }
+/// Store x to p on the lanes of m: an unmasked store when m is full (AVX-512 masked stores are slow
+/// on some CPUs: 2.2x the time of pass 3 on the AMD EPYC of results/bench_adr_passes).
+inline void StoreLanes(double *p, __mmask8 m, __m512d x)
+{
+  if (m == 0xFF) _mm512_storeu_pd(p, x);
+  else _mm512_mask_storeu_pd(p, m, x);
+}
+/// u4[0..8) += the x y z lanes of d (h lanes kept), on the lanes of live (a u4 register's worth).
+inline void AddU4(double *p, __mmask8 live, __m512d d)
+{
+  if (live == 0xFF) _mm512_storeu_pd(p, _mm512_mask_add_pd(_mm512_loadu_pd(p), (__mmask8)0x77, _mm512_loadu_pd(p), d));
+  else {
+    const __mmask8 m = (__mmask8)(live & 0x77);
+    _mm512_mask_storeu_pd(p, m, _mm512_add_pd(_mm512_maskz_loadu_pd(m, p), d));
+  }
+}
 /// lambda of the point of each dof of D_R: lam (8 points) permuted.
 inline __m512d PointToDof(const __m512d lam, int R)
 {
@@ -227,7 +243,7 @@ inline void AdrVelocityStep(int32_t n, bool first, double a, double b, const dou
       const __m512d  fk = _mm512_maskz_loadu_pd(live, f + d0 + 8 * R), lk = PointToDof(lam, R);
       const __m512d  nv = first ? _mm512_div_pd(fk, _mm512_mul_pd(two, lk)) : _mm512_add_pd(_mm512_mul_pd(va, _mm512_maskz_loadu_pd(live, v + d0 + 8 * R)), _mm512_div_pd(_mm512_mul_pd(vb, fk), lk));
       W[R] = _mm512_maskz_mov_pd(fm, nv);
-      _mm512_mask_storeu_pd(v + d0 + 8 * R, live, W[R]);
+      StoreLanes(v + d0 + 8 * R, live, W[R]);
     }
     if (rigid) {
       __m512d Xd[3], x[3], w[3];
@@ -240,11 +256,7 @@ inline void AdrVelocityStep(int32_t n, bool first, double a, double b, const dou
       DDAdd8(&hs[4], &ls[4], _mm512_maskz_sub_pd(on, _mm512_mul_pd(x[2], w[0]), _mm512_mul_pd(x[0], w[2])));
       DDAdd8(&hs[5], &ls[5], _mm512_maskz_sub_pd(on, _mm512_mul_pd(x[0], w[1]), _mm512_mul_pd(x[1], w[0])));
     } else
-      for (int r = 0; r < 4; ++r) {
-        const __mmask8 live = (__mmask8)(Lanes(4 * L - 8 * r) & 0x77);
-        double        *p    = u4 + 4 * (int64_t)i0 + 8 * r;
-        _mm512_mask_storeu_pd(p, live, _mm512_add_pd(_mm512_maskz_loadu_pd(live, p), DofToU4(W, r)));
-      }
+      for (int r = 0; r < 4; ++r) AddU4(u4 + 4 * (int64_t)i0 + 8 * r, Lanes(4 * L - 8 * r), DofToU4(W, r));
   }
   for (int q = 0; q < 6; ++q) _mm512_store_pd(S->hi[q], hs[q]), _mm512_store_pd(S->lo[q], ls[q]);
 #else
@@ -287,12 +299,8 @@ inline void AdrRigidMove(int32_t n, const double t[3], const double om[3], const
     w[1] = _mm512_mask_sub_pd(vq[1], (__mmask8)on, vq[1], _mm512_sub_pd(_mm512_add_pd(T[1], _mm512_mul_pd(O[2], x[0])), _mm512_mul_pd(O[0], x[2])));
     w[2] = _mm512_mask_sub_pd(vq[2], (__mmask8)on, vq[2], _mm512_sub_pd(_mm512_add_pd(T[2], _mm512_mul_pd(O[0], x[1])), _mm512_mul_pd(O[1], x[0])));
     PlanarToDof(w, Vd);
-    for (int R = 0; R < 3; ++R) _mm512_mask_storeu_pd(v + d0 + 8 * R, Lanes(3 * L - 8 * R), Vd[R]);
-    for (int r = 0; r < 4; ++r) {
-      const __mmask8 live = (__mmask8)(Lanes(4 * L - 8 * r) & 0x77);
-      double        *p    = u4 + 4 * (int64_t)i0 + 8 * r;
-      _mm512_mask_storeu_pd(p, live, _mm512_add_pd(_mm512_maskz_loadu_pd(live, p), DofToU4(Vd, r)));
-    }
+    for (int R = 0; R < 3; ++R) StoreLanes(v + d0 + 8 * R, Lanes(3 * L - 8 * R), Vd[R]);
+    for (int r = 0; r < 4; ++r) AddU4(u4 + 4 * (int64_t)i0 + 8 * r, Lanes(4 * L - 8 * r), DofToU4(Vd, r));
   }
 #else
   for (int32_t i = 0; i < n; ++i) {
