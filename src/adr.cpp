@@ -328,6 +328,7 @@ PetscErrorCode AdrSolver::Iterate(BondOperator &op, const MechLoad &load, BondBr
   PetscCall(op.Evaluate(body));
   const double  tol = rtol_ * stats_.load, btol = opt_.break_rtol * stats_.load;
   const double *X          = op.Dom().x.data();
+  const size_t  nd3        = 3 * (size_t)n;
   double        c          = 0;
   bool          just_broke = false; // f_prev_ is from the old bond set: keep c for one iteration
   bool          first      = true;  // no velocity step taken yet
@@ -486,9 +487,9 @@ PetscErrorCode AdrSolver::Iterate(BondOperator &op, const MechLoad &load, BondBr
       // step's force F^n + beta (F^n - F^{n-1}) overwrites F^{n-1}, which has been used (u K u):
       // after the swap below that array is the sweep's output, and f_prev_ holds F^n. (Forming it
       // inside the velocity step instead was 0.75 of this loop and the step in tools/bench_adr_passes
-      // on one rank, but 0.5 ms per iteration slower in the paper runs: docs/NOTES_mech.md.)
+      // on one rank, but the passes took 0.5 ms per iteration more in the paper runs: docs/NOTES_mech.md.)
       const double beta = opt_.adr_stiffness_damping;
-      for (size_t k = 0; k < 3 * (size_t)n; ++k) f_prev_[k] = f[k] + beta * (f[k] - f_prev_[k]);
+      for (size_t k = 0; k < nd3; ++k) f_prev_[k] = f[k] + beta * (f[k] - f_prev_[k]);
       f_drive = f_prev_.data();
     }
     {
@@ -510,7 +511,7 @@ PetscErrorCode AdrSolver::Iterate(BondOperator &op, const MechLoad &load, BondBr
           om[q] = jinv_[3 * q] * M[0] + jinv_[3 * q + 1] * M[1] + jinv_[3 * q + 2] * M[2];
         }
       }
-      AdrRigidMove((int32_t)n, t, om, op.Active().data(), X, xbar_, v_.data(), u4);
+      AdrRigidMove((int32_t)n, t, om, op.Active().data(), amask_.data(), X, xbar_, v_.data(), u4);
       PetscCall(PetscLogEventEnd(g_log.mech_adr_pass, 0, 0, 0, 0));
     }
     first = false;

@@ -63,7 +63,7 @@ int main(int argc, char **argv)
     t_step.push_back(t1 - t0);
     flush((int)r);
     t0 = MPI_Wtime();
-    AdrRigidMove((int32_t)n, t, om, active.data(), X.data(), xbar, v.data(), u4.data());
+    AdrRigidMove((int32_t)n, t, om, active.data(), am.data(), X.data(), xbar, v.data(), u4.data());
     t1 = MPI_Wtime();
     t_move.push_back(t1 - t0);
     // The stiffness-proportional damping loop of AdrSolver::Iterate (-mech_adr_stiffness_damping).

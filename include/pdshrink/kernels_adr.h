@@ -75,8 +75,10 @@ inline void StoreLanes(double *p, __mmask8 m, __m512d x)
 /// u4[0..8) += the x y z lanes of d (h lanes kept), on the lanes of live (a u4 register's worth).
 inline void AddU4(double *p, __mmask8 live, __m512d d)
 {
-  if (live == 0xFF) _mm512_storeu_pd(p, _mm512_mask_add_pd(_mm512_loadu_pd(p), (__mmask8)0x77, _mm512_loadu_pd(p), d));
-  else {
+  if (live == 0xFF) {
+    const __m512d u = _mm512_loadu_pd(p);
+    _mm512_storeu_pd(p, _mm512_mask_add_pd(u, (__mmask8)0x77, u, d));
+  } else {
     const __mmask8 m = (__mmask8)(live & 0x77);
     _mm512_mask_storeu_pd(p, m, _mm512_add_pd(_mm512_maskz_loadu_pd(m, p), d));
   }
@@ -275,34 +277,35 @@ inline void AdrVelocityStep(int32_t n, bool first, double a, double b, const dou
 
 /// ADR pass 3 of a free specimen: remove the rigid velocity t + om x r from the active points'
 /// v, then u += v on every owned point.
-inline void AdrRigidMove(int32_t n, const double t[3], const double om[3], const uint8_t *__restrict active, const double *__restrict X, const double xbar[3], double *__restrict v,
-                         double *__restrict u4)
+inline void AdrRigidMove(int32_t n, const double t[3], const double om[3], const uint8_t *__restrict active, const uint8_t *__restrict amask, const double *__restrict X, const double xbar[3],
+                         double *__restrict v, double *__restrict u4)
 {
   const double cx = xbar[0], cy = xbar[1], cz = xbar[2];
 #ifdef __AVX512F__
   // The same arithmetic, 8 points at a time in planar registers from contiguous loads (adr_simd).
   using namespace adr_simd;
+  (void)active;
   const __m512d c3[3] = {_mm512_set1_pd(cx), _mm512_set1_pd(cy), _mm512_set1_pd(cz)};
   const __m512d T[3] = {_mm512_set1_pd(t[0]), _mm512_set1_pd(t[1]), _mm512_set1_pd(t[2])}, O[3] = {_mm512_set1_pd(om[0]), _mm512_set1_pd(om[1]), _mm512_set1_pd(om[2])};
   for (int32_t i0 = 0; i0 < n; i0 += kAdrLanes) {
     const int64_t L = n - i0 < kAdrLanes ? n - i0 : kAdrLanes, d0 = 3 * (int64_t)i0;
-    unsigned      on = 0;
-    for (int l = 0; l < L; ++l) on |= (unsigned)(active[i0 + l] != 0) << l;
-    __m512d Vd[3], Xd[3], vq[3], x[3], w[3];
+    const __mmask8 on = amask[i0 / kAdrLanes];
+    __m512d        Vd[3], Xd[3], vq[3], x[3], w[3];
     for (int R = 0; R < 3; ++R) {
       const __mmask8 live = Lanes(3 * L - 8 * R);
       Vd[R] = _mm512_maskz_loadu_pd(live, v + d0 + 8 * R), Xd[R] = _mm512_maskz_loadu_pd(live, X + d0 + 8 * R);
     }
     DofToPlanar(Vd, vq), DofToPlanar(Xd, x);
     for (int q = 0; q < 3; ++q) x[q] = _mm512_sub_pd(x[q], c3[q]);
-    w[0] = _mm512_mask_sub_pd(vq[0], (__mmask8)on, vq[0], _mm512_sub_pd(_mm512_add_pd(T[0], _mm512_mul_pd(O[1], x[2])), _mm512_mul_pd(O[2], x[1])));
-    w[1] = _mm512_mask_sub_pd(vq[1], (__mmask8)on, vq[1], _mm512_sub_pd(_mm512_add_pd(T[1], _mm512_mul_pd(O[2], x[0])), _mm512_mul_pd(O[0], x[2])));
-    w[2] = _mm512_mask_sub_pd(vq[2], (__mmask8)on, vq[2], _mm512_sub_pd(_mm512_add_pd(T[2], _mm512_mul_pd(O[0], x[1])), _mm512_mul_pd(O[1], x[0])));
+    w[0] = _mm512_mask_sub_pd(vq[0], on, vq[0], _mm512_sub_pd(_mm512_add_pd(T[0], _mm512_mul_pd(O[1], x[2])), _mm512_mul_pd(O[2], x[1])));
+    w[1] = _mm512_mask_sub_pd(vq[1], on, vq[1], _mm512_sub_pd(_mm512_add_pd(T[1], _mm512_mul_pd(O[2], x[0])), _mm512_mul_pd(O[0], x[2])));
+    w[2] = _mm512_mask_sub_pd(vq[2], on, vq[2], _mm512_sub_pd(_mm512_add_pd(T[2], _mm512_mul_pd(O[0], x[1])), _mm512_mul_pd(O[1], x[0])));
     PlanarToDof(w, Vd);
     for (int R = 0; R < 3; ++R) StoreLanes(v + d0 + 8 * R, Lanes(3 * L - 8 * R), Vd[R]);
     for (int r = 0; r < 4; ++r) AddU4(u4 + 4 * (int64_t)i0 + 8 * r, Lanes(4 * L - 8 * r), DofToU4(Vd, r));
   }
 #else
+  (void)amask;
   for (int32_t i = 0; i < n; ++i) {
     const bool   on = active[i];
     const double x0 = X[3 * i] - cx, x1 = X[3 * i + 1] - cy, x2 = X[3 * i + 2] - cz;

@@ -166,7 +166,7 @@ TEST(AdrRules, VectorPassesOnEveryBlockShape)
     // The rigid move on that v.
     const double        t[3] = {0.01, -0.02, 0.03}, om[3] = {-0.004, 0.006, 0.005};
     std::vector<double> v2 = v1, u2 = u1;
-    AdrRigidMove(n, t, om, active.data(), X.data(), xbar, v2.data(), u2.data());
+    AdrRigidMove(n, t, om, active.data(), am.data(), X.data(), xbar, v2.data(), u2.data());
     for (int i = 0; i < n; ++i) {
       const double r[3] = {X[3 * i] - xbar[0], X[3 * i + 1] - xbar[1], X[3 * i + 2] - xbar[2]};
       const double c[3] = {t[0] + om[1] * r[2] - om[2] * r[1], t[1] + om[2] * r[0] - om[0] * r[2], t[2] + om[0] * r[1] - om[1] * r[0]};
