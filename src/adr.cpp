@@ -13,9 +13,10 @@ namespace pdshrink {
 
 namespace {
 // One ADR iteration's global reductions packed in one message: kAdrPairs double-double sums
-// (u K u, u u, directed bonds broken by the fused sweep, interrupt requests: exact integers) and
-// one max (the residual norm).
-constexpr int kAdrPairs = 4, kAdrLen = 2 * kAdrPairs + 1;
+// (u K u, u u, directed bonds broken by the fused sweep, interrupt requests: exact integers; for a
+// free specimen the last velocity step's sums of v and r x v, pairs 4-9) and one max (the residual
+// norm).
+constexpr int kAdrPairs = 10, kAdrRigid = 4, kAdrLen = 2 * kAdrPairs + 1;
 MPI_Datatype  g_adr_type = MPI_DATATYPE_NULL;
 MPI_Op        g_adr_op   = MPI_OP_NULL;
 
@@ -103,6 +104,7 @@ PetscErrorCode AdrSolver::Setup(const BondOperator &op, const MechOptions &opt)
   f_prev_.assign(3 * (size_t)n, 0.0);
   v_.assign(3 * (size_t)n, 0.0);
   u_save_.assign(3 * (size_t)n, 0.0);
+  drive_.assign(beta > 0 ? 3 * (size_t)n : 0, 0.0); // only with stiffness damping
 
   // Rigid modes: centroid and inertia-like matrix J = sum (|r|^2 I - r r^T) of the active points.
   double acc[2 * 10] = {0};
@@ -328,10 +330,10 @@ PetscErrorCode AdrSolver::Iterate(BondOperator &op, const MechLoad &load, BondBr
   PetscCall(op.Evaluate(body));
   const double  tol = rtol_ * stats_.load, btol = opt_.break_rtol * stats_.load;
   const double *X          = op.Dom().x.data();
-  const size_t  nd3        = 3 * (size_t)n;
   double        c          = 0;
   bool          just_broke = false; // f_prev_ is from the old bond set: keep c for one iteration
   bool          first      = true;  // no velocity step taken yet
+  const bool    damped     = opt_.adr_stiffness_damping > 0;
   int           below      = 0;     // successive iterates with r <= tol
   PetscInt      last_break = 0;     // iteration of the last breaking (or tail solve)
   PetscInt      last_local = 0;     // iteration of the last check for -mech_adr_local
@@ -343,6 +345,16 @@ PetscErrorCode AdrSolver::Iterate(BondOperator &op, const MechLoad &load, BondBr
   const bool fused   = breaking && breaking->Fused();
   bool       checked = false;
   PetscInt64 n_dir   = 0;
+  // Free specimen: the rigid part of each velocity step is removed one step late
+  // (AdrVelocityStepLag): rig_loc holds this rank's sums of the last step's v, reduced with the next
+  // iteration's residual into t_lag, om_lag, which the next step (or the end) removes.
+  // t_lag, om_lag: the rigid part of the last step's velocity (what u holds of rigid motion);
+  // t_old, om_old: the part the last step removed (what v still holds is the difference).
+  double rig_loc[12] = {0}, t_lag[3] = {0, 0, 0}, om_lag[3] = {0, 0, 0}, t_old[3] = {0, 0, 0}, om_old[3] = {0, 0, 0};
+  auto   remove_lag  = [&] {
+    AdrRemoveRigid((int32_t)n, t_lag, om_lag, op.Active().data(), X, xbar_, v_.data(), u4);
+    for (double *p : {t_lag, om_lag, t_old, om_old}) std::fill(p, p + 3, 0.0);
+  };
   for (PetscInt it = 0;; ++it) {
     // One fused pass over the owned dofs: residual max norm and u K u, u u (double-double, from
     // the second iteration on); then a single packed MPI reduction.
@@ -352,7 +364,11 @@ PetscErrorCode AdrSolver::Iterate(BondOperator &op, const MechLoad &load, BondBr
     {
       PetscCall(PetscLogEventBegin(g_log.mech_adr_pass, 0, 0, 0, 0));
       AdrLaneSums<2> S;
-      AdrResidualSums((int32_t)n, f.data(), f_prev_.data(), v_.data(), u4, lambda_.data(), load.fixed.data(), fmask_.data(), !first, &r, &bad, &S);
+      // With stiffness damping the step's force F^n + beta (F^n - F^{n-1}) is formed here too
+      // (drive_), used below unless this sweep changed the bond set.
+      if (damped && !first)
+        AdrResidualSumsDrive((int32_t)n, f.data(), f_prev_.data(), v_.data(), u4, lambda_.data(), load.fixed.data(), fmask_.data(), true, opt_.adr_stiffness_damping, drive_.data(), &r, &bad, &S);
+      else AdrResidualSums((int32_t)n, f.data(), f_prev_.data(), v_.data(), u4, lambda_.data(), load.fixed.data(), fmask_.data(), !first, &r, &bad, &S);
       S.Total(0, &red[0], &red[1]);
       S.Total(1, &red[2], &red[3]);
       PetscCall(PetscLogEventEnd(g_log.mech_adr_pass, 0, 0, 0, 0));
@@ -360,9 +376,14 @@ PetscErrorCode AdrSolver::Iterate(BondOperator &op, const MechLoad &load, BondBr
     red[4]             = checked ? (double)n_dir : 0.0;
     red[6]             = (interrupt_ && interrupt_()) ? 1.0 : 0.0;
     red[2 * kAdrPairs] = bad ? INFINITY : r;
+    std::copy(rig_loc, rig_loc + 12, red + 2 * kAdrRigid), std::fill(rig_loc, rig_loc + 12, 0.0);
     PetscCall(PetscLogEventBegin(g_log.mech_adr_reduce, 0, 0, 0, 0));
     PetscCall(Allreduce(comm, red));
     PetscCall(PetscLogEventEnd(g_log.mech_adr_reduce, 0, 0, 0, 0));
+    if (rigid && n_active_) {
+      const double *acc = red + 2 * kAdrRigid, M[3] = {acc[6], acc[8], acc[10]};
+      for (int q = 0; q < 3; ++q) t_lag[q] += acc[2 * q] / n_active_, om_lag[q] += jinv_[3 * q] * M[0] + jinv_[3 * q + 1] * M[1] + jinv_[3 * q + 2] * M[2];
+    }
     r                             = red[2 * kAdrPairs];
     stats_.residual               = r;
     stats_.iterations             = it;
@@ -423,6 +444,10 @@ PetscErrorCode AdrSolver::Iterate(BondOperator &op, const MechLoad &load, BondBr
     if (use_tail && !tail_off && r > tol && r <= btol && it - last_break >= (PetscInt)opt_.adr_krylov_tail) {
       // The cascade has stopped: solve the rest with the Krylov solver of the current bonds, then
       // check the bonds at that state and restart the relaxation from it (v^{1/2} = F/(2 lambda)).
+      if (rigid) {
+        remove_lag();
+        PetscCall(op.GhostUpdate());
+      }
       PetscCall(tail_->SolveTail(op, load, stats_.load, rigid));
       last_break = it;
       first      = true;
@@ -476,50 +501,36 @@ PetscErrorCode AdrSolver::Iterate(BondOperator &op, const MechLoad &load, BondBr
       break;
     }
     // Velocity update (Kilic & Madenci 2010, Dt = 1); v^{1/2} = F^0/(2 lambda) at every start.
-    // Free specimen: the rigid moments of the new v are summed in the same pass, and removing
-    // them is fused with u += v (the same arithmetic as ProjectRigid, so the same bits).
+    // Free specimen: the rigid part of the last step's v is removed from v and u in the same pass,
+    // and the moments of the new v are summed for the next iteration's reduction.
     PetscCall(PetscLogEventBegin(g_log.mech_adr_pass, 0, 0, 0, 0));
     const double  a = first ? 0.0 : (2 - c) / (2 + c), b = first ? 0.0 : 2 / (2 + c);
-    double        acc[12] = {0};
-    const double *f_drive = f.data();
-    if (opt_.adr_stiffness_damping > 0 && !first && same_bonds) {
-      // Stiffness-proportional damping: -beta K v^{n-1/2} = beta (F^n - F^{n-1}) (Dt = 1). The
-      // step's force F^n + beta (F^n - F^{n-1}) overwrites F^{n-1}, which has been used (u K u):
-      // after the swap below that array is the sweep's output, and f_prev_ holds F^n. (Forming it
-      // inside the velocity step instead was 0.75 of this loop and the step in tools/bench_adr_passes
-      // on one rank, but the passes took 0.5 ms per iteration more in the paper runs: docs/NOTES_mech.md.)
-      const double beta = opt_.adr_stiffness_damping;
-      for (size_t k = 0; k < nd3; ++k) f_prev_[k] = f[k] + beta * (f[k] - f_prev_[k]);
-      f_drive = f_prev_.data();
-    }
+    // Stiffness-proportional damping: -beta K v^{n-1/2} = beta (F^n - F^{n-1}) (Dt = 1), the force
+    // drive_ of pass 1; not after a change of the bond set (F^{n-1} is of the old one). (Formed
+    // inside the velocity step instead, it took 0.5 ms per iteration more in the paper runs:
+    // docs/NOTES_mech.md.)
+    const double *f_drive = damped && !first && same_bonds ? drive_.data() : f.data();
     {
       AdrLaneSums<6> S; // 0-2 sum v, 3-5 sum r x v
-      AdrVelocityStep((int32_t)n, first, a, b, f_drive, lambda_.data(), load.fixed.data(), op.Active().data(), fmask_.data(), amask_.data(), X, xbar_, rigid, v_.data(), u4, &S);
-      for (int q = 0; q < 6; ++q) S.Total(q, &acc[2 * q], &acc[2 * q + 1]);
+      if (rigid) {
+        const double tv[3] = {t_lag[0] - t_old[0], t_lag[1] - t_old[1], t_lag[2] - t_old[2]}, omv[3] = {om_lag[0] - om_old[0], om_lag[1] - om_old[1], om_lag[2] - om_old[2]};
+        AdrVelocityStepLag((int32_t)n, first, a, b, f_drive, lambda_.data(), load.fixed.data(), op.Active().data(), fmask_.data(), amask_.data(), X, xbar_, tv, omv, t_lag, om_lag, v_.data(), u4, &S);
+        for (int q = 0; q < 6; ++q) S.Total(q, &rig_loc[2 * q], &rig_loc[2 * q + 1]);
+        std::copy(t_lag, t_lag + 3, t_old), std::copy(om_lag, om_lag + 3, om_old);
+        std::fill(t_lag, t_lag + 3, 0.0), std::fill(om_lag, om_lag + 3, 0.0);
+      } else AdrVelocityStep((int32_t)n, first, a, b, f_drive, lambda_.data(), load.fixed.data(), op.Active().data(), fmask_.data(), amask_.data(), X, xbar_, false, v_.data(), u4, &S);
     }
     PetscCall(PetscLogEventEnd(g_log.mech_adr_pass, 0, 0, 0, 0));
-    if (rigid) {
-      PetscCall(PetscLogEventBegin(g_log.mech_adr_reduce, 0, 0, 0, 0));
-      PetscCall(DDAllreduce(comm, acc, 6));
-      PetscCall(PetscLogEventEnd(g_log.mech_adr_reduce, 0, 0, 0, 0));
-      PetscCall(PetscLogEventBegin(g_log.mech_adr_pass, 0, 0, 0, 0));
-      double t[3] = {0, 0, 0}, om[3] = {0, 0, 0};
-      if (n_active_) {
-        const double M[3] = {acc[6], acc[8], acc[10]};
-        for (int q = 0; q < 3; ++q) {
-          t[q]  = acc[2 * q] / n_active_;
-          om[q] = jinv_[3 * q] * M[0] + jinv_[3 * q + 1] * M[1] + jinv_[3 * q + 2] * M[2];
-        }
-      }
-      AdrRigidMove((int32_t)n, t, om, op.Active().data(), amask_.data(), X, xbar_, v_.data(), u4);
-      PetscCall(PetscLogEventEnd(g_log.mech_adr_pass, 0, 0, 0, 0));
-    }
     first = false;
     PetscCall(op.GhostUpdate());
     std::swap(f, f_prev_);
     checked = fused && r <= btol && (it + 1) % opt_.break_interval == 0;
     if (checked) PetscCall(breaking->EvaluateBreaking(op, body, &n_dir));
     else PetscCall(op.Evaluate(body));
+  }
+  if (rigid) {
+    remove_lag(); // u of the last iterate without the last step's rigid velocity, ghosts too
+    PetscCall(op.GhostUpdate());
   }
   PetscFunctionReturn(0);
 }

@@ -38,7 +38,7 @@ int main(int argc, char **argv)
   }
   AdrLaneMasks((int32_t)n, fixed.data(), active.data(), fm.data(), am.data());
   const double        xbar[3] = {4.5, 4.5, 9.0}, t[3] = {1e-9, 0, 0}, om[3] = {0, 0, 1e-12}, beta = 0.1;
-  std::vector<double> t_res, t_step, t_move, t_damp, t_triad;
+  std::vector<double> t_res, t_step, t_move, t_damp, t_triad, t_resd, t_lag;
   double              sink = 0;
   std::vector<double> evict((size_t)8 << 20, 0.0); // 64 MB, beyond the caches
   auto                flush = [&](int r) {
@@ -72,6 +72,22 @@ int main(int argc, char **argv)
     for (size_t k = 0; k < nd; ++k) fd[k] = f[k] + beta * (f[k] - fp[k]);
     t1 = MPI_Wtime();
     t_damp.push_back(t1 - t0);
+    // Today's passes: pass 1 forming the damped force too, and passes 2 and 3 in one (the rigid part
+    // removed one step late).
+    flush((int)r);
+    t0 = MPI_Wtime();
+    {
+      AdrLaneSums<2> S;
+      AdrResidualSumsDrive((int32_t)n, f.data(), fp.data(), v.data(), u4.data(), lam.data(), fixed.data(), fm.data(), true, beta, fd.data(), &rr, &bad, &S);
+      sink += rr + S.hi[0][0];
+    }
+    t1 = MPI_Wtime();
+    t_resd.push_back(t1 - t0);
+    flush((int)r);
+    t0 = MPI_Wtime();
+    AdrVelocityStepLag((int32_t)n, false, 0.9, 0.95, f.data(), lam.data(), fixed.data(), active.data(), fm.data(), am.data(), X.data(), xbar, t, om, t, om, v.data(), u4.data(), &S6);
+    t1 = MPI_Wtime();
+    t_lag.push_back(t1 - t0);
     flush((int)r);
     t0 = MPI_Wtime();
     const double s = 3.0 + r;
@@ -84,7 +100,9 @@ int main(int argc, char **argv)
   // f, fp, v (3 each), u4 (4), lambda (1); the step reads f, lambda, X, v and writes v; the move
   // reads v, X, u4 and writes v, u4 (a write counted once, as STREAM does); the damping reads f, fp
   // and writes fp; triad 3 arrays of 3n.
-  const double B = 8.0 * (double)n, b_res = 14 * B, b_step = 13 * B, b_move = 16 * B, b_damp = 9 * B, b_triad = 9 * B;
+  // Pass 1 with the drive also writes it (3); the lagged step reads f, lambda, X, v, u4 and writes
+  // v, u4.
+  const double B = 8.0 * (double)n, b_res = 14 * B, b_step = 13 * B, b_move = 16 * B, b_damp = 9 * B, b_triad = 9 * B, b_resd = 17 * B, b_lag = 17 * B;
   const double tr = Median(t_triad);
   auto         row = [&](const char *name, const std::vector<double> &tv, double bytes) {
     const double tm = Median(tv);
@@ -96,7 +114,10 @@ int main(int argc, char **argv)
   PetscCall(row("pass 2: velocity step, rigid sums", t_step, b_step));
   PetscCall(row("pass 3: rigid move, u += v", t_move, b_move));
   PetscCall(row("damping loop (beta > 0)", t_damp, b_damp));
-  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "  passes 1-3 and the damping loop: %.3f ms per ADR iteration\n", 1e3 * (Median(t_res) + Median(t_step) + Median(t_move) + Median(t_damp))));
+  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "  passes 1-3 and the damping loop (before): %.3f ms per ADR iteration\n", 1e3 * (Median(t_res) + Median(t_step) + Median(t_move) + Median(t_damp))));
+  PetscCall(row("pass 1 with the damped force", t_resd, b_resd));
+  PetscCall(row("passes 2+3, rigid part one step late", t_lag, b_lag));
+  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "  the two passes of today: %.3f ms per ADR iteration\n", 1e3 * (Median(t_resd) + Median(t_lag))));
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "(checksum %g)\n", sink));
   PetscCall(PetscFinalize());
   return 0;

@@ -14,7 +14,8 @@
 /// Converged when max_k |F_k| (free dofs) <= rtol max_k |F_k(u_ref)| at two successive iterates
 /// (or at the start), u_ref = the prescribed displacements and zero elsewhere. A load that is
 /// exactly zero (MechLoad::IsZero) converges at once to u = u_ref (MECH_CONVERGED_ZERO_LOAD).
-/// A free specimen (no displacement constraint) has its rigid translation and rotation removed.
+/// A free specimen (no displacement constraint) has its rigid translation and rotation removed,
+/// each step's one step late (AdrVelocityStepLag): one packed reduction per iteration.
 /// With breaking (break_mode during) bonds break on the iterate every break_interval iterations
 /// once the residual is below break_rtol x load; converged only when a check breaks none.
 /// Global sums are double-double (ddsum.h) in one packed reduction per iteration, so the iteration
@@ -52,7 +53,7 @@ private:
 
   MechOptions          opt_;
   NewtonSolver        *tail_ = nullptr;
-  std::vector<double>  lambda_, v_, f_prev_, u_save_;
+  std::vector<double>  lambda_, v_, f_prev_, u_save_, drive_; // drive_: the stiffness-damped step's force (beta > 0 only)
   std::vector<uint8_t> fmask_, amask_;                         // lane masks of free dofs and active points (AdrLaneMasks)
   double               xbar_[3] = {0, 0, 0}, jinv_[9] = {0};
   PetscInt64           n_active_ = 0;

@@ -1,6 +1,6 @@
 #pragma once
 /// Kernels of adaptive dynamic relaxation (Kilic & Madenci 2010; pure math over raw arrays: no
-/// PETSc, no MPI): the fictitious mass, the damping, and the ADR's three vector passes over the
+/// PETSc, no MPI): the fictitious mass, the damping, and the ADR's vector passes over the
 /// owned points, 8 points per block with double-double lane sums (ddsum.h), so the global sums and
 /// hence the iteration are the same bits for any partition.
 #include <cmath>
@@ -43,6 +43,22 @@ template <int NQ> struct AdrLaneSums {
     for (int a = 0; a < kAdrLanes; ++a) DDCombine(h, l, hi[q][a], lo[q][a]);
   }
 };
+
+/// The portable passes' loop: point(i, l) for every point, point i in lane l of its 8-point block,
+/// the block's terms added to S after each block when sums (the last, partial block's unused lanes
+/// zero).
+template <class Point, int NQ> inline void AdrPointBlocks(int32_t n, Point &&point, bool sums, AdrLaneSums<NQ> *S)
+{
+  const int32_t nb = n / kAdrLanes * kAdrLanes;
+  for (int32_t i0 = 0; i0 < nb; i0 += kAdrLanes) {
+    for (int l = 0; l < kAdrLanes; ++l) point(i0 + l, l);
+    if (sums) S->Add();
+  }
+  for (int q = 0; q < NQ; ++q)
+    for (int l = 0; l < kAdrLanes; ++l) S->t[q][l] = 0.0;
+  for (int32_t i = nb; i < n; ++i) point(i, i - nb);
+  if (sums) S->Add();
+}
 
 /// Lane masks of the ADR's 8-point blocks (24 dofs, 3 registers of 8 in dof order): bit l of
 /// fm[3 b + R] is set when dof 24 b + 8 R + l (point (8 R + l)/3 of the block, component (8 R + l)
@@ -127,6 +143,15 @@ inline void PlanarToDof(const __m512d *P, __m512d *D)
   static const __mmask8 m2[3]    = {0x24, 0x49, 0x92};
   Shuffle3(P, D, i1, i2, m2);
 }
+/// The rigid sums of a block on the active lanes on (planar x = r, w = v): quantities 0-2 sum w,
+/// 3-5 sum r x w, double-double in (hs, ls).
+inline void AddRigidSums(__m512d *hs, __m512d *ls, __mmask8 on, const __m512d *x, const __m512d *w)
+{
+  for (int q = 0; q < 3; ++q) DDAdd8(&hs[q], &ls[q], _mm512_maskz_mov_pd(on, w[q]));
+  DDAdd8(&hs[3], &ls[3], _mm512_maskz_sub_pd(on, _mm512_mul_pd(x[1], w[2]), _mm512_mul_pd(x[2], w[1])));
+  DDAdd8(&hs[4], &ls[4], _mm512_maskz_sub_pd(on, _mm512_mul_pd(x[2], w[0]), _mm512_mul_pd(x[0], w[2])));
+  DDAdd8(&hs[5], &ls[5], _mm512_maskz_sub_pd(on, _mm512_mul_pd(x[0], w[1]), _mm512_mul_pd(x[1], w[0])));
+}
 } // namespace adr_simd
 #endif
 
@@ -136,8 +161,9 @@ inline void PlanarToDof(const __m512d *P, __m512d *D)
 /// (Kilic & Madenci 2010). Each term is the same IEEE expression as a per-dof loop's, and a
 /// double-double total does not depend on the lane a term came in, so the sums are those of any
 /// other order or partition.
-inline void AdrResidualSums(int32_t n, const double *__restrict f, const double *__restrict fp, const double *__restrict v, const double *__restrict u4, const double *__restrict lambda,
-                            const uint8_t *__restrict fixed, const uint8_t *__restrict fmask, bool sums, double *r_out, bool *bad_out, AdrLaneSums<2> *S)
+template <bool kDrive>
+inline void AdrResidualSumsT(int32_t n, const double *__restrict f, const double *__restrict fp, const double *__restrict v, const double *__restrict u4, const double *__restrict lambda,
+                             const uint8_t *__restrict fixed, const uint8_t *__restrict fmask, bool sums, double beta, double *__restrict drive, double *r_out, bool *bad_out, AdrLaneSums<2> *S)
 {
   alignas(64) double r8[kAdrLanes] = {}, bad8[kAdrLanes] = {};
   auto               term = [&](int32_t i, int a, int l) __attribute__((always_inline))
@@ -152,13 +178,14 @@ inline void AdrResidualSums(int32_t n, const double *__restrict f, const double 
     const bool   ok = sums && fr && vk != 0;
     S->t[0][l]      = ok ? u * Kk * u : 0.0;
     S->t[1][l]      = ok ? u * u : 0.0;
+    if (kDrive) drive[k] = f[k] + beta * (f[k] - fp[k]);
   };
 #ifdef __AVX512F__
   // The same terms, 8 points (24 dofs) at a time from contiguous loads (adr_simd); the last block
   // is masked, so every dof goes through the same arithmetic on any partition.
   using namespace adr_simd;
   (void)term, (void)fixed;
-  const __m512d zero = _mm512_setzero_pd(), inf = _mm512_set1_pd(INFINITY);
+  const __m512d zero = _mm512_setzero_pd(), inf = _mm512_set1_pd(INFINITY), vbeta = _mm512_set1_pd(beta);
   __m512d       rv = zero, hK = zero, lK = zero, hU = zero, lU = zero;
   __mmask8      badm = 0;
   for (int32_t i0 = 0; i0 < n; i0 += kAdrLanes) {
@@ -170,6 +197,7 @@ inline void AdrResidualSums(int32_t n, const double *__restrict f, const double 
       const __mmask8 live = Lanes(3 * L - 8 * R), fr = fmask[3 * (i0 / kAdrLanes) + R];
       const __m512d  fk = _mm512_maskz_loadu_pd(live, f + d0 + 8 * R), fpk = _mm512_maskz_loadu_pd(live, fp + d0 + 8 * R);
       const __m512d  vk = _mm512_maskz_loadu_pd(live, v + d0 + 8 * R), u = U4ToDof(U, R);
+      if (kDrive) StoreLanes(drive + d0 + 8 * R, live, _mm512_fmadd_pd(vbeta, _mm512_sub_pd(fk, fpk), fk)); // f + beta (f - fp), as the scalar form contracts
       const __m512d  fa  = _mm512_abs_pd(fk);
       const __mmask8 fin = _mm512_mask_cmp_pd_mask(fr, fa, inf, _CMP_LT_OQ);
       badm               = (__mmask8)(badm | (fr & ~fin));
@@ -201,6 +229,19 @@ inline void AdrResidualSums(int32_t n, const double *__restrict f, const double 
   bool   bad = false;
   for (int l = 0; l < kAdrLanes; ++l) r = r8[l] > r ? r8[l] : r, bad = bad || bad8[l] != 0;
   *r_out = r, *bad_out = bad;
+}
+inline void AdrResidualSums(int32_t n, const double *f, const double *fp, const double *v, const double *u4, const double *lambda, const uint8_t *fixed, const uint8_t *fmask, bool sums, double *r_out,
+                            bool *bad_out, AdrLaneSums<2> *S)
+{
+  AdrResidualSumsT<false>(n, f, fp, v, u4, lambda, fixed, fmask, sums, 0.0, nullptr, r_out, bad_out, S);
+}
+/// Pass 1 as AdrResidualSums, and in the same pass drive[k] = f[k] + beta (f[k] - fp[k]) on every
+/// dof: the force of the stiffness-damped step (-mech_adr_stiffness_damping), one read of f and fp
+/// less than a loop of its own after the sums.
+inline void AdrResidualSumsDrive(int32_t n, const double *f, const double *fp, const double *v, const double *u4, const double *lambda, const uint8_t *fixed, const uint8_t *fmask, bool sums, double beta,
+                                 double *drive, double *r_out, bool *bad_out, AdrLaneSums<2> *S)
+{
+  AdrResidualSumsT<true>(n, f, fp, v, u4, lambda, fixed, fmask, sums, beta, drive, r_out, bad_out, S);
 }
 
 /// ADR pass 2: v^{n+1/2} = a v^{n-1/2} + b F/lambda (first: F/(2 lambda)) on free dofs, 0 on
@@ -253,29 +294,19 @@ inline void AdrVelocityStep(int32_t n, bool first, double a, double b, const dou
       DofToPlanar(Xd, x), DofToPlanar(W, w);
       for (int q = 0; q < 3; ++q) x[q] = _mm512_sub_pd(x[q], c3[q]);
       const __mmask8 on = amask[i0 / kAdrLanes];
-      for (int q = 0; q < 3; ++q) DDAdd8(&hs[q], &ls[q], _mm512_maskz_mov_pd(on, w[q]));
-      DDAdd8(&hs[3], &ls[3], _mm512_maskz_sub_pd(on, _mm512_mul_pd(x[1], w[2]), _mm512_mul_pd(x[2], w[1])));
-      DDAdd8(&hs[4], &ls[4], _mm512_maskz_sub_pd(on, _mm512_mul_pd(x[2], w[0]), _mm512_mul_pd(x[0], w[2])));
-      DDAdd8(&hs[5], &ls[5], _mm512_maskz_sub_pd(on, _mm512_mul_pd(x[0], w[1]), _mm512_mul_pd(x[1], w[0])));
+      AddRigidSums(hs, ls, on, x, w);
     } else
       for (int r = 0; r < 4; ++r) AddU4(u4 + 4 * (int64_t)i0 + 8 * r, Lanes(4 * L - 8 * r), DofToU4(W, r));
   }
   for (int q = 0; q < 6; ++q) _mm512_store_pd(S->hi[q], hs[q]), _mm512_store_pd(S->lo[q], ls[q]);
 #else
   (void)fmask, (void)amask;
-  const int32_t nb = n / kAdrLanes * kAdrLanes;
-  for (int32_t i0 = 0; i0 < nb; i0 += kAdrLanes) {
-    for (int l = 0; l < kAdrLanes; ++l) point(i0 + l, l);
-    if (rigid) S->Add();
-  }
-  for (int q = 0; q < 6; ++q)
-    for (int l = 0; l < kAdrLanes; ++l) S->t[q][l] = 0.0;
-  for (int32_t i = nb; i < n; ++i) point(i, i - nb);
-  if (rigid) S->Add();
+  AdrPointBlocks(n, point, rigid, S);
 #endif
 }
 
-/// ADR pass 3 of a free specimen: remove the rigid velocity t + om x r from the active points'
+/// The former ADR pass 3 of a free specimen (AdrSolver now uses AdrVelocityStepLag; this stays for
+/// tools/bench_adr_passes' before-and-after): remove the rigid velocity t + om x r from the active points'
 /// v, then u += v on every owned point.
 inline void AdrRigidMove(int32_t n, const double t[3], const double om[3], const uint8_t *__restrict active, const uint8_t *__restrict amask, const double *__restrict X, const double xbar[3],
                          double *__restrict v, double *__restrict u4)
@@ -317,6 +348,98 @@ inline void AdrRigidMove(int32_t n, const double t[3], const double om[3], const
     ui[0] += w0, ui[1] += w1, ui[2] += w2;
   }
 #endif
+}
+
+/// ADR passes 2 and 3 of a free specimen in one, with the rigid part of each step removed one
+/// step late. Ru = tu + omu x r (r = x - xbar) is the rigid part of the last step's unprojected
+/// velocity, Rv = tv + omv x r what v (the last step's actual increment of u) still holds of it
+/// (Ru minus the part removed before), so v - Rv is the last step's projected velocity. On the
+/// active points (R = 0 elsewhere), on free dofs
+///   w = a (v - Rv) + b F/lambda (first: F/(2 lambda)), 0 on fixed dofs;  v <- w - Ru;  u += w - Ru,
+/// and the sums of w (quantities 0-2) and r x w (3-5) over the active points: their rigid part is
+/// the next step's Ru. So v stays the increment of u, and u carries one step's rigid velocity,
+/// which the bond forces do not see to first order (AdrRemoveRigid removes it at the end). One
+/// global reduction per ADR iteration (not two) and one pass over v and u (not two).
+inline void AdrVelocityStepLag(int32_t n, bool first, double a, double b, const double *__restrict f, const double *__restrict lambda, const uint8_t *__restrict fixed,
+                               const uint8_t *__restrict active, const uint8_t *__restrict fmask, const uint8_t *__restrict amask, const double *__restrict X, const double xbar[3], const double tv[3],
+                               const double omv[3], const double tu[3], const double omu[3], double *__restrict v, double *__restrict u4, AdrLaneSums<6> *S)
+{
+  const double cx = xbar[0], cy = xbar[1], cz = xbar[2];
+  auto         point = [&](int32_t i, int l) __attribute__((always_inline))
+  {
+    const bool   on = active[i];
+    const double x0 = X[3 * i] - cx, x1 = X[3 * i + 1] - cy, x2 = X[3 * i + 2] - cz;
+    const double Rv[3] = {on ? tv[0] + omv[1] * x2 - omv[2] * x1 : 0.0, on ? tv[1] + omv[2] * x0 - omv[0] * x2 : 0.0, on ? tv[2] + omv[0] * x1 - omv[1] * x0 : 0.0};
+    const double Ru[3] = {on ? tu[0] + omu[1] * x2 - omu[2] * x1 : 0.0, on ? tu[1] + omu[2] * x0 - omu[0] * x2 : 0.0, on ? tu[2] + omu[0] * x1 - omu[1] * x0 : 0.0};
+    double       w[3];
+    for (int q = 0; q < 3; ++q) {
+      const int32_t k = 3 * i + q;
+      w[q]            = fixed[k] ? 0.0 : first ? f[k] / (2 * lambda[i]) : a * (v[k] - Rv[q]) + b * f[k] / lambda[i];
+      const double d  = w[q] - Ru[q];
+      v[k]            = d;
+      u4[4 * i + q] += d;
+    }
+    S->t[0][l] = on ? w[0] : 0.0, S->t[1][l] = on ? w[1] : 0.0, S->t[2][l] = on ? w[2] : 0.0;
+    S->t[3][l] = on ? x1 * w[2] - x2 * w[1] : 0.0, S->t[4][l] = on ? x2 * w[0] - x0 * w[2] : 0.0, S->t[5][l] = on ? x0 * w[1] - x1 * w[0] : 0.0;
+  };
+#ifdef __AVX512F__
+  // 8 points at a time from contiguous loads (adr_simd); Rv and Ru are formed planar and permuted to dofs.
+  using namespace adr_simd;
+  (void)point, (void)fixed, (void)active;
+  const __m512d va = _mm512_set1_pd(a), vb = _mm512_set1_pd(b), two = _mm512_set1_pd(2.0), zero = _mm512_setzero_pd();
+  const __m512d c3[3] = {_mm512_set1_pd(cx), _mm512_set1_pd(cy), _mm512_set1_pd(cz)};
+  const __m512d TV[3] = {_mm512_set1_pd(tv[0]), _mm512_set1_pd(tv[1]), _mm512_set1_pd(tv[2])}, OV[3] = {_mm512_set1_pd(omv[0]), _mm512_set1_pd(omv[1]), _mm512_set1_pd(omv[2])};
+  const __m512d TU[3] = {_mm512_set1_pd(tu[0]), _mm512_set1_pd(tu[1]), _mm512_set1_pd(tu[2])}, OU[3] = {_mm512_set1_pd(omu[0]), _mm512_set1_pd(omu[1]), _mm512_set1_pd(omu[2])};
+  auto          rigid = [&](const __m512d *T, const __m512d *O, const __m512d *x, __mmask8 on, __m512d *Rd) __attribute__((always_inline))
+  {
+    __m512d Rp[3];
+    Rp[0] = _mm512_maskz_sub_pd(on, _mm512_add_pd(T[0], _mm512_mul_pd(O[1], x[2])), _mm512_mul_pd(O[2], x[1]));
+    Rp[1] = _mm512_maskz_sub_pd(on, _mm512_add_pd(T[1], _mm512_mul_pd(O[2], x[0])), _mm512_mul_pd(O[0], x[2]));
+    Rp[2] = _mm512_maskz_sub_pd(on, _mm512_add_pd(T[2], _mm512_mul_pd(O[0], x[1])), _mm512_mul_pd(O[1], x[0]));
+    PlanarToDof(Rp, Rd);
+  };
+  __m512d hs[6], ls[6];
+  for (int q = 0; q < 6; ++q) hs[q] = ls[q] = zero;
+  for (int32_t i0 = 0; i0 < n; i0 += kAdrLanes) {
+    const int64_t  L = n - i0 < kAdrLanes ? n - i0 : kAdrLanes, d0 = 3 * (int64_t)i0;
+    const __mmask8 on  = amask[i0 / kAdrLanes];
+    const __m512d  lam = _mm512_mask_loadu_pd(_mm512_set1_pd(1.0), Lanes(L), lambda + i0);
+    __m512d        Xd[3], x[3], Rvd[3], Rud[3], W[3], D[3], w[3];
+    for (int R = 0; R < 3; ++R) Xd[R] = _mm512_maskz_loadu_pd(Lanes(3 * L - 8 * R), X + d0 + 8 * R);
+    DofToPlanar(Xd, x);
+    for (int q = 0; q < 3; ++q) x[q] = _mm512_sub_pd(x[q], c3[q]);
+    rigid(TV, OV, x, on, Rvd), rigid(TU, OU, x, on, Rud);
+    for (int R = 0; R < 3; ++R) {
+      const __mmask8 live = Lanes(3 * L - 8 * R), fm = fmask[3 * (i0 / kAdrLanes) + R];
+      const __m512d  fk = _mm512_maskz_loadu_pd(live, f + d0 + 8 * R), lk = PointToDof(lam, R);
+      const __m512d  nv = first ? _mm512_div_pd(fk, _mm512_mul_pd(two, lk))
+                                : _mm512_add_pd(_mm512_mul_pd(va, _mm512_sub_pd(_mm512_maskz_loadu_pd(live, v + d0 + 8 * R), Rvd[R])), _mm512_div_pd(_mm512_mul_pd(vb, fk), lk));
+      W[R] = _mm512_maskz_mov_pd(fm, nv);
+      D[R] = _mm512_sub_pd(W[R], Rud[R]);
+      StoreLanes(v + d0 + 8 * R, live, D[R]);
+    }
+    for (int r = 0; r < 4; ++r) AddU4(u4 + 4 * (int64_t)i0 + 8 * r, Lanes(4 * L - 8 * r), DofToU4(D, r));
+    DofToPlanar(W, w);
+    AddRigidSums(hs, ls, on, x, w);
+  }
+  for (int q = 0; q < 6; ++q) _mm512_store_pd(S->hi[q], hs[q]), _mm512_store_pd(S->lo[q], ls[q]);
+#else
+  (void)fmask, (void)amask;
+  AdrPointBlocks(n, point, true, S);
+#endif
+}
+
+/// The rigid velocity R = t + om x r that AdrVelocityStepLag left in u and v: removed from both on
+/// the active points (the end of a relaxation, or before a Krylov tail solve).
+inline void AdrRemoveRigid(int32_t n, const double t[3], const double om[3], const uint8_t *__restrict active, const double *__restrict X, const double xbar[3], double *__restrict v,
+                           double *__restrict u4)
+{
+  for (int32_t i = 0; i < n; ++i) {
+    if (!active[i]) continue;
+    const double x0 = X[3 * i] - xbar[0], x1 = X[3 * i + 1] - xbar[1], x2 = X[3 * i + 2] - xbar[2];
+    const double R[3] = {t[0] + om[1] * x2 - om[2] * x1, t[1] + om[2] * x0 - om[0] * x2, t[2] + om[0] * x1 - om[1] * x0};
+    for (int q = 0; q < 3; ++q) v[3 * i + q] -= R[q], u4[4 * i + q] -= R[q];
+  }
 }
 
 } // namespace pdshrink

@@ -178,6 +178,55 @@ TEST(AdrRules, VectorPassesOnEveryBlockShape)
       }
       EXPECT_EQ(u2[4 * i + 3], u4[4 * i + 3]);
     }
+    // The free-specimen step with the rigid velocity removed one step late (AdrVelocityStepLag:
+    // Rv = tv + omv x r from v first, Ru = t + om x r from the new step), and the first step; then
+    // AdrRemoveRigid.
+    const double tv[3] = {-0.003, 0.002, 0.004}, omv[3] = {0.001, -0.002, 0.0015};
+    auto         rig   = [&](const double *tt, const double *oo, int i, double *c) {
+      const double r[3] = {X[3 * i] - xbar[0], X[3 * i + 1] - xbar[1], X[3 * i + 2] - xbar[2]};
+      c[0] = active[i] ? tt[0] + oo[1] * r[2] - oo[2] * r[1] : 0.0, c[1] = active[i] ? tt[1] + oo[2] * r[0] - oo[0] * r[2] : 0.0, c[2] = active[i] ? tt[2] + oo[0] * r[1] - oo[1] * r[0] : 0.0;
+    };
+    for (const bool first : {false, true}) {
+      std::vector<double> v5 = v, u5 = u4;
+      AdrLaneSums<6>      S5;
+      AdrVelocityStepLag(n, first, a, b, f.data(), lam.data(), fixed.data(), active.data(), fm.data(), am.data(), X.data(), xbar, tv, omv, t, om, v5.data(), u5.data(), &S5);
+      double want5[6] = {0}, mag5[6] = {0};
+      for (int i = 0; i < n; ++i) {
+        const double r[3] = {X[3 * i] - xbar[0], X[3 * i + 1] - xbar[1], X[3 * i + 2] - xbar[2]};
+        double       Rv[3], Ru[3], w[3];
+        rig(tv, omv, i, Rv), rig(t, om, i, Ru);
+        for (int q = 0; q < 3; ++q) {
+          const int k = 3 * i + q;
+          w[q]        = fixed[k] ? 0.0 : first ? f[k] / (2 * lam[i]) : a * (v[k] - Rv[q]) + b * f[k] / lam[i];
+          EXPECT_NEAR(v5[k], w[q] - Ru[q], 1e-15) << "n " << n << " dof " << k << " first " << first;
+          EXPECT_NEAR(u5[4 * i + q], u4[4 * i + q] + w[q] - Ru[q], 1e-15) << "n " << n << " dof " << k << " first " << first;
+        }
+        EXPECT_EQ(u5[4 * i + 3], u4[4 * i + 3]);
+        if (!active[i]) continue;
+        const double tt[6] = {w[0], w[1], w[2], r[1] * w[2] - r[2] * w[1], r[2] * w[0] - r[0] * w[2], r[0] * w[1] - r[1] * w[0]};
+        for (int q = 0; q < 6; ++q) want5[q] += tt[q], mag5[q] += std::fabs(tt[q]);
+      }
+      for (int q = 0; q < 6; ++q) {
+        double h, l;
+        S5.Total(q, &h, &l);
+        EXPECT_NEAR(h, want5[q], 1e-14 * (mag5[q] + 1e-300)) << "n " << n << " sum " << q << " first " << first;
+      }
+      std::vector<double> v6 = v5, u6 = u5;
+      AdrRemoveRigid(n, t, om, active.data(), X.data(), xbar, v6.data(), u6.data());
+      for (int i = 0; i < n; ++i) {
+        double Ru[3];
+        rig(t, om, i, Ru);
+        for (int q = 0; q < 3; ++q) {
+          EXPECT_NEAR(v6[3 * i + q], v5[3 * i + q] - Ru[q], 1e-15) << "n " << n;
+          EXPECT_NEAR(u6[4 * i + q], u5[4 * i + q] - Ru[q], 1e-15) << "n " << n;
+        }
+        EXPECT_EQ(u6[4 * i + 3], u4[4 * i + 3]);
+      }
+      for (int q = 0; q < pad; ++q) {
+        ASSERT_EQ(v5[3 * n + q], 1e300) << "n " << n;
+        ASSERT_EQ(u5[4 * n + q], 1e300) << "n " << n;
+      }
+    }
     // A constrained specimen: u += v in the step itself; then the first step v = F/(2 lambda).
     std::vector<double> v3 = v, u3 = u4, v4 = v, u4b = u4;
     AdrVelocityStep(n, false, a, b, f.data(), lam.data(), fixed.data(), active.data(), fm.data(), am.data(), X.data(), xbar, false, v3.data(), u3.data(), &S6);
@@ -212,6 +261,25 @@ TEST(AdrRules, VectorPassesOnEveryBlockShape)
     EXPECT_NEAR(h, num, 1e-14 * nmag) << "n " << n;
     S.Total(1, &h, &l);
     EXPECT_NEAR(h, den, 1e-14 * den) << "n " << n;
+    // Pass 1 with the stiffness-damped drive: the same norm and sums (the same code, so the same
+    // bits), and drive = f + beta (f - fp) on every dof, fixed ones too, nothing past n.
+    {
+      const double        beta = 0.1;
+      std::vector<double> drive(3 * n + pad, 1e300);
+      AdrLaneSums<2>      S2;
+      double              r2, h2, l2;
+      bool                bad2;
+      AdrResidualSumsDrive(n, f.data(), fp.data(), v.data(), u4.data(), lam.data(), fixed.data(), fm.data(), true, beta, drive.data(), &r2, &bad2, &S2);
+      EXPECT_EQ(r2, r) << "n " << n;
+      EXPECT_EQ(bad2, bad) << "n " << n;
+      for (int q = 0; q < 2; ++q) {
+        S.Total(q, &h, &l), S2.Total(q, &h2, &l2);
+        EXPECT_EQ(h2, h) << "n " << n << " quantity " << q;
+        EXPECT_EQ(l2, l) << "n " << n << " quantity " << q;
+      }
+      for (int k = 0; k < 3 * n; ++k) EXPECT_NEAR(drive[k], f[k] + beta * (f[k] - fp[k]), 1e-15) << "n " << n << " dof " << k;
+      for (int q = 0; q < pad; ++q) ASSERT_EQ(drive[3 * n + q], 1e300) << "n " << n;
+    }
     for (int q = 0; q < pad; ++q) {
       for (const std::vector<double> *w : {&v1, &v2, &v3, &v4}) ASSERT_EQ((*w)[3 * n + q], 1e300) << "n " << n;
       for (const std::vector<double> *w : {&u1, &u2, &u3, &u4b}) ASSERT_EQ((*w)[4 * n + q], 1e300) << "n " << n;
