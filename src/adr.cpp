@@ -140,6 +140,12 @@ PetscErrorCode AdrSolver::Allreduce(MPI_Comm comm, double *red) const
   PetscFunctionReturn(0);
 }
 
+void AdrSolver::RigidOfSums(const double *acc, double t[3], double om[3]) const
+{
+  const double M[3] = {acc[6], acc[8], acc[10]};
+  for (int q = 0; q < 3; ++q) t[q] = acc[2 * q] / n_active_, om[q] = jinv_[3 * q] * M[0] + jinv_[3 * q + 1] * M[1] + jinv_[3 * q + 2] * M[2];
+}
+
 PetscErrorCode AdrSolver::ProjectRigid(const BondOperator &op, double *v) const
 {
   PetscFunctionBeginUser;
@@ -159,10 +165,8 @@ PetscErrorCode AdrSolver::ProjectRigid(const BondOperator &op, double *v) const
   }
   PetscCall(DDAllreduce(op.Comm(), acc, 6));
   if (!n_active_) PetscFunctionReturn(0);
-  const double t[3] = {acc[0] / n_active_, acc[2] / n_active_, acc[4] / n_active_};
-  const double M[3] = {acc[6], acc[8], acc[10]};
-  double       om[3];
-  for (int a = 0; a < 3; ++a) om[a] = jinv_[3 * a] * M[0] + jinv_[3 * a + 1] * M[1] + jinv_[3 * a + 2] * M[2];
+  double t[3], om[3];
+  RigidOfSums(acc, t, om);
   for (PetscInt i = 0; i < op.NumOwned(); ++i) {
     if (!active[i]) continue;
     const double r[3] = {X[3 * i] - xbar_[0], X[3 * i + 1] - xbar_[1], X[3 * i + 2] - xbar_[2]};
@@ -351,9 +355,12 @@ PetscErrorCode AdrSolver::Iterate(BondOperator &op, const MechLoad &load, BondBr
   // t_lag, om_lag: the rigid part of the last step's velocity (what u holds of rigid motion);
   // t_old, om_old: the part the last step removed (what v still holds is the difference).
   double rig_loc[12] = {0}, t_lag[3] = {0, 0, 0}, om_lag[3] = {0, 0, 0}, t_old[3] = {0, 0, 0}, om_old[3] = {0, 0, 0};
-  auto   remove_lag  = [&] {
+  auto   remove_lag  = [&]() -> PetscErrorCode { // u (ghosts too) without the rigid motion it holds
+    PetscFunctionBeginUser;
     AdrRemoveRigid((int32_t)n, t_lag, om_lag, op.Active().data(), X, xbar_, v_.data(), u4);
     for (double *p : {t_lag, om_lag, t_old, om_old}) std::fill(p, p + 3, 0.0);
+    PetscCall(op.GhostUpdate());
+    PetscFunctionReturn(0);
   };
   for (PetscInt it = 0;; ++it) {
     // One fused pass over the owned dofs: residual max norm and u K u, u u (double-double, from
@@ -381,8 +388,9 @@ PetscErrorCode AdrSolver::Iterate(BondOperator &op, const MechLoad &load, BondBr
     PetscCall(Allreduce(comm, red));
     PetscCall(PetscLogEventEnd(g_log.mech_adr_reduce, 0, 0, 0, 0));
     if (rigid && n_active_) {
-      const double *acc = red + 2 * kAdrRigid, M[3] = {acc[6], acc[8], acc[10]};
-      for (int q = 0; q < 3; ++q) t_lag[q] += acc[2 * q] / n_active_, om_lag[q] += jinv_[3 * q] * M[0] + jinv_[3 * q + 1] * M[1] + jinv_[3 * q + 2] * M[2];
+      double t[3], om[3];
+      RigidOfSums(red + 2 * kAdrRigid, t, om);
+      for (int q = 0; q < 3; ++q) t_lag[q] += t[q], om_lag[q] += om[q];
     }
     r                             = red[2 * kAdrPairs];
     stats_.residual               = r;
@@ -444,10 +452,7 @@ PetscErrorCode AdrSolver::Iterate(BondOperator &op, const MechLoad &load, BondBr
     if (use_tail && !tail_off && r > tol && r <= btol && it - last_break >= (PetscInt)opt_.adr_krylov_tail) {
       // The cascade has stopped: solve the rest with the Krylov solver of the current bonds, then
       // check the bonds at that state and restart the relaxation from it (v^{1/2} = F/(2 lambda)).
-      if (rigid) {
-        remove_lag();
-        PetscCall(op.GhostUpdate());
-      }
+      if (rigid) PetscCall(remove_lag());
       PetscCall(tail_->SolveTail(op, load, stats_.load, rigid));
       last_break = it;
       first      = true;
@@ -528,10 +533,7 @@ PetscErrorCode AdrSolver::Iterate(BondOperator &op, const MechLoad &load, BondBr
     if (checked) PetscCall(breaking->EvaluateBreaking(op, body, &n_dir));
     else PetscCall(op.Evaluate(body));
   }
-  if (rigid) {
-    remove_lag(); // u of the last iterate without the last step's rigid velocity, ghosts too
-    PetscCall(op.GhostUpdate());
-  }
+  if (rigid) PetscCall(remove_lag()); // u of the last iterate without the last step's rigid velocity
   PetscFunctionReturn(0);
 }
 

@@ -49,6 +49,9 @@ private:
   /// adr_local of them (all ranks); *moved = their count (0: none solved). Collective.
   PetscErrorCode LocalSolves(BondOperator &op, const MechLoad &load, double tol, PetscInt64 *moved);
   PetscErrorCode ProjectRigid(const BondOperator &op, double *v) const;
+  /// The rigid velocity t + om x (x - xbar) of the global sums acc (6 double-double pairs: sum v,
+  /// sum r x v over the active points): t = sum v / n_active, om = J^-1 sum r x v.
+  void RigidOfSums(const double *acc, double t[3], double om[3]) const;
   PetscErrorCode Allreduce(MPI_Comm comm, double *red) const;
 
   MechOptions          opt_;
