@@ -82,24 +82,19 @@ PetscErrorCode AdrSolver::Setup(const BondOperator &op, const MechOptions &opt)
   lambda_.assign(n, 0.0);
   PetscInt64 raised = 0;
   for (PetscInt i = 0; i < n; ++i) {
-    double          lam = 0;
-    Eigen::Matrix3d D   = Eigen::Matrix3d::Zero();
+    double lam = 0;
     op.ForEachBond(i, [&](int32_t b, int32_t db) {
-      const auto  &e = st[op.StencilIndex()[b]];
-      const double s = FictitiousMassTerm(bc.c[op.ClassOf(i, b)], (double)op.SurfaceFactor(i, b, db), dom.volume, e.beta, e.length);
-      lam += s;
-      if (beta > 0 || bound) {
-        const Eigen::Vector3d dir = Eigen::Vector3d(e.d[0], e.d[1], e.d[2]).normalized();
-        D += s * dir * dir.transpose();
-      }
+      const auto &e = st[op.StencilIndex()[b]];
+      lam += FictitiousMassTerm(bc.c[op.ClassOf(i, b)], (double)op.SurfaceFactor(i, b, db), dom.volume, e.beta, e.length);
     });
     lambda_[i] = 0.25 * opt_.sf * lam;
     if (beta > 0 || bound) {
-      const double need = (1 + 2 * beta) * 0.5 * opt_.sf * Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(D, Eigen::EigenvaluesOnly).eigenvalues().maxCoeff();
+      const double need = BoundMass(op, i, false);
       if (need > lambda_[i]) ++raised;
       if (need > lambda_[i] || bound) lambda_[i] = need;
     }
   }
+  remassed_.clear();
   PetscCallMPI(MPI_Allreduce(&raised, &n_raised_, 1, MPI_INT64_T, MPI_SUM, op.Comm()));
   f_prev_.assign(3 * (size_t)n, 0.0);
   v_.assign(3 * (size_t)n, 0.0);
@@ -262,6 +257,42 @@ PetscErrorCode AdrSolver::MonitorWorstPoints(const BondOperator &op, const MechL
   PetscFunctionReturn(0);
 }
 
+double AdrSolver::BoundMass(const BondOperator &op, PetscInt i, bool intact_only) const
+{
+  const Domain   &dom = op.Dom();
+  const auto     &st  = dom.stencil.entries;
+  Eigen::Matrix3d D   = Eigen::Matrix3d::Zero();
+  op.ForEachBond(i, [&](int32_t b, int32_t db) {
+    if (intact_only && op.Broken(i, b)) return;
+    const auto           &e   = st[op.StencilIndex()[b]];
+    const double          s   = FictitiousMassTerm(op.Constants().c[op.ClassOf(i, b)], (double)op.SurfaceFactor(i, b, db), dom.volume, e.beta, e.length);
+    const Eigen::Vector3d dir = Eigen::Vector3d(e.d[0], e.d[1], e.d[2]).normalized();
+    D += s * dir * dir.transpose();
+  });
+  return (1 + 2 * opt_.adr_stiffness_damping) * 0.5 * opt_.sf * Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(D, Eigen::EigenvaluesOnly).eigenvalues().maxCoeff();
+}
+
+PetscErrorCode AdrSolver::Remass(const BondOperator &op, const MechLoad &load, double tol)
+{
+  PetscFunctionBeginUser;
+  const auto &f = op.Force();
+  PetscInt64  cnt = 0;
+  for (PetscInt i = 0; i < op.NumOwned(); ++i) {
+    if (!(FreePointForce(f, load.fixed, i) > tol)) continue;
+    int intact = 0, all = 0;
+    op.ForEachBond(i, [&](int32_t b, int32_t) { intact += !op.Broken(i, b), ++all; });
+    if (intact == 0 || !((double)intact < opt_.adr_remass * (double)all)) continue;
+    const double need = BoundMass(op, i, true);
+    if (!(need > 0 && need < lambda_[i])) continue;
+    remassed_.push_back({i, lambda_[i]});
+    lambda_[i] = need;
+    ++cnt;
+  }
+  PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, &cnt, 1, MPI_INT64_T, MPI_SUM, op.Comm()));
+  remassed_points_ += cnt;
+  PetscFunctionReturn(0);
+}
+
 PetscErrorCode AdrSolver::LocalSolves(BondOperator &op, const MechLoad &load, double tol, PetscInt64 *moved)
 {
   PetscFunctionBeginUser;
@@ -341,6 +372,11 @@ PetscErrorCode AdrSolver::Iterate(BondOperator &op, const MechLoad &load, BondBr
   int           below      = 0;     // successive iterates with r <= tol
   PetscInt      last_break = 0;     // iteration of the last breaking (or tail solve)
   PetscInt      last_local = 0;     // iteration of the last check for -mech_adr_local
+  PetscInt      last_remass = 0;    // iteration of the last check for -mech_adr_remass
+  // -mech_adr_remass: every equilibrium starts from the set-up's masses (a function of the options
+  // and the lattice alone, so a restart takes the same masses).
+  for (auto it = remassed_.rbegin(); it != remassed_.rend(); ++it) lambda_[it->first] = it->second;
+  remassed_.clear();
   const bool    use_tail   = tail_ && breaking && opt_.adr_krylov_tail > 0;
   bool          tail_off   = false; // a tail solve failed: the ADR alone finishes this equilibrium
   // Fused breaking: a check iteration's force sweep itself breaks the over-stretched bonds, so
@@ -428,6 +464,12 @@ PetscErrorCode AdrSolver::Iterate(BondOperator &op, const MechLoad &load, BondBr
                             "  %" PetscInt_FMT " ADR residual norm %14.12e, damping %g, pairs broken %" PetscInt64_FMT ", points above rtol %" PetscInt64_FMT ", above 100 rtol %" PetscInt64_FMT "\n",
                             it, r, c, *n_broken, cnt[0], cnt[1]));
       if (cnt[0] > 0 && cnt[0] <= 8) PetscCall(MonitorWorstPoints(op, load));
+    }
+    if (opt_.adr_remass > 0 && !first && r > tol && r <= 100 * tol && it - last_remass >= 100) {
+      // A point left above the tolerance with few intact bonds carries the mass of all its bonds:
+      // it takes the stability bound's over its intact ones, so its mode is no longer the slowest.
+      last_remass = it;
+      PetscCall(Remass(op, load, tol));
     }
     if (opt_.adr_local > 0 && !first && r > tol && r <= 100 * tol && it - last_local >= 100) {
       // A few points left above the tolerance while the rest has converged (a point left with a

@@ -358,7 +358,7 @@ PetscErrorCode ProblemRecordOf(const Domain &d, const MesoOptions *meso, size_t 
     solver("mech_break_mode", mech.break_mode);
   solver("mech_break_rtol", mech.break_rtol), solver("mech_break_interval", (double)mech.break_interval), solver("mech_break_fused", mech.break_fused), solver("mech_remove_rigid", mech.remove_rigid);
   solver("mech_kernel", mech.kernel), solver("mech_max_passes", (double)mech.max_passes), solver("mech_adr_stiffness_damping", mech.adr_stiffness_damping);
-  solver("mech_adr_mass", mech.adr_mass), solver("mech_adr_local", (double)mech.adr_local);
+  solver("mech_adr_mass", mech.adr_mass), solver("mech_adr_local", (double)mech.adr_local), solver("mech_adr_remass", mech.adr_remass);
   solver("time_mech_dsp", time.mech_dsp), solver("time_interval_max", time.interval_max), solver("time_mech_rtol_between", time.mech_rtol_between);
   solver("time_fixed_stress_its", (double)time.fixed_stress_its), solver("time_fixed_stress_rtol", time.fixed_stress_rtol), solver("time_fixed_stress_K", time.fixed_stress_K);
   // The lattice itself: extent and an exact, order-free hash of every point (rank-count independent).

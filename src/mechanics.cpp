@@ -92,6 +92,11 @@ PetscErrorCode MechProcessOptions(MPI_Comm comm, MechOptions *o)
                             "ADR: when at most this many points have a force above the tolerance and the residual is below 100 x the tolerance (checked every 100 iterations), each of them "
                             "solves its own equilibrium by Newton with its neighbours held, then the relaxation goes on (0: never) [-], >= 0",
                             "", o->adr_local, &o->adr_local, nullptr));
+  PetscCall(PetscOptionsReal("-adr_remass",
+                             "ADR: when the residual is below 100 x the tolerance (checked every 100 iterations), each point above the tolerance with fewer than this fraction of its "
+                             "bonds intact takes the stability bound's mass over its intact bonds, (1 + 2 beta) SF/2 lambda_max(sum_intact s e e^T), where that is lighter, until the "
+                             "equilibrium ends (0: never) [-], [0, 1]",
+                             "", o->adr_remass, &o->adr_remass, nullptr));
   PetscCall(PetscOptionsReal("-adr_stiffness_damping",
                              "ADR: stiffness-proportional damping beta: the velocity step takes F^n + beta (F^n - F^{n-1}) (= F - beta K v), which damps the fast modes that breaking excites "
                              "while the slow ones keep the adaptive damping; the fictitious mass is raised where needed to keep the step stable (0: the ADR of record) [-], [0, 1]",
@@ -112,6 +117,7 @@ PetscErrorCode MechProcessOptions(MPI_Comm comm, MechOptions *o)
   PetscCall(CheckRange(comm, "-mech_adr_krylov_tail", o->adr_krylov_tail, "[0, inf)"));
   PetscCall(CheckRange(comm, "-mech_adr_stiffness_damping", o->adr_stiffness_damping, "[0, 1]"));
   PetscCall(CheckRange(comm, "-mech_adr_local", (double)o->adr_local, "[0, inf)"));
+  PetscCall(CheckRange(comm, "-mech_adr_remass", o->adr_remass, "[0, 1]"));
   PetscCall(CheckRange(comm, "-mech_rtol", o->rtol, "[1e-12, 1)", "", "below 1e-12 the residual cannot fall under its round-off"));
   PetscCall(CheckRange(comm, "-mech_max_it", (double)o->max_it, "[1, inf)"));
   PetscCall(CheckRange(comm, "-mech_sf", o->sf, "[1.02, 100]", "", "below 1.02 ADR is unstable"));

@@ -36,6 +36,8 @@ PetscErrorCode Simulation::PrintRunSummary() const
   }
   if (mech_.Options().adr_local > 0)
     PetscCall(PetscPrintf(comm_, "ADR local solves (-mech_adr_local %" PetscInt_FMT "): %" PetscInt64_FMT " point solves in this run\n", mech_.Options().adr_local, mech_.NumLocalSolves()));
+  if (mech_.Options().adr_remass > 0)
+    PetscCall(PetscPrintf(comm_, "ADR lighter masses (-mech_adr_remass %g): %" PetscInt64_FMT " points in this run (counted per equilibrium)\n", mech_.Options().adr_remass, mech_.NumRemassed()));
   if (oopt_.enable) {
     // Every file of this run that exists now (rank 0 looks; the paths are the same on all ranks).
     const std::string base    = std::string(oopt_.dir) + "/" + oopt_.prefix;

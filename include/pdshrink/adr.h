@@ -39,6 +39,8 @@ public:
   PetscInt64 NumRaisedMass() const { return n_raised_; }
   /// Point solves of -mech_adr_local so far (all ranks).
   PetscInt64 NumLocalSolves() const { return local_points_; }
+  /// Points that took the lighter mass of -mech_adr_remass so far (all ranks, counted per equilibrium).
+  PetscInt64 NumRemassed() const { return remassed_points_; }
 
 private:
   PetscErrorCode Iterate(BondOperator &op, const MechLoad &load, BondBreaking *breaking, bool rigid, PetscInt64 *n_broken);
@@ -48,6 +50,13 @@ private:
   /// -mech_adr_local: the local Newton solves of the points above tol when there are at most
   /// adr_local of them (all ranks); *moved = their count (0: none solved). Collective.
   PetscErrorCode LocalSolves(BondOperator &op, const MechLoad &load, double tol, PetscInt64 *moved);
+  /// The stability bound's mass (1 + 2 beta) SF/2 lambda_max(D_i) of owned point i, D_i over its
+  /// bonds (intact_only: its intact bonds). Not collective.
+  double BoundMass(const BondOperator &op, PetscInt i, bool intact_only) const;
+  /// -mech_adr_remass: the points above tol with fewer than adr_remass of their bonds intact take
+  /// BoundMass over their intact bonds where that is lighter (remassed_ keeps the old masses until
+  /// the next equilibrium). Collective.
+  PetscErrorCode Remass(const BondOperator &op, const MechLoad &load, double tol);
   PetscErrorCode ProjectRigid(const BondOperator &op, double *v) const;
   /// The rigid velocity t + om x (x - xbar) of the global sums acc (6 double-double pairs: sum v,
   /// sum r x v over the active points): t = sum v / n_active, om = J^-1 sum r x v.
@@ -62,6 +71,8 @@ private:
   PetscInt64           n_active_ = 0;
   PetscInt64           n_raised_     = 0; // points whose lambda the stiffness damping or the bound raised (all ranks)
   PetscInt64           local_points_ = 0; // point solves of -mech_adr_local so far (all ranks)
+  PetscInt64           remassed_points_ = 0; // points -mech_adr_remass made lighter so far (all ranks)
+  std::vector<std::pair<PetscInt, double>> remassed_; // this equilibrium's: point, its mass before
 };
 
 } // namespace pdshrink

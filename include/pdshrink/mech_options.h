@@ -66,6 +66,7 @@ struct MechOptions {
   MechPmat       newton_pmat            = MECH_PMAT_NONE;
   MechAdrMass    adr_mass               = MECH_ADR_MASS_SPEC;
   PetscInt       adr_local              = 0;     // ADR: when 1..adr_local points are above the tolerance (the rest converged), each takes a local Newton solve, neighbours held (0: never) [-]
+  double         adr_remass             = 0;     // ADR: a point above the tolerance (residual below 100 x it) with fewer than this fraction of its bonds intact takes the stability bound's mass over its intact bonds (0: never) [-], [0, 1]
   double         adr_stiffness_damping  = 0;     // ADR: stiffness-proportional damping beta, F + beta (F^n - F^{n-1}) drives the step (0: the spec's ADR) [-], [0, 1]
   double         adr_krylov_tail        = 0;     // ADR: Krylov-solve the tail once no bond broke for this many iterations x 100 below break_rtol (0: never) [-]
   double         newton_eta             = 1e-3;  // smallest Krylov relative tolerance per Newton step [-], (0, 0.1]

@@ -81,6 +81,8 @@ public:
   PetscInt64 NumRaisedMass() const { return adr_.NumRaisedMass(); }
   /// Point solves of the ADR's -mech_adr_local so far (all ranks). Not collective.
   PetscInt64 NumLocalSolves() const { return adr_.NumLocalSolves(); }
+  /// Points the ADR's -mech_adr_remass made lighter so far (all ranks, per equilibrium). Not collective.
+  PetscInt64 NumRemassed() const { return adr_.NumRemassed(); }
   /// The solver of Relax and RelaxAndBreak (nullptr: adaptive dynamic relaxation, the default).
   /// It must outlive its use here; its interrupt test is set by SetInterrupt. Not collective.
   void SetEquilibriumSolver(EquilibriumSolver *solver) { solver_ = solver ? solver : &adr_; }

@@ -83,11 +83,24 @@ namespace {
 struct AdrResult {
   PetscInt            iterations = 0;
   PetscInt64          raised     = 0; // points whose fictitious mass the stiffness damping raised
+  PetscInt64          remassed   = 0; // points -mech_adr_remass made lighter
   double              err        = 0; // max |u - u_exact| / max |u_exact|
   std::vector<double> u_natural;      // on rank 0 of the communicator
 };
 
-PetscErrorCode SolveFromZero(MPI_Comm comm, const Case &c, double rtol, AdrResult *res, double beta = 0, MechAdrMass mass = MECH_ADR_MASS_SPEC)
+// The damaged point of MechHygral.DamagedPointAdrReachesExactField: the lattice point within half a
+// cell of kDamaged (exactly one: the offset keeps it off the cell faces for either lattice offset).
+const double kDamaged[3] = {1.53, 1.03, 1.03};
+bool         IsDamaged(const double *x, double dx)
+{
+  for (int a = 0; a < 3; ++a)
+    if (!(std::fabs(x[a] - kDamaged[a]) < 0.5 * dx)) return false;
+  return true;
+}
+
+// damaged: the damaged point keeps only its 6 nearest bonds (along the axes) before the solve;
+// remass: -mech_adr_remass.
+PetscErrorCode SolveFromZero(MPI_Comm comm, const Case &c, double rtol, AdrResult *res, double beta = 0, MechAdrMass mass = MECH_ADR_MASS_SPEC, bool damaged = false, double remass = 0)
 {
   PetscFunctionBeginUser;
   SpherePhase sph = Sphere();
@@ -98,13 +111,26 @@ PetscErrorCode SolveFromZero(MPI_Comm comm, const Case &c, double rtol, AdrResul
   opt.rtol                  = rtol;
   opt.adr_stiffness_damping = beta;
   opt.adr_mass              = mass;
+  opt.adr_remass            = remass;
   Mechanics mech;
   PetscCall(mech.Setup(d, mat, opt));
+  if (damaged) {
+    PetscInt64   cut = 0;
+    const double dx  = d.dx;
+    PetscCall(mech.BreakBondsIf(
+      [dx](const double *xi, const double *xj) {
+        const double r = std::sqrt((xi[0] - xj[0]) * (xi[0] - xj[0]) + (xi[1] - xj[1]) * (xi[1] - xj[1]) + (xi[2] - xj[2]) * (xi[2] - xj[2]));
+        return (IsDamaged(xi, dx) || IsDamaged(xj, dx)) && r > 1.01 * dx;
+      },
+      &cut));
+    PetscCheck(cut > 100, comm, PETSC_ERR_PLIB, "the damaged point lost only %lld bonds", (long long)cut);
+  }
   PetscCall(mech.SetFreeStretch(kStar));
   PetscCall(mech.Relax());
   PetscCheck(mech.Reason() == MECH_CONVERGED_RTOL, comm, PETSC_ERR_NOT_CONVERGED, "ADR did not converge");
   res->iterations = mech.Iterations();
   res->raised     = mech.NumRaisedMass();
+  res->remassed   = mech.NumRemassed();
   // Exact field about the centroid of the mechanical points (rigid modes removed).
   PetscCall(reference::ContractionError(d, mech, kStar, &res->err));
   const std::vector<double> u = mechtest::OwnedDisplacement(d, mech);
@@ -171,6 +197,39 @@ TEST(MechHygral, BoundMassAdrReachesExactField)
                   bound.err);
       EXPECT_LE(bound.err, 10 * rtol);
     }
+  }
+}
+
+// A point that lost most of its bonds (here 116 of 122: the 6 along the axes left) keeps the spec's
+// mass over all of them, about 14 x the stability bound's over its 6 (SF/4 sum_j s_ij = 15 s_nn
+// against SF/2 lambda_max(D) = SF/2 x 2 s_nn = 1.1 s_nn, s_nn of a nearest bond), as the
+// paper runs' stalled points do (docs/NOTES_mech.md, "A lighter mass for a point that lost most of
+// its bonds"). The free shrinkage's exact field has no bond force, so it is still the solution.
+// -mech_adr_remass 0.5 gives that point the stability bound's mass over its intact bonds once the
+// rest has converged: it must keep the exact field and the step stable; with a threshold below its
+// 6/122 = 4.9 % intact it must not act (the ADR's iteration, bitwise). rtol 1e-10, so that the solve
+// is long enough for the check every 100 iterations to find the point. The error bound is 30 rtol,
+// not the intact box's 10: at the damaged point the displacement per unit residual is its
+// compliance 1/(2 s_nn), about 9 x a bulk point's 3/sum_j s_ij = 1/(18 s_nn) (measured 0.9-1.2e-9). The
+// iteration counts are printed, not asserted: in this small box the point is not the slowest mode
+// (the speed is measured on the paper file's last equilibrium, results/remass_s29).
+TEST(MechHygral, DamagedPointAdrReachesExactField)
+{
+  const double rtol = 1e-10;
+  const Case  &c    = kCases[0];
+  for (double beta : {0.0, 0.1}) {
+    AdrResult spec, light, off;
+    ASSERT_EQ(SolveFromZero(PETSC_COMM_WORLD, c, rtol, &spec, beta, MECH_ADR_MASS_SPEC, true), 0);
+    ASSERT_EQ(SolveFromZero(PETSC_COMM_WORLD, c, rtol, &light, beta, MECH_ADR_MASS_SPEC, true, 0.5), 0);
+    ASSERT_EQ(SolveFromZero(PETSC_COMM_WORLD, c, rtol, &off, beta, MECH_ADR_MASS_SPEC, true, 0.04), 0);
+    PetscPrintf(PETSC_COMM_WORLD, "  beta %.1f: ADR iterations %d (spec's mass) / %d (-mech_adr_remass 0.5, %lld points lighter) / %d (0.04), error %.3e / %.3e / %.3e\n", beta,
+                (int)spec.iterations, (int)light.iterations, (long long)light.remassed, (int)off.iterations, spec.err, light.err, off.err);
+    EXPECT_LE(spec.err, 30 * rtol);
+    EXPECT_LE(light.err, 30 * rtol);
+    EXPECT_GE(light.remassed, 1);
+    EXPECT_EQ(off.remassed, 0);
+    EXPECT_EQ(off.iterations, spec.iterations);
+    EXPECT_EQ(off.u_natural, spec.u_natural);
   }
 }
 

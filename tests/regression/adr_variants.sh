@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # The ADR's variants on a coupled scene, against the ADR of record: -mech_adr_stiffness_damping 0.1
 # (stiffness-proportional damping), -mech_adr_mass bound (the mass of the stability bound) and
-# -mech_adr_local 1024 (local solves of the few points left above the tolerance), docs/model.md §3.6:
+# -mech_adr_local 1024 (local solves of the few points left above the tolerance) and -mech_adr_remass
+# 0.5 (the stability bound's mass over the intact bonds of a point above the tolerance that lost
+# most of its bonds), docs/model.md §3.6:
 #  1. elastic (the default scene with -paste_gamma_factor 1, no bond breaks): the same equilibria,
 #     so the output fields must match within 1e-4 of each field's largest magnitude. Why 1e-4:
 #     both runs stop every equilibrium at 1e-6 of the load (a displacement error of a few 1e-6,
@@ -16,15 +18,15 @@
 #     300 s. With the flow in rank-independent bits (-flow_reproducible) 64 no longer fires on this
 #     scene (0 point solves), 256 did (91 point solves, 0.35 % in length at 300 s) until the ADR's
 #     rigid projection moved one step late (another path: 0 point solves with 256, 490 with 1024).
-# The local solves fire only on the cracking scene (the elastic one is bitwise the ADR's there), so
-# that run must report at least one point solve (a different sweep count is no proof: the count can
+# The local solves and the lighter masses act only on the cracking scene (the elastic one is bitwise
+# the ADR's there), so that run must report at least one point solve or lighter point (a different sweep count is no proof: the count can
 # come out the same). The force sweeps of the runs are printed (not asserted: a count, but the
 # cracking runs break different bonds).
 #   adr_variants.sh PDSHRINK MPIEXEC PYTHON SRC WORK
 set -euo pipefail
 PDSHRINK=$1 MPIEXEC=$2 PYTHON=$3 SRC=$4 WORK=$5
 rm -rf "$WORK" && mkdir -p "$WORK"
-VARIANTS=("beta:-mech_adr_stiffness_damping 0.1" "bound:-mech_adr_mass bound" "local:-mech_adr_local 1024")
+VARIANTS=("beta:-mech_adr_stiffness_damping 0.1" "bound:-mech_adr_mass bound" "local:-mech_adr_local 1024" "remass:-mech_adr_remass 0.5")
 run() { # name options...
   local name=$1; shift
   "$MPIEXEC" -n 2 "$PDSHRINK" -time_checkpoint_interval 0 -time_progress_interval 0 "$@" -out_dir "$WORK/$name" > "$WORK/$name.log" 2>&1 \
@@ -43,6 +45,10 @@ for v in "${VARIANTS[@]}"; do
   if [[ $name == local ]]; then # the local solves must have fired on the cracking scene: another path
     grep -E "^ADR local solves \(-mech_adr_local 1024\): [1-9][0-9]* point solves" "$WORK/crack_local.log" \
       || { echo "FAIL: -mech_adr_local 1024 made no local solve on the cracking scene"; exit 1; }
+  fi
+  if [[ $name == remass ]]; then # the lighter masses must have been taken on the cracking scene
+    grep -E "^ADR lighter masses \(-mech_adr_remass 0.5\): [1-9][0-9]* points" "$WORK/crack_remass.log" \
+      || { echo "FAIL: -mech_adr_remass 0.5 made no point lighter on the cracking scene"; exit 1; }
   fi
   "$PYTHON" - "$WORK" "$SRC" "$name" "$opts" <<'PY'
 import sys
