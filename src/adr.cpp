@@ -281,8 +281,8 @@ PetscErrorCode AdrSolver::Remass(const BondOperator &op, const MechLoad &load, d
     if (!(FreePointForce(f, load.fixed, i) > tol)) continue;
     int intact = 0, all = 0;
     op.ForEachBond(i, [&](int32_t b, int32_t) { intact += !op.Broken(i, b), ++all; });
-    if (intact == 0 || !((double)intact < opt_.adr_remass * (double)all)) continue;
-    const double need = BoundMass(op, i, true);
+    if (!((double)intact < opt_.adr_remass * (double)all)) continue;
+    const double need = BoundMass(op, i, true); // 0 with no intact bond: left alone
     if (!(need > 0 && need < lambda_[i])) continue;
     remassed_.push_back({i, lambda_[i]});
     lambda_[i] = need;
@@ -465,13 +465,16 @@ PetscErrorCode AdrSolver::Iterate(BondOperator &op, const MechLoad &load, BondBr
                             it, r, c, *n_broken, cnt[0], cnt[1]));
       if (cnt[0] > 0 && cnt[0] <= 8) PetscCall(MonitorWorstPoints(op, load));
     }
-    if (opt_.adr_remass > 0 && !first && r > tol && r <= 100 * tol && it - last_remass >= 100) {
+    // The checks of -mech_adr_remass and -mech_adr_local: every 100 iterations while the residual
+    // is above the tolerance but below 100 x it.
+    auto near_converged = [&](PetscInt last) { return !first && r > tol && r <= 100 * tol && it - last >= 100; };
+    if (opt_.adr_remass > 0 && near_converged(last_remass)) {
       // A point left above the tolerance with few intact bonds carries the mass of all its bonds:
       // it takes the stability bound's over its intact ones, so its mode is no longer the slowest.
       last_remass = it;
       PetscCall(Remass(op, load, tol));
     }
-    if (opt_.adr_local > 0 && !first && r > tol && r <= 100 * tol && it - last_local >= 100) {
+    if (opt_.adr_local > 0 && near_converged(last_local)) {
       // A few points left above the tolerance while the rest has converged (a point left with a
       // nearly singular restoring stiffness relaxes far slower than the global damping sees):
       // each solves its own equilibrium with its neighbours held, then the relaxation goes on.

@@ -139,6 +139,24 @@ TEST(AdrRules, VectorPassesOnEveryBlockShape)
     for (int q = 0; q < pad; ++q) f[3 * n + q] = X[3 * n + q] = v[3 * n + q] = u4[4 * n + q] = 1e300, lam[n + q] = 0;
     AdrLaneMasks(n, fixed.data(), active.data(), fm.data(), am.data());
     const double xbar[3] = {1.9, 2.1, 2.05}, a = 0.6, b = 0.8;
+    // The rigid sums sum w, sum r x w of an active point's step w (r = x - xbar), and their check
+    // against the lane sums S (1e-14 of the sum of magnitudes: a few roundings per term).
+    auto add_moments = [](const double *w, const double *r, double *want, double *mag) {
+      const double t[6] = {w[0], w[1], w[2], r[1] * w[2] - r[2] * w[1], r[2] * w[0] - r[0] * w[2], r[0] * w[1] - r[1] * w[0]};
+      for (int q = 0; q < 6; ++q) want[q] += t[q], mag[q] += std::fabs(t[q]);
+    };
+    auto check_moments = [n](const AdrLaneSums<6> &S, const double *want, const double *mag, bool first) {
+      for (int q = 0; q < 6; ++q) {
+        double h, l;
+        S.Total(q, &h, &l);
+        EXPECT_NEAR(h, want[q], 1e-14 * (mag[q] + 1e-300)) << "n " << n << " sum " << q << " first " << first;
+      }
+    };
+    // The rigid velocity tt + oo x r at point i (0 at inactive points).
+    auto rig = [&](const double *tt, const double *oo, int i, double *c) {
+      const double r[3] = {X[3 * i] - xbar[0], X[3 * i + 1] - xbar[1], X[3 * i + 2] - xbar[2]};
+      c[0] = active[i] ? tt[0] + oo[1] * r[2] - oo[2] * r[1] : 0.0, c[1] = active[i] ? tt[1] + oo[2] * r[0] - oo[0] * r[2] : 0.0, c[2] = active[i] ? tt[2] + oo[0] * r[1] - oo[1] * r[0] : 0.0;
+    };
     // Free specimen: the step and its rigid sums.
     std::vector<double> v1 = v, u1 = u4;
     AdrLaneSums<6>      S6;
@@ -154,25 +172,19 @@ TEST(AdrRules, VectorPassesOnEveryBlockShape)
         EXPECT_EQ(u1[4 * i + q], u4[4 * i + q]) << "n " << n << " dof " << k; // a free specimen moves u in the rigid pass
       }
       EXPECT_EQ(u1[4 * i + 3], u4[4 * i + 3]);
-      if (!active[i]) continue;
-      const double t[6] = {w[0], w[1], w[2], r[1] * w[2] - r[2] * w[1], r[2] * w[0] - r[0] * w[2], r[0] * w[1] - r[1] * w[0]};
-      for (int q = 0; q < 6; ++q) want[q] += t[q], mag[q] += std::fabs(t[q]);
+      if (active[i]) add_moments(w, r, want, mag);
     }
-    for (int q = 0; q < 6; ++q) {
-      double h, l;
-      S6.Total(q, &h, &l);
-      EXPECT_NEAR(h, want[q], 1e-14 * (mag[q] + 1e-300)) << "n " << n << " sum " << q;
-    }
+    check_moments(S6, want, mag, false);
     // The rigid move on that v.
     const double        t[3] = {0.01, -0.02, 0.03}, om[3] = {-0.004, 0.006, 0.005};
     std::vector<double> v2 = v1, u2 = u1;
     AdrRigidMove(n, t, om, active.data(), am.data(), X.data(), xbar, v2.data(), u2.data());
     for (int i = 0; i < n; ++i) {
-      const double r[3] = {X[3 * i] - xbar[0], X[3 * i + 1] - xbar[1], X[3 * i + 2] - xbar[2]};
-      const double c[3] = {t[0] + om[1] * r[2] - om[2] * r[1], t[1] + om[2] * r[0] - om[0] * r[2], t[2] + om[0] * r[1] - om[1] * r[0]};
+      double c[3];
+      rig(t, om, i, c);
       for (int q = 0; q < 3; ++q) {
         const int    k = 3 * i + q;
-        const double w = active[i] ? v1[k] - c[q] : v1[k];
+        const double w = v1[k] - c[q];
         EXPECT_NEAR(v2[k], w, 1e-15) << "n " << n << " dof " << k;
         EXPECT_NEAR(u2[4 * i + q], u1[4 * i + q] + w, 1e-15) << "n " << n << " dof " << k;
       }
@@ -182,10 +194,6 @@ TEST(AdrRules, VectorPassesOnEveryBlockShape)
     // Rv = tv + omv x r from v first, Ru = t + om x r from the new step), and the first step; then
     // AdrRemoveRigid.
     const double tv[3] = {-0.003, 0.002, 0.004}, omv[3] = {0.001, -0.002, 0.0015};
-    auto         rig   = [&](const double *tt, const double *oo, int i, double *c) {
-      const double r[3] = {X[3 * i] - xbar[0], X[3 * i + 1] - xbar[1], X[3 * i + 2] - xbar[2]};
-      c[0] = active[i] ? tt[0] + oo[1] * r[2] - oo[2] * r[1] : 0.0, c[1] = active[i] ? tt[1] + oo[2] * r[0] - oo[0] * r[2] : 0.0, c[2] = active[i] ? tt[2] + oo[0] * r[1] - oo[1] * r[0] : 0.0;
-    };
     for (const bool first : {false, true}) {
       std::vector<double> v5 = v, u5 = u4;
       AdrLaneSums<6>      S5;
@@ -202,15 +210,9 @@ TEST(AdrRules, VectorPassesOnEveryBlockShape)
           EXPECT_NEAR(u5[4 * i + q], u4[4 * i + q] + w[q] - Ru[q], 1e-15) << "n " << n << " dof " << k << " first " << first;
         }
         EXPECT_EQ(u5[4 * i + 3], u4[4 * i + 3]);
-        if (!active[i]) continue;
-        const double tt[6] = {w[0], w[1], w[2], r[1] * w[2] - r[2] * w[1], r[2] * w[0] - r[0] * w[2], r[0] * w[1] - r[1] * w[0]};
-        for (int q = 0; q < 6; ++q) want5[q] += tt[q], mag5[q] += std::fabs(tt[q]);
+        if (active[i]) add_moments(w, r, want5, mag5);
       }
-      for (int q = 0; q < 6; ++q) {
-        double h, l;
-        S5.Total(q, &h, &l);
-        EXPECT_NEAR(h, want5[q], 1e-14 * (mag5[q] + 1e-300)) << "n " << n << " sum " << q << " first " << first;
-      }
+      check_moments(S5, want5, mag5, first);
       std::vector<double> v6 = v5, u6 = u5;
       AdrRemoveRigid(n, t, om, active.data(), X.data(), xbar, v6.data(), u6.data());
       for (int i = 0; i < n; ++i) {
