@@ -459,6 +459,17 @@ PetscErrorCode Simulation::WriteCheckpointTo(H5Checked &f, const std::string &pa
     PetscCall(f.WriteNatural(dom_, "/state/u", u.data(), 3));
   }
   if (pending_eq_) PetscCall(f.WriteNatural(dom_, "/state/u_last_equilibrium", u_prev_eq_.data(), 3));
+  {
+    // -time_mech_extrapolate linear: the last two equilibria it extrapolates from, so a restart
+    // starts each equilibrium where the uninterrupted run does.
+    const PetscInt xc = std::min<PetscInt>(x_count_, 2);
+    PetscCall(f.WriteAttr("/state", "mech_extrapolation_count", (double)xc));
+    if (xc >= 1) PetscCall(f.WriteNatural(dom_, "/state/x_u_last", xu_last_.data(), 3));
+    if (xc >= 2) {
+      PetscCall(f.WriteNatural(dom_, "/state/x_u_older", xu_older_.data(), 3));
+      PetscCall(f.WriteNatural(dom_, "/state/x_sp_older", xsp_older_.data(), 1));
+    }
+  }
   if (have_meso_) PetscCall(MesoWriteHDF5(f.Id(), meso_));
   PetscCall(f.WriteOptions());
   PetscCall(f.Close());
@@ -543,6 +554,25 @@ PetscErrorCode Simulation::ReadCheckpoint(const char *path)
   if (pending_eq_) {
     u_prev_eq_.resize(3 * n);
     PetscCall(f.ReadNatural(dom_, "/state/u_last_equilibrium", 3, u_prev_eq_.data()));
+  }
+  {
+    // Written since the extrapolated start was checkpointed; an older checkpoint has none.
+    bool has = false;
+    PetscCall(f.HasAttr(S, "mech_extrapolation_count", &has));
+    x_count_ = 0;
+    if (has) {
+      PetscCall(f.ReadAttr(S, "mech_extrapolation_count", 0, 2, false, true, &v));
+      x_count_ = (PetscInt)v;
+    }
+    if (x_count_ >= 1) {
+      xu_last_.resize(3 * n);
+      PetscCall(f.ReadNatural(dom_, "/state/x_u_last", 3, xu_last_.data()));
+    }
+    if (x_count_ >= 2) {
+      xu_older_.resize(3 * n), xsp_older_.resize(n);
+      PetscCall(f.ReadNatural(dom_, "/state/x_u_older", 3, xu_older_.data()));
+      PetscCall(f.ReadNatural(dom_, "/state/x_sp_older", 1, xsp_older_.data()));
+    }
   }
   std::vector<int64_t> broken; // a N + b per pair, sorted
   PetscCall(f.ReadPairKeys("/state/broken_pairs", dom_.n_global, &broken));

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <cstring>
 
+#include "pdshrink/ddsum.h"
 #include "pdshrink/log.h"
 
 namespace pdshrink {
@@ -199,13 +200,13 @@ PetscErrorCode Simulation::ExtrapolateStart(const std::vector<double> &sp)
   PetscFunctionBeginUser;
   if (x_count_ < 2) PetscFunctionReturn(0);
   const PetscInt n      = dom_.n_owned;
-  double         loc[2] = {0, 0}, g[2];
+  double         loc[4] = {0, 0, 0, 0}, g[2]; // double-double (hi, lo) pairs: the same a on any rank count
   for (PetscInt l = 0; l < n; ++l) {
     const double d = sp_eq_[l] - xsp_older_[l];
-    loc[0] += (sp[l] - sp_eq_[l]) * d;
-    loc[1] += d * d;
+    DDAdd(&loc[0], &loc[1], (sp[l] - sp_eq_[l]) * d);
+    DDAdd(&loc[2], &loc[3], d * d);
   }
-  PetscCallMPI(MPI_Allreduce(loc, g, 2, MPI_DOUBLE, MPI_SUM, comm_));
+  PetscCall(DDSum(comm_, loc, 2, g));
   if (!(g[1] > 0)) PetscFunctionReturn(0);
   const double        a = std::min(4.0, std::max(0.0, g[0] / g[1]));
   std::vector<double> u(3 * n);

@@ -8,10 +8,12 @@
 ///              the first value that differs (ProblemRecordOf, CheckProblem). Solver settings are
 ///              recorded too; a restart may change them (reported).
 ///   /state     attributes: time, t_eq, interval, n_equilibria, adr_its, flow_* (step controller
-///              and preconditioner schedule), pending_equilibrium, last_output_time; per-point
-///              datasets in natural lattice order (P, P_prev, pc_diag, sp_eq, sp_check, theta_dot,
-///              u, u_last_equilibrium when pending) and broken_pairs (natural ids, each pair once),
-///              so any rank count reads it.
+///              and preconditioner schedule), pending_equilibrium, last_output_time,
+///              mech_extrapolation_count (0-2, the equilibria -time_mech_extrapolate linear has
+///              stored; absent in older files: 0); per-point datasets in natural lattice order (P,
+///              P_prev, pc_diag, sp_eq, sp_check, theta_dot, u, u_last_equilibrium when pending,
+///              x_u_last with one stored equilibrium, x_u_older and x_sp_older with two) and
+///              broken_pairs (natural ids, each pair once), so any rank count reads it.
 ///   /mesostructure (the particle table), attribute "options" (the options database).
 ///
 /// Every HDF5 call is checked; a failure on any rank is an error on every rank (no deadlock) that

@@ -172,7 +172,7 @@ private:
   // holds that iterate and u of the last equilibrium, and the restart finishes the equilibrium.
   bool                pending_eq_ = false;
   std::vector<double> u_prev_eq_; // u at the last completed equilibrium (3 per owned point)
-  // -time_mech_extrapolate linear: u and S P of the last two completed equilibria of this run.
+  // -time_mech_extrapolate linear: u and S P of the last two completed equilibria (checkpointed).
   std::vector<double> xu_last_, xu_older_, xsp_older_;
   PetscInt            x_count_    = 0;
   PetscLogDouble      wall_start_ = 0, last_progress_ = 0, last_checkpoint_ = 0;
