@@ -12,8 +12,9 @@
 set -euo pipefail
 PDSHRINK=$1 MPIEXEC=$2 PYTHON=$3 SRC=$4 WORK=$5
 rm -rf "$WORK" && mkdir -p "$WORK"
-S=(-geom_diameter 3 -geom_height 3 -geom_dx 0.3 -meso_diameter 1 -meso_fraction 0.2 -meso_max_time 10
-   -paste_gamma_factor 3 -time_progress_interval 0 -time_checkpoint_interval 0)
+# shellcheck source=tests/common/runs.sh
+source "$SRC/tests/common/runs.sh"
+S=("${SCENE_S[@]}")
 X=(-time_mech_extrapolate linear)
 OUT=(-time_outputs 10,30,60,120,300)
 run() { # run NP LOG ARGS...: one run, its log kept, a failure named
@@ -34,12 +35,7 @@ for np in 2 3; do
 done
 run 2 "$WORK/plain.log" "${S[@]}" "${OUT[@]}" -out_dir "$WORK/plain"
 bad=0
-for r in full1 full3 restart2 restart3; do
-  echo "$r against full2:"
-  "$PYTHON" "$SRC/tests/regression/compare_final.py" "$WORK/full2/pdshrink.h5" "$WORK/$r/pdshrink.h5" --bitwise || bad=1
-  if cmp -s "$WORK/full2/pdshrink_cracks.csv" "$WORK/$r/pdshrink_cracks.csv"; then echo "  crack CSV: the same bytes"
-  else echo "  crack CSV DIFFERS"; bad=1; fi
-done
+for r in full1 full3 restart2 restart3; do same_run "$WORK/full2" "$WORK/$r" || bad=1; done
 if "$PYTHON" "$SRC/tests/regression/compare_final.py" "$WORK/full2/pdshrink.h5" "$WORK/plain/pdshrink.h5" --bitwise > "$WORK/plain_compare.txt" 2>&1; then
   echo "FAIL: the plain start gives the extrapolated run's bits, so the extrapolation did not act"; bad=1
 else echo "the plain start's run differs from the extrapolated one: ok"; fi

@@ -11,8 +11,9 @@
 set -euo pipefail
 PDSHRINK=$1 MPIEXEC=$2 PYTHON=$3 SRC=$4 WORK=$5
 rm -rf "$WORK" && mkdir -p "$WORK"
-S=(-geom_diameter 3 -geom_height 3 -geom_dx 0.3 -meso_diameter 1 -meso_fraction 0.2 -meso_max_time 10
-   -paste_gamma_factor 3 -time_progress_interval 0 -time_checkpoint_interval 0)
+# shellcheck source=tests/common/runs.sh
+source "$SRC/tests/common/runs.sh"
+S=("${SCENE_S[@]}")
 "$MPIEXEC" -n 2 "$PDSHRINK" "${S[@]}" -time_outputs 10,30,60 -out_dir "$WORK/first" > "$WORK/first.log" 2>&1
 for np in 1 2 3; do
   "$MPIEXEC" --oversubscribe -n $np "$PDSHRINK" "${S[@]}" -time_outputs 10,30,60,120,300 -out_dir "$WORK/full$np" > "$WORK/full$np.log" 2>&1
@@ -21,12 +22,7 @@ for np in 1 3; do
   "$MPIEXEC" --oversubscribe -n $np "$PDSHRINK" "${S[@]}" -time_outputs 10,30,60,120,300 -time_restart "$WORK/first/pdshrink_checkpoint.h5" -out_dir "$WORK/restart$np" > "$WORK/restart$np.log" 2>&1
 done
 bad=0
-for run in full1 full3 restart1 restart3; do
-  echo "$run against full2:"
-  "$PYTHON" "$SRC/tests/regression/compare_final.py" "$WORK/full2/pdshrink.h5" "$WORK/$run/pdshrink.h5" --bitwise || bad=1
-  if cmp -s "$WORK/full2/pdshrink_cracks.csv" "$WORK/$run/pdshrink_cracks.csv"; then echo "  crack CSV: the same bytes"
-  else echo "  crack CSV DIFFERS"; bad=1; fi
-done
+for r in full1 full3 restart1 restart3; do same_run "$WORK/full2" "$WORK/$r" || bad=1; done
 "$PYTHON" - "$WORK/full2/pdshrink_cracks.csv" <<'PY' || bad=1
 import csv, sys
 r = list(csv.DictReader(open(sys.argv[1])))[-1]

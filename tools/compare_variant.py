@@ -1,6 +1,23 @@
-import csv, sys, os
-D = sys.argv.pop(1)  # the folder of the runs: base_<shape> and <label>_<shape>
-labs = sys.argv[1:]
+#!/usr/bin/env python3
+"""A solver variant against the files' runs, shape by shape (a benchmark helper, not a test).
+
+    tools/compare_variant.py DIR LABEL [LABEL ...]
+
+DIR holds base_<shape> (the files' runs) and LABEL_<shape> (the variant's) for the five paper
+shapes, each a pdshrink output folder with pdshrink.log, pdshrink_cracks.csv and a file `done`.
+Prints per shape the force sweeps (the last progress line's count) of the variant against the
+base, and the largest relative change of crack length, volume and width over the output times;
+then the median and mean ratio. Uses only the standard library.
+"""
+import csv
+import os
+import statistics
+import sys
+
+if len(sys.argv) < 3 or not os.path.isdir(sys.argv[1]):
+    sys.exit("usage: compare_variant.py DIR LABEL [LABEL ...] (DIR holds base_<shape> and LABEL_<shape>)")
+D = sys.argv[1]  # the folder of the runs
+labs = sys.argv[2:]
 shapes = ["sphere", "icosahedron", "dodecahedron", "octahedron", "cube"]
 def sweeps(d):
     s = None
@@ -23,5 +40,4 @@ for lab in labs:
                 if abs(d) > abs(dev): dev, where = d, "%s %s" % (m.split("_")[0], t)
         print("%-6s %-13s %6d / %6d = %.3f   largest crack change %+.2f %% (%s)" % (lab, s, nv, nb, nv / nb, 100 * dev, where))
     if ratios:
-        import statistics
         print("%-6s median %.3f, mean %.3f over %d shapes" % (lab, statistics.median(ratios), sum(ratios) / len(ratios), len(ratios)))
