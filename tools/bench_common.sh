@@ -1,7 +1,7 @@
 # Sourced by tools/bench_paper.sh and tools/speed_error_grid.sh.
-# The spec's ADR over a paper file: the files set the stiffness damping and the looser equilibria
-# between output times (README "Scenes"); these options take both back.
-SPEC_ADR_OPTS=(-mech_adr_stiffness_damping 0 -time_mech_rtol_between 0)
+# The spec's ADR over a paper file: the files set the stiffness damping, the looser equilibria
+# between output times and at them (README "Scenes"); these options take all three back.
+SPEC_ADR_OPTS=(-mech_adr_stiffness_damping 0 -time_mech_rtol_between 0 -mech_rtol 1e-6)
 # run_finished LOG: true when LOG's last attempt closed with its "Run:" line and was not stopped by
 # a signal (a stopped run writes "Run:" too, with a checkpoint to continue from).
 run_finished() {

@@ -12,7 +12,7 @@
 #     -np N         MPI ranks per run (default 2)
 #     -ref DIR      reference runs DIR/<shape> (a folder made with -reference) for the deviations
 #     -reference    make the reference instead: the spec's ADR at -time_mech_dsp 2
-#                   (adds -time_mech_dsp 2 -mech_adr_stiffness_damping 0 -time_mech_rtol_between 0)
+#                   (adds -time_mech_dsp 2 -mech_adr_stiffness_damping 0 -time_mech_rtol_between 0 -mech_rtol 1e-6)
 #     -bin PATH     the pdshrink binary (default build/pdshrink); -mpiexec CMD (default "mpirun")
 #     -table-only   only write the table from the runs there are
 #     -h            this text
