@@ -462,10 +462,9 @@ PetscErrorCode Simulation::WriteCheckpointTo(H5Checked &f, const std::string &pa
   {
     // -time_mech_extrapolate linear: the last two equilibria it extrapolates from, so a restart
     // starts each equilibrium where the uninterrupted run does.
-    const PetscInt xc = std::min<PetscInt>(x_count_, 2);
-    PetscCall(f.WriteAttr("/state", "mech_extrapolation_count", (double)xc));
-    if (xc >= 1) PetscCall(f.WriteNatural(dom_, "/state/x_u_last", xu_last_.data(), 3));
-    if (xc >= 2) {
+    PetscCall(f.WriteAttr("/state", "mech_extrapolation_count", (double)x_count_));
+    if (x_count_ >= 1) PetscCall(f.WriteNatural(dom_, "/state/x_u_last", xu_last_.data(), 3));
+    if (x_count_ >= 2) {
       PetscCall(f.WriteNatural(dom_, "/state/x_u_older", xu_older_.data(), 3));
       PetscCall(f.WriteNatural(dom_, "/state/x_sp_older", xsp_older_.data(), 1));
     }

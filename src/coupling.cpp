@@ -224,7 +224,7 @@ PetscErrorCode Simulation::RecordForExtrapolation()
   std::swap(xu_older_, xu_last_);
   xu_last_   = u;
   xsp_older_ = sp_eq_;
-  ++x_count_;
+  x_count_   = std::min<PetscInt>(x_count_ + 1, 2); // the stored equilibria, at most two
   PetscFunctionReturn(0);
 }
 

@@ -174,7 +174,7 @@ private:
   std::vector<double> u_prev_eq_; // u at the last completed equilibrium (3 per owned point)
   // -time_mech_extrapolate linear: u and S P of the last two completed equilibria (checkpointed).
   std::vector<double> xu_last_, xu_older_, xsp_older_;
-  PetscInt            x_count_    = 0;
+  PetscInt            x_count_    = 0; // equilibria stored for it: 0, 1 or 2
   PetscLogDouble      wall_start_ = 0, last_progress_ = 0, last_checkpoint_ = 0;
   double              t_start_ = 0, last_checkpoint_sim_ = 0, progress_t0_ = 0; // progress_t0_: first progress line's t in this run
   PetscLogDouble      progress_wall0_    = 0;
