@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Benchmark (not a test): speed against error of the solver settings on a coupled scene (issue 14).
-# Runs one scene with each setting of the grid below (15 and the reference), one run after the other on NP ranks, into
+# Runs one scene with each setting of the grid below (16 and the reference), one run after the other on NP ranks, into
 # OUT/<label>/ (crack CSV) and OUT/<label>.log, and then tools/speed_error.py against the reference
 # run (the spec's ADR at -time_mech_dsp 2, the issue's reference): OUT/speed_error.{md,csv,png}
 # with the Pareto front. A finished run (run_finished, tools/bench_common.sh) is kept (the grid resumes). Each
@@ -26,11 +26,12 @@ SPEC="${SPEC_ADR_OPTS[*]}"
 # label | options over the scene file (the file's own settings when empty)
 GRID=(
   "reference|$SPEC -time_mech_dsp 2"
-  "spec ADR, dsp 4|$SPEC"
-  "file (dsp 4, beta 0.1, between 1e-3)|"
+  "spec ADR, dsp 4|$SPEC -time_mech_dsp 4"
+  "file (dsp 3, beta 0.1, between 1e-3, rtol 1e-5)|"
+  "file, dsp 4, rtol 1e-6 (the files before)|-time_mech_dsp 4 -mech_rtol 1e-6"
   "file, dsp 2|-time_mech_dsp 2"
   "file, dsp 8|-time_mech_dsp 8"
-  "file, rtol 1e-5|-mech_rtol 1e-5"
+  "file, rtol 1e-6|-mech_rtol 1e-6"
   "file, between 1e-2|-time_mech_rtol_between 1e-2"
   "file, gate 1e-3|-mech_break_rtol 1e-3"
   "file, beta 0.25|-mech_adr_stiffness_damping 0.25"
@@ -39,7 +40,7 @@ GRID=(
   "file, beta 0.25, extrapolate|-mech_adr_stiffness_damping 0.25 -time_mech_extrapolate linear"
   "file, between 1e-2, extrapolate|-time_mech_rtol_between 1e-2 -time_mech_extrapolate linear"
   "file, beta 0.25, between 1e-2, extrapolate|-mech_adr_stiffness_damping 0.25 -time_mech_rtol_between 1e-2 -time_mech_extrapolate linear"
-  "spec ADR, dsp 4, mass bound|$SPEC -mech_adr_mass bound"
+  "spec ADR, dsp 4, mass bound|$SPEC -time_mech_dsp 4 -mech_adr_mass bound"
   "file, mass bound|-mech_adr_mass bound"
 )
 [[ "${FINE:-0}" == 1 ]] && GRID+=("spec ADR, dsp 2, rtol 1e-7|$SPEC -time_mech_dsp 2 -mech_rtol 1e-7")
