@@ -3,7 +3,8 @@
 # Runs one scene with each setting of the grid below (16 and the reference), one run after the other on NP ranks, into
 # OUT/<label>/ (crack CSV) and OUT/<label>.log, and then tools/speed_error.py against the reference
 # run (the spec's ADR at -time_mech_dsp 2, the issue's reference): OUT/speed_error.{md,csv,png}
-# with the Pareto front. A finished run (run_finished, tools/bench_common.sh) is kept (the grid resumes). Each
+# with the Pareto front. A finished run (run_finished, tools/bench_common.sh) made with the same scene file
+# content, rank count and options (OUT/<label>.grid) is kept (the grid resumes); any other is run again. Each
 # run's fields and checkpoint are deleted after it (the grid keeps its crack CSV and log).
 #   tools/speed_error_grid.sh [-o OUT] [build-dir]
 #   env: SCENE (inputs/paper_sphere.opts), EXTRA ("-geom_dx 0.3"), NP (2), PYTHON (/usr/bin/python3),
@@ -49,14 +50,20 @@ for entry in "${GRID[@]}"; do
   label="${entry%%|*}" opts="${entry#*|}"
   name="$(echo "$label" | tr -c 'A-Za-z0-9.\n' '_' | sed 's/__*/_/g; s/_$//')"
   dir="$OUT/$name"
-  if run_finished "$OUT/$name.log" && [[ -f "$dir/pdshrink_cracks.csv" ]]; then
+  # What a run was made with: the scene file's content (a file that changed since is another scene), the
+  # rank count and the options. A finished run is kept only when they are the same.
+  want="scene $(sha256sum < "$SCENE" | cut -c1-64) np $NP options ${EXTRA_OPTS[*]} $opts"
+  if run_finished "$OUT/$name.log" && [[ -f "$dir/pdshrink_cracks.csv" ]] && [[ "$(cat "$OUT/$name.grid" 2>/dev/null)" == "$want" ]]; then
     echo "speed_error_grid: $label: kept ($OUT/$name.log)"
   else
+    [[ -f "$dir/pdshrink_cracks.csv" ]] && echo "speed_error_grid: $label: made with another scene file, rank count or options (or before $name.grid was kept): running again"
+    rm -f "$OUT/$name.grid"
     read -r -a o <<<"$opts"
     echo "speed_error_grid: $label: mpirun -n $NP pdshrink -options_file $SCENE ${EXTRA_OPTS[*]} $opts"
     mpirun -n "$NP" "$BIN" -options_file "$SCENE" "${EXTRA_OPTS[@]}" "${o[@]}" -time_checkpoint_interval 0 -time_progress_interval 0 \
       -out_dir "$dir" > "$OUT/$name.log" 2>&1 || { echo "speed_error_grid: error: the run '$label' failed:" >&2; tail -3 "$OUT/$name.log" >&2; exit 1; }
     rm -f "$dir"/*.h5 "$dir"/*.xmf # the grid keeps the crack CSV and the log (60 MB of fields a run otherwise)
+    echo "$want" > "$OUT/$name.grid"
   fi
   [[ "$label" == reference ]] && continue
   dirs+=("$dir") labels+=(--label "$dir=$label")
