@@ -19,9 +19,11 @@
 #     -h            this text
 # Resumable: a run whose output file holds its last output time (as a complete step, with its row
 # in the crack CSV) is skipped; an unfinished run continues from its checkpoint (-time_restart),
-# or starts again when it has none. A finished run made with other options is an error (use another
-# -o). Each folder keeps the options (study_command; an options file inside the repository by its
-# path from the repository's top, so a study folder moves between checkouts), the log (study.log),
+# or starts again when it has none. A finished run made with other options, or with an options file
+# whose options have changed since, is an error (use another -o). Each folder keeps the options
+# (study_command; an options file inside the repository by its path from the repository's top, so a
+# study folder moves between checkouts), a digest of each options file's options without its comments
+# (study_options_files), the log (study.log),
 # the summed wall time of its attempts (study_wall_s) and, once finished, its record
 # (study_rows.csv, study_sections.npz: tools/study_collect.py --record). The record is what the
 # report needs: a finished run whose pdshrink.h5 was removed (it is too big for the repository)
@@ -86,6 +88,18 @@ CUR_DIR="" CUR_T0=""
 source "$ROOT/tools/add_wall.sh"
 trap '[[ -n "$CUR_DIR" ]] && add_wall "$CUR_DIR/study_wall_s" "$CUR_T0"; echo "study: interrupted; the same command continues the study" >&2; exit 130' INT TERM
 
+# The options of each -options_file in the arguments, as a digest: sha256 of its words without
+# comments (an edited comment is the same scene), and its path from the repository's top.
+options_files_digest() {
+  local prev="" a
+  for a in "$@"; do
+    if [[ "$prev" == -options_file ]]; then
+      echo "$(sed 's/#.*//' "$a" | tr -s ' \t\n' '\n' | grep -v '^$' | sha256sum | cut -c1-64) ${a#"$ROOT"/}"
+    fi
+    prev=$a
+  done
+}
+
 # One run: folder, then the pdshrink options. Skips a finished run, continues an unfinished one
 # from its checkpoint, refuses a finished run made with other options.
 run_one() {
@@ -95,11 +109,22 @@ run_one() {
   local want a rec=()
   for a in "$@"; do rec+=("${a#"$ROOT"/}"); done
   want=$(printf '%s\n' "${rec[@]}")
+  local scenes
+  scenes=$(options_files_digest "$@")
   if [[ -f "$dir/study_command" ]] && [[ "$(cat "$dir/study_command")" != "$want" ]]; then
     if "$PY" "$ROOT/tools/study_collect.py" --finished "$dir"; then
       die "$dir was run with other options (see $dir/study_command): use another -o"
     fi
     echo "study: $name: unfinished run with other options, starting again"
+    rm -rf "$dir"
+  fi
+  # The same command, but an options file whose options changed since (study_options_files): the
+  # same treatment. A run made before the digest was kept has none and is taken as it is.
+  if [[ -f "$dir/study_command" && -f "$dir/study_options_files" ]] && [[ "$(cat "$dir/study_options_files")" != "$scenes" ]]; then
+    if "$PY" "$ROOT/tools/study_collect.py" --finished "$dir"; then
+      die "$dir was run with an options file whose options have changed since (see $dir/study_options_files): use another -o"
+    fi
+    echo "study: $name: unfinished run with an options file changed since, starting again"
     rm -rf "$dir"
   fi
   if [[ -f "$dir/study_command" ]] && "$PY" "$ROOT/tools/study_collect.py" --finished "$dir"; then
@@ -120,6 +145,7 @@ run_one() {
   fi
   mkdir -p "$dir"
   printf '%s\n' "$want" > "$dir/study_command"
+  printf '%s\n' "$scenes" > "$dir/study_options_files"
   local rc=0
   CUR_DIR=$dir CUR_T0=$(date +%s.%N)
   # shellcheck disable=SC2086

@@ -8,7 +8,8 @@
 #     (recomputed here from particle ids rather than phases) and the damaged-point count at
 #     D >= 0.3 (from the damage field) against pdshrink's own count;
 #  2. resumption: a second call skips every finished run and changes no file; a call with other
-#     options is refused; a run cut short (it ran to 60 s only, with a checkpoint there) continues
+#     options is refused (and so is the same command after its options file's options changed, not
+#     after a comment changed); a run cut short (it ran to 60 s only, with a checkpoint there) continues
 #     from its checkpoint and ends with the uninterrupted run's crack table, digit for digit (the
 #     restart is exact: regression.restart_append);
 #  3. the statistics against hand computations on synthetic data (slope and t interval of points
@@ -57,6 +58,20 @@ diff "$WORK/cube_s2_full.csv" "$WORK/st/cube_s2/pdshrink_cracks.csv" || fail "th
 for f in study_runs.csv study_stats.csv study_stats.md study_fig4.png study_fig3.png; do
   [[ -s "$WORK/st/$f" ]] || { cat "$WORK/resume.out"; fail "$f not written"; }
 done
+# 2d. the same command, but the base options file changed since: a comment edited is the same scene
+# (the run is skipped); an option changed is another scene (refused, nothing changed)
+cp "$SRC/inputs/default.opts" "$WORK/base.opts"
+STUDY2=(bash "$SRC/tools/study.sh" -o "$WORK/st2" -base "$WORK/base.opts" -shapes sphere -seeds 1 -np 1 -bin "$PDSHRINK" -mpiexec "$MPIEXEC" -runs-only)
+"${STUDY2[@]}" -- "${SCENE[@]}" > "$WORK/st2.out" 2>&1 || { cat "$WORK/st2.out"; fail "the study on a copied base file"; }
+[[ -s "$WORK/st2/sphere_s1/study_options_files" ]] || fail "no study_options_files"
+md5=$(md5sum "$WORK/st2/sphere_s1/pdshrink_cracks.csv")
+echo "# a comment, edited" >> "$WORK/base.opts"
+"${STUDY2[@]}" -- "${SCENE[@]}" > "$WORK/st2b.out" 2>&1 || { cat "$WORK/st2b.out"; fail "a comment added to the base file was taken for another scene"; }
+grep -q "finished already, skipped" "$WORK/st2b.out" || { cat "$WORK/st2b.out"; fail "the run was not skipped after a comment edit"; }
+echo "-paste_E 15001" >> "$WORK/base.opts"
+if "${STUDY2[@]}" -- "${SCENE[@]}" > "$WORK/st2c.out" 2>&1; then cat "$WORK/st2c.out"; fail "a changed base file was not refused"; fi
+grep -q "options have changed since" "$WORK/st2c.out" || { cat "$WORK/st2c.out"; fail "no 'options have changed since' message"; }
+[[ "$(md5sum "$WORK/st2/sphere_s1/pdshrink_cracks.csv")" == "$md5" ]] || fail "the refused call changed the crack CSV"
 
 # 1. the CSV
 "$PYTHON" - "$WORK/st" <<'PY'
