@@ -17,7 +17,11 @@ for j in "$@"; do
 done
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
 mkdir -p "$OUT"
-export OUT BIN ROOT
+PY=/usr/bin/python3
+# shellcheck source=tools/add_wall.sh
+source "$ROOT/tools/add_wall.sh"
+export OUT BIN ROOT PY
+export -f add_wall
 one() {
   local name s seed extra d t0 rc=0
   IFS='|' read -r name s seed extra <<< "$1"
@@ -27,7 +31,8 @@ one() {
   t0=$(date +%s.%N)
   # shellcheck disable=SC2086
   mpirun -n 1 "$BIN" -options_file "$ROOT/inputs/paper_$s.opts" -geom_dx 0.3 -meso_seed "$seed" -out_dir "$d" -time_checkpoint_interval 0 $extra > "$d/pdshrink.log" 2>&1 || rc=$?
-  echo "$(date +%s.%N) $t0" | awk '{printf "%.2f\n", $1 - $2}' > "$d/wall"
+  rm -f "$d/wall"
+  add_wall "$d/wall" "$t0"
   if ((rc)); then echo "paper_pool: $name failed (exit $rc, log $d/pdshrink.log)" >&2; return 1; fi
   touch "$d/done"
   echo "paper_pool: $name: done ($(cat "$d/wall") s)"

@@ -4,7 +4,7 @@
 # OUT/<label>/ (crack CSV) and OUT/<label>.log, and then tools/speed_error.py against the reference
 # run (the spec's ADR at -time_mech_dsp 2, the issue's reference): OUT/speed_error.{md,csv,png}
 # with the Pareto front. A finished run (run_finished, tools/bench_common.sh) made with the same scene file
-# content, rank count and options (OUT/<label>.grid) is kept (the grid resumes); any other is run again. Each
+# options, rank count and options (OUT/<label>.grid) is kept (the grid resumes); any other is run again. Each
 # run's fields and checkpoint are deleted after it (the grid keeps its crack CSV and log).
 #   tools/speed_error_grid.sh [-o OUT] [build-dir]
 #   env: SCENE (inputs/paper_sphere.opts), EXTRA ("-geom_dx 0.3"), NP (2), PYTHON (/usr/bin/python3),
@@ -50,9 +50,9 @@ for entry in "${GRID[@]}"; do
   label="${entry%%|*}" opts="${entry#*|}"
   name="$(echo "$label" | tr -c 'A-Za-z0-9.\n' '_' | sed 's/__*/_/g; s/_$//')"
   dir="$OUT/$name"
-  # What a run was made with: the scene file's content (a file that changed since is another scene), the
-  # rank count and the options. A finished run is kept only when they are the same.
-  want="scene $(sha256sum < "$SCENE" | cut -c1-64) np $NP options ${EXTRA_OPTS[*]} $opts"
+  # What a run was made with: the scene file's options (options_files_digest: a changed comment is the
+  # same scene), the rank count and the options. A finished run is kept only when they are the same.
+  want="scene $(options_files_digest -options_file "$SCENE") np $NP options ${EXTRA_OPTS[*]} $opts"
   if run_finished "$OUT/$name.log" && [[ -f "$dir/pdshrink_cracks.csv" ]] && [[ "$(cat "$OUT/$name.grid" 2>/dev/null)" == "$want" ]]; then
     echo "speed_error_grid: $label: kept ($OUT/$name.log)"
   else

@@ -88,17 +88,8 @@ CUR_DIR="" CUR_T0=""
 source "$ROOT/tools/add_wall.sh"
 trap '[[ -n "$CUR_DIR" ]] && add_wall "$CUR_DIR/study_wall_s" "$CUR_T0"; echo "study: interrupted; the same command continues the study" >&2; exit 130' INT TERM
 
-# The options of each -options_file in the arguments, as a digest: sha256 of its words without
-# comments (an edited comment is the same scene), and its path from the repository's top.
-options_files_digest() {
-  local prev="" a
-  for a in "$@"; do
-    if [[ "$prev" == -options_file ]]; then
-      echo "$(sed 's/#.*//' "$a" | tr -s ' \t\n' '\n' | grep -v '^$' | sha256sum | cut -c1-64) ${a#"$ROOT"/}"
-    fi
-    prev=$a
-  done
-}
+# shellcheck source=tools/bench_common.sh
+source "$ROOT/tools/bench_common.sh" # options_files_digest
 
 # One run: folder, then the pdshrink options. Skips a finished run, continues an unfinished one
 # from its checkpoint, refuses a finished run made with other options.
@@ -111,20 +102,19 @@ run_one() {
   want=$(printf '%s\n' "${rec[@]}")
   local scenes
   scenes=$(options_files_digest "$@")
-  if [[ -f "$dir/study_command" ]] && [[ "$(cat "$dir/study_command")" != "$want" ]]; then
-    if "$PY" "$ROOT/tools/study_collect.py" --finished "$dir"; then
-      die "$dir was run with other options (see $dir/study_command): use another -o"
+  # Other options, or an options file whose options changed since (study_options_files; a run made
+  # before the digest was kept has none and is taken as it is): refused when finished, else started again.
+  local other=""
+  if [[ -f "$dir/study_command" ]]; then
+    if [[ "$(cat "$dir/study_command")" != "$want" ]]; then
+      other="was run with other options (see $dir/study_command)"
+    elif [[ -f "$dir/study_options_files" && "$(cat "$dir/study_options_files")" != "$scenes" ]]; then
+      other="was run with an options file whose options have changed since (see $dir/study_options_files)"
     fi
-    echo "study: $name: unfinished run with other options, starting again"
-    rm -rf "$dir"
   fi
-  # The same command, but an options file whose options changed since (study_options_files): the
-  # same treatment. A run made before the digest was kept has none and is taken as it is.
-  if [[ -f "$dir/study_command" && -f "$dir/study_options_files" ]] && [[ "$(cat "$dir/study_options_files")" != "$scenes" ]]; then
-    if "$PY" "$ROOT/tools/study_collect.py" --finished "$dir"; then
-      die "$dir was run with an options file whose options have changed since (see $dir/study_options_files): use another -o"
-    fi
-    echo "study: $name: unfinished run with an options file changed since, starting again"
+  if [[ -n "$other" ]]; then
+    "$PY" "$ROOT/tools/study_collect.py" --finished "$dir" && die "$dir $other: use another -o"
+    echo "study: $name: unfinished run that $other, starting again"
     rm -rf "$dir"
   fi
   if [[ -f "$dir/study_command" ]] && "$PY" "$ROOT/tools/study_collect.py" --finished "$dir"; then

@@ -1,20 +1,21 @@
 """Seed 2 at dx 0.3: the files before (base_, dsp 4 and 1e-6) and now (new_, dsp 3 and 1e-5) against
 the issue's reference (ref_, the spec's ADR at dsp 2), sphere and cube. Prints a Markdown table.
     /usr/bin/python3 results/seed2_dx03_s31/compare.py"""
-import csv
 import os
-import re
+import sys
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 MEASURES = ("length_mm", "volume_mm3", "width_mm")
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "tools"))
+from speed_error import read_run  # noqa: E402
 
 
 def rows(d):
-    return {round(float(r["time_s"])): r for r in csv.DictReader(open(os.path.join(d, "pdshrink_cracks.csv")))}
+    return {round(k): v for k, v in read_run(d)[0].items()}
 
 
 def sweeps(d):
-    return int(re.findall(r"force sweeps (\d+)", open(os.path.join(d, "pdshrink.log")).read())[-1])
+    return read_run(d)[1]
 
 
 print("| shape | run | force sweeps | / reference | length / volume / width at 1800 s | at 3600 s | at 18,000 s | largest |")
