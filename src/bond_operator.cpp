@@ -27,6 +27,7 @@ PetscErrorCode BondOperator::Setup(const Domain &dom, const Materials &mat, cons
   dom_            = &dom;
   kernel_         = opt.kernel;
   point_groups_   = opt.point_groups;
+  skip_empty_     = opt.skip_empty_entries;
   comm_           = dom.comm;
   bc_             = mat.Constants(dom.delta, dom.calibration);
   n_              = dom.n_owned;
@@ -207,7 +208,7 @@ void BondOperator::BuildPointGroups(const std::vector<double> &gkept)
 {
   auto clear = [&] { // releases the buffers too
     Release(lex_pos_), Release(soa_), Release(grp_rows_), Release(grp_self_), Release(grp_base_), Release(rest_rows_), Release(grp_k_), Release(grp_cls_), Release(row_group_),
-      Release(slot_local_);
+      Release(slot_local_), Release(grp_act_), Release(grp_act_start_);
     soa_n_ = 0, grp_bonds_ = 0, compact_ = false;
   };
   clear();
@@ -335,6 +336,46 @@ void BondOperator::BuildPointGroups(const std::vector<double> &gkept)
   slot_local_.assign(soa_n_, -1);
   for (PetscInt l = 0; l < n_local_; ++l) slot_local_[lex_pos_[l]] = (int32_t)l;
   compact_ = true;
+  BuildActiveEntries();
+}
+
+void BondOperator::BuildActiveEntries()
+{
+  zeroed_since_act_ = 0;
+  const size_t ngrp = grp_self_.size(), ns = (size_t)rowtab_n_;
+  if (!kMechHaveAvx2 || !skip_empty_ || ngrp == 0 || ns > 255) return; // the AVX-512 kernel sweeps every entry
+  auto live = [&](size_t g, size_t q, int half) {
+    const float *kq = &grp_k_[(g * ns + q) * kMechLanes + 4 * half];
+    return kq[0] != 0.0f || kq[1] != 0.0f || kq[2] != 0.0f || kq[3] != 0.0f;
+  };
+  // The runs of a half group (q0, length) into out (when given); returns their count.
+  auto runs = [&](size_t g, int half, uint8_t *out) {
+    size_t n = 0;
+    for (size_t q = 0; q < ns;) {
+      while (q < ns && !live(g, q, half)) ++q;
+      const size_t q0 = q;
+      while (q < ns && live(g, q, half)) ++q;
+      if (q > q0) {
+        if (out) out[2 * n] = (uint8_t)q0, out[2 * n + 1] = (uint8_t)(q - q0);
+        ++n;
+      }
+    }
+    return n;
+  };
+  // Count, then fill at the exact size (a grown vector would hold up to twice its bytes). Breaking
+  // only empties entries, but it can split a run in two, so the count can grow.
+  size_t n = 0;
+  for (size_t g = 0; g < ngrp; ++g)
+    for (int half = 0; half < 2; ++half) n += runs(g, half, nullptr);
+  if (2 * n > grp_act_.size()) std::vector<uint8_t>(2 * n).swap(grp_act_);
+  grp_act_start_.resize(2 * ngrp + 1);
+  size_t w = 0;
+  for (size_t g = 0; g < ngrp; ++g)
+    for (int half = 0; half < 2; ++half) {
+      grp_act_start_[2 * g + half] = (int32_t)w;
+      w += runs(g, half, grp_act_.data() + 2 * w);
+    }
+  grp_act_start_[2 * ngrp] = (int32_t)w;
 }
 
 void BondOperator::FillGroupState()
@@ -350,7 +391,7 @@ void BondOperator::FillGroupState()
 void BondOperator::ZeroBond(PetscInt i, int32_t b)
 {
   if (!k_.empty()) k_[b] = 0.0f;
-  if (!row_group_.empty() && row_group_[i] >= 0) grp_k_[GroupSlot(i, b)] = 0.0f;
+  if (!row_group_.empty() && row_group_[i] >= 0) grp_k_[GroupSlot(i, b)] = 0.0f, ++zeroed_since_act_;
 }
 
 void BondOperator::ForceSweep(const MechBreakSink *sink)
@@ -371,6 +412,13 @@ void BondOperator::ForceSweep(const MechBreakSink *sink)
       MechPointGroups G;
       G.n = (int32_t)grp_self_.size(), G.ns = rowtab_n_, G.rows = grp_rows_.data(), G.self = grp_self_.data(), G.base = grp_base_.data(), G.k = grp_k_.data(), G.cls = grp_cls_.data();
       G.start = start_.data(), G.stencil = stencil_.data(), G.ux = soa_.data(), G.uy = G.ux + soa_n_, G.uz = G.uy + soa_n_, G.h = G.uz + soa_n_;
+      if (!grp_act_start_.empty()) {
+        // Dropping the entries that breaking emptied costs two scans of k (about half a sweep, some
+        // 30 times in a paper run); when it happens depends on the count of bonds broken only, and
+        // it changes no bit of F.
+        if (zeroed_since_act_ * kActRefresh > (PetscInt64)grp_k_.size()) BuildActiveEntries();
+        G.act = grp_act_.data(), G.act_start = grp_act_start_.data();
+      }
       return G;
     };
 #endif
@@ -399,6 +447,14 @@ void BondOperator::ForceSweep(const MechBreakSink *sink)
     MechForceBothEndsRows(0, (int32_t)n_, start_.data(), partner_.data(), stencil_.data(), k_.data(), tab_.data(), rt, u4_.data(), f_.data(), sx, sy, sz, sink, ss);
   }
   ++sweeps_;
+}
+
+PetscInt64 BondOperator::LocalSweptEntries() const
+{
+  if (grp_act_start_.empty()) return LocalHalfEntries();
+  PetscInt64 n = 0;
+  for (PetscInt64 r = 0; r < (PetscInt64)grp_act_start_.back(); ++r) n += grp_act_[2 * r + 1];
+  return n;
 }
 
 bool BondOperator::SweepUsesAvx512() const { return kMechHaveAvx512 && kernel_ == MECH_KERNEL_BOTH_ENDS && rowtab_n_ > 0; }

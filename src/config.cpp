@@ -50,6 +50,7 @@ const char *const kFlags[] = {"time_fixed_stress_monitor",
                               "mech_break_fused",
                               "mech_remove_rigid",
                               "mech_point_groups",
+                              "mech_skip_empty_entries",
                               "meso_none",
                               "part_contiguous",
                               nullptr};

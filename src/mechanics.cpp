@@ -66,6 +66,10 @@ PetscErrorCode MechProcessOptions(MPI_Comm comm, MechOptions *o)
                              "both_ends built with AVX-512 or AVX2: sweep groups of 8 points consecutive along x, rows padded to the full stencil, with contiguous loads instead of gathers (AVX-512: "
                              "bitwise the forces of its row kernel; AVX2: within 1e-13 of the portable kernel)",
                              "", o->point_groups, &o->point_groups, nullptr));
+  PetscCall(PetscOptionsBool("-skip_empty_entries",
+                             "AVX2 point groups: skip the stencil entries where no lane of a half group (4 points) has an intact bond, the padding of surface rows and the bonds "
+                             "broken across cracks (the same bits of F; the lists are rebuilt once 1/200 of the group slots broke)",
+                             "", o->skip_empty_entries, &o->skip_empty_entries, nullptr));
   PetscCall(PetscOptionsEnum(
     "-kernel",
     "Force sweep: each bond from both ends (partition-independent bits; AVX-512 or AVX2 point groups when built for them), the same with the portable C kernel always, or each owned pair once", "",

@@ -7,6 +7,7 @@ static const char help[] = "Force-sweep throughput of the mechanics (directed bo
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <vector>
 
 #include <petscsys.h>
@@ -47,16 +48,17 @@ PetscErrorCode Triad(MPI_Comm comm, size_t n, int reps, double *gbs)
 
 // The last entry is both_ends with the breaking test fused into the sweep (what every iteration of
 // -mech_break_mode during does), with s0 = inf so that no bond breaks and the sweeps stay comparable.
-// Entry 4 is both_ends without point groups (every row by the gather kernel).
-constexpr int    kNumKernels           = 5;
-const MechKernel kKernels[kNumKernels] = {MECH_KERNEL_BOTH_ENDS, MECH_KERNEL_BOTH_ENDS_PORTABLE, MECH_KERNEL_PAIR_ONCE, MECH_KERNEL_BOTH_ENDS, MECH_KERNEL_BOTH_ENDS};
-constexpr int    kFusedBreak = 3, kRowsOnly = 4;
+// Entry 4 is both_ends without point groups (every row by the gather kernel), entry 5 the point
+// groups sweeping every stencil entry (-mech_skip_empty_entries 0).
+constexpr int    kNumKernels           = 6;
+const MechKernel kKernels[kNumKernels] = {MECH_KERNEL_BOTH_ENDS, MECH_KERNEL_BOTH_ENDS_PORTABLE, MECH_KERNEL_PAIR_ONCE, MECH_KERNEL_BOTH_ENDS, MECH_KERNEL_BOTH_ENDS, MECH_KERNEL_BOTH_ENDS};
+constexpr int    kFusedBreak = 3, kRowsOnly = 4, kAllEntries = 5;
 
 struct Row {
   int         ranks, copies; // copies > 1: that many independent 1-rank runs at once (one per rank, MPI_COMM_SELF)
-  double      ms[kNumKernels], rate[kNumKernels], triad, adr_s, adr_ms_it, adr_sweep_ms_it, maxrel, grouped;
+  double      ms[kNumKernels], rate[kNumKernels], triad, adr_s, adr_ms_it, adr_sweep_ms_it, maxrel, grouped, swept;
   PetscInt    adr_its;
-  PetscInt64  bonds, adr_sweeps;
+  PetscInt64  bonds, adr_sweeps, skip_diff;
   int         avx512;
   const char *kind;
   // Per-rank spread of the default kernel: own median sweep time and lane slots + row bonds (work units).
@@ -166,6 +168,7 @@ PetscErrorCode RunOn(MPI_Comm comm, const GeomOptions &geom, const PartitionOpti
     MechOptions o = mopt;
     o.kernel      = kKernels[kern];
     if (kern == kRowsOnly) o.point_groups = PETSC_FALSE;
+    if (kern == kAllEntries) o.skip_empty_entries = PETSC_FALSE;
     PetscCall(SetupBenchState(d, geom, mat, o, &m[kern]));
   }
   row->avx512 = m[0].SweepUsesAvx512();
@@ -211,6 +214,15 @@ PetscErrorCode RunOn(MPI_Comm comm, const GeomOptions &geom, const PartitionOpti
     for (size_t k = 0; k < fa.size(); ++k) e[0] = std::max(e[0], std::fabs(fa[k] - fb[k])), e[1] = std::max(e[1], std::fabs(fb[k]));
     PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, e, 2, MPI_DOUBLE, MPI_MAX, comm));
     row->maxrel = e[1] > 0 ? e[0] / e[1] : 0.0;
+    // Skipping the empty entries changes no bit: count the force components that differ.
+    const std::vector<double> &fc = m[kAllEntries].Force();
+    PetscInt64                 nd = 0;
+    for (size_t k = 0; k < fa.size(); ++k) nd += std::memcmp(&fa[k], &fc[k], sizeof(double)) != 0;
+    PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, &nd, 1, MPIU_INT64, MPI_SUM, comm));
+    row->skip_diff = nd;
+    PetscInt64 ent[2] = {m[0].LocalSweptEntries(), m[0].LocalHalfEntries()};
+    PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, ent, 2, MPIU_INT64, MPI_SUM, comm));
+    row->swept = (double)ent[0] / (double)std::max<PetscInt64>(ent[1], 1);
   }
   if (adr) {
     PetscCall(m[0].SetDisplacement(nullptr));
@@ -298,11 +310,12 @@ int main(int argc, char **argv)
   }
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "\nForce sweep, %" PetscInt64_FMT " directed mechanical bonds (median of %" PetscInt_FMT " sweeps, kernels alternated); load average %.2f %.2f %.2f\n",
                         (PetscInt64)rows[0].bonds, sweeps, load[0], load[1], load[2]));
-  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "both_ends = %s%s; max |F - F_portable|/max |F| = %.2e\n", rows[0].kind, rows[0].avx512 ? " (rsqrt14 + 2 Newton)" : "", rows[0].maxrel));
+  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "both_ends = %s%s; max |F - F_portable|/max |F| = %.2e; force components differing from all entries: %" PetscInt64_FMT
+                        " (it sweeps %.3f of the half-group entries)\n", rows[0].kind, rows[0].avx512 ? " (rsqrt14 + 2 Newton)" : "", rows[0].maxrel, rows[0].skip_diff, rows[0].swept));
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "both_ends sweeps %.1f %% of the bonds in point groups (contiguous loads; -mech_point_groups) on 1 rank, %.1f %% on %d\n", 100 * rows[0].grouped,
                         100 * rows.back().grouped, rows.back().ranks));
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "ranks    | kernel              |     ms | bonds/s/core | eff  | triad GB/s\n"));
-  const char *names[kNumKernels] = {"both_ends", "both_ends_portable", "pair_once", "both_ends+break", "both_ends rows only"};
+  const char *names[kNumKernels] = {"both_ends", "both_ends_portable", "pair_once", "both_ends+break", "both_ends rows only", "groups all entries"};
   for (const Row &r : rows)
     for (int kern = 0; kern < kNumKernels; ++kern) {
       char who[16];

@@ -108,6 +108,9 @@ public:
   PetscInt64  LocalGroupedBonds() const { return grp_bonds_; }
   bool        FullRow(PetscInt i) const { return start_[i + 1] - start_[i] == rowtab_n_; }
   PetscInt64  LocalGroupSlots() const { return (PetscInt64)grp_k_.size(); }
+  /// Half-group entries the AVX2 sweep visits (4 lane slots each) and all of them (2 per group and entry).
+  PetscInt64 LocalSweptEntries() const;
+  PetscInt64 LocalHalfEntries() const { return 2 * (PetscInt64)grp_base_.size(); }
 
 private:
   bool           IsMechBond(PetscInt i, int32_t db) const
@@ -123,6 +126,9 @@ private:
   void BuildPointGroups(const std::vector<double> &gkept); // gkept: a cut body's own g per Domain bond, else empty
   /// Copy u4 into the structure-of-arrays state in lattice order (before a grouped sweep).
   void           FillGroupState();
+  /// The runs of entries with some k != 0 of every half group (MechPointGroups::act), from grp_k_.
+  /// Not collective.
+  void BuildActiveEntries();
   const uint8_t *oct() const { return oct_.empty() ? nullptr : oct_.data(); }
   /// (group, stencil entry) of CSR bond b of a grouped row i, and its lane slot.
   size_t GroupEntry(PetscInt i, int32_t b) const { return (size_t)(row_group_[i] / kMechLanes) * rowtab_n_ + stencil_[b]; }
@@ -159,6 +165,11 @@ private:
   std::vector<int32_t> grp_rows_, grp_self_, grp_base_, rest_rows_;
   std::vector<float>   grp_k_;
   std::vector<uint8_t> grp_cls_;
+  std::vector<uint8_t> grp_act_;       // AVX2: runs of active entries per half group (MechPointGroups::act), empty when ns > 255
+  std::vector<int32_t> grp_act_start_; // first run per half group: 2 per group + 1
+  PetscInt64           zeroed_since_act_ = 0; // group slots zeroed by ZeroBond since the last BuildActiveEntries
+  static constexpr int kActRefresh = 200;     // rebuild the lists once 1/200 of the group slots were zeroed
+  bool                 skip_empty_ = true;    // -mech_skip_empty_entries
   std::vector<uint8_t> oct_;       // stencil octets per row (MechStencilOctets), empty when rows are not in stencil order
   std::vector<int32_t> row_group_;  // per owned row: 8 g + lane, or -1
   std::vector<int32_t> slot_local_; // state slot -> local point (-1 for holes), when compact_

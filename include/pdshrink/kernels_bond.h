@@ -364,6 +364,11 @@ struct MechPointGroups {
   const int32_t *start   = nullptr; // CSR row starts and stencil entries (bond index of a broken lane)
   const uint8_t *stencil = nullptr;
   const double  *ux = nullptr, *uy = nullptr, *uz = nullptr, *h = nullptr; // SoA state
+  // The runs of consecutive entries of each half group (4 lanes) where some lane has k != 0, in
+  // increasing q: run r = entries act[2 r] .. act[2 r] + act[2 r + 1] - 1, for r in
+  // [act_start[2 g + half], act_start[2 g + half + 1]). Null: every entry (AVX2 kernel only).
+  const uint8_t *act       = nullptr;
+  const int32_t *act_start = nullptr;
 };
 
 /// CSR index of the bond of row i at stencil entry q (rows in increasing stencil order; the entry
@@ -465,7 +470,12 @@ template <bool kBreak> inline void MechForceGroupsAvx2T(const MechPointGroups &G
       const int     o   = 4 * half;
       const __m256d uxi = _mm256_loadu_pd(G.ux + s0i + o), uyi = _mm256_loadu_pd(G.uy + s0i + o), uzi = _mm256_loadu_pd(G.uz + s0i + o), hi = _mm256_loadu_pd(G.h + s0i + o);
       __m256d       ax = zero, ay = zero, az = zero;
-      for (int32_t q = 0; q < ns; ++q) {
+      // An entry where all 4 lanes have k = 0 adds t y = +-0 to every accumulator, which leaves
+      // it unchanged (the accumulators start at +0, and +0 + -0 = +0), so skipping it changes no bit.
+      const int32_t r0 = G.act ? G.act_start[2 * g + half] : 0, r1 = G.act ? G.act_start[2 * g + half + 1] : 1;
+      for (int32_t run = r0; run < r1; ++run) {
+       const int32_t q0 = G.act ? G.act[2 * run] : 0, q1 = G.act ? q0 + G.act[2 * run + 1] : ns;
+       for (int32_t q = q0; q < q1; ++q) {
         const int32_t j  = bq[q] + o;
         const __m256d kk = _mm256_cvtps_pd(_mm_loadu_ps(kq + (size_t)q * kMechLanes + o));
         const __m256d yx = _mm256_add_pd(_mm256_set1_pd(rt.x[q]), _mm256_sub_pd(_mm256_loadu_pd(G.ux + j), uxi));
@@ -495,6 +505,7 @@ template <bool kBreak> inline void MechForceGroupsAvx2T(const MechPointGroups &G
         ax = _mm256_fmadd_pd(t, yx, ax);
         ay = _mm256_fmadd_pd(t, yy, ay);
         az = _mm256_fmadd_pd(t, yz, az);
+       }
       }
       _mm256_store_pd(xs + o, ax), _mm256_store_pd(ys + o, ay), _mm256_store_pd(zs + o, az);
     }

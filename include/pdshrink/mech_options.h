@@ -60,6 +60,7 @@ struct MechOptions {
   PetscInt       break_interval         = 1;          // during: ADR iterations between break checks [-], >= 1
   PetscBool      break_fused            = PETSC_TRUE; // during: test bonds inside the force sweep of a check iteration
   PetscBool      point_groups           = PETSC_TRUE; // both_ends AVX-512 or AVX2: sweep groups of 8 x-consecutive points with contiguous loads
+  PetscBool      skip_empty_entries     = PETSC_TRUE; // AVX2 point groups: skip the stencil entries where all 4 lanes of a half group have k = 0 (the same bits)
   PetscBool      remove_rigid           = PETSC_TRUE; // remove rigid modes when no displacement is prescribed
   MechKernel     kernel                 = MECH_KERNEL_BOTH_ENDS;
   MechSolverType solver                 = MECH_SOLVER_ADR;

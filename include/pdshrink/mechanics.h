@@ -182,6 +182,8 @@ public:
   bool FullRow(PetscInt i) const { return op_.FullRow(i); }
   /// Lane slots of the point groups (bonds plus the k = 0 padding of surface rows and dummy lanes).
   PetscInt64         LocalGroupSlots() const { return op_.LocalGroupSlots(); }
+  PetscInt64         LocalSweptEntries() const { return op_.LocalSweptEntries(); }
+  PetscInt64         LocalHalfEntries() const { return op_.LocalHalfEntries(); }
   const MechOptions &Options() const { return opt_; }
   /// The parts (for other solvers and diagnostics).
   BondOperator       &Operator() { return op_; }

@@ -4,6 +4,8 @@
 // rsqrt, so a bond within round-off of s0 may differ), and its force must be the force of the new
 // bond set. The scene: a stiff spherical aggregate in a shrinking paste box, relaxed without
 // breaking, so the bonds around the aggregate are over-stretched and the rest are not.
+#include <cstring>
+
 #include <gtest/gtest.h>
 
 #include "mech_test_util.h"
@@ -207,4 +209,53 @@ TEST(PointGroups, TheRowKernelForces)
   // After breaking, the group copy of k is in step: the next sweep agrees too.
   for (int v = 0; v < 2; ++v) ASSERT_EQ(m[v].EvaluateForce(), 0);
   compare("after breaking");
+}
+
+// -mech_skip_empty_entries (AVX2 point groups): the sweep skips the stencil entries where none of
+// the 4 points of a half group has an intact bond. Such an entry adds t y = +-0 to accumulators that
+// start at +0, so skipping it must change no bit: the same ADR iterates, the same broken pairs and
+// bitwise the same forces as the sweep over every entry, through a cracking relaxation that breaks
+// enough bonds (over 1/200 of the group slots) for the entry lists to be rebuilt, after which the
+// sweep must visit fewer entries than at the start.
+TEST(PointGroups, SkippingEmptyEntriesChangesNoBit)
+{
+  Scene s;
+  ASSERT_EQ(BuildScene(&s), 0);
+  Mechanics   m[2];
+  MechOptions opt;
+  for (int v = 0; v < 2; ++v) {
+    opt.skip_empty_entries = v ? PETSC_TRUE : PETSC_FALSE;
+    ASSERT_EQ(SetupShrunk(s.d, s.mat, opt, &m[v]), 0);
+  }
+  auto global = [](PetscInt64 x) {
+    MPI_Allreduce(MPI_IN_PLACE, &x, 1, MPIU_INT64, MPI_SUM, PETSC_COMM_WORLD);
+    return x;
+  };
+  const PetscInt64 all = global(m[1].LocalHalfEntries()), swept0 = global(m[1].LocalSweptEntries());
+  if (all == 0 || m[1].SweepUsesAvx512()) GTEST_SKIP() << "no AVX2 point-group kernel in this build (" << m[1].SweepKind() << ")";
+  EXPECT_EQ(global(m[0].LocalSweptEntries()), all) << "without the option every entry is swept";
+  EXPECT_LT(swept0, all) << "the surface rows' padding leaves entries empty";
+  auto differing = [&] {
+    PetscInt64 nd = 0;
+    for (size_t k = 0; k < m[0].Force().size(); ++k) nd += std::memcmp(&m[0].Force()[k], &m[1].Force()[k], sizeof(double)) != 0;
+    return global(nd);
+  };
+  for (int v = 0; v < 2; ++v) ASSERT_EQ(m[v].EvaluateForce(), 0);
+  EXPECT_EQ(differing(), 0) << "force at u = 0";
+  PetscInt   passes[2];
+  PetscInt64 nb[2];
+  for (int v = 0; v < 2; ++v) ASSERT_EQ(m[v].RelaxAndBreak(&passes[v], &nb[v]), 0);
+  const PetscInt64 swept1 = global(m[1].LocalSweptEntries()), slots = global(m[1].LocalGroupSlots());
+  PetscPrintf(PETSC_COMM_WORLD, "  %lld (all entries) and %lld (skipping) iterations, %lld and %lld pairs broken; entries swept %lld of %lld at the start, %lld after\n",
+              (long long)m[0].Iterations(), (long long)m[1].Iterations(), (long long)nb[0], (long long)nb[1], (long long)swept0, (long long)all, (long long)swept1);
+  EXPECT_EQ(m[0].Iterations(), m[1].Iterations());
+  EXPECT_EQ(nb[0], nb[1]);
+  ASSERT_GT(2 * nb[1] * 200, slots) << "the scene must break enough bonds for a rebuild of the lists";
+  EXPECT_LT(swept1, swept0) << "the rebuilt lists drop the entries that breaking emptied";
+  for (int v = 0; v < 2; ++v) ASSERT_EQ(m[v].EvaluateForce(), 0);
+  EXPECT_EQ(differing(), 0) << "force after breaking";
+  PetscInt64 nd = 0;
+  for (PetscInt i = 0; i < s.d.n_owned; ++i)
+    for (int a = 0; a < 3; ++a) nd += std::memcmp(&m[0].State()[4 * i + a], &m[1].State()[4 * i + a], sizeof(double)) != 0;
+  EXPECT_EQ(global(nd), 0) << "displacement";
 }
