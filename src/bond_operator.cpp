@@ -330,7 +330,7 @@ void BondOperator::BuildPointGroups(const std::vector<double> &gkept)
     clear();
     return;
   }
-  soa_.assign(4 * soa_n_, 0.0);
+  soa_.assign(4 * soa_n_ + kMechPrefetchSlots, 0.0); // the AVX2 sweep's prefetch address stays inside
   // Every bond is in a group (checked above): the groups hold partner, k and class for every
   // reader (PartnerOf, K, ClassOf), and Setup builds no CSR of them.
   slot_local_.assign(soa_n_, -1);

@@ -446,6 +446,13 @@ constexpr bool kMechHaveAvx512 = false;
 
 #if !defined(__AVX512F__) && defined(__AVX2__) && defined(__FMA__)
 constexpr bool kMechHaveAvx2 = true;
+/// The AVX2 sweep prefetches, at each entry of a group's first half, the partners' state this many
+/// slots on: the lines the groups 4 further along the lattice line will read. Per stencil entry
+/// the partner loads walk 49 lattice lines x 4 arrays, too many streams for the hardware
+/// prefetcher. On the AMD EPYC of session 32 (bench_force, binaries alternated): 0.87 of the sweep
+/// time on 1 rank, 0.90 on 2, at 8, 16 or 32 slots alike (docs/NOTES_mech.md). The state arrays
+/// carry this many slots of padding, so the address stays inside them.
+constexpr int32_t kMechPrefetchSlots = 32;
 
 /// The point groups (MechPointGroups) with AVX2: each group in two halves of 4 lanes; lane l sums
 /// its padded row in increasing stencil entry into one accumulator per component (FMA), so a
@@ -477,6 +484,12 @@ template <bool kBreak> inline void MechForceGroupsAvx2T(const MechPointGroups &G
        const int32_t q0 = G.act ? G.act[2 * run] : 0, q1 = G.act ? q0 + G.act[2 * run + 1] : ns;
        for (int32_t q = q0; q < q1; ++q) {
         const int32_t j  = bq[q] + o;
+        if (half == 0) { // the partners' state kMechPrefetchSlots slots on (a hint: no bit changes)
+          _mm_prefetch((const char *)(G.ux + j + kMechPrefetchSlots), _MM_HINT_T0);
+          _mm_prefetch((const char *)(G.uy + j + kMechPrefetchSlots), _MM_HINT_T0);
+          _mm_prefetch((const char *)(G.uz + j + kMechPrefetchSlots), _MM_HINT_T0);
+          _mm_prefetch((const char *)(G.h + j + kMechPrefetchSlots), _MM_HINT_T0);
+        }
         const __m256d kk = _mm256_cvtps_pd(_mm_loadu_ps(kq + (size_t)q * kMechLanes + o));
         const __m256d yx = _mm256_add_pd(_mm256_set1_pd(rt.x[q]), _mm256_sub_pd(_mm256_loadu_pd(G.ux + j), uxi));
         const __m256d yy = _mm256_add_pd(_mm256_set1_pd(rt.y[q]), _mm256_sub_pd(_mm256_loadu_pd(G.uy + j), uyi));
@@ -515,7 +528,8 @@ template <bool kBreak> inline void MechForceGroupsAvx2T(const MechPointGroups &G
   }
 }
 #else
-constexpr bool kMechHaveAvx2   = false;
+constexpr bool    kMechHaveAvx2      = false;
+constexpr int32_t kMechPrefetchSlots = 0;
 #endif
 
 /// Once-per-pair variant over a half CSR (row i holds the bonds with partner j > i, ghosts
